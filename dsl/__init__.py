@@ -1,0 +1,13 @@
+"""lexstack.dsl — the spec language: syntax, schema, units, source positions, SpecError.
+
+This floor imports nothing else of lexstack. Entry points::
+
+    from lexstack.dsl import load_spec, load_scenario, to_text, to_yaml, SpecError
+"""
+from .errors import Diagnostic, SourceLoc, SpecError
+from .loader import load_spec, parse_spec, spec_format
+from .spec import Spec
+from .writer import to_text, to_yaml
+
+__all__ = ["Diagnostic", "SourceLoc", "SpecError", "Spec", "load_spec", "parse_spec", "spec_format",
+           "to_text", "to_yaml"]

@@ -1,0 +1,504 @@
+"""Declarative parameter schema shared by both front-ends, the writer and the docs.
+
+A spec node is a frozen dataclass whose fields carry a :class:`Param` in their
+metadata (use :func:`param`). :func:`decode` turns a generic syntax node
+(:mod:`lexstack.dsl.syntax`) into such a dataclass, checking kinds, units and
+ranges and collecting every problem in a :class:`~lexstack.dsl.errors.Reporter`.
+:func:`encode_fields` is the reverse used by the writer.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, ClassVar, Sequence
+
+from .errors import Reporter, SourceLoc, UNKNOWN_LOC
+from .syntax import Syn, SynArg, SynBool, SynCall, SynExpr, SynList, SynMap, SynName, SynNumber, SynString
+from .units import DIMENSIONLESS, Dimension, UnitError, format_quantity, to_si, units_of
+
+MISSING = dataclasses.MISSING
+
+
+@dataclass(frozen=True)
+class Param:
+    """How one field of a spec node is written and checked.
+
+    kind: quantity | int | bool | name | names | string | strings | choice | vec | vecs |
+          constraint | nodes
+    """
+
+    kind: str
+    doc: str
+    dim: Dimension = DIMENSIONLESS
+    positional: bool = False
+    choices: tuple[str, ...] = ()
+    length: int | None = None          # vec: exact length; vecs: length of each vector
+    minimum: float | None = None
+    exclusive_minimum: bool = False
+    maximum: float | None = None
+    node_types: tuple[type, ...] = ()  # nodes: allowed item classes (selected by kind name)
+    example: str | None = None
+
+
+def param(kind: str, doc: str, *, default: Any = MISSING, **kw) -> Any:
+    """A dataclass field described by a :class:`Param`. Without ``default`` it is required."""
+    meta = {"param": Param(kind, doc, **kw)}
+    if default is MISSING:
+        return field(metadata=meta, kw_only=True)
+    return field(default=default, metadata=meta, kw_only=True)
+
+
+def loc_field() -> Any:
+    return field(default=UNKNOWN_LOC, compare=False, repr=False, kw_only=True)
+
+
+def locs_field() -> Any:
+    return field(default=(), compare=False, repr=False, kw_only=True)
+
+
+@dataclass(frozen=True)
+class Node:
+    """Base of all spec nodes: where it starts, and where each of its fields was written."""
+
+    loc: SourceLoc = loc_field()
+    field_locs: tuple[tuple[str, SourceLoc], ...] = locs_field()
+
+    #: the name of this node kind as written in files (``proximity_ring``); set on subclasses
+    KIND: ClassVar[str] = ""
+
+    def loc_of(self, name: str) -> SourceLoc:
+        """Where field ``name`` (or ``name[i]`` for a list item) was written; the node's loc if unknown."""
+        for key, loc in self.field_locs:
+            if key == name:
+                return loc
+        base = name.split("[", 1)[0]
+        for key, loc in self.field_locs:
+            if key == base:
+                return loc
+        return self.loc
+
+
+def params_of(cls: type) -> list[tuple[dataclasses.Field, Param]]:
+    """The parameters of a node class: positional ones first, then the class's own, then inherited."""
+    own = cls.__dict__.get("__annotations__", {})
+    out = []
+    for f in dataclasses.fields(cls):
+        p = f.metadata.get("param")
+        if p is not None:
+            out.append((f, p))
+    out.sort(key=lambda fp: (not fp[1].positional, fp[0].name not in own))
+    return out
+
+
+def field_default(f: dataclasses.Field) -> Any:
+    if f.default is not MISSING:
+        return f.default
+    if f.default_factory is not MISSING:  # type: ignore[misc]
+        return f.default_factory()  # type: ignore[misc]
+    return MISSING
+
+
+# ----------------------------------------------------------------------------------------
+# decoding
+# ----------------------------------------------------------------------------------------
+
+class _Bad(Exception):
+    """Internal: a value could not be decoded (the problem is already reported)."""
+
+
+def _kind_word(p: Param) -> str:
+    if p.kind == "quantity":
+        if p.dim is DIMENSIONLESS:
+            return "a number"
+        units = units_of(p.dim)
+        return f"{p.dim.description} such as {p.example or '1 ' + units[0]}"
+    return {
+        "int": "an integer",
+        "bool": "true or false",
+        "name": "a name",
+        "names": "a name or a list of names",
+        "string": "a string",
+        "strings": "a string or a list of strings",
+        "choice": "one of " + ", ".join(p.choices),
+        "vec": f"a list of {p.length or 'some'} numbers" + (f" ({p.dim.description})" if p.dim is not DIMENSIONLESS else ""),
+        "vecs": f"a list of {p.length or ''}-vectors".replace(" -", " "),
+        "constraint": "an expression constraint such as 'com[2] >= 0.7 m'",
+        "nodes": "a list of " + " or ".join(t.KIND for t in p.node_types),
+    }.get(p.kind, p.kind)
+
+
+class Decoder:
+    """Decodes syntax nodes into spec nodes, reporting into ``rep``."""
+
+    def __init__(self, rep: Reporter, parse_constraint: Callable[[str, SourceLoc], Any] | None = None):
+        self.rep = rep
+        self.parse_constraint = parse_constraint
+
+    # -- scalars --------------------------------------------------------------------------
+    def number(self, syn: Syn, p: Param, unit_from_list: str | None, what: str) -> float:
+        if isinstance(syn, SynString) and not syn.quoted:
+            parsed = _parse_plain_quantity(syn.value)
+            if parsed is not None:
+                syn = SynNumber(syn.loc, parsed[0], parsed[1], parsed[2])
+        if not isinstance(syn, SynNumber):
+            if isinstance(syn, SynString) and not syn.quoted and _looks_like_quantity(syn.value):
+                num, unit = syn.value.split(None, 1)
+                self.rep.error(syn.loc, f"unknown unit '{unit}' in {what}", expected=_kind_word(p),
+                               choices=units_of(p.dim) if p.dim is not DIMENSIONLESS else (), near=unit)
+                raise _Bad
+            self.rep.error(syn.loc, f"{what} must be {_kind_word(p)}, got {syn.describe()}")
+            raise _Bad
+        unit = syn.unit if syn.unit is not None else unit_from_list
+        try:
+            value = to_si(syn.value, unit, p.dim)
+        except UnitError as exc:
+            self.rep.error(syn.loc, f"{exc} (in {what})", expected=exc.expected, choices=exc.choices, near=unit)
+            raise _Bad from None
+        if not math.isfinite(value):
+            self.rep.error(syn.loc, f"{what} must be finite")
+            raise _Bad
+        self._range(syn.loc, value, p, what, unit)
+        return value
+
+    def _range(self, loc: SourceLoc, value: float, p: Param, what: str, unit: str | None) -> None:
+        if p.minimum is not None:
+            if value < p.minimum or (p.exclusive_minimum and value <= p.minimum):
+                rel = ">" if p.exclusive_minimum else "≥"
+                self.rep.error(loc, f"{what} must be {rel} {format_quantity(p.minimum, p.dim)}, "
+                                    f"got {format_quantity(value, p.dim)}")
+                raise _Bad
+        if p.maximum is not None and value > p.maximum:
+            self.rep.error(loc, f"{what} must be ≤ {format_quantity(p.maximum, p.dim)}, "
+                                f"got {format_quantity(value, p.dim)}")
+            raise _Bad
+
+    def integer(self, syn: Syn, p: Param, what: str) -> int:
+        if isinstance(syn, SynString) and not syn.quoted and _parse_plain_quantity(syn.value):
+            v, unit, is_int = _parse_plain_quantity(syn.value)
+            syn = SynNumber(syn.loc, v, unit, is_int)
+        if not isinstance(syn, SynNumber) or not syn.is_int or syn.unit is not None:
+            self.rep.error(syn.loc, f"{what} must be an integer, got {syn.describe()}")
+            raise _Bad
+        value = int(syn.value)
+        self._range(syn.loc, value, p, what, None)
+        return value
+
+    def boolean(self, syn: Syn, what: str) -> bool:
+        if isinstance(syn, SynBool):
+            return syn.value
+        self.rep.error(syn.loc, f"{what} must be true or false, got {syn.describe()}")
+        raise _Bad
+
+    def name(self, syn: Syn, p: Param, what: str) -> str:
+        if isinstance(syn, SynName):
+            return syn.value
+        if isinstance(syn, SynString) and not syn.quoted and _is_identifier(syn.value):
+            return syn.value
+        self.rep.error(syn.loc, f"{what} must be a name, got {syn.describe()}")
+        raise _Bad
+
+    def string(self, syn: Syn, what: str) -> str:
+        if isinstance(syn, (SynString, SynName)):
+            return syn.value
+        self.rep.error(syn.loc, f"{what} must be a string, got {syn.describe()}")
+        raise _Bad
+
+    def choice(self, syn: Syn, p: Param, what: str) -> str:
+        if isinstance(syn, (SynName, SynString)):
+            if syn.value in p.choices:
+                return syn.value
+            self.rep.error(syn.loc, f"unknown {what} '{syn.value}'", expected=_kind_word(p),
+                           choices=p.choices, near=syn.value)
+            raise _Bad
+        self.rep.error(syn.loc, f"{what} must be one of {', '.join(p.choices)}, got {syn.describe()}")
+        raise _Bad
+
+    def listed(self, syn: Syn) -> tuple[Syn, ...]:
+        if isinstance(syn, SynList):
+            return syn.items
+        return (syn,)
+
+    def vector(self, syn: Syn, p: Param, what: str, outer_unit: str | None = None,
+               length: int | None = None) -> tuple[float, ...]:
+        if not isinstance(syn, SynList):
+            self.rep.error(syn.loc, f"{what} must be {_kind_word(p)}, got {syn.describe()}")
+            raise _Bad
+        unit = syn.unit or outer_unit
+        n = length if length is not None else p.length
+        if n is not None and len(syn.items) != n:
+            self.rep.error(syn.loc, f"{what} must have {n} components, got {len(syn.items)}")
+            raise _Bad
+        scalar = dataclasses.replace(p, kind="quantity", minimum=None, maximum=None)
+        return tuple(self.number(item, scalar, unit, f"{what}[{i}]") for i, item in enumerate(syn.items))
+
+    # -- nodes ----------------------------------------------------------------------------
+    def node(self, cls: type, syn: Syn, what: str, extra: dict | None = None) -> Any:
+        """Decode ``syn`` (a call, mapping or argument list) into dataclass ``cls``."""
+        if isinstance(syn, SynCall):
+            positional, keywords = list(syn.positional), list(syn.keywords)
+        elif isinstance(syn, SynMap):
+            positional, keywords = [], list(syn.entries)
+        elif isinstance(syn, SynList) or isinstance(syn, (SynName, SynString, SynNumber, SynBool, SynExpr)):
+            positional, keywords = [syn], []
+        else:
+            self.rep.error(syn.loc, f"{what} must be {cls.KIND}(...)")
+            raise _Bad
+        plist = params_of(cls)
+        by_name = {f.name: (f, p) for f, p in plist}
+        pos_params = [(f, p) for f, p in plist if p.positional]
+        values: dict[str, Any] = dict(extra or {})
+        locs: list[tuple[str, SourceLoc]] = []
+        ok = True
+        if len(positional) > len(pos_params):
+            extra_syn = positional[len(pos_params)]
+            if pos_params:
+                expected = f"at most {len(pos_params)} unnamed argument(s) ({', '.join(f.name for f, _ in pos_params)}); name the others"
+            else:
+                expected = "named arguments: key value"
+            self.rep.error(extra_syn.loc, f"unexpected unnamed argument in {what}", expected=expected,
+                           choices=tuple(f.name for f, _ in plist))
+            ok = False
+        assigned: dict[str, tuple[Syn, SourceLoc]] = {}
+        for (f, _), s in zip(pos_params, positional):
+            assigned[f.name] = (s, s.loc)
+        for arg in keywords:
+            if arg.key not in by_name:
+                self.rep.error(arg.key_loc, f"unknown parameter '{arg.key}' for {cls.KIND or what}",
+                               expected="one of the parameters of " + (cls.KIND or what),
+                               choices=tuple(f.name for f, _ in plist), near=arg.key)
+                ok = False
+                continue
+            if arg.key in assigned:
+                self.rep.error(arg.key_loc, f"parameter '{arg.key}' given twice in {what}")
+                ok = False
+                continue
+            assigned[arg.key] = (arg.value, arg.key_loc)
+        for f, p in plist:
+            if f.name in values:
+                continue
+            if f.name not in assigned:
+                if field_default(f) is MISSING:
+                    self.rep.error(syn.loc, f"missing required parameter '{f.name}' in {what}",
+                                   expected=f"{f.name}: {_kind_word(p)}" + (f" ({p.doc})" if p.doc else ""))
+                    ok = False
+                continue
+            s, key_loc = assigned[f.name]
+            locs.append((f.name, s.loc))
+            try:
+                values[f.name] = self.value(s, p, f"'{f.name}'", locs, f.name)
+            except _Bad:
+                ok = False
+        if not ok:
+            raise _Bad
+        return cls(loc=syn.loc, field_locs=tuple(locs), **values)
+
+    def value(self, s: Syn, p: Param, what: str, locs: list, key: str) -> Any:
+        k = p.kind
+        if k == "quantity":
+            return self.number(s, p, None, what)
+        if k == "int":
+            return self.integer(s, p, what)
+        if k == "bool":
+            return self.boolean(s, what)
+        if k == "name":
+            return self.name(s, p, what)
+        if k == "string":
+            return self.string(s, what)
+        if k == "choice":
+            return self.choice(s, p, what)
+        if k in ("names", "strings"):
+            items = self.listed(s)
+            out = []
+            bad = False
+            for i, item in enumerate(items):
+                locs.append((f"{key}[{i}]", item.loc))
+                try:
+                    out.append(self.name(item, p, what) if k == "names" else self.string(item, what))
+                except _Bad:
+                    bad = True
+            if bad:
+                raise _Bad
+            if not out:
+                self.rep.error(s.loc, f"{what} must not be empty")
+                raise _Bad
+            return tuple(out)
+        if k == "vec":
+            return self.vector(s, p, what)
+        if k == "vecs":
+            if not isinstance(s, SynList) or not s.items:
+                self.rep.error(s.loc, f"{what} must be a non-empty list of vectors, got {s.describe()}")
+                raise _Bad
+            out = []
+            bad = False
+            for i, item in enumerate(s.items):
+                try:
+                    out.append(self.vector(item, p, f"{what}[{i}]", outer_unit=s.unit))
+                except _Bad:
+                    bad = True
+            if bad:
+                raise _Bad
+            return tuple(out)
+        if k == "constraint":
+            if isinstance(s, SynExpr):
+                return s.tree
+            if isinstance(s, (SynString, SynName)) and self.parse_constraint is not None:
+                from .errors import SpecError
+                try:
+                    return self.parse_constraint(s.value, s.loc if not getattr(s, "quoted", False) else
+                                                 SourceLoc(s.loc.file, s.loc.line, s.loc.column + 1))
+                except SpecError as exc:
+                    self.rep.diagnostics.extend(exc.diagnostics)
+                    raise _Bad from None
+            self.rep.error(s.loc, f"{what} must be {_kind_word(p)}, got {s.describe()}")
+            raise _Bad
+        if k == "nodes":
+            items = self.listed(s)
+            kinds = {t.KIND: t for t in p.node_types}
+            out = []
+            bad = False
+            for i, item in enumerate(items):
+                try:
+                    if isinstance(item, SynCall):
+                        cls = kinds.get(item.kind)
+                        if cls is None:
+                            self.rep.error(item.loc, f"unknown item '{item.kind}' in {what}",
+                                           choices=tuple(kinds), near=item.kind)
+                            raise _Bad
+                        if item.mapping and len(p.node_types) == 1 and item.kind not in kinds:
+                            raise _Bad
+                        out.append(self.node(cls, item, f"{what}[{i}]"))
+                    elif isinstance(item, SynMap) and len(p.node_types) == 1:
+                        out.append(self.node(p.node_types[0], item, f"{what}[{i}]"))
+                    else:
+                        self.rep.error(item.loc, f"{what}[{i}] must be " + " or ".join(f"{t.KIND}(...)" for t in p.node_types)
+                                       + f", got {item.describe()}")
+                        raise _Bad
+                except _Bad:
+                    bad = True
+            if bad:
+                raise _Bad
+            return tuple(out)
+        raise ValueError(f"unknown param kind {k!r}")
+
+
+def _is_identifier(text: str) -> bool:
+    import re
+    return re.fullmatch(r"[A-Za-z_][A-Za-z0-9_.\-]*[A-Za-z0-9_]|[A-Za-z_]", text) is not None
+
+
+_PLAIN_Q = None
+
+
+def _parse_plain_quantity(text: str) -> tuple[float, str | None, bool] | None:
+    """Parse a YAML plain scalar like ``58 mm``, ``-0.1 /s``, ``10 %`` (None if it is not one)."""
+    import re
+    global _PLAIN_Q
+    if _PLAIN_Q is None:
+        _PLAIN_Q = re.compile(r"\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*(\S.*?)?\s*$")
+    m = _PLAIN_Q.fullmatch(text)
+    if not m:
+        return None
+    num, unit = m.group(1), m.group(2)
+    from .units import UNITS
+    if unit is not None and unit not in UNITS:
+        return None
+    is_int = re.fullmatch(r"[+-]?\d+", num) is not None
+    return float(num), unit, is_int
+
+
+def _looks_like_quantity(text: str) -> bool:
+    import re
+    return re.fullmatch(r"\s*[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\s+\S+.*", text) is not None
+
+
+def decode(cls: type, syn: Syn, rep: Reporter, what: str, *, extra: dict | None = None,
+           parse_constraint=None) -> Any | None:
+    """Decode one node; returns None (with problems in ``rep``) when it is invalid."""
+    try:
+        return Decoder(rep, parse_constraint).node(cls, syn, what, extra)
+    except _Bad:
+        return None
+
+
+# ----------------------------------------------------------------------------------------
+# encoding (used by the writer)
+# ----------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Encoded:
+    """A field ready to be written: ``text`` for the text form, ``yaml`` for the YAML form."""
+
+    name: str
+    text: str
+    yaml: Any
+    positional: bool
+
+
+def encode_fields(node: Node, skip: Sequence[str] = ()) -> list[Encoded]:
+    """The non-default fields of ``node`` in declaration order."""
+    from .units import format_number
+    out = []
+    for f, p in params_of(type(node)):
+        if f.name in skip:
+            continue
+        v = getattr(node, f.name)
+        d = field_default(f)
+        if d is not MISSING and v == d:
+            continue
+        out.append(Encoded(f.name, *_encode_value(v, p), p.positional))
+    return out
+
+
+def _encode_value(v: Any, p: Param) -> tuple[str, Any]:
+    from .expr import format_constraint
+    from .units import format_number
+    k = p.kind
+    if k == "quantity":
+        t = format_quantity(v, p.dim)
+        return t, (t if p.dim is not DIMENSIONLESS else v)
+    if k == "int":
+        return str(v), v
+    if k == "bool":
+        return ("true" if v else "false"), bool(v)
+    if k in ("name", "choice"):
+        return v, v
+    if k == "string":
+        return _quote(v), QuotedStr(v)
+    if k == "names":
+        return ("[" + ", ".join(v) + "]" if len(v) != 1 else v[0]), list(v)
+    if k == "strings":
+        return "[" + ", ".join(_quote(s) for s in v) + "]", [QuotedStr(s) for s in v]
+    if k == "vec":
+        return _vec_text(v, p), [_yaml_num(x) for x in v]
+    if k == "vecs":
+        return "[" + ", ".join(_vec_text(x, p, unit=False) for x in v) + "]" + _unit_suffix(p), \
+            [[_yaml_num(x) for x in vec] for vec in v]
+    if k == "constraint":
+        t = format_constraint(v)
+        return t, QuotedStr(t)
+    if k == "nodes":
+        from .writer import node_text, node_yaml
+        return "[" + ", ".join(node_text(n) for n in v) + "]", [node_yaml(n, single_kind=len(p.node_types) == 1) for n in v]
+    raise ValueError(k)
+
+
+class QuotedStr(str):
+    """A string the YAML writer always quotes (paths, patterns, expressions)."""
+
+
+def _yaml_num(x: float):
+    return int(x) if float(x).is_integer() and abs(x) < 1e15 else float(x)
+
+
+def _unit_suffix(p: Param) -> str:
+    return f" {p.dim.si_unit}" if p.dim is not DIMENSIONLESS and p.dim.si_unit != "%" else ""
+
+
+def _vec_text(v, p: Param, unit: bool = True) -> str:
+    from .units import format_number
+    return "[" + ", ".join(format_number(x) for x in v) + "]" + (_unit_suffix(p) if unit else "")
+
+
+def _quote(s: str) -> str:
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n").replace("\t", "\\t") + '"'

@@ -1,0 +1,480 @@
+"""Typed, frozen nodes of a controller spec. Both front-ends produce a :class:`Spec`.
+
+All quantities are SI floats (m, rad, s, /s, /s^2, N, N m, kg; fractions as 0..1).
+Positions (``loc``, ``field_locs``) are kept for error messages but never take part
+in equality, so a spec read from text equals the same spec read from YAML.
+
+Frames: unless stated otherwise, a vector attached to a link is expressed in that
+link's frame (the pinocchio/URDF body frame); targets are in the world frame.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+from . import units as u
+from .schema import Node, param
+
+# =========================================================================================
+# robot and control
+# =========================================================================================
+
+
+@dataclass(frozen=True)
+class Robot(Node):
+    """The robot model: an example-robot-data name, or a URDF / MJCF file."""
+
+    KIND = "robot"
+    model: str | None = param("name", "example-robot-data model name (ur5, talos)", positional=True, default=None)
+    urdf: str | None = param("string", "path to a URDF file (relative to the spec file)", default=None)
+    mjcf: str | None = param("string", "path to an MJCF file (relative to the spec file)", default=None)
+    srdf: str | None = param("string", "path to an SRDF file with reference postures", default=None)
+    base: str = param("choice", "fixed or floating base", choices=("fixed", "floating"), default="fixed")
+
+
+@dataclass(frozen=True)
+class Control(Node):
+    """How the controller commands the robot and how often."""
+
+    KIND = "control"
+    mode: str = param("choice", "velocity (kinematic stack, q̇ command) or torque (dynamic stack, τ command)",
+                      choices=("velocity", "torque"), positional=True)
+    dt: float = param("quantity", "control period", dim=u.TIME, minimum=0.0, exclusive_minimum=True,
+                      example="10 ms")
+    damping: float = param("quantity", "regularisation weight on the decision variables in the last level",
+                           minimum=0.0, default=1e-6)
+
+
+# =========================================================================================
+# sensors
+# =========================================================================================
+
+
+@dataclass(frozen=True)
+class SensorGroup(Node):
+    """Base of proximity-sensor declarations. ``name`` comes from the declaration."""
+
+    name: str = ""
+    range: float = param("quantity", "maximum distance the sensor measures", dim=u.LENGTH, minimum=0.0,
+                         exclusive_minimum=True, example="6 cm")
+    rays: int = param("int", "rays per cell modelling the IR cone (1 = a single ray along the normal)",
+                      minimum=1, default=1)
+    cone: float = param("quantity", "half-angle of the IR cone when rays > 1", dim=u.ANGLE, minimum=0.0,
+                        maximum=1.5, default=0.0, example="15 deg")
+
+
+@dataclass(frozen=True)
+class ProximityRing(SensorGroup):
+    """``cells`` cells evenly spaced on a circle around a link axis.
+
+    The ring is centred on the link axis at distance ``at`` from the link origin; each
+    cell sits at ``radius`` from the axis with its normal pointing radially outwards.
+    """
+
+    KIND = "proximity_ring"
+    link: str = param("name", "link carrying the ring")
+    cells: int = param("int", "number of cells", minimum=1, maximum=10000)
+    radius: float = param("quantity", "distance of the cells from the link axis", dim=u.LENGTH, minimum=0.0,
+                          exclusive_minimum=True, example="6 cm")
+    at: float = param("quantity", "position of the ring along the axis from the link origin", dim=u.LENGTH,
+                      default=0.0, example="20 cm")
+    axis: str = param("choice", "link axis the ring goes around", choices=("x", "y", "z"), default="z")
+    phase: float = param("quantity", "angle of the first cell around the axis", dim=u.ANGLE, default=0.0)
+
+
+@dataclass(frozen=True)
+class LinkCover(SensorGroup):
+    """About ``cells`` cells spread evenly over the collision surfaces of ``links``."""
+
+    KIND = "link_cover"
+    links: tuple[str, ...] = param("names", "links to cover")
+    cells: int = param("int", "total number of cells", minimum=1, maximum=100000)
+    offset: float = param("quantity", "distance of the cells outside the surface", dim=u.LENGTH, minimum=0.0,
+                          default=0.002)
+    seed: int = param("int", "seed of the cell placement", minimum=0, default=0)
+
+
+@dataclass(frozen=True)
+class Cell(Node):
+    """One explicit skin cell: position and outward normal in the link frame."""
+
+    KIND = "cell"
+    link: str = param("name", "link carrying the cell", positional=True)
+    position: tuple[float, ...] = param("vec", "cell position in the link frame", dim=u.LENGTH, length=3)
+    normal: tuple[float, ...] = param("vec", "outward normal in the link frame (normalised)", length=3)
+
+
+@dataclass(frozen=True)
+class CellList(SensorGroup):
+    """Explicitly placed cells."""
+
+    KIND = "cell_list"
+    cells: tuple[Cell, ...] = param("nodes", "the cells", node_types=(Cell,), positional=True)
+
+
+SENSOR_KINDS = (ProximityRing, LinkCover, CellList)
+
+# =========================================================================================
+# contacts and uncertainty
+# =========================================================================================
+
+
+@dataclass(frozen=True)
+class Sole(Node):
+    """A rigid planar contact: corner points in the contact frame, Coulomb friction ``mu``."""
+
+    KIND = "sole"
+    name: str = ""
+    frame: str = param("name", "frame of the contact surface (z along the surface normal)")
+    corners: tuple[tuple[float, ...], ...] = param("vecs", "contact points in the frame", dim=u.LENGTH,
+                                                   length=3)
+    mu: float = param("quantity", "friction coefficient", minimum=0.0, exclusive_minimum=True)
+    min_force: float = param("quantity", "minimum normal force per corner", dim=u.FORCE, minimum=0.0,
+                             default=0.0)
+
+
+@dataclass(frozen=True)
+class Polytope(Node):
+    """Per-link inertial uncertainty, for the links whose names match ``links`` (fnmatch patterns).
+
+    Either a box — mass within ±``mass`` of nominal and CoM within ±``com`` per axis of
+    nominal (link frame) — or explicit CoM offsets ``vertices`` (link frame) combined with
+    the mass interval.
+    """
+
+    KIND = "polytope"
+    name: str = ""
+    links: tuple[str, ...] = param("strings", "link name patterns, e.g. \"leg_*\"", positional=True)
+    mass: float = param("quantity", "relative mass error bound", dim=u.FRACTION, minimum=0.0, maximum=0.99,
+                        default=0.0, example="10 %")
+    com: float = param("quantity", "CoM error bound per axis", dim=u.LENGTH, minimum=0.0, default=0.0,
+                       example="10 mm")
+    vertices: tuple[tuple[float, ...], ...] = param("vecs", "explicit CoM offsets (link frame) replacing the box",
+                                                    dim=u.LENGTH, length=3, default=())
+
+
+CONTACT_KINDS = (Sole,)
+UNCERTAINTY_KINDS = (Polytope,)
+
+# =========================================================================================
+# references
+# =========================================================================================
+
+
+@dataclass(frozen=True)
+class Waypoint(Node):
+    """A joint configuration reached ``duration`` after the previous one (straight line)."""
+
+    KIND = "waypoint"
+    q: tuple[float, ...] = param("vec", "joint configuration (actuated joints, model order)", dim=u.ANGLE,
+                                 positional=True)
+    duration: float = param("quantity", "time to reach it from the previous waypoint", dim=u.TIME, minimum=0.0,
+                            default=0.0)
+
+
+@dataclass(frozen=True)
+class JointTrajectory(Node):
+    """Joint waypoints joined by straight lines (thesis §2.3.3); a scenario may supply them."""
+
+    KIND = "joint_trajectory"
+    name: str = ""
+    waypoints: tuple[Waypoint, ...] = param("nodes", "waypoints", node_types=(Waypoint,), positional=True,
+                                            default=())
+
+
+@dataclass(frozen=True)
+class JointPosture(Node):
+    """A fixed joint posture: explicit ``q``, or a named SRDF state (``half_sitting``), or ``initial``."""
+
+    KIND = "joint_posture"
+    name: str = ""
+    q: tuple[float, ...] = param("vec", "joint configuration", dim=u.ANGLE, default=())
+    state: str | None = param("name", "SRDF group state, or 'initial' for the posture at start",
+                              positional=True, default=None)
+
+
+@dataclass(frozen=True)
+class FrameTarget(Node):
+    """A target for a frame, world frame. ``relative`` adds it to the frame's initial pose."""
+
+    KIND = "frame_target"
+    name: str = ""
+    position: tuple[float, ...] = param("vec", "target position, world frame", dim=u.LENGTH, length=3,
+                                        default=(0.0, 0.0, 0.0))
+    rpy: tuple[float, ...] = param("vec", "target orientation as roll, pitch, yaw", dim=u.ANGLE, length=3,
+                                   default=(0.0, 0.0, 0.0))
+    relative: bool = param("bool", "target is an offset from the frame's pose at start", default=False)
+
+
+REFERENCE_KINDS = (JointTrajectory, JointPosture, FrameTarget)
+
+#: reference names every spec may use without declaring them
+BUILTIN_REFERENCES = ("initial",)
+
+# =========================================================================================
+# tasks
+# =========================================================================================
+
+
+@dataclass(frozen=True)
+class Task(Node):
+    """Base of every task. ``name`` labels its rows; ``weight`` scales it inside its level."""
+
+    name: str | None = None
+    weight: float = param("quantity", "weight of this task inside its level", minimum=0.0, exclusive_minimum=True,
+                          default=1.0)
+
+    #: control modes the task is defined for
+    MODES: ClassVar[tuple[str, ...]] = ("velocity", "torque")
+    #: the task needs a floating base
+    FLOATING_ONLY: ClassVar[bool] = False
+
+    @property
+    def label(self) -> str:
+        return self.name if self.name is not None else self.KIND
+
+
+@dataclass(frozen=True)
+class JointLimits(Task):
+    """Joint position limits. Velocity mode: K(q_min − q) ≤ q̇ ≤ K(q_max − q) (T1).
+    Torque mode: acceleration bounds that stop the joint before its limit (Table 3.2)."""
+
+    KIND = "joint_limits"
+    gain: float | None = param("quantity", "convergence gain K (velocity mode)", dim=u.RATE, minimum=0.0,
+                               exclusive_minimum=True, default=None, example="0.2 /s")
+    margin: float = param("quantity", "keep this far from the limits", dim=u.ANGLE, minimum=0.0, default=0.0)
+    joints: tuple[str, ...] = param("strings", "joint name patterns (default all)", default=("*",))
+
+
+@dataclass(frozen=True)
+class VelocityLimits(Task):
+    """|q̇| ≤ scale · v_max from the model (velocity mode) or the acceleration that keeps it (torque)."""
+
+    KIND = "velocity_limits"
+    scale: float = param("quantity", "fraction of the model velocity limits", dim=u.FRACTION, minimum=0.0,
+                         exclusive_minimum=True, default=1.0)
+    max: float | None = param("quantity", "uniform limit replacing the model's", dim=u.ANGULAR_SPEED, minimum=0.0,
+                              exclusive_minimum=True, default=None)
+    joints: tuple[str, ...] = param("strings", "joint name patterns (default all)", default=("*",))
+
+
+@dataclass(frozen=True)
+class AccelerationLimits(Task):
+    """|v̇_j| ≤ max for the actuated joints (torque mode)."""
+
+    KIND = "acceleration_limits"
+    MODES = ("torque",)
+    max: float = param("quantity", "joint acceleration bound", dim=u.ANGULAR_ACCEL, minimum=0.0,
+                       exclusive_minimum=True, example="10 rad/s^2")
+    joints: tuple[str, ...] = param("strings", "joint name patterns (default all)", default=("*",))
+
+
+@dataclass(frozen=True)
+class TorqueLimits(Task):
+    """|τ| ≤ scale · τ_max from the model's effort limits (torque mode)."""
+
+    KIND = "torque_limits"
+    MODES = ("torque",)
+    scale: float = param("quantity", "fraction of the model effort limits", dim=u.FRACTION, minimum=0.0,
+                         exclusive_minimum=True, default=1.0)
+
+
+@dataclass(frozen=True)
+class VelocityDamper(Task):
+    """Per skin cell: n_iᵀ J_i q̇ ≤ K (d_i − d_min) (thesis eq. 2.10, n_i outward cell normal)."""
+
+    KIND = "velocity_damper"
+    MODES = ("velocity",)
+    sensors: tuple[str, ...] = param("names", "sensor groups", positional=True)
+    d_min: float = param("quantity", "safety distance", dim=u.LENGTH, minimum=0.0, exclusive_minimum=True,
+                         example="58 mm")
+    gain: float = param("quantity", "damper gain K", dim=u.RATE, minimum=0.0, exclusive_minimum=True,
+                        example="0.1 /s")
+
+
+@dataclass(frozen=True)
+class Posture(Task):
+    """Joint posture / trajectory tracking. Velocity: q̇ = q̇_ff − K (q − q_ref) (T3).
+    Torque: v̇ = kp (q_ref − q) + kd (v_ref − v)."""
+
+    KIND = "posture"
+    reference: str = param("name", "joint reference (trajectory, posture or 'initial')", positional=True)
+    gain: float | None = param("quantity", "gain K (velocity mode)", dim=u.RATE, minimum=0.0,
+                               exclusive_minimum=True, default=None, example="1 /s")
+    kp: float | None = param("quantity", "stiffness (torque mode)", dim=u.STIFFNESS, minimum=0.0,
+                             exclusive_minimum=True, default=None, example="10 /s^2")
+    kd: float | None = param("quantity", "damping (torque mode; default 2·sqrt(kp))", dim=u.RATE, minimum=0.0,
+                             default=None)
+    feedforward: bool = param("bool", "add the reference velocity", default=False)
+    joints: tuple[str, ...] = param("strings", "joint name patterns (default all)", default=("*",))
+
+
+@dataclass(frozen=True)
+class FramePosition(Task):
+    """Drive a frame's origin to a target (world frame)."""
+
+    KIND = "frame_position"
+    frame: str = param("name", "frame to move", positional=True)
+    target: str = param("name", "frame_target reference")
+    gain: float | None = param("quantity", "gain (velocity mode)", dim=u.RATE, minimum=0.0, exclusive_minimum=True,
+                               default=None)
+    kp: float | None = param("quantity", "stiffness (torque mode)", dim=u.STIFFNESS, minimum=0.0,
+                             exclusive_minimum=True, default=None)
+    kd: float | None = param("quantity", "damping (torque mode; default 2·sqrt(kp))", dim=u.RATE, minimum=0.0,
+                             default=None)
+    axes: str = param("choice", "world axes to control", choices=("xyz", "xy", "xz", "yz", "x", "y", "z"),
+                      default="xyz")
+
+
+@dataclass(frozen=True)
+class FrameOrientation(Task):
+    """Drive a frame's orientation to a target (world frame, log-map error)."""
+
+    KIND = "frame_orientation"
+    frame: str = param("name", "frame to orient", positional=True)
+    target: str = param("name", "frame_target reference")
+    gain: float | None = param("quantity", "gain (velocity mode)", dim=u.RATE, minimum=0.0, exclusive_minimum=True,
+                               default=None)
+    kp: float | None = param("quantity", "stiffness (torque mode)", dim=u.STIFFNESS, minimum=0.0,
+                             exclusive_minimum=True, default=None)
+    kd: float | None = param("quantity", "damping (torque mode)", dim=u.RATE, minimum=0.0, default=None)
+
+
+@dataclass(frozen=True)
+class CenterOfMass(Task):
+    """Drive the centre of mass to a target position (world frame)."""
+
+    KIND = "com"
+    target: str = param("name", "frame_target reference, or 'initial'", positional=True)
+    gain: float | None = param("quantity", "gain (velocity mode)", dim=u.RATE, minimum=0.0, exclusive_minimum=True,
+                               default=None)
+    kp: float | None = param("quantity", "stiffness (torque mode)", dim=u.STIFFNESS, minimum=0.0,
+                             exclusive_minimum=True, default=None)
+    kd: float | None = param("quantity", "damping (torque mode)", dim=u.RATE, minimum=0.0, default=None)
+    axes: str = param("choice", "world axes to control", choices=("xyz", "xy", "xz", "yz", "x", "y", "z"),
+                      default="xyz")
+
+
+@dataclass(frozen=True)
+class CapturePoint(Task):
+    """Capture point inside the support polygon one tick ahead (eq. 3.2); with ``robust``,
+    for every inertial parameter in the named polytopes (eqs. 3.3–3.6)."""
+
+    KIND = "capture_point"
+    MODES = ("torque",)
+    FLOATING_ONLY = True
+    support: tuple[str, ...] = param("names", "contacts whose corner points span the support polygon",
+                                     positional=True)
+    robust: tuple[str, ...] = param("names", "uncertainty polytopes to be robust to", default=())
+    margin: float = param("quantity", "shrink the polygon by this distance", dim=u.LENGTH, minimum=0.0,
+                          default=0.0)
+    horizon: float | None = param("quantity", "Δt of eq. 3.2 (default: control dt)", dim=u.TIME, minimum=0.0,
+                                  exclusive_minimum=True, default=None)
+
+
+@dataclass(frozen=True)
+class FrictionCone(Task):
+    """Contact forces inside the friction cone (linearised pyramid, or exact on cone-capable solvers)."""
+
+    KIND = "friction_cone"
+    MODES = ("torque",)
+    FLOATING_ONLY = True
+    contacts: tuple[str, ...] = param("names", "contacts", positional=True)
+    model: str = param("choice", "pyramid (linear) or cone (second-order)", choices=("pyramid", "cone"),
+                       default="pyramid")
+    faces: int = param("int", "faces of the linearised pyramid", minimum=3, maximum=64, default=4)
+
+
+@dataclass(frozen=True)
+class ForceRegularization(Task):
+    """Minimise tangential contact forces and contact moments (Righetti et al.)."""
+
+    KIND = "force_regularization"
+    MODES = ("torque",)
+    FLOATING_ONLY = True
+    contacts: tuple[str, ...] = param("names", "contacts", positional=True)
+
+
+@dataclass(frozen=True)
+class EquationsOfMotion(Task):
+    """M v̇ + h = Sᵀτ + J_cᵀ f and rigid contacts J_c v̇ + J̇_c v = 0 (eq. 3.1); declare in a hard level."""
+
+    KIND = "equations_of_motion"
+    MODES = ("torque",)
+    contacts: tuple[str, ...] = param("names", "active rigid contacts", positional=True, default=())
+
+
+@dataclass(frozen=True)
+class Expression(Task):
+    """A user task over q, com, position(frame), rotation(frame). Velocity: ė = −K e (equality)
+    or the damper form for inequalities; torque: ë = −kp e − kd ė."""
+
+    KIND = "expr"
+    constraint: object = param("constraint", "e.g. position(tool0)[2] >= 30 cm", positional=True)
+    gain: float | None = param("quantity", "gain (velocity mode)", dim=u.RATE, minimum=0.0, exclusive_minimum=True,
+                               default=None)
+    kp: float | None = param("quantity", "stiffness (torque mode)", dim=u.STIFFNESS, minimum=0.0,
+                             exclusive_minimum=True, default=None)
+    kd: float | None = param("quantity", "damping (torque mode)", dim=u.RATE, minimum=0.0, default=None)
+
+
+TASK_KINDS = (JointLimits, VelocityLimits, AccelerationLimits, TorqueLimits, VelocityDamper, Posture,
+              FramePosition, FrameOrientation, CenterOfMass, CapturePoint, FrictionCone, ForceRegularization,
+              EquationsOfMotion, Expression)
+TASKS_BY_KIND = {t.KIND: t for t in TASK_KINDS}
+
+
+@dataclass(frozen=True)
+class Level(Node):
+    """One priority level. ``hard`` levels are never relaxed (their failure fails the tick)."""
+
+    KIND = "level"
+    name: str | None = None
+    hard: bool = False
+    tasks: tuple[Task, ...] = ()
+
+    @property
+    def label(self) -> str:
+        if self.name is not None:
+            return self.name
+        return "+".join(t.label for t in self.tasks)
+
+
+@dataclass(frozen=True)
+class Spec(Node):
+    """A whole controller spec."""
+
+    KIND = "spec"
+    robot: Robot = None  # type: ignore[assignment]
+    control: Control = None  # type: ignore[assignment]
+    sensors: tuple[SensorGroup, ...] = ()
+    contacts: tuple[Sole, ...] = ()
+    uncertainties: tuple[Polytope, ...] = ()
+    references: tuple[JointTrajectory | JointPosture | FrameTarget, ...] = ()
+    levels: tuple[Level, ...] = ()
+
+    # -- lookups -----------------------------------------------------------------------
+    def sensor(self, name: str) -> SensorGroup:
+        return _by_name(self.sensors, name, "sensor")
+
+    def contact(self, name: str) -> Sole:
+        return _by_name(self.contacts, name, "contact")
+
+    def uncertainty(self, name: str) -> Polytope:
+        return _by_name(self.uncertainties, name, "uncertainty")
+
+    def reference(self, name: str):
+        return _by_name(self.references, name, "reference")
+
+    def tasks(self):
+        """Every (level index, task) pair in priority order."""
+        for i, level in enumerate(self.levels):
+            for t in level.tasks:
+                yield i, t
+
+
+def _by_name(items, name, what):
+    for it in items:
+        if it.name == name:
+            return it
+    raise KeyError(f"no {what} named {name!r}")

@@ -1,0 +1,126 @@
+"""The generic syntax tree shared by both front-ends.
+
+The text parser and the YAML loader both produce these nodes; one schema
+(:mod:`lexstack.dsl.schema`) turns them into typed :class:`~lexstack.dsl.spec.Spec`
+nodes. That is what makes the two forms say exactly the same things.
+
+Every node has a ``loc`` (where it starts in its file).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .errors import SourceLoc
+
+
+@dataclass(frozen=True)
+class Syn:
+    loc: SourceLoc
+
+    def describe(self) -> str:
+        """How the node reads in an error message ("a name", "a list", ...)."""
+        return "a value"
+
+
+@dataclass(frozen=True)
+class SynNumber(Syn):
+    """A number, optionally with a unit as written (``58 mm`` -> value 58.0, unit 'mm')."""
+
+    value: float
+    unit: str | None = None
+    is_int: bool = False
+
+    def describe(self) -> str:
+        return f"the number {self.text()}"
+
+    def text(self) -> str:
+        v = int(self.value) if self.is_int else self.value
+        return f"{v} {self.unit}" if self.unit else f"{v}"
+
+
+@dataclass(frozen=True)
+class SynName(Syn):
+    """A bare identifier (link, frame, joint, sensor, keyword value...)."""
+
+    value: str
+
+    def describe(self) -> str:
+        return f"the name '{self.value}'"
+
+
+@dataclass(frozen=True)
+class SynString(Syn):
+    """A quoted string (text form) or a YAML string that is not a plain name/number."""
+
+    value: str
+    quoted: bool = True
+
+    def describe(self) -> str:
+        return f"the string '{self.value}'"
+
+
+@dataclass(frozen=True)
+class SynBool(Syn):
+    value: bool
+
+    def describe(self) -> str:
+        return "true" if self.value else "false"
+
+
+@dataclass(frozen=True)
+class SynList(Syn):
+    """``[a, b, c]``; in the text form a trailing unit applies to every bare number inside."""
+
+    items: tuple[Syn, ...]
+    unit: str | None = None
+
+    def describe(self) -> str:
+        return f"a list of {len(self.items)} item(s)"
+
+
+@dataclass(frozen=True)
+class SynArg:
+    """A keyword argument ``key value`` inside a call or mapping."""
+
+    key: str
+    key_loc: SourceLoc
+    value: Syn
+
+
+@dataclass(frozen=True)
+class SynCall(Syn):
+    """``kind(positional..., key value, ...)`` in text, ``{kind: {key: value}}`` in YAML.
+
+    ``mapping`` is True when the call came from a YAML mapping (no positional args then).
+    """
+
+    kind: str
+    positional: tuple[Syn, ...]
+    keywords: tuple[SynArg, ...]
+    mapping: bool = False
+
+    def describe(self) -> str:
+        return f"'{self.kind}(...)'"
+
+
+@dataclass(frozen=True)
+class SynMap(Syn):
+    """A plain mapping of keys to values (a YAML mapping or a text statement's arguments)."""
+
+    entries: tuple[SynArg, ...]
+
+    def describe(self) -> str:
+        return "a mapping"
+
+    def get(self, key: str) -> SynArg | None:
+        for e in self.entries:
+            if e.key == key:
+                return e
+        return None
+
+
+@dataclass(frozen=True)
+class SynExpr(Syn):
+    """An already-parsed user expression (text form); ``tree`` is an Expr/Constraint node."""
+
+    tree: object

@@ -1,0 +1,439 @@
+"""Text front-end: ``*.stack`` files -> generic syntax tree (:mod:`lexstack.dsl.syntax`).
+
+The grammar lives in ``stack.lark`` and is loaded once. Parse errors become
+:class:`SpecError` with the position, the offending line and what the parser
+would have accepted there, in words.
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+from importlib import resources
+
+import lark
+from lark import Lark, Token, Transformer, v_args
+
+from . import expr as ex
+from .errors import Reporter, SourceLoc, SourceText, SpecError
+from .syntax import SynArg, SynBool, SynCall, SynExpr, SynList, SynMap, SynName, SynNumber, SynString
+
+#: how terminals read in "expected ..." messages
+_TERMINAL_WORDS = {
+    "NAME": "a name",
+    "NUMBER": "a number",
+    "INT": "an integer",
+    "UNIT": "a unit",
+    "STRING": 'a "string"',
+    "LPAR": "'('",
+    "RPAR": "')'",
+    "LSQB": "'['",
+    "RSQB": "']'",
+    "LBRACE": "'{'",
+    "RBRACE": "'}'",
+    "COMMA": "','",
+    "EQUAL": "'='",
+    "MINUS": "'-'",
+    "PLUS": "'+'",
+    "STAR": "'*'",
+    "SLASH": "'/'",
+    "CMP": "'==', '<=' or '>='",
+    "IN": "'in'",
+    "HARD": "'hard'",
+    "TRUE": "true",
+    "FALSE": "false",
+    "EXPR": "'expr'",
+    "_NL": "end of line",
+    "$END": "end of file",
+    "ROBOT": "'robot'",
+    "CONTROL": "'control'",
+    "SENSOR": "'sensor'",
+    "CONTACT": "'contact'",
+    "UNCERTAINTY": "'uncertainty'",
+    "REFERENCE": "'reference'",
+    "LEVEL": "'level'",
+    "LESSTHAN": "'<'",
+    "MORETHAN": "'>'",
+}
+
+STATEMENT_KEYWORDS = ("robot", "control", "sensor", "contact", "uncertainty", "reference", "level")
+
+
+class _DropNewlinesInBrackets:
+    """Post-lexer: newlines inside (...) and [...] do not end a statement.
+
+    ``open`` keeps (line, bracket, column) of the brackets still open, for error hints.
+    """
+
+    always_accept = ("_NL",)
+
+    def __init__(self):
+        self.open: list[tuple[int, str, int]] = []
+
+    def process(self, stream):
+        self.open = []
+        for tok in stream:
+            if tok.type in ("LPAR", "LSQB"):
+                self.open.append((tok.line, str(tok), tok.column))
+            elif tok.type in ("RPAR", "RSQB"):
+                if self.open:
+                    self.open.pop()
+            elif tok.type == "_NL" and self.open:
+                continue
+            yield tok
+
+
+@lru_cache(maxsize=None)
+def _parser(start: str) -> Lark:
+    grammar = resources.files("lexstack.dsl").joinpath("stack.lark").read_text(encoding="utf-8")
+    return Lark(grammar, parser="lalr", start=start, postlex=_DropNewlinesInBrackets(),
+                propagate_positions=True, maybe_placeholders=True)
+
+
+@lru_cache(maxsize=None)
+def _expr_parser() -> Lark:
+    grammar = resources.files("lexstack.dsl").joinpath("stack.lark").read_text(encoding="utf-8")
+    return Lark(grammar, parser="lalr", start="constraint", propagate_positions=True,
+                maybe_placeholders=True)
+
+
+def _unescape(s: str) -> str:
+    body = s[1:-1]
+    out, i = [], 0
+    while i < len(body):
+        c = body[i]
+        if c == "\\" and i + 1 < len(body):
+            nxt = body[i + 1]
+            out.append({"n": "\n", "t": "\t", '"': '"', "\\": "\\"}.get(nxt, nxt))
+            i += 2
+        else:
+            out.append(c)
+            i += 1
+    return "".join(out)
+
+
+def _number(tok: Token) -> tuple[float, bool]:
+    text = str(tok)
+    is_int = text.isdigit()
+    return float(text), is_int
+
+
+class _ToSyntax(Transformer):
+    """Lark tree -> Syn nodes. ``line_offset``/``col_offset`` place an embedded text in its file."""
+
+    def __init__(self, file: str, line_offset: int = 0, col_offset: int = 0):
+        super().__init__()
+        self.file = file
+        self.line_offset = line_offset
+        self.col_offset = col_offset
+
+    def _loc(self, item) -> SourceLoc:
+        line = getattr(item, "line", None)
+        col = getattr(item, "column", None)
+        if line is None:  # Tree
+            meta = item.meta
+            line, col = (meta.line, meta.column) if not meta.empty else (1, 1)
+        if line == 1:
+            col = col + self.col_offset
+        return SourceLoc(self.file, line + self.line_offset, col)
+
+    # ---- statements -------------------------------------------------------
+    @v_args(tree=True)
+    def start(self, tree):
+        return list(tree.children)
+
+    @v_args(tree=True)
+    def robot_stmt(self, tree):
+        return ("robot", self._loc(tree), tree.children[0])
+
+    @v_args(tree=True)
+    def control_stmt(self, tree):
+        return ("control", self._loc(tree), tree.children[0])
+
+    def _named(self, kind, tree):
+        name_tok, value = tree.children
+        return (kind, self._loc(tree), (str(name_tok), self._loc(name_tok), value))
+
+    @v_args(tree=True)
+    def sensor_stmt(self, tree):
+        return self._named("sensor", tree)
+
+    @v_args(tree=True)
+    def contact_stmt(self, tree):
+        return self._named("contact", tree)
+
+    @v_args(tree=True)
+    def uncertainty_stmt(self, tree):
+        return self._named("uncertainty", tree)
+
+    @v_args(tree=True)
+    def reference_stmt(self, tree):
+        return self._named("reference", tree)
+
+    @v_args(tree=True)
+    def level_single(self, tree):
+        hard, task = tree.children
+        return ("level", self._loc(tree), {"hard": hard is not None, "name": None, "tasks": [task]})
+
+    @v_args(tree=True)
+    def level_block(self, tree):
+        hard, name, *tasks = tree.children
+        return ("level", self._loc(tree), {"hard": hard is not None,
+                                            "name": (str(name), self._loc(name)) if name is not None else None,
+                                            "tasks": tasks})
+
+    @v_args(tree=True)
+    def named_task(self, tree):
+        name_tok, call = tree.children
+        return {"name": (str(name_tok), self._loc(name_tok)), "call": call, "loc": self._loc(tree)}
+
+    @v_args(tree=True)
+    def anonymous_task(self, tree):
+        (call,) = tree.children
+        return {"name": None, "call": call, "loc": self._loc(tree)}
+
+    # ---- generic values ---------------------------------------------------
+    @v_args(tree=True)
+    def args(self, tree):
+        return list(tree.children)
+
+    @v_args(tree=True)
+    def positional(self, tree):
+        return tree.children[0]
+
+    @v_args(tree=True)
+    def keyword(self, tree):
+        key, value = tree.children
+        return SynArg(str(key), self._loc(key), value)
+
+    @v_args(tree=True)
+    def name(self, tree):
+        tok = tree.children[0]
+        return SynName(self._loc(tok), str(tok))
+
+    @v_args(tree=True)
+    def string(self, tree):
+        tok = tree.children[0]
+        return SynString(self._loc(tok), _unescape(str(tok)))
+
+    @v_args(tree=True)
+    def true(self, tree):
+        return SynBool(self._loc(tree.children[0]), True)
+
+    @v_args(tree=True)
+    def false(self, tree):
+        return SynBool(self._loc(tree.children[0]), False)
+
+    @v_args(tree=True)
+    def quantity(self, tree):
+        num, unit = tree.children
+        value, is_int = _number(num)
+        return SynNumber(self._loc(num), value, str(unit) if unit is not None else None, is_int)
+
+    @v_args(tree=True)
+    def neg_quantity(self, tree):
+        num, unit = tree.children
+        value, is_int = _number(num)
+        return SynNumber(self._loc(tree), -value, str(unit) if unit is not None else None, is_int)
+
+    @v_args(tree=True)
+    def list(self, tree):
+        *items, unit = tree.children
+        items = [i for i in items if i is not None]
+        return SynList(self._loc(tree), tuple(items), str(unit) if unit is not None else None)
+
+    @v_args(tree=True)
+    def call(self, tree):
+        name_tok, args = tree.children
+        positional, keywords = [], []
+        for a in args or []:
+            (keywords if isinstance(a, SynArg) else positional).append(a)
+        return SynCall(self._loc(name_tok), str(name_tok), tuple(positional), tuple(keywords))
+
+    @v_args(tree=True)
+    def expr_call(self, tree):
+        kw_tok, constraint, *rest = tree.children
+        keywords = []
+        for i in range(0, len(rest), 2):
+            keywords.append(SynArg(str(rest[i]), self._loc(rest[i]), rest[i + 1]))
+        pos = SynExpr(constraint.loc, constraint)
+        return SynCall(self._loc(kw_tok), "expr", (pos,), tuple(keywords))
+
+    # ---- expressions -------------------------------------------------------
+    @v_args(tree=True)
+    def compare(self, tree):
+        lhs, op, rhs = tree.children
+        return ex.Constraint(str(op), lhs, rhs, loc=self._loc(tree))
+
+    @v_args(tree=True)
+    def within(self, tree):
+        lhs, interval = tree.children
+        lo, hi = interval
+        return ex.Constraint("in", lhs, None, lo, hi, loc=self._loc(tree))
+
+    @v_args(tree=True)
+    def interval(self, tree):
+        return tuple(tree.children)
+
+    def _bin(self, op, tree):
+        lhs, rhs = tree.children
+        return ex.BinOp(op, lhs, rhs, loc=self._loc(tree))
+
+    @v_args(tree=True)
+    def add(self, tree):
+        return self._bin("+", tree)
+
+    @v_args(tree=True)
+    def sub(self, tree):
+        return self._bin("-", tree)
+
+    @v_args(tree=True)
+    def mul(self, tree):
+        return self._bin("*", tree)
+
+    @v_args(tree=True)
+    def div(self, tree):
+        return self._bin("/", tree)
+
+    @v_args(tree=True)
+    def negate(self, tree):
+        (arg,) = tree.children
+        if isinstance(arg, ex.Num):
+            return ex.Num(-arg.value, loc=self._loc(tree))
+        return ex.Neg(arg, loc=self._loc(tree))
+
+    @v_args(tree=True)
+    def index(self, tree):
+        base, *idx = tree.children
+        return ex.Index(base, tuple(int(i) for i in idx), loc=self._loc(tree))
+
+    @v_args(tree=True)
+    def e_number(self, tree):
+        num, unit = tree.children
+        value, _ = _number(num)
+        loc = self._loc(num)
+        if unit is not None:
+            from .units import UNITS
+            entry = UNITS.get(str(unit))
+            if entry is None:
+                raise _ExprUnitError(self._loc(unit), str(unit))
+            value = value * entry[1]
+        return ex.Num(value, loc=loc)
+
+    @v_args(tree=True)
+    def e_name(self, tree):
+        tok = tree.children[0]
+        return ex.Sym(str(tok), loc=self._loc(tok))
+
+    @v_args(tree=True)
+    def e_call(self, tree):
+        name_tok, *args = tree.children
+        args = [a for a in args if a is not None]
+        return ex.Call(str(name_tok), tuple(args), loc=self._loc(name_tok))
+
+    @v_args(tree=True)
+    def e_vector(self, tree):
+        return ex.Vector(tuple(tree.children), loc=self._loc(tree))
+
+
+class _ExprUnitError(Exception):
+    def __init__(self, loc: SourceLoc, unit: str):
+        super().__init__(unit)
+        self.loc = loc
+        self.unit = unit
+
+
+def _expected_words(expected) -> list[str]:
+    words = []
+    for t in sorted(expected):
+        w = _TERMINAL_WORDS.get(t)
+        if w is None:
+            if t.startswith("__ANON") or t.startswith("_"):
+                continue
+            w = t.lower()
+        if w not in words:
+            words.append(w)
+    return words
+
+
+def _parse_error(exc: lark.exceptions.LarkError, parsed_text: str, source: SourceText,
+                 line_offset: int = 0, col_offset: int = 0, open_brackets=()) -> SpecError:
+    """Map a lark error on ``parsed_text`` to a SpecError in ``source``.
+
+    ``parsed_text`` is the file itself, or a string embedded in it (a YAML scalar)
+    whose first character sits at line ``line_offset + 1``, column ``col_offset + 1``.
+    """
+    rep = Reporter(source)
+
+    def place(line: int, col: int) -> SourceLoc:
+        return SourceLoc(source.name, line + line_offset, col + (col_offset if line == 1 else 0))
+
+    line = getattr(exc, "line", 0) or 0
+    col = getattr(exc, "column", 0) or 0
+    at_end = isinstance(exc, lark.exceptions.UnexpectedEOF) or (
+        isinstance(exc, lark.exceptions.UnexpectedToken) and exc.token.type == "$END")
+    if at_end or line <= 0:
+        lines = parsed_text.rstrip("\n").splitlines() or [""]
+        accepts = getattr(exc, "accepts", None) or getattr(exc, "expected", None) or []
+        words = _expected_words(accepts)
+        return rep.fail(place(len(lines), len(lines[-1]) + 1), "unexpected end of input",
+                        expected=" or ".join(words) or None)
+    loc = place(line, col)
+    if isinstance(exc, lark.exceptions.UnexpectedCharacters):
+        ch = exc.char
+        allowed = _expected_words(exc.allowed or [])
+        msg = "unterminated string" if ch == '"' else f"unexpected character {ch!r}"
+        return rep.fail(loc, msg, expected=" or ".join(allowed) if allowed else None)
+    if isinstance(exc, lark.exceptions.UnexpectedToken):
+        tok = exc.token
+        accepts = exc.accepts or exc.expected or set()
+        words = _expected_words(accepts)
+        shown = "end of line" if tok.type == "_NL" else f"'{tok}'"
+        if tok.type in ("NAME", "UNIT", "EXPR", "HARD", "TRUE", "FALSE") and col == 1 and line_offset == 0 \
+                and "LEVEL" in accepts:
+            return rep.fail(loc, f"unknown statement {shown}", expected="a statement keyword",
+                            choices=STATEMENT_KEYWORDS, near=str(tok))
+        hint = None
+        if tok.type in ("NAME", "NUMBER", "STRING") and "COMMA" in accepts:
+            hint = "separate arguments with commas: key value, key value"
+        if open_brackets and open_brackets[-1][0] < line:
+            ch, oline, ocol = open_brackets[-1][1], open_brackets[-1][0], open_brackets[-1][2]
+            hint = f"the '{ch}' opened at line {oline + line_offset}, column {ocol} is never closed"
+        return rep.fail(loc, f"unexpected {shown}", expected=" or ".join(words) if words else None, hint=hint)
+    return rep.fail(loc, f"syntax error: {exc}")
+
+
+def parse_text(source: SourceText) -> list:
+    """Parse a ``*.stack`` source into a list of ``(keyword, loc, payload)`` statements."""
+    text = source.text
+    if not text.endswith("\n"):
+        text += "\n"
+    try:
+        tree = _parser("start").parse(text)
+        return _ToSyntax(source.name).transform(tree)
+    except lark.exceptions.VisitError as exc:
+        inner = exc.orig_exc
+        if isinstance(inner, _ExprUnitError):
+            raise _unit_error(inner, source) from None
+        raise
+    except lark.exceptions.UnexpectedInput as exc:
+        raise _parse_error(exc, text, source, open_brackets=list(_parser("start").options.postlex.open)) from None
+
+
+def _unit_error(err: _ExprUnitError, source: SourceText) -> SpecError:
+    from .units import UNITS
+    return Reporter(source).fail(err.loc, f"unknown unit '{err.unit}'", expected="a unit",
+                                 choices=sorted(UNITS), near=err.unit)
+
+
+def parse_constraint_text(text: str, loc: SourceLoc, source: SourceText | None) -> ex.Constraint:
+    """Parse a user expression written inside a YAML string that starts at ``loc``."""
+    src = source if source is not None else SourceText(loc.file, text)
+    try:
+        tree = _expr_parser().parse(text)
+        return _ToSyntax(loc.file, line_offset=loc.line - 1, col_offset=loc.column - 1).transform(tree)
+    except lark.exceptions.VisitError as exc:
+        inner = exc.orig_exc
+        if isinstance(inner, _ExprUnitError):
+            raise _unit_error(inner, src) from None
+        raise
+    except lark.exceptions.UnexpectedInput as exc:
+        raise _parse_error(exc, text, src, line_offset=loc.line - 1, col_offset=loc.column - 1) from None
