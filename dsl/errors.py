@@ -97,7 +97,8 @@ class SpecError(Exception):
 def suggest(word: str, choices: Iterable[str]) -> str | None:
     """Return a "did you mean" hint for ``word`` among ``choices``, or None."""
     pool = list(dict.fromkeys(choices))
-    close = difflib.get_close_matches(word, pool, n=3, cutoff=0.6)
+    scored = sorted(((difflib.SequenceMatcher(None, word, c).ratio(), c) for c in pool), reverse=True)
+    close = [c for r, c in scored if r >= 0.6 and r >= scored[0][0] - 0.1][:3] if scored else []
     if not close:
         lowered = {c.lower(): c for c in pool}
         if word.lower() in lowered:

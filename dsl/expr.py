@@ -102,7 +102,8 @@ def format_expr(e: Expr, parent_prec: int = 0, right: bool = False) -> str:
     if isinstance(e, Vector):
         return "[" + ", ".join(format_expr(a) for a in e.items) + "]"
     if isinstance(e, Neg):
-        return "-" + format_expr(e.arg, 3)
+        text = "-" + format_expr(e.arg, 3)
+        return f"({text})" if parent_prec > 3 else text
     if isinstance(e, BinOp):
         p = _PREC[e.op]
         text = f"{format_expr(e.lhs, p)} {e.op} {format_expr(e.rhs, p, right=True)}"

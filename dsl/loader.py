@@ -14,7 +14,7 @@ from . import spec as S
 from .errors import Reporter, SourceLoc, SourceText, SpecError, read_source
 from .schema import decode
 from .syntax import Syn, SynArg, SynBool, SynCall, SynList, SynMap, SynName, SynString
-from .text_frontend import parse_constraint_text, parse_text
+from .text_frontend import parse_text
 from .yaml_frontend import parse_yaml
 
 TEXT_SUFFIXES = (".stack",)
@@ -105,11 +105,8 @@ class _Builder:
         self._robot_loc: SourceLoc | None = None
         self._control_loc: SourceLoc | None = None
 
-    def _parse_constraint(self, text: str, loc: SourceLoc):
-        return parse_constraint_text(text, loc, self.source)
-
     def _decode(self, cls, syn, what, extra=None):
-        return decode(cls, syn, self.rep, what, extra=extra, parse_constraint=self._parse_constraint)
+        return decode(cls, syn, self.rep, what, extra=extra)
 
     # -- robot / control ----------------------------------------------------------------
     def set_robot(self, syn: Syn, loc: SourceLoc) -> None:

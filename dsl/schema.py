@@ -15,7 +15,7 @@ from typing import Any, Callable, ClassVar, Sequence
 
 from .errors import Reporter, SourceLoc, UNKNOWN_LOC
 from .syntax import Syn, SynArg, SynBool, SynCall, SynExpr, SynList, SynMap, SynName, SynNumber, SynString
-from .units import DIMENSIONLESS, Dimension, UnitError, format_quantity, to_si, units_of
+from .units import DIMENSIONLESS, Dimension, UnitError, format_quantity, format_vector, to_si, units_of
 
 MISSING = dataclasses.MISSING
 
@@ -131,9 +131,28 @@ def _kind_word(p: Param) -> str:
 class Decoder:
     """Decodes syntax nodes into spec nodes, reporting into ``rep``."""
 
-    def __init__(self, rep: Reporter, parse_constraint: Callable[[str, SourceLoc], Any] | None = None):
+    def __init__(self, rep: Reporter, parse_constraint: Callable[[str, SourceLoc], Any] | None = None,
+                 parse_list: Callable[[str, SourceLoc], Any] | None = None):
         self.rep = rep
         self.parse_constraint = parse_constraint
+        self.parse_list = parse_list
+
+    def embedded(self, s: Syn, parse: Callable[[str, SourceLoc], Any] | None) -> Any:
+        """Parse the text of a quoted YAML string (a list with a unit, an expression) in place."""
+        from .errors import SpecError
+        quoted = getattr(s, "quoted", False)
+        loc = SourceLoc(s.loc.file, s.loc.line, s.loc.column + 1) if quoted else s.loc
+        try:
+            return parse(s.value, loc)
+        except SpecError as exc:
+            self.rep.diagnostics.extend(exc.diagnostics)
+            raise _Bad from None
+
+    def _as_list(self, s: Syn) -> Syn:
+        """A quoted string like "[0, -90, 0] deg" (YAML cannot attach a unit to a list) as a list."""
+        if isinstance(s, SynString) and self.parse_list is not None and s.value.lstrip().startswith("["):
+            return self.embedded(s, self.parse_list)
+        return s
 
     # -- scalars --------------------------------------------------------------------------
     def number(self, syn: Syn, p: Param, unit_from_list: str | None, what: str) -> float:
@@ -221,6 +240,7 @@ class Decoder:
 
     def vector(self, syn: Syn, p: Param, what: str, outer_unit: str | None = None,
                length: int | None = None) -> tuple[float, ...]:
+        syn = self._as_list(syn)
         if not isinstance(syn, SynList):
             self.rep.error(syn.loc, f"{what} must be {_kind_word(p)}, got {syn.describe()}")
             raise _Bad
@@ -326,6 +346,7 @@ class Decoder:
         if k == "vec":
             return self.vector(s, p, what)
         if k == "vecs":
+            s = self._as_list(s)
             if not isinstance(s, SynList) or not s.items:
                 self.rep.error(s.loc, f"{what} must be a non-empty list of vectors, got {s.describe()}")
                 raise _Bad
@@ -343,13 +364,7 @@ class Decoder:
             if isinstance(s, SynExpr):
                 return s.tree
             if isinstance(s, (SynString, SynName)) and self.parse_constraint is not None:
-                from .errors import SpecError
-                try:
-                    return self.parse_constraint(s.value, s.loc if not getattr(s, "quoted", False) else
-                                                 SourceLoc(s.loc.file, s.loc.line, s.loc.column + 1))
-                except SpecError as exc:
-                    self.rep.diagnostics.extend(exc.diagnostics)
-                    raise _Bad from None
+                return self.embedded(s, self.parse_constraint)
             self.rep.error(s.loc, f"{what} must be {_kind_word(p)}, got {s.describe()}")
             raise _Bad
         if k == "nodes":
@@ -412,13 +427,20 @@ def _looks_like_quantity(text: str) -> bool:
     return re.fullmatch(r"\s*[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\s+\S+.*", text) is not None
 
 
-def decode(cls: type, syn: Syn, rep: Reporter, what: str, *, extra: dict | None = None,
-           parse_constraint=None) -> Any | None:
+def decode(cls: type, syn: Syn, rep: Reporter, what: str, *, extra: dict | None = None) -> Any | None:
     """Decode one node; returns None (with problems in ``rep``) when it is invalid."""
     try:
-        return Decoder(rep, parse_constraint).node(cls, syn, what, extra)
+        return make_decoder(rep).node(cls, syn, what, extra)
     except _Bad:
         return None
+
+
+def make_decoder(rep: Reporter) -> Decoder:
+    """A decoder that parses embedded text (YAML strings) with the text grammar."""
+    from .text_frontend import parse_constraint_text, parse_list_text
+
+    return Decoder(rep, lambda text, loc: parse_constraint_text(text, loc, rep.sources.get(loc.file)),
+                   lambda text, loc: parse_list_text(text, loc, rep.sources.get(loc.file)))
 
 
 # ----------------------------------------------------------------------------------------
@@ -470,10 +492,21 @@ def _encode_value(v: Any, p: Param) -> tuple[str, Any]:
     if k == "strings":
         return "[" + ", ".join(_quote(s) for s in v) + "]", [QuotedStr(s) for s in v]
     if k == "vec":
-        return _vec_text(v, p), [_yaml_num(x) for x in v]
+        texts, unit = format_vector(v, p.dim)
+        body = "[" + ", ".join(texts) + "]"
+        text = body + (f" {unit}" if unit else "")
+        if unit is None or unit == p.dim.si_unit:
+            return text, [_yaml_num(x) for x in v]
+        return text, QuotedStr(text)
     if k == "vecs":
-        return "[" + ", ".join(_vec_text(x, p, unit=False) for x in v) + "]" + _unit_suffix(p), \
-            [[_yaml_num(x) for x in vec] for vec in v]
+        flat = [x for vec in v for x in vec]
+        texts, unit = format_vector(flat, p.dim)
+        it = iter(texts)
+        rows = ["[" + ", ".join(next(it) for _ in vec) + "]" for vec in v]
+        text = "[" + ", ".join(rows) + "]" + (f" {unit}" if unit else "")
+        if unit is None or unit == p.dim.si_unit:
+            return text, [[_yaml_num(x) for x in vec] for vec in v]
+        return text, QuotedStr(text)
     if k == "constraint":
         t = format_constraint(v)
         return t, QuotedStr(t)
@@ -489,15 +522,6 @@ class QuotedStr(str):
 
 def _yaml_num(x: float):
     return int(x) if float(x).is_integer() and abs(x) < 1e15 else float(x)
-
-
-def _unit_suffix(p: Param) -> str:
-    return f" {p.dim.si_unit}" if p.dim is not DIMENSIONLESS and p.dim.si_unit != "%" else ""
-
-
-def _vec_text(v, p: Param, unit: bool = True) -> str:
-    from .units import format_number
-    return "[" + ", ".join(format_number(x) for x in v) + "]" + (_unit_suffix(p) if unit else "")
 
 
 def _quote(s: str) -> str:

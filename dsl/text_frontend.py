@@ -89,10 +89,10 @@ def _parser(start: str) -> Lark:
 
 
 @lru_cache(maxsize=None)
-def _expr_parser() -> Lark:
+def _embedded_parser(start: str) -> Lark:
+    """Parser for text embedded in a YAML string: a constraint, or a list with a unit."""
     grammar = resources.files("lexstack.dsl").joinpath("stack.lark").read_text(encoding="utf-8")
-    return Lark(grammar, parser="lalr", start="constraint", propagate_positions=True,
-                maybe_placeholders=True)
+    return Lark(grammar, parser="lalr", start=start, propagate_positions=True, maybe_placeholders=True)
 
 
 def _unescape(s: str) -> str:
@@ -428,12 +428,22 @@ def parse_constraint_text(text: str, loc: SourceLoc, source: SourceText | None) 
     """Parse a user expression written inside a YAML string that starts at ``loc``."""
     src = source if source is not None else SourceText(loc.file, text)
     try:
-        tree = _expr_parser().parse(text)
+        tree = _embedded_parser("constraint").parse(text)
         return _ToSyntax(loc.file, line_offset=loc.line - 1, col_offset=loc.column - 1).transform(tree)
     except lark.exceptions.VisitError as exc:
         inner = exc.orig_exc
         if isinstance(inner, _ExprUnitError):
             raise _unit_error(inner, src) from None
         raise
+    except lark.exceptions.UnexpectedInput as exc:
+        raise _parse_error(exc, text, src, line_offset=loc.line - 1, col_offset=loc.column - 1) from None
+
+
+def parse_list_text(text: str, loc: SourceLoc, source: SourceText | None) -> SynList:
+    """Parse ``[1, 2, 3] cm`` written inside a YAML string that starts at ``loc``."""
+    src = source if source is not None else SourceText(loc.file, text)
+    try:
+        tree = _embedded_parser("list").parse(text)
+        return _ToSyntax(loc.file, line_offset=loc.line - 1, col_offset=loc.column - 1).transform(tree)
     except lark.exceptions.UnexpectedInput as exc:
         raise _parse_error(exc, text, src, line_offset=loc.line - 1, col_offset=loc.column - 1) from None

@@ -133,3 +133,22 @@ def format_quantity(x: float, dim: Dimension) -> str:
         if len(text) < len(best.split(" ", 1)[0]) or (unit == "%" and len(text) <= len(best.split(" ", 1)[0]) + 1):
             best = cand
     return best
+
+
+def format_vector(values, dim: Dimension) -> tuple[list[str], str | None]:
+    """Element texts and one shared unit that reads back exactly (None: bare SI numbers)."""
+    if dim is DIMENSIONLESS or dim is FRACTION:
+        return [format_number(x) for x in values], None
+    best = ([format_number(x) for x in values], None)
+    best_len = sum(len(t) for t in best[0]) + len(dim.si_unit)
+    for unit in units_of(dim):
+        factor = UNITS[unit][1]
+        texts = [format_number(x / factor) for x in values]
+        if any(float(t) * factor != x for t, x in zip(texts, values)):
+            continue
+        length = sum(len(t) for t in texts) + len(unit)
+        if length < best_len:
+            best, best_len = (texts, unit), length
+    if best[1] is None and values:
+        return best[0], dim.si_unit
+    return best

@@ -1,1 +1,184 @@
-def main(): print("hi")
+"""The ``lexstack`` command line.
+
+    lexstack check FILE...            parse, validate and resolve specs and scenarios
+    lexstack fmt FILE --to yaml       convert between the text and YAML forms
+    lexstack compile SPEC -o DIR      lower a spec and print the structure of its stack
+    lexstack run SPEC --scenario F    simulate a spec in a scenario
+    lexstack bench SPEC               time the tick (evaluate, solve, total)
+    lexstack sweep SPEC --scenario F  Monte Carlo over inertial-parameter errors
+    lexstack reproduce balance        the thesis' Tables 3.3 and 3.4
+
+Exit codes: 0 success, 1 invalid input or failed run, 2 usage error.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from lexstack.dsl import SpecError
+
+
+class UsageError(Exception):
+    """Wrong command-line usage (exit code 2)."""
+
+
+def _is_spec_file(path: str) -> bool:
+    return path.endswith((".stack", ".stack.yaml", ".stack.yml"))
+
+
+def _is_scenario_file(path: str) -> bool:
+    return path.endswith((".yaml", ".yml")) and not _is_spec_file(path)
+
+
+# -------------------------------------------------------------------------------------------
+# check
+# -------------------------------------------------------------------------------------------
+
+def spec_summary(spec, robot) -> str:
+    from lexstack.dsl import spec as S
+    mode = spec.control.mode
+    parts = [f"robot {robot.name} ({robot.n_actuated} dof, {'floating' if robot.floating else 'fixed'} base)",
+             f"{mode} control at {1.0 / spec.control.dt:g} Hz"]
+    lines = [", ".join(parts) + f", {len(spec.levels)} level(s):"]
+    for i, level in enumerate(spec.levels, 1):
+        tasks = []
+        for t in level.tasks:
+            extra = ""
+            if isinstance(t, S.VelocityDamper):
+                n = sum(_cell_count(spec.sensor(s)) for s in t.sensors)
+                extra = f" [{n} cells]"
+            w = f" w={t.weight:g}" if len(level.tasks) > 1 else ""
+            tasks.append(f"{t.label}{extra}{w}")
+        lines.append(f"    {i}. {'hard ' if level.hard else ''}{', '.join(tasks)}")
+    return "\n".join(lines)
+
+
+def _cell_count(sensor) -> int:
+    from lexstack.dsl import spec as S
+    if isinstance(sensor, S.CellList):
+        return len(sensor.cells)
+    return sensor.cells
+
+
+def check_file(path: str) -> tuple[bool, str, list[dict]]:
+    """Check one file: (valid, human-readable report, json diagnostics)."""
+    from lexstack.compiler.resolve import check_scenario_against, resolve
+    from lexstack.compiler.robots import ASSETS, load_robot
+    from lexstack.dsl import load_spec
+    from lexstack.dsl.errors import Reporter, read_source
+    from lexstack.dsl.scenario import load_scenario
+
+    try:
+        if _is_spec_file(path):
+            spec = load_spec(path)
+            robot = resolve(spec)
+            return True, f"{path}: ok — {spec_summary(spec, robot)}", []
+        if _is_scenario_file(path):
+            scen = load_scenario(path)
+            rep = Reporter(read_source(path))
+            robot = None
+            if scen.robot is not None:
+                if scen.robot not in ASSETS:
+                    rep.error(scen.loc_of("robot"), f"unknown robot model '{scen.robot}'", choices=tuple(ASSETS),
+                              near=scen.robot)
+                else:
+                    robot = load_robot(model=scen.robot, floating=ASSETS[scen.robot].base == "floating")
+            check_scenario_against(scen, None, robot, rep)
+            rep.raise_if_any()
+            bits = [f"{scen.duration:g} s"]
+            if scen.obstacles:
+                bits.append(f"{len(scen.obstacles)} obstacle(s)")
+            if scen.trajectory is not None:
+                bits.append(f"{len(scen.trajectory.waypoints)} waypoint(s)")
+            if scen.targets:
+                bits.append(f"{len(scen.targets)} target(s)")
+            if scen.synthetic_distances is not None:
+                bits.append("synthetic distances")
+            return True, f"{path}: ok — scenario {scen.name}" + (f" for {scen.robot}" if scen.robot else "") + \
+                ": " + ", ".join(bits), []
+        from lexstack.dsl.errors import Diagnostic, SourceLoc
+        raise SpecError([Diagnostic(SourceLoc(path, 0, 0), "unknown file type",
+                                    "a spec (.stack, .stack.yaml) or a scenario (.yaml)")])
+    except SpecError as err:
+        return False, err.render(), [d.as_json() for d in err.diagnostics]
+
+
+def cmd_check(args) -> int:
+    ok_all = True
+    results = []
+    for path in args.files:
+        ok, text, diags = check_file(path)
+        ok_all &= ok
+        if args.json:
+            results.append({"file": path, "valid": ok, "errors": diags})
+        else:
+            print(text, file=sys.stdout if ok else sys.stderr)
+    if args.json:
+        print(json.dumps({"valid": ok_all, "files": results,
+                          "errors": [d for r in results for d in r["errors"]]}, indent=2))
+    return 0 if ok_all else 1
+
+
+# -------------------------------------------------------------------------------------------
+# fmt
+# -------------------------------------------------------------------------------------------
+
+def cmd_fmt(args) -> int:
+    from lexstack.dsl import load_spec, to_text, to_yaml
+    try:
+        spec = load_spec(args.file)
+    except SpecError as err:
+        print(err.render(), file=sys.stderr)
+        return 1
+    out = to_yaml(spec) if args.to == "yaml" else to_text(spec)
+    if args.output:
+        Path(args.output).write_text(out, encoding="utf-8")
+    else:
+        sys.stdout.write(out)
+    return 0
+
+
+# -------------------------------------------------------------------------------------------
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="lexstack", description="Declarative prioritized robot control.")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+
+    c = sub.add_parser("check", help="parse, validate and resolve spec and scenario files")
+    c.add_argument("files", nargs="+", metavar="FILE")
+    c.add_argument("--json", action="store_true", help="machine-readable errors {file, line, column, message, hint}")
+    c.set_defaults(func=cmd_check)
+
+    f = sub.add_parser("fmt", help="convert a spec between the text and YAML forms")
+    f.add_argument("file", metavar="FILE")
+    f.add_argument("--to", choices=("yaml", "stack"), required=True)
+    f.add_argument("-o", "--output", metavar="OUT", help="write here instead of stdout")
+    f.set_defaults(func=cmd_fmt)
+
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    try:
+        return int(args.func(args) or 0)
+    except UsageError as exc:
+        print(f"lexstack {args.command}: {exc}", file=sys.stderr)
+        return 2
+    except SpecError as err:
+        print(err.render(), file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

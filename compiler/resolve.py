@@ -1,0 +1,294 @@
+"""Resolve a spec's names against its robot model, with errors at spec positions.
+
+Everything that needs the model is checked here: the robot itself, link / frame /
+joint names and patterns, SRDF states, waypoint sizes, inertial-uncertainty link
+patterns, and the shapes of user expressions.
+"""
+from __future__ import annotations
+
+import fnmatch
+from pathlib import Path
+
+from lexstack.dsl import expr as ex
+from lexstack.dsl import spec as S
+from lexstack.dsl.errors import Reporter, SourceLoc, SpecError, read_source
+
+from .robots import ASSETS, RobotDataError, RobotModel, load_robot
+
+
+def spec_dir(spec: S.Spec) -> Path:
+    return Path(spec.loc.file).parent if spec.loc.file not in ("", "<unknown>") else Path.cwd()
+
+
+def _reporter_for(spec: S.Spec) -> Reporter:
+    rep = Reporter()
+    try:
+        rep.add_source(read_source(spec.loc.file))
+    except SpecError:
+        pass
+    return rep
+
+
+def load_spec_robot(spec: S.Spec, rep: Reporter | None = None) -> RobotModel:
+    """The robot model a spec declares; a SpecError at the robot declaration if it cannot be loaded."""
+    rep = rep or _reporter_for(spec)
+    r = spec.robot
+    floating = r.base == "floating"
+    base = spec_dir(spec)
+    try:
+        if r.model is not None:
+            if r.model not in ASSETS:
+                raise rep.fail(r.loc_of("model"), f"unknown robot model '{r.model}'",
+                               expected="an example-robot-data model name, or urdf \"path\"",
+                               choices=tuple(ASSETS), near=r.model)
+            srdf = None
+            if r.srdf is not None:
+                srdf = base / r.srdf
+                if not srdf.exists():
+                    raise rep.fail(r.loc_of("srdf"), f"SRDF file not found: {srdf}")
+            return load_robot(model=r.model, srdf=srdf, floating=floating)
+        path = base / (r.urdf if r.urdf is not None else r.mjcf)
+        key = "urdf" if r.urdf is not None else "mjcf"
+        if not path.exists():
+            raise rep.fail(r.loc_of(key), f"{key.upper()} file not found: {path}")
+        srdf = base / r.srdf if r.srdf else None
+        if srdf is not None and not srdf.exists():
+            raise rep.fail(r.loc_of("srdf"), f"SRDF file not found: {srdf}")
+        return load_robot(urdf=path, srdf=srdf, floating=floating)
+    except SpecError:
+        raise
+    except RobotDataError as exc:
+        raise rep.fail(r.loc, str(exc)) from None
+    except (RuntimeError, ValueError, OSError) as exc:
+        raise rep.fail(r.loc, f"cannot load the robot model: {exc}") from None
+
+
+def moving_links(robot: RobotModel) -> dict[str, int]:
+    """Link name -> pinocchio joint id for each moving body (one per joint; fixed children merged)."""
+    out: dict[str, int] = {}
+    for jid, name in robot.body_frame_of_joint_child().items():
+        if jid > 0:
+            out[name] = jid
+    return out
+
+
+def uncertain_links(spec: S.Spec, robot: RobotModel) -> dict[str, list[str]]:
+    """Polytope name -> moving links it covers (patterns resolved)."""
+    links = moving_links(robot)
+    return {p.name: [l for l in links if any(fnmatch.fnmatchcase(l, pat) for pat in p.links)]
+            for p in spec.uncertainties}
+
+
+def resolve(spec: S.Spec, rep: Reporter | None = None) -> RobotModel:
+    """Check every name of ``spec`` against its robot; returns the loaded robot model."""
+    rep = rep or _reporter_for(spec)
+    robot = load_spec_robot(spec, rep)
+    links = set(robot.links)
+    frames = set(robot.frames)
+    joints = robot.joints
+    n = robot.n_actuated
+
+    def link(node, fieldname: str, value: str):
+        if value not in links:
+            rep.error(node.loc_of(fieldname), f"unknown link '{value}'", expected=f"a link of robot '{robot.name}'",
+                      choices=sorted(links), near=value)
+
+    def frame(node, fieldname: str, value: str):
+        if value not in frames:
+            rep.error(node.loc_of(fieldname), f"unknown frame '{value}'", expected=f"a frame of robot '{robot.name}'",
+                      choices=sorted(frames), near=value)
+
+    def joint_patterns(node, fieldname: str, patterns):
+        for i, pat in enumerate(patterns):
+            if not any(fnmatch.fnmatchcase(j, pat) for j in joints):
+                rep.error(node.loc_of(f"{fieldname}[{i}]"), f"joint pattern '{pat}' matches no joint of '{robot.name}'",
+                          choices=joints, near=pat)
+
+    for s in spec.sensors:
+        if isinstance(s, S.ProximityRing):
+            link(s, "link", s.link)
+        elif isinstance(s, S.LinkCover):
+            for i, l in enumerate(s.links):
+                link(s, f"links[{i}]", l)
+        elif isinstance(s, S.CellList):
+            for c in s.cells:
+                link(c, "link", c.link)
+    for c in spec.contacts:
+        frame(c, "frame", c.frame)
+
+    covered: dict[str, str] = {}
+    mov = moving_links(robot)
+    for p in spec.uncertainties:
+        for i, pat in enumerate(p.links):
+            hits = [l for l in mov if fnmatch.fnmatchcase(l, pat)]
+            if not hits:
+                rep.error(p.loc_of(f"links[{i}]"), f"link pattern '{pat}' matches no moving link of '{robot.name}'",
+                          expected="a pattern over moving links", choices=sorted(mov), near=pat)
+            for h in hits:
+                if h in covered and covered[h] != p.name:
+                    rep.error(p.loc_of(f"links[{i}]"),
+                              f"link '{h}' is in both uncertainty '{covered[h]}' and '{p.name}'")
+                covered[h] = p.name
+
+    states = set(robot.postures) | set(S.BUILTIN_REFERENCES)
+    for r in spec.references:
+        if isinstance(r, S.JointTrajectory):
+            for i, w in enumerate(r.waypoints):
+                if len(w.q) != n:
+                    rep.error(w.loc_of("q"), f"waypoint {i} has {len(w.q)} joint values, robot '{robot.name}' has {n}",
+                              expected=f"{n} values in the order {', '.join(joints)}")
+        elif isinstance(r, S.JointPosture):
+            if r.state is not None and r.state not in states:
+                rep.error(r.loc_of("state"), f"unknown posture '{r.state}'",
+                          expected="an SRDF group state or 'initial'", choices=sorted(states), near=r.state)
+            if r.q and len(r.q) != n:
+                rep.error(r.loc_of("q"), f"posture has {len(r.q)} joint values, robot '{robot.name}' has {n}")
+
+    for _, t in spec.tasks():
+        if hasattr(t, "joints"):
+            joint_patterns(t, "joints", t.joints)
+        if isinstance(t, (S.FramePosition, S.FrameOrientation)):
+            frame(t, "frame", t.frame)
+        if isinstance(t, S.Expression):
+            _check_expression(t, robot, rep)
+    rep.raise_if_any()
+    return robot
+
+
+# -- user expressions -------------------------------------------------------------------
+
+class _ShapeError(Exception):
+    def __init__(self, loc: SourceLoc, message: str, choices=(), near=None, expected=None):
+        super().__init__(message)
+        self.loc, self.message, self.choices, self.near, self.expected = loc, message, choices, near, expected
+
+
+def expression_shape(e: ex.Expr, robot: RobotModel) -> tuple[int, ...]:
+    """Shape of an expression: () scalar, (n,) vector, (3, 3) rotation. Raises _ShapeError."""
+    frames = robot.frames
+    if isinstance(e, ex.Num):
+        return ()
+    if isinstance(e, ex.Sym):
+        if e.name == "q":
+            return (robot.n_actuated,)
+        if e.name == "com":
+            return (3,)
+        raise _ShapeError(e.loc, f"unknown name '{e.name}' in expression", choices=ex.SYMBOLS + tuple(ex.FUNCTIONS),
+                          near=e.name, expected="q, com, or a function such as position(frame)")
+    if isinstance(e, ex.Vector):
+        for it in e.items:
+            if expression_shape(it, robot) != ():
+                raise _ShapeError(it.loc, "vector literal items must be scalars")
+        return (len(e.items),)
+    if isinstance(e, ex.Call):
+        arity = ex.FUNCTIONS.get(e.func)
+        if arity is None:
+            raise _ShapeError(e.loc, f"unknown function '{e.func}'", choices=tuple(ex.FUNCTIONS), near=e.func)
+        if len(e.args) != arity:
+            raise _ShapeError(e.loc, f"{e.func}() takes {arity} argument(s), got {len(e.args)}")
+        if e.func in ("position", "rotation"):
+            a = e.args[0]
+            if not isinstance(a, ex.Sym):
+                raise _ShapeError(a.loc, f"{e.func}() takes a frame name")
+            if a.name not in frames:
+                raise _ShapeError(a.loc, f"unknown frame '{a.name}'", choices=sorted(frames), near=a.name,
+                                  expected=f"a frame of robot '{robot.name}'")
+            return (3,) if e.func == "position" else (3, 3)
+        shapes = [expression_shape(a, robot) for a in e.args]
+        if e.func == "norm":
+            return ()
+        if e.func == "dot":
+            if shapes[0] != shapes[1] or len(shapes[0]) != 1:
+                raise _ShapeError(e.loc, f"dot() needs two vectors of equal length, got shapes {shapes[0]} and {shapes[1]}")
+            return ()
+        if shapes[0] != ():
+            raise _ShapeError(e.loc, f"{e.func}() takes a scalar")
+        return ()
+    if isinstance(e, ex.Index):
+        shape = expression_shape(e.base, robot)
+        if len(e.indices) > len(shape):
+            raise _ShapeError(e.loc, f"too many indices for a value of shape {shape or 'scalar'}")
+        for i, (idx, dim) in enumerate(zip(e.indices, shape)):
+            if idx >= dim:
+                raise _ShapeError(e.loc, f"index {idx} out of range for dimension {i} of size {dim}")
+        return shape[len(e.indices):]
+    if isinstance(e, ex.Neg):
+        return expression_shape(e.arg, robot)
+    if isinstance(e, ex.BinOp):
+        a, b = expression_shape(e.lhs, robot), expression_shape(e.rhs, robot)
+        if e.op in ("*", "/"):
+            if a != () and b != ():
+                raise _ShapeError(e.loc, f"'{e.op}' needs a scalar on one side (got {a} and {b})")
+            return a or b
+        if a != b and a != () and b != ():
+            raise _ShapeError(e.loc, f"'{e.op}' of shapes {a} and {b}")
+        return a or b
+    raise _ShapeError(getattr(e, "loc", SourceLoc("?", 0, 0)), "unsupported expression")
+
+
+def constraint_shape(c: ex.Constraint, robot: RobotModel) -> tuple[int, ...]:
+    lhs = expression_shape(c.lhs, robot)
+    others = [c.rhs] if c.op != "in" else [c.lo, c.hi]
+    for o in others:
+        s = expression_shape(o, robot)
+        if s != () and s != lhs:
+            raise _ShapeError(o.loc, f"the two sides have shapes {lhs or 'scalar'} and {s}")
+    if c.op == "in":
+        for o in others:
+            if any(not isinstance(n, (ex.Num, ex.Neg, ex.BinOp, ex.Vector)) for n in ex.walk(o)):
+                raise _ShapeError(o.loc, "interval bounds must be constants")
+    if len(lhs) > 1:
+        raise _ShapeError(c.lhs.loc, "a constraint must be a scalar or a vector; index the matrix")
+    return lhs
+
+
+def _check_expression(t: S.Expression, robot: RobotModel, rep: Reporter) -> None:
+    try:
+        constraint_shape(t.constraint, robot)
+    except _ShapeError as err:
+        loc = err.loc if err.loc.line > 0 else t.loc
+        rep.error(loc, err.message, choices=err.choices, near=err.near, expected=err.expected)
+
+
+def check_scenario_against(scenario, spec: S.Spec | None, robot: RobotModel | None, rep: Reporter) -> None:
+    """Scenario checks that need the robot (and, when given, the spec it runs with)."""
+    if robot is None:
+        return
+    n = robot.n_actuated
+    states = set(robot.postures)
+    if scenario.initial is not None:
+        if scenario.initial.q and len(scenario.initial.q) != n:
+            rep.error(scenario.initial.loc_of("q"), f"initial q has {len(scenario.initial.q)} values, "
+                                                    f"robot '{robot.name}' has {n}")
+        if scenario.initial.state is not None and scenario.initial.state not in states:
+            rep.error(scenario.initial.loc_of("state"), f"unknown posture '{scenario.initial.state}'",
+                      choices=sorted(states), near=scenario.initial.state)
+    if scenario.trajectory is not None:
+        for i, w in enumerate(scenario.trajectory.waypoints):
+            if len(w.q) != n:
+                rep.error(w.loc_of("q"), f"waypoint {i} has {len(w.q)} joint values, robot '{robot.name}' has {n}",
+                          expected=f"{n} values in the order {', '.join(robot.joints)}")
+    links = set(robot.links)
+    for p in scenario.perturbations:
+        if p.body not in links:
+            rep.error(p.loc_of("body"), f"unknown link '{p.body}'", choices=sorted(links), near=p.body)
+    if spec is None:
+        return
+    sensors = {s.name: s for s in spec.sensors}
+    syn = scenario.synthetic_distances
+    refs = {r.name: r for r in spec.references}
+    if scenario.trajectory is not None:
+        r = refs.get(scenario.trajectory.reference)
+        if not isinstance(r, S.JointTrajectory):
+            rep.error(scenario.trajectory.loc_of("reference"),
+                      f"the spec has no joint_trajectory reference '{scenario.trajectory.reference}'",
+                      choices=tuple(k for k, v in refs.items() if isinstance(v, S.JointTrajectory)),
+                      near=scenario.trajectory.reference)
+    for tgt in scenario.targets:
+        if not isinstance(refs.get(tgt.name), S.FrameTarget):
+            rep.error(tgt.loc, f"the spec has no frame_target reference '{tgt.name}'",
+                      choices=tuple(k for k, v in refs.items() if isinstance(v, S.FrameTarget)), near=tgt.name)
+    for node, name in ([(syn, syn.sensor)] if syn is not None else []) + [(f, f.sensor) for f in scenario.sensor_faults]:
+        if name not in sensors:
+            rep.error(node.loc_of("sensor"), f"the spec has no sensor group '{name}'", choices=tuple(sensors),
+                      near=name)

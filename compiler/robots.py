@@ -1,0 +1,218 @@
+"""Robot models, loaded offline into pinocchio from the ``example-robot-data`` pip package.
+
+A :class:`RobotModel` wraps a ``pinocchio.Model`` (nominal inertial parameters)
+with what the rest of lexstack asks of it: link, frame and joint names, the
+actuated joints (everything but a free-flyer root), limits, and SRDF reference
+postures. Configuration vectors follow pinocchio's order; for a floating base
+q = (base position xyz [m], base quaternion xyzw, joints...) and v = (base linear
+velocity [m/s] in the base frame, base angular velocity [rad/s], joints...).
+"""
+from __future__ import annotations
+
+import importlib.metadata
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+
+@dataclass(frozen=True)
+class RobotAsset:
+    """Where a named robot's files sit inside the example-robot-data package."""
+
+    urdf: str
+    srdf: str | None
+    base: str  # the base the model is normally used with
+    description: str
+
+
+#: model names usable as ``robot <name>``; paths are relative to example-robot-data's robots/
+ASSETS: dict[str, RobotAsset] = {
+    "ur3": RobotAsset("ur_description/urdf/ur3_robot.urdf", None, "fixed", "Universal Robots UR3, 6-dof arm"),
+    "ur5": RobotAsset("ur_description/urdf/ur5_robot.urdf", "ur_description/srdf/ur5.srdf", "fixed",
+                      "Universal Robots UR5, 6-dof arm (thesis chapter 2)"),
+    "ur10": RobotAsset("ur_description/urdf/ur10_robot.urdf", None, "fixed", "Universal Robots UR10, 6-dof arm"),
+    "panda": RobotAsset("panda_description/urdf/panda.urdf", "panda_description/srdf/panda.srdf", "fixed",
+                        "Franka Emika Panda, 7-dof arm with gripper"),
+    "talos": RobotAsset("talos_data/robots/talos_reduced.urdf", "talos_data/srdf/talos.srdf", "floating",
+                        "PAL Talos humanoid, reduced model (stands in for HRP-2, thesis chapter 3)"),
+}
+
+
+class RobotDataError(RuntimeError):
+    """The example-robot-data package or one of its files cannot be found."""
+
+
+@lru_cache(maxsize=1)
+def robots_dir() -> Path:
+    """The ``robots/`` folder of the installed example-robot-data package."""
+    try:
+        files = importlib.metadata.files("example-robot-data") or []
+    except importlib.metadata.PackageNotFoundError:
+        raise RobotDataError("the 'example-robot-data' package is not installed (pip install example-robot-data)") \
+            from None
+    for f in files:
+        s = str(f)
+        if s.endswith("ur_description/urdf/ur5_robot.urdf"):
+            return Path(f.locate()).resolve().parents[2]
+    raise RobotDataError("example-robot-data is installed but its robots/ folder was not found")
+
+
+def package_dirs() -> list[str]:
+    """Directories that resolve ``package://example-robot-data/...`` mesh URIs."""
+    return [str(robots_dir().parent.parent)]
+
+
+def asset_path(relative: str) -> Path:
+    p = robots_dir() / relative
+    if not p.exists():
+        raise RobotDataError(f"missing robot file {p}")
+    return p
+
+
+class RobotModel:
+    """A robot loaded into pinocchio, with names and limits for resolution and lowering."""
+
+    def __init__(self, name: str, urdf_path: Path, srdf_path: Path | None, floating: bool):
+        self.name = name
+        self.urdf_path = Path(urdf_path)
+        self.srdf_path = Path(srdf_path) if srdf_path is not None else None
+        self.floating = floating
+        build = pin.buildModelFromMJCF if self.urdf_path.suffix.lower() == ".xml" else pin.buildModelFromUrdf
+        if floating:
+            self.model: pin.Model = build(str(urdf_path), pin.JointModelFreeFlyer())
+        else:
+            self.model = build(str(urdf_path))
+        self.postures: dict[str, np.ndarray] = {}
+        if self.srdf_path is not None:
+            self.postures = _srdf_states(self.model, self.srdf_path)
+
+    # -- names ------------------------------------------------------------------------
+    @property
+    def links(self) -> list[str]:
+        """Body frames (URDF links), including fixed-joint children."""
+        return [f.name for f in self.model.frames if f.type == pin.FrameType.BODY and f.name != "universe"]
+
+    @property
+    def frames(self) -> list[str]:
+        return [f.name for f in self.model.frames if f.name != "universe"]
+
+    @property
+    def joints(self) -> list[str]:
+        """Actuated joints in model order (no root / free-flyer joint)."""
+        return [n for j, n in zip(self.model.joints, self.model.names) if n != "universe" and j.nv > 0
+                and not (self.floating and n == self.model.names[1])]
+
+    @property
+    def nq(self) -> int:
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        return self.model.nv
+
+    @property
+    def n_actuated(self) -> int:
+        return self.model.nv - (6 if self.floating else 0)
+
+    @property
+    def base_nq(self) -> int:
+        return 7 if self.floating else 0
+
+    @property
+    def base_nv(self) -> int:
+        return 6 if self.floating else 0
+
+    def joint_index(self, name: str) -> int:
+        """Index of an actuated joint among the actuated joints."""
+        return self.joints.index(name)
+
+    def frame_id(self, name: str) -> int:
+        fid = self.model.getFrameId(name)
+        if fid >= len(self.model.frames):
+            raise KeyError(name)
+        return fid
+
+    def body_frame_of_joint_child(self) -> dict[int, str]:
+        """For each joint id, the name of the first body frame attached to it."""
+        out: dict[int, str] = {}
+        for f in self.model.frames:
+            if f.type == pin.FrameType.BODY and f.parentJoint not in out:
+                out[f.parentJoint] = f.name
+        return out
+
+    # -- limits -----------------------------------------------------------------------
+    def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) of the actuated joints [rad or m]."""
+        lo = np.asarray(self.model.lowerPositionLimit)[self.base_nq:]
+        hi = np.asarray(self.model.upperPositionLimit)[self.base_nq:]
+        return lo.copy(), hi.copy()
+
+    def velocity_limits(self) -> np.ndarray:
+        """Actuated joint velocity limits [rad/s or m/s]."""
+        return np.asarray(self.model.velocityLimit)[self.base_nv:].copy()
+
+    def effort_limits(self) -> np.ndarray:
+        """Actuated joint torque limits [N m or N]."""
+        return np.asarray(self.model.effortLimit)[self.base_nv:].copy()
+
+    def neutral(self) -> np.ndarray:
+        return pin.neutral(self.model)
+
+    def configuration(self, actuated: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
+        """A full q from actuated joint values and (floating base) a 7-vector base pose."""
+        q = self.neutral()
+        if self.floating:
+            q[:7] = base if base is not None else q[:7]
+        q[self.base_nq:] = actuated
+        return q
+
+    def posture(self, state: str) -> np.ndarray:
+        """Full q of an SRDF group state."""
+        return self.postures[state].copy()
+
+    def summary(self) -> str:
+        return (f"{self.name}: {self.n_actuated} actuated joints, {'floating' if self.floating else 'fixed'} base, "
+                f"{len(self.links)} links, total mass {sum(i.mass for i in self.model.inertias):.2f} kg")
+
+
+def _srdf_states(model: pin.Model, srdf: Path) -> dict[str, np.ndarray]:
+    """SRDF ``group_state`` postures as full configuration vectors (unknown joints ignored)."""
+    tree = ET.parse(str(srdf))
+    out = {}
+    for gs in tree.getroot().iter("group_state"):
+        q = pin.neutral(model)
+        for j in gs.iter("joint"):
+            name = j.get("name")
+            if not model.existJointName(name):
+                continue
+            jid = model.getJointId(name)
+            joint = model.joints[jid]
+            vals = np.array([float(x) for x in j.get("value").split()])
+            if vals.size != joint.nq:
+                continue
+            q[joint.idx_q: joint.idx_q + joint.nq] = vals
+        out[gs.get("name")] = q
+    return out
+
+
+@lru_cache(maxsize=16)
+def _load_cached(name: str, urdf: str, srdf: str | None, floating: bool) -> RobotModel:
+    return RobotModel(name, Path(urdf), Path(srdf) if srdf else None, floating)
+
+
+def load_robot(model: str | None = None, urdf: str | Path | None = None, srdf: str | Path | None = None,
+               floating: bool = False) -> RobotModel:
+    """Load a named example-robot-data model, or a URDF / MJCF (``.xml``) file (cached)."""
+    if model is not None:
+        if model not in ASSETS:
+            raise KeyError(model)
+        a = ASSETS[model]
+        srdf_path = str(asset_path(a.srdf)) if a.srdf and srdf is None else (str(srdf) if srdf else None)
+        return _load_cached(model, str(asset_path(a.urdf)), srdf_path, floating)
+    if urdf is None:
+        raise ValueError("load_robot needs a model name or a URDF path")
+    return _load_cached(Path(urdf).stem, str(Path(urdf).resolve()), str(srdf) if srdf else None, floating)

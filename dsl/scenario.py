@@ -1,0 +1,368 @@
+"""Scenario documents: the world and the trial a controller spec is run in.
+
+A scenario is YAML (``specs/scenarios/*.yaml``) and is kept separate from the
+controller spec: the same ``ur5_skin.stack`` runs in ``ur5-test1`` and ``ur5-test2``.
+It names the duration, the initial configuration, the waypoints and targets that
+feed the spec's references, obstacles (static or moving), synthetic sensor
+readings, perturbations, model errors and parameter overrides.
+
+Frames: positions are in the world frame unless stated otherwise.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from . import units as u
+from .errors import Reporter, SourceLoc, SourceText, SpecError, read_source
+from .loader import as_call
+from .schema import Node, decode, param
+from .spec import Waypoint
+from .syntax import SynArg, SynList, SynMap, SynName
+from .yaml_frontend import parse_yaml
+
+
+@dataclass(frozen=True)
+class PathPoint(Node):
+    """Where a moving obstacle is at ``time`` (positions are interpolated linearly)."""
+
+    KIND = "point"
+    time: float = param("quantity", "time from start", dim=u.TIME, minimum=0.0)
+    position: tuple[float, ...] = param("vec", "obstacle position, world frame", dim=u.LENGTH, length=3)
+
+
+@dataclass(frozen=True)
+class Obstacle(Node):
+    name: str = param("name", "obstacle name", default="obstacle")
+    position: tuple[float, ...] = param("vec", "centre, world frame", dim=u.LENGTH, length=3,
+                                        default=(0.0, 0.0, 0.0))
+    rpy: tuple[float, ...] = param("vec", "orientation roll, pitch, yaw", dim=u.ANGLE, length=3,
+                                   default=(0.0, 0.0, 0.0))
+    path: tuple[PathPoint, ...] = param("nodes", "timed positions of a moving obstacle", node_types=(PathPoint,),
+                                        default=())
+
+
+@dataclass(frozen=True)
+class Box(Obstacle):
+    KIND = "box"
+    size: tuple[float, ...] = param("vec", "full edge lengths x, y, z", dim=u.LENGTH, length=3)
+
+
+@dataclass(frozen=True)
+class Sphere(Obstacle):
+    KIND = "sphere"
+    radius: float = param("quantity", "radius", dim=u.LENGTH, minimum=0.0, exclusive_minimum=True)
+
+
+@dataclass(frozen=True)
+class Capsule(Obstacle):
+    KIND = "capsule"
+    radius: float = param("quantity", "radius", dim=u.LENGTH, minimum=0.0, exclusive_minimum=True)
+    length: float = param("quantity", "length of the cylinder part (along the local z axis)", dim=u.LENGTH,
+                          minimum=0.0, exclusive_minimum=True)
+
+
+OBSTACLE_KINDS = (Box, Sphere, Capsule)
+
+
+@dataclass(frozen=True)
+class Initial(Node):
+    """Initial configuration: explicit actuated joint values or an SRDF state."""
+
+    KIND = "initial"
+    q: tuple[float, ...] = param("vec", "actuated joint positions (model order)", dim=u.ANGLE, default=())
+    state: str | None = param("name", "SRDF group state, e.g. half_sitting", default=None)
+
+
+@dataclass(frozen=True)
+class TrajectorySupply(Node):
+    """Waypoints for a ``joint_trajectory`` reference of the spec."""
+
+    KIND = "trajectory"
+    reference: str = param("name", "the spec reference these waypoints feed", default="trajectory")
+    waypoints: tuple[Waypoint, ...] = param("nodes", "waypoints (first one is the start)", node_types=(Waypoint,))
+
+
+@dataclass(frozen=True)
+class TargetSupply(Node):
+    """Position (and orientation) for a ``frame_target`` reference of the spec."""
+
+    KIND = "target"
+    name: str = ""
+    position: tuple[float, ...] = param("vec", "position, world frame (or offset if relative)", dim=u.LENGTH,
+                                        length=3)
+    rpy: tuple[float, ...] | None = param("vec", "orientation roll, pitch, yaw", dim=u.ANGLE, length=3, default=None)
+    relative: bool = param("bool", "offset from the frame's pose at start", default=False)
+
+
+@dataclass(frozen=True)
+class Sample(Node):
+    """A synthetic distance reading at a time (readings are interpolated linearly)."""
+
+    KIND = "sample"
+    time: float = param("quantity", "time from start", dim=u.TIME, minimum=0.0, positional=True)
+    distance: float = param("quantity", "distance reported by the cell", dim=u.LENGTH, minimum=0.0)
+
+
+@dataclass(frozen=True)
+class CellProfile(Node):
+    KIND = "cell"
+    cell: int = param("int", "cell index in the sensor group", minimum=0, positional=True)
+    profile: tuple[Sample, ...] = param("nodes", "timed readings", node_types=(Sample,))
+
+
+@dataclass(frozen=True)
+class SyntheticDistances(Node):
+    """Replace a sensor group's readings with generated distances (thesis §2.5.2)."""
+
+    KIND = "synthetic_distances"
+    sensor: str = param("name", "sensor group")
+    default: tuple[Sample, ...] = param("nodes", "readings of every cell not listed", node_types=(Sample,))
+    cells: tuple[CellProfile, ...] = param("nodes", "per-cell readings", node_types=(CellProfile,), default=())
+
+
+@dataclass(frozen=True)
+class Push(Node):
+    """An external force on a body during [at, at + duration]."""
+
+    KIND = "push"
+    body: str = param("name", "body (link) pushed")
+    force: tuple[float, ...] = param("vec", "force, world frame", dim=u.FORCE, length=3)
+    at: float = param("quantity", "start time", dim=u.TIME, minimum=0.0)
+    duration: float = param("quantity", "how long", dim=u.TIME, minimum=0.0, exclusive_minimum=True)
+
+
+@dataclass(frozen=True)
+class SensorFault(Node):
+    """Corrupt readings of one cell during [start, end]: nan, inf, or stale (frozen)."""
+
+    KIND = "sensor_fault"
+    sensor: str = param("name", "sensor group")
+    cell: int = param("int", "cell index", minimum=0)
+    fault: str = param("choice", "what happens", choices=("nan", "inf", "stale", "negative"))
+    start: float = param("quantity", "from", dim=u.TIME, minimum=0.0)
+    end: float = param("quantity", "until", dim=u.TIME, minimum=0.0)
+
+
+@dataclass(frozen=True)
+class ModelErrors(Node):
+    """Errors of the controller's inertial model (the simulator keeps the nominal one), §3.5.1."""
+
+    KIND = "model_errors"
+    mass: float = param("quantity", "max relative mass error per link (uniform)", dim=u.FRACTION, minimum=0.0,
+                        maximum=0.99, default=0.0)
+    com: float = param("quantity", "max CoM error per axis per link (uniform)", dim=u.LENGTH, minimum=0.0,
+                       default=0.0)
+    seed: int = param("int", "seed of the sampled errors", minimum=0, default=0)
+
+
+@dataclass(frozen=True)
+class Fall(Node):
+    """When a balancing trial counts as a fall (see docs/balance.md)."""
+
+    KIND = "fall"
+    base_height: float = param("quantity", "base (pelvis) height below which the robot has fallen",
+                               dim=u.LENGTH, minimum=0.0, default=0.75)
+    foot_tilt: float = param("quantity", "sole tilt above which the robot has fallen", dim=u.ANGLE,
+                             minimum=0.0, default=0.35)
+
+
+@dataclass(frozen=True)
+class Scenario(Node):
+    KIND = "scenario"
+    name: str = param("string", "scenario name")
+    description: str = param("string", "what the scenario shows", default="")
+    robot: str | None = param("name", "robot model the scenario is written for", default=None)
+    duration: float = param("quantity", "simulated time", dim=u.TIME, minimum=0.0, exclusive_minimum=True)
+    seed: int = param("int", "seed of every random choice", minimum=0, default=0)
+    timestep: float | None = param("quantity", "physics time step (default: from the spec)", dim=u.TIME,
+                                   minimum=0.0, exclusive_minimum=True, default=None)
+    initial: Initial | None = None
+    trajectory: TrajectorySupply | None = None
+    targets: tuple[TargetSupply, ...] = ()
+    obstacles: tuple[Obstacle, ...] = ()
+    synthetic_distances: SyntheticDistances | None = None
+    perturbations: tuple[Push, ...] = ()
+    sensor_faults: tuple[SensorFault, ...] = ()
+    model_errors: ModelErrors | None = None
+    fall: Fall = Fall()
+    overrides: tuple["Override", ...] = ()
+
+
+@dataclass(frozen=True)
+class Override(Node):
+    """New values for parameters of one spec task (validated against the spec when applied)."""
+
+    KIND = "override"
+    task: str = ""
+    params: SynMap | None = None
+
+
+SECTIONS = ("scenario", "description", "robot", "duration", "seed", "timestep", "initial", "trajectory",
+            "targets", "obstacles", "synthetic_distances", "perturbations", "sensor_faults", "model_errors",
+            "fall", "overrides")
+_SCALARS = ("scenario", "description", "robot", "duration", "seed", "timestep")
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and check a scenario file (YAML)."""
+    return parse_scenario(read_source(path))
+
+
+def parse_scenario(source: SourceText) -> Scenario:
+    rep = Reporter(source)
+    root = parse_yaml(source)
+    start = SourceLoc(source.name, 1, 1)
+    if root is None:
+        raise rep.fail(start, "empty scenario file", expected="a YAML mapping with scenario, duration, ...")
+    if not isinstance(root, SynMap):
+        raise rep.fail(root.loc, f"a scenario must be a YAML mapping, got {root.describe()}", choices=SECTIONS)
+    for e in root.entries:
+        if e.key not in SECTIONS:
+            rep.error(e.key_loc, f"unknown scenario section '{e.key}'", expected="a scenario section",
+                      choices=SECTIONS, near=e.key)
+    head = SynMap(root.loc, tuple(SynArg("name" if e.key == "scenario" else e.key, e.key_loc, e.value)
+                                  for e in root.entries if e.key in _SCALARS))
+    if root.get("scenario") is None:
+        rep.error(start, "missing 'scenario: <name>'")
+    fields: dict = {}
+
+    def one(key, cls):
+        e = root.get(key)
+        if e is not None:
+            node = decode(cls, e.value, rep, key)
+            if node is not None:
+                fields[key] = node
+
+    def many(key, kinds, what):
+        e = root.get(key)
+        if e is None:
+            return
+        if not isinstance(e.value, SynList):
+            rep.error(e.value.loc, f"'{key}' must be a list, got {e.value.describe()}")
+            return
+        by_kind = {k.KIND: k for k in kinds}
+        out = []
+        for item in e.value.items:
+            call = as_call(item, rep, what, tuple(by_kind))
+            if call is None:
+                continue
+            node = decode(by_kind[call.kind], call, rep, f"{what} '{call.kind}'")
+            if node is not None:
+                out.append(node)
+        fields[key] = tuple(out)
+
+    one("initial", Initial)
+    one("trajectory", TrajectorySupply)
+    one("synthetic_distances", SyntheticDistances)
+    one("model_errors", ModelErrors)
+    one("fall", Fall)
+    many("obstacles", OBSTACLE_KINDS, "obstacle")
+    many("perturbations", (Push,), "perturbation")
+    many("sensor_faults", (SensorFault,), "sensor fault")
+    tg = root.get("targets")
+    if tg is not None:
+        if not isinstance(tg.value, SynMap):
+            rep.error(tg.value.loc, "'targets' must map reference names to {position: ...}")
+        else:
+            out = []
+            for e in tg.value.entries:
+                node = decode(TargetSupply, e.value, rep, f"target '{e.key}'", extra={"name": e.key})
+                if node is not None:
+                    out.append(node)
+            fields["targets"] = tuple(out)
+    ov = root.get("overrides")
+    if ov is not None:
+        if not isinstance(ov.value, SynMap):
+            rep.error(ov.value.loc, "'overrides' must map task names to {parameter: value}")
+        else:
+            out = []
+            for e in ov.value.entries:
+                if not isinstance(e.value, SynMap):
+                    rep.error(e.value.loc, f"override of '{e.key}' must be a mapping of parameters")
+                    continue
+                out.append(Override(loc=e.key_loc, task=e.key, params=e.value))
+            fields["overrides"] = tuple(out)
+    scen = decode(Scenario, head, rep, "scenario", extra=fields)
+    rep.raise_if_any()
+    _validate(scen, rep)
+    rep.raise_if_any()
+    return scen
+
+
+def _validate(s: Scenario, rep: Reporter) -> None:
+    names: dict[str, SourceLoc] = {}
+    for ob in s.obstacles:
+        if ob.name in names:
+            rep.error(ob.loc_of("name"), f"duplicate obstacle name '{ob.name}' (first at line {names[ob.name].line})",
+                      hint="give each obstacle a 'name'")
+        names[ob.name] = ob.loc_of("name")
+        times = [p.time for p in ob.path]
+        if any(b <= a for a, b in zip(times, times[1:])):
+            rep.error(ob.loc_of("path"), "path times must increase")
+    if s.initial is not None and bool(s.initial.q) == (s.initial.state is not None):
+        rep.error(s.initial.loc, "initial needs exactly one of q or state")
+    if s.trajectory is not None:
+        lens = {len(w.q) for w in s.trajectory.waypoints}
+        if len(lens) > 1:
+            rep.error(s.trajectory.loc_of("waypoints"), "all waypoints must have the same number of joints")
+    syn = s.synthetic_distances
+    if syn is not None:
+        for prof in (syn.default,) + tuple(c.profile for c in syn.cells):
+            times = [p.time for p in prof]
+            if any(b < a for a, b in zip(times, times[1:])):
+                rep.error(prof[0].loc, "sample times must not decrease")
+        seen = set()
+        for c in syn.cells:
+            if c.cell in seen:
+                rep.error(c.loc, f"cell {c.cell} listed twice")
+            seen.add(c.cell)
+    for f in s.sensor_faults:
+        if f.end < f.start:
+            rep.error(f.loc_of("end"), "sensor fault ends before it starts")
+    tnames = set()
+    for t in s.targets:
+        if t.name in tnames:
+            rep.error(t.loc, f"duplicate target '{t.name}'")
+        tnames.add(t.name)
+
+
+def apply_overrides(spec, scenario: Scenario, source: SourceText | None = None):
+    """The spec with the scenario's task parameter overrides applied (checked like the spec)."""
+    import dataclasses
+
+    from . import spec as S
+    from .loader import validate
+    from .schema import _Bad, make_decoder, params_of
+
+    if not scenario.overrides:
+        return spec
+    rep = Reporter(source) if source is not None else Reporter()
+    labels = {t.label: (li, ti, t) for li, lvl in enumerate(spec.levels) for ti, t in enumerate(lvl.tasks)}
+    levels = [list(l.tasks) for l in spec.levels]
+    dec = make_decoder(rep)
+    for ov in scenario.overrides:
+        hit = labels.get(ov.task)
+        if hit is None:
+            rep.error(ov.loc, f"override of unknown task '{ov.task}'", expected="a task of the spec",
+                      choices=tuple(labels), near=ov.task)
+            continue
+        li, ti, task = hit
+        by_name = {f.name: p for f, p in params_of(type(task))}
+        changes = {}
+        for e in ov.params.entries:
+            p = by_name.get(e.key)
+            if p is None:
+                rep.error(e.key_loc, f"unknown parameter '{e.key}' for {task.KIND}", choices=tuple(by_name), near=e.key)
+                continue
+            try:
+                changes[e.key] = dec.value(e.value, p, f"'{e.key}'", [], e.key)
+            except _Bad:
+                pass
+        levels[li][ti] = dataclasses.replace(task, **changes)
+    rep.raise_if_any()
+    out = dataclasses.replace(spec, levels=tuple(dataclasses.replace(l, tasks=tuple(ts))
+                                                 for l, ts in zip(spec.levels, levels)))
+    validate(out, rep)
+    rep.raise_if_any()
+    return out

@@ -1,0 +1,16 @@
+# The same controller as ur5_skin.stack, in the YAML form — thesis §2.4.4, Table 2.1.
+robot: {model: ur5}
+control: {mode: velocity, dt: 10 ms}
+
+sensors:
+  skin:
+    proximity_ring: {link: upper_arm_link, cells: 8, radius: 6 cm, at: 20 cm, range: 6 cm}
+
+references:
+  trajectory:
+    joint_trajectory: {}      # waypoints come from the scenario
+
+stack:
+  - joint_limits: {gain: 0.2 /s}                                   # T1
+  - velocity_damper: {sensors: skin, d_min: 58 mm, gain: 0.1 /s}   # T2, eq. 2.10
+  - posture: {reference: trajectory, gain: 1 /s}                   # T3
