@@ -478,7 +478,7 @@ def _encode_value(v: Any, p: Param) -> tuple[str, Any]:
     k = p.kind
     if k == "quantity":
         t = format_quantity(v, p.dim)
-        return t, (t if p.dim is not DIMENSIONLESS else v)
+        return t, (t if " " in t else _yaml_num(v))
     if k == "int":
         return str(v), v
     if k == "bool":

@@ -23,7 +23,7 @@ ANGLE = Dimension("angle", "rad", "an angle")
 TIME = Dimension("time", "s", "a duration")
 RATE = Dimension("rate", "/s", "a rate (gain)")
 STIFFNESS = Dimension("stiffness", "/s^2", "a stiffness gain")
-FRACTION = Dimension("fraction", "%", "a fraction")
+FRACTION = Dimension("fraction", "", "a fraction (bare number or %)")
 FORCE = Dimension("force", "N", "a force")
 TORQUE = Dimension("torque", "N m", "a torque")
 MASS = Dimension("mass", "kg", "a mass")
@@ -117,7 +117,7 @@ def format_quantity(x: float, dim: Dimension) -> str:
     """
     if dim is DIMENSIONLESS:
         return format_number(x)
-    best = f"{format_number(x)} {dim.si_unit}"
+    best = f"{format_number(x)} {dim.si_unit}".rstrip()
     for unit in units_of(dim):
         factor = UNITS[unit][1]
         if factor == 1.0 and unit != dim.si_unit:

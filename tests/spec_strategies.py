@@ -1,0 +1,202 @@
+"""Hypothesis strategies that build valid Spec trees straight from the schema metadata."""
+from __future__ import annotations
+
+import dataclasses
+
+from hypothesis import strategies as st
+
+from lexstack.dsl import expr as ex
+from lexstack.dsl import spec as S
+from lexstack.dsl.schema import MISSING, field_default, params_of
+
+RESERVED = {"robot", "control", "sensor", "contact", "uncertainty", "reference", "level", "hard", "expr", "true",
+            "false", "in", "name"}
+
+identifiers = st.from_regex(r"[a-z_][a-z0-9_]{0,7}", fullmatch=True).filter(lambda s: s not in RESERVED)
+text_strings = st.text(st.characters(min_codepoint=32, max_codepoint=0x2FF, blacklist_categories=("Cs",)),
+                       min_size=1, max_size=12)
+
+
+def floats(lo=None, hi=None, exclusive_lo=False):
+    lo_v = -1e6 if lo is None else lo
+    hi_v = 1e6 if hi is None else hi
+    return st.floats(min_value=lo_v, max_value=hi_v, exclude_min=exclusive_lo, allow_nan=False,
+                     allow_infinity=False)
+
+
+def value_for(p, fieldname: str):
+    k = p.kind
+    if k == "quantity":
+        return floats(p.minimum, p.maximum, p.exclusive_minimum)
+    if k == "int":
+        lo = int(p.minimum) if p.minimum is not None else -1000
+        hi = int(p.maximum) if p.maximum is not None else 1000
+        return st.integers(min_value=lo, max_value=min(hi, lo + 5000))
+    if k == "bool":
+        return st.booleans()
+    if k == "name":
+        return identifiers
+    if k == "choice":
+        return st.sampled_from(p.choices)
+    if k == "string":
+        return text_strings
+    if k == "names":
+        return st.lists(identifiers, min_size=1, max_size=3).map(tuple)
+    if k == "strings":
+        return st.lists(text_strings, min_size=1, max_size=3).map(tuple)
+    if k == "vec":
+        n = p.length
+        size = st.just(n) if n is not None else st.integers(0, 6)
+        return size.flatmap(lambda m: st.lists(floats(), min_size=m, max_size=m).map(tuple))
+    if k == "vecs":
+        return st.lists(st.lists(floats(), min_size=p.length or 3, max_size=p.length or 3).map(tuple),
+                        min_size=1, max_size=4).map(tuple)
+    if k == "constraint":
+        return constraints()
+    if k == "nodes":
+        return st.lists(st.one_of([node(t) for t in p.node_types]), min_size=1, max_size=3).map(tuple)
+    raise ValueError(k)
+
+
+def node(cls, fixed: dict | None = None, **overrides):
+    """A strategy for instances of ``cls``; ``overrides`` maps field -> strategy, ``fixed`` -> value."""
+    fixed = dict(fixed or {})
+    strategies = {}
+    for f, p in params_of(cls):
+        if f.name in fixed:
+            continue
+        strat = overrides.get(f.name, value_for(p, f.name))
+        d = field_default(f)
+        if d is not MISSING and f.name not in overrides:
+            strat = st.one_of(st.just(d), strat)
+        strategies[f.name] = strat
+    return st.fixed_dictionaries(strategies).map(lambda kw: cls(**fixed, **kw))
+
+
+# -- expressions ----------------------------------------------------------------------------
+
+def expressions():
+    leaves = st.one_of(
+        floats().map(lambda v: ex.Num(v)),
+        st.sampled_from(["q", "com"]).map(ex.Sym),
+        identifiers.map(lambda f: ex.Call("position", (ex.Sym(f),))),
+        identifiers.map(lambda f: ex.Call("rotation", (ex.Sym(f),))),
+    )
+
+    def extend(children):
+        return st.one_of(
+            st.tuples(st.sampled_from("+-*/"), children, children).map(lambda t: ex.BinOp(*t)),
+            children.filter(lambda c: not isinstance(c, ex.Num)).map(ex.Neg),
+            st.tuples(children, st.lists(st.integers(0, 5), min_size=1, max_size=2)).map(
+                lambda t: ex.Index(t[0], tuple(t[1]))),
+            st.lists(children, min_size=1, max_size=3).map(lambda xs: ex.Vector(tuple(xs))),
+            children.map(lambda c: ex.Call("norm", (c,))),
+            st.tuples(children, children).map(lambda t: ex.Call("dot", t)),
+            st.tuples(st.sampled_from(["sin", "cos"]), children).map(lambda t: ex.Call(t[0], (t[1],))),
+        )
+
+    return st.recursive(leaves, extend, max_leaves=8)
+
+
+def constraints():
+    e = expressions()
+    return st.one_of(
+        st.tuples(st.sampled_from(["==", "<=", ">="]), e, e).map(lambda t: ex.Constraint(t[0], t[1], t[2])),
+        st.tuples(e, e, e).map(lambda t: ex.Constraint("in", t[0], None, t[1], t[2])),
+    )
+
+
+# -- whole specs ------------------------------------------------------------------------------
+
+VELOCITY_TASKS = (S.JointLimits, S.VelocityLimits, S.VelocityDamper, S.Posture, S.FramePosition,
+                  S.FrameOrientation, S.CenterOfMass, S.Expression)
+TORQUE_TASKS = (S.JointLimits, S.VelocityLimits, S.AccelerationLimits, S.TorqueLimits, S.Posture,
+                S.FramePosition, S.FrameOrientation, S.CenterOfMass, S.CapturePoint, S.FrictionCone,
+                S.ForceRegularization, S.Expression)
+
+
+@st.composite
+def specs(draw):
+    mode = draw(st.sampled_from(["velocity", "torque"]))
+    floating = mode == "torque" or draw(st.booleans())
+    robot = S.Robot(model=draw(identifiers), base="floating" if floating else "fixed",
+                    srdf=draw(st.one_of(st.none(), text_strings)))
+    control = draw(node(S.Control, fixed={"mode": mode}))
+
+    sensors = []
+    for i in range(draw(st.integers(0, 2))):
+        kind = draw(st.sampled_from(S.SENSOR_KINDS))
+        sensors.append(draw(node(kind, fixed={"name": f"s{i}"}, range=floats(0.1, 10.0),
+                                 cells=st.integers(1, 50) if kind is not S.CellList else
+                                 st.lists(node(S.Cell, normal=st.just((0.0, 0.0, 1.0))), min_size=1,
+                                          max_size=3).map(tuple))))
+    contacts = [draw(node(S.Sole, fixed={"name": f"c{i}"},
+                          corners=st.lists(st.tuples(floats(), floats(), floats()), min_size=3, max_size=5)
+                          .map(tuple)))
+                for i in range(draw(st.integers(1 if floating else 0, 2)))]
+    uncertainties = [draw(node(S.Polytope, fixed={"name": f"u{i}", "vertices": ()}, mass=floats(0.01, 0.5)))
+                     for i in range(draw(st.integers(0, 2)))]
+    nq = draw(st.integers(1, 4))
+    references = [
+        draw(node(S.JointTrajectory, fixed={"name": "t0"},
+                  waypoints=st.lists(node(S.Waypoint, q=st.lists(floats(), min_size=nq, max_size=nq).map(tuple)),
+                                     max_size=3).map(tuple))),
+        draw(st.one_of(st.builds(lambda s: S.JointPosture(name="p0", state=s), identifiers),
+                       st.builds(lambda q: S.JointPosture(name="p0", q=tuple(q)),
+                                 st.lists(floats(), min_size=1, max_size=4)))),
+        draw(node(S.FrameTarget, fixed={"name": "f0"})),
+    ]
+
+    names = iter(f"task{i}" for i in range(1000))
+    pool = VELOCITY_TASKS if mode == "velocity" else TORQUE_TASKS
+    levels = []
+    if mode == "torque":
+        levels.append(S.Level(name="dyn", hard=True, tasks=(S.EquationsOfMotion(
+            contacts=tuple(c.name for c in contacts)),)))
+    for li in range(draw(st.integers(1, 3))):
+        tasks = []
+        for _ in range(draw(st.integers(1, 3))):
+            cls = draw(st.sampled_from(pool))
+            if cls is S.VelocityDamper and not sensors:
+                cls = S.JointLimits
+            if cls in (S.CapturePoint, S.FrictionCone, S.ForceRegularization) and not contacts:
+                cls = S.TorqueLimits
+            tasks.append(draw(_task(cls, mode, sensors, contacts, uncertainties, next(names))))
+        levels.append(S.Level(name=draw(st.one_of(st.none(), identifiers)) if len(tasks) > 1 else None,
+                              hard=draw(st.booleans()), tasks=tuple(tasks)))
+    return S.Spec(robot=robot, control=control, sensors=tuple(sensors), contacts=tuple(contacts),
+                  uncertainties=tuple(uncertainties), references=tuple(references), levels=tuple(levels))
+
+
+def _task(cls, mode, sensors, contacts, uncertainties, name):
+    o = {}
+    fixed = {"name": name}
+    cnames = [c.name for c in contacts]
+    if hasattr(cls, "gain") and cls is not S.VelocityDamper:
+        if mode == "velocity":
+            o["gain"] = floats(0.01, 100.0)
+        else:
+            fixed["gain"] = None
+    if hasattr(cls, "kp"):
+        if mode == "torque":
+            o["kp"] = floats(0.01, 1000.0)
+        else:
+            fixed["kp"] = None
+            fixed["kd"] = None
+    if cls is S.VelocityDamper:
+        chosen = sensors[:1]
+        rng = min(s.range for s in chosen)
+        fixed["sensors"] = tuple(s.name for s in chosen)
+        o["d_min"] = floats(0.001, rng * 0.9)
+    if cls is S.Posture:
+        o["reference"] = st.sampled_from(["t0", "p0", "initial"])
+    if cls in (S.FramePosition, S.FrameOrientation):
+        fixed["target"] = "f0"
+    if cls is S.CenterOfMass:
+        o["target"] = st.sampled_from(["f0", "initial"])
+    if cls is S.CapturePoint:
+        fixed["support"] = tuple(cnames)
+        fixed["robust"] = tuple(u.name for u in uncertainties)
+    if cls in (S.FrictionCone, S.ForceRegularization):
+        fixed["contacts"] = tuple(cnames)
+    return node(cls, fixed=fixed, **o)

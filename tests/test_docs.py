@@ -1,0 +1,36 @@
+"""The documentation agrees with the code."""
+from __future__ import annotations
+
+import re
+
+from lexstack.dsl import spec as S
+from lexstack.dsl.reference import BEGIN, END, reference_markdown
+
+from conftest import ROOT
+
+
+def test_spec_language_reference_is_current():
+    text = (ROOT / "docs" / "spec-language.md").read_text(encoding="utf-8")
+    generated = text[text.index(BEGIN): text.index(END) + len(END)] + "\n"
+    assert generated == reference_markdown(), "run: python -m lexstack.dsl.reference --write docs/spec-language.md"
+
+
+def test_every_task_kind_has_an_example_in_the_guide():
+    text = (ROOT / "docs" / "spec-language.md").read_text(encoding="utf-8")
+    guide = text[: text.index(BEGIN)]
+    for kind in S.TASKS_BY_KIND:
+        assert re.search(rf"\b{kind}\(", guide), kind
+    for cls in S.SENSOR_KINDS + S.CONTACT_KINDS + S.UNCERTAINTY_KINDS + S.REFERENCE_KINDS:
+        assert re.search(rf"\b{cls.KIND}\(", guide), cls.KIND
+
+
+def test_guide_examples_parse():
+    """Every fenced text-form example that starts with 'robot' is a valid spec."""
+    from lexstack.compiler.resolve import resolve
+    from lexstack.dsl import parse_spec
+    from lexstack.dsl.errors import SourceText
+    text = (ROOT / "docs" / "spec-language.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"```\n(robot .*?)```", text, flags=re.S)
+    assert blocks
+    for b in blocks:
+        resolve(parse_spec(SourceText("doc.stack", b), "stack"))

@@ -1,0 +1,116 @@
+"""Hand-written bad specs: each must fail with the right line, column and message."""
+from __future__ import annotations
+
+import textwrap
+
+import pytest
+
+from lexstack.compiler.resolve import resolve
+from lexstack.dsl import SpecError, parse_spec
+from lexstack.dsl.errors import Reporter, SourceText
+
+UR5 = """\
+robot ur5
+control velocity, dt 10 ms
+sensor skin = proximity_ring(link upper_arm_link, cells 8, radius 6 cm, at 20 cm, range 6 cm)
+reference trajectory = joint_trajectory()
+"""
+
+TALOS_YAML = """\
+robot: {model: talos, base: floating}
+control: {mode: torque, dt: 2 ms}
+contacts:
+  lf: {sole: {frame: left_sole_link, corners: [[0.1, 0.06, 0], [0.1, -0.06, 0], [-0.1, 0, 0]], mu: 0.3}}
+"""
+
+# (name, format, source, line, column, message fragment, hint fragment or None)
+CASES = [
+    ("syntax: unknown statement", "stack", UR5 + "levle posture(trajectory, gain 1 /s)\n", 5, 1,
+     "unknown statement 'levle'", "did you mean 'level'?"),
+    ("syntax: missing comma", "stack", UR5 + "level velocity_damper(skin d_min 58 mm)\n", 5, 34,
+     "unexpected '58'", "separate arguments with commas"),
+    ("syntax: unclosed parenthesis", "stack", UR5 + "level joint_limits(gain 0.2 /s\nlevel posture(trajectory, gain 1 /s)\n",
+     6, 1, "unexpected 'level'", "opened at line 5"),
+    ("syntax: stray character", "stack", UR5 + "level joint_limits(gain 0.2 /s) @\n", 5, 33, "unexpected character '@'", None),
+    ("unknown task kind", "stack", UR5 + "level joint_limit(gain 0.2 /s)\n", 5, 7, "unknown task kind 'joint_limit'",
+     "did you mean 'joint_limits'?"),
+    ("unknown parameter", "stack", UR5 + "level joint_limits(gian 0.2 /s)\n", 5, 20, "unknown parameter 'gian'",
+     "did you mean 'gain'?"),
+    ("missing required field", "stack", UR5 + "level velocity_damper(skin, gain 0.1 /s)\n", 5, 7,
+     "missing required parameter 'd_min'", None),
+    ("wrong unit", "stack", UR5 + "level velocity_damper(skin, d_min 0.1 /s, gain 0.1 /s)\n", 5, 35,
+     "unit '/s' is a rate (gain), but this parameter is a length", None),
+    ("unknown unit", "stack", UR5 + "level velocity_damper(skin, d_min 58 mmm, gain 0.1 /s)\n", 5, 35,
+     "unknown unit 'mmm'", None),
+    ("negative gain", "stack", UR5 + "level joint_limits(gain -0.2 /s)\n", 5, 25, "'gain' must be > 0 /s", None),
+    ("dt must be positive", "stack", "robot ur5\ncontrol velocity, dt 0 ms\nlevel joint_limits(gain 1 /s)\n", 2, 22,
+     "'dt' must be > 0 s", None),
+    ("d_min above sensor range", "stack", UR5 + "level velocity_damper(skin, d_min 7 cm, gain 0.1 /s)\n", 5, 35,
+     "d_min (70 mm) must be smaller than the range of sensor 'skin' (60 mm)", None),
+    ("misspelled link", "stack", UR5.replace("upper_arm_link", "upper_arm_lnk") + "level joint_limits(gain 1 /s)\n",
+     3, 35, "unknown link 'upper_arm_lnk'", "did you mean 'upper_arm_link'"),
+    ("duplicate sensor name", "stack", UR5 + "sensor skin = proximity_ring(link forearm_link, cells 4, radius 5 cm, range 6 cm)\n"
+     "level joint_limits(gain 1 /s)\n", 5, 8, "duplicate sensor name 'skin' (first at line 3)", None),
+    ("undeclared sensor", "stack", UR5 + "level velocity_damper(skn, d_min 58 mm, gain 0.1 /s)\n", 5, 23,
+     "undeclared sensor 'skn'", "did you mean 'skin'?"),
+    ("undeclared reference", "stack", UR5 + "level posture(trajectroy, gain 1 /s)\n", 5, 15,
+     "undeclared reference 'trajectroy'", "did you mean 'trajectory'?"),
+    ("empty stack", "stack", UR5, 1, 1, "empty stack", None),
+    ("floating-base task on fixed robot", "stack", "robot ur5\ncontrol torque, dt 2 ms\n"
+     "contact c = sole(frame tool0, corners [[0,0,0],[1,0,0],[0,1,0]] cm, mu 0.5)\n"
+     "level hard equations_of_motion()\nlevel capture_point(c)\n", 5, 7,
+     "task 'capture_point' needs a floating-base robot", "base floating"),
+    ("task not available in mode", "stack", UR5 + "level torque_limits()\n", 5, 7,
+     "task 'torque_limits' is not available in velocity mode", None),
+    ("unknown robot", "stack", "robot ur55\ncontrol velocity, dt 10 ms\nlevel joint_limits(gain 1 /s)\n", 1, 7,
+     "unknown robot model 'ur55'", "did you mean 'ur5'"),
+    ("unknown frame in expression", "stack", UR5 + "level expr(position(tool1)[2] >= 30 cm, gain 1 /s)\n", 5, 21,
+     "unknown frame 'tool1'", "did you mean 'tool0'"),
+    ("bad expression index", "stack", UR5 + "level expr(com[3] >= 0, gain 1 /s)\n", 5, 12,
+     "index 3 out of range", None),
+    ("waypoint size", "stack", "robot ur5\ncontrol velocity, dt 10 ms\n"
+     "reference t = joint_trajectory([waypoint([0, 0, 0] deg)])\nlevel posture(t, gain 1 /s)\n", 3, 42,
+     "waypoint 0 has 3 joint values, robot 'ur5' has 6", None),
+    ("yaml: unknown section", "yaml", "robot: {model: ur5}\ncontrol: {mode: velocity, dt: 10 ms}\nstak: []\n", 3, 1,
+     "unknown section 'stak'", "did you mean 'stack'?"),
+    ("yaml: syntax error", "yaml", "robot: {model: ur5\ncontrol: {mode: velocity, dt: 10 ms}\n", 2, 8,
+     "YAML syntax error", None),
+    ("yaml: wrong unit", "yaml", "robot: {model: ur5}\ncontrol: {mode: velocity, dt: 10 m}\nstack:\n  - joint_limits: {gain: 1 /s}\n",
+     2, 31, "unit 'm' is a length, but this parameter is a duration", None),
+    ("yaml: undeclared contact", "yaml", TALOS_YAML + "stack:\n  - level: d\n    hard: true\n    tasks:\n"
+     "      - equations_of_motion: {contacts: [lf, rf]}\n", 9, 46, "undeclared contact 'rf'", None),
+    ("yaml: uncertainty pattern", "yaml", TALOS_YAML + "uncertainties:\n  u: {polytope: {links: [\"lag_*\"], mass: 10 %}}\n"
+     "stack:\n  - level: d\n    hard: true\n    tasks: [{equations_of_motion: {contacts: [lf]}}]\n", 6, 26,
+     "link pattern 'lag_*' matches no moving link", None),
+    ("yaml: choice", "yaml", "robot: {model: ur5, base: flying}\ncontrol: {mode: velocity, dt: 10 ms}\n"
+     "stack:\n  - joint_limits: {gain: 1 /s}\n", 1, 27, "unknown 'base' 'flying'", None),
+    ("yaml: expression inside a string", "yaml", "robot: {model: ur5}\ncontrol: {mode: velocity, dt: 10 ms}\n"
+     "stack:\n  - expr: {constraint: \"com[2] >= 30 cm @\", gain: 1 /s}\n", 4, 41, "unexpected character '@'", None),
+]
+
+
+@pytest.mark.parametrize("name,fmt,source,line,column,message,hint", CASES, ids=[c[0] for c in CASES])
+def test_bad_spec(name, fmt, source, line, column, message, hint):
+    fname = "bad.stack" if fmt == "stack" else "bad.stack.yaml"
+    src = SourceText(fname, source)
+    with pytest.raises(SpecError) as info:
+        spec = parse_spec(src, fmt)
+        resolve(spec, Reporter(src))
+    d = info.value.first
+    rendered = info.value.render()
+    assert (d.loc.file, d.loc.line, d.loc.column) == (fname, line, column), rendered
+    assert message in d.message, rendered
+    if hint is not None:
+        assert hint in ((d.hint or "") + " " + " ".join(d.choices) + " " + (d.expected or "")), rendered
+    # the rendering quotes the offending line and puts a caret under the column
+    lines = rendered.splitlines()
+    assert lines[0].startswith(f"{fname}:{line}:{column}: error: ")
+    assert lines[1] == "    " + source.splitlines()[line - 1]
+    assert lines[2] == " " * (4 + column - 1) + "^"
+
+
+def test_several_problems_reported_at_once():
+    src = SourceText("bad.stack", UR5 + "level joint_limits(gain -1 /s)\nlevel posture(nothing, gain 1 /s, extra 1)\n")
+    with pytest.raises(SpecError) as info:
+        parse_spec(src, "stack")
+    assert len(info.value.diagnostics) >= 2
