@@ -1,0 +1,235 @@
+"""The lowering context shared by all task families, and the rows they produce.
+
+A task family (one module under ``compiler/tasks``) has one contract::
+
+    lower(task, ctx) -> Rows
+
+returning affine rows ``lb ≤ A x ≤ ub`` in the decision variables ``x`` as CasADi
+expressions of the tick's parameters. Equality rows have ``lb == ub``.
+
+Decision variables ``x``:
+  * velocity mode: joint velocities v (nv; q̇ for a fixed base), rad/s or m/s;
+  * torque mode: (v̇ [nv], f [3 per contact corner]) — accelerations and world-frame
+    corner forces [N]; torques are eliminated: τ = M_a v̇ + h_a − J_aᵀ f.
+
+Parameters are registered with :meth:`LoweringContext.param` under a *slot* that
+tells the runtime how to fill it (``q``, ``v``, ``sensor:skin``, ``model:M``, ...).
+"""
+from __future__ import annotations
+
+import fnmatch
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from lexstack.dsl import spec as S
+from lexstack.dsl.errors import Reporter
+
+from .kinematics import SymbolicKinematics
+from .robots import RobotModel
+from .skin import SkinCell
+
+
+@dataclass
+class Rows:
+    """Rows ``lb ≤ A x ≤ ub`` of one task: A (m×n), lb and ub (m×1) CasADi expressions."""
+
+    A: ca.SX
+    lb: ca.SX
+    ub: ca.SX
+    eq: bool
+    names: list[str]
+
+    @property
+    def m(self) -> int:
+        return int(self.A.shape[0])
+
+
+@dataclass(frozen=True)
+class ParamSlot:
+    """One parameter of the compiled function.
+
+    ``source`` tells the runtime what to put there, e.g. ``q``, ``v``, ``sensor:skin``,
+    ``ref_q:trajectory``, ``ref_v:trajectory``, ``target_p:goal``, ``target_R:goal``,
+    ``model:M``, ``model:h``, ``contact:left_sole:J``, ``frame:tool0:p``, ``polygon:B``...
+    """
+
+    name: str
+    rows: int
+    cols: int
+    source: str
+    doc: str
+
+    @property
+    def size(self) -> int:
+        return self.rows * self.cols
+
+
+@dataclass(frozen=True)
+class Variable:
+    name: str
+    start: int
+    size: int
+    doc: str
+
+
+class LoweringError(ValueError):
+    """A task cannot be lowered; carries the spec position."""
+
+    def __init__(self, loc, message: str, hint: str | None = None):
+        super().__init__(message)
+        self.loc = loc
+        self.message = message
+        self.hint = hint
+
+
+@dataclass
+class ContactInfo:
+    """A contact's corner points and where their forces sit in x (torque mode)."""
+
+    name: str
+    frame: str
+    corners: np.ndarray          # (k, 3) in the contact frame, m
+    mu: float
+    min_force: float
+    force_start: int             # index in x of the first corner's force
+
+
+class LoweringContext:
+    """Everything a task family needs to build its rows."""
+
+    def __init__(self, spec: S.Spec, robot: RobotModel, cells: dict[str, list[SkinCell]]):
+        self.spec = spec
+        self.robot = robot
+        self.mode = spec.control.mode
+        self.dt = spec.control.dt
+        self.cells = cells
+        self.params: dict[str, tuple[ParamSlot, ca.SX]] = {}
+        self.nv = robot.nv
+        self.n_act = robot.n_actuated
+        self.q = self.param("q", robot.nq, 1, "q", "configuration (pinocchio order)")
+        self.v = self.param("v", robot.nv, 1, "v", "generalized velocity (pinocchio order)")
+        self.kin = SymbolicKinematics(robot, self.q)
+        self.contacts: dict[str, ContactInfo] = {}
+        self.variables: list[Variable] = []
+        if self.mode == "velocity":
+            self.variables.append(Variable("v", 0, robot.nv, "commanded generalized velocity [rad/s, m/s]"))
+            self.n = robot.nv
+        else:
+            self.variables.append(Variable("dv", 0, robot.nv, "generalized acceleration [rad/s^2, m/s^2]"))
+            start = robot.nv
+            eom = [t for _, t in spec.tasks() if isinstance(t, S.EquationsOfMotion)]
+            active = list(dict.fromkeys(c for t in eom for c in t.contacts))
+            for name in active:
+                c = spec.contact(name)
+                corners = np.asarray(c.corners, dtype=float)
+                self.contacts[name] = ContactInfo(name, c.frame, corners, c.mu, c.min_force, start)
+                self.variables.append(Variable(f"f_{name}", start, 3 * len(corners),
+                                               f"world-frame forces at the {len(corners)} corners of {name} [N]"))
+                start += 3 * len(corners)
+            self.n = start
+
+    # -- parameters -------------------------------------------------------------------
+    def param(self, name: str, rows: int, cols: int, source: str, doc: str) -> ca.SX:
+        """Register (once) and return the symbol of a parameter slot."""
+        if name in self.params:
+            slot, sym = self.params[name]
+            if (slot.rows, slot.cols) != (rows, cols):
+                raise ValueError(f"parameter {name} registered with two shapes")
+            return sym
+        sym = ca.SX.sym(name, rows, cols)
+        self.params[name] = (ParamSlot(name, rows, cols, source, doc), sym)
+        return sym
+
+    # -- joints -----------------------------------------------------------------------
+    def joint_indices(self, patterns) -> list[int]:
+        """Indices (among actuated joints) matching any of the fnmatch patterns."""
+        names = self.robot.joints
+        return [i for i, n in enumerate(names) if any(fnmatch.fnmatchcase(n, p) for p in patterns)]
+
+    def v_index(self, actuated: int) -> int:
+        """Index in v of an actuated joint."""
+        return self.robot.base_nv + actuated
+
+    def q_index(self, actuated: int) -> int:
+        return self.robot.base_nq + actuated
+
+    def select(self, indices: list[int]) -> ca.DM:
+        """Selection matrix (len(indices) × nv) of actuated joints."""
+        S_ = np.zeros((len(indices), self.nv))
+        for r, i in enumerate(indices):
+            S_[r, self.v_index(i)] = 1.0
+        return ca.DM(S_)
+
+    def on_v(self, J: ca.SX) -> ca.SX:
+        """Embed an (m × nv) matrix acting on v/v̇ into an (m × n) matrix acting on x."""
+        if self.n == self.nv:
+            return J
+        return ca.horzcat(J, ca.SX.zeros(J.shape[0], self.n - self.nv))
+
+    # -- gains ------------------------------------------------------------------------
+    def gains(self, task) -> tuple[float, float]:
+        """(kp, kd) for torque mode (kd defaults to 2·sqrt(kp))."""
+        kp = task.kp
+        kd = task.kd if task.kd is not None else 2.0 * float(np.sqrt(kp))
+        return kp, kd
+
+    # -- dynamics terms (torque mode; filled by the runtime from pinocchio) ------------
+    def model_M(self) -> ca.SX:
+        return self.param("M", self.nv, self.nv, "model:M", "joint-space mass matrix M(q)")
+
+    def model_h(self) -> ca.SX:
+        return self.param("h", self.nv, 1, "model:h", "bias forces h(q, v) = C v + g")
+
+    def contact_terms(self, name: str):
+        """(J6 (6×nv), dJ6v (6), R (3×3 world from contact frame), p (3)) of a contact frame."""
+        return (self.param(f"{name}_J", 6, self.nv, f"contact:{name}:J", f"Jacobian of {name}, world-aligned"),
+                self.param(f"{name}_dJv", 6, 1, f"contact:{name}:dJv", f"J̇v of {name}, world-aligned"),
+                self.param(f"{name}_R", 3, 3, f"contact:{name}:R", f"rotation of {name}"),
+                self.param(f"{name}_p", 3, 1, f"contact:{name}:p", f"position of {name}, world, m"))
+
+    def corner_jacobians(self, name: str) -> tuple[ca.SX, list[ca.SX]]:
+        """Stacked linear Jacobians of the contact's corners (3k × nv) and their world positions."""
+        info = self.contacts[name]
+        J6, _, R, p = self.contact_terms(name)
+        blocks, points = [], []
+        for c in info.corners:
+            r = R @ ca.DM(c.reshape(3, 1))
+            from .kinematics import skew
+            blocks.append(J6[:3, :] - skew(r) @ J6[3:, :])
+            points.append(p + r)
+        return ca.vertcat(*blocks), points
+
+    def forces(self, name: str) -> ca.SX:
+        """Selection of the contact's corner forces in x, as an (3k × n) matrix."""
+        info = self.contacts[name]
+        k = 3 * len(info.corners)
+        S_ = np.zeros((k, self.n))
+        S_[:, info.force_start: info.force_start + k] = np.eye(k)
+        return ca.DM(S_)
+
+    def frame_terms(self, frame: str):
+        """Torque mode frame quantities from the runtime: (p, R, J6, dJ6v), world-aligned."""
+        return (self.param(f"frame_{frame}_p", 3, 1, f"frame:{frame}:p", f"position of {frame}, world, m"),
+                self.param(f"frame_{frame}_R", 3, 3, f"frame:{frame}:R", f"rotation of {frame}"),
+                self.param(f"frame_{frame}_J", 6, self.nv, f"frame:{frame}:J", f"Jacobian of {frame}"),
+                self.param(f"frame_{frame}_dJv", 6, 1, f"frame:{frame}:dJv", f"J̇v of {frame}"))
+
+    def com_terms(self):
+        """Torque mode CoM quantities: (c (3), J_com (3×nv), dJcom_v (3)), world frame."""
+        return (self.param("com", 3, 1, "model:com", "centre of mass, world, m"),
+                self.param("J_com", 3, self.nv, "model:J_com", "CoM Jacobian"),
+                self.param("dJcom_v", 3, 1, "model:dJcom_v", "CoM J̇v"))
+
+
+def weighted(rows: Rows, weight: float) -> Rows:
+    """Scale rows by sqrt(weight): the level then minimises weight · violation²."""
+    if weight == 1.0:
+        return rows
+    s = float(np.sqrt(weight))
+    return Rows(rows.A * s, rows.lb * s, rows.ub * s, rows.eq, rows.names)
+
+
+def inf_column(m: int) -> ca.DM:
+    return ca.DM.inf(m, 1)

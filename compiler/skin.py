@@ -1,0 +1,198 @@
+"""Skin cells: expand sensor declarations into cells with a position and an outward normal.
+
+Every cell is attached to a link and expressed in that link's frame (the
+pinocchio/URDF body frame): ``position`` in m, ``normal`` a unit vector.
+``link_cover`` samples the link's collision meshes, so it needs the geometry
+that pinocchio loads from the URDF.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from lexstack.dsl import spec as S
+
+from .robots import RobotModel, package_dirs
+
+
+@dataclass(frozen=True)
+class SkinCell:
+    """One proximity cell: ``link`` frame, ``position`` [m] and unit ``normal`` in that frame."""
+
+    group: str
+    index: int
+    link: str
+    position: tuple[float, float, float]
+    normal: tuple[float, float, float]
+    range: float
+    rays: int
+    cone: float
+
+    def ray_directions(self) -> list[tuple[float, float, float]]:
+        """Unit ray directions in the link frame: the normal, then rays on the IR cone."""
+        n = np.asarray(self.normal)
+        dirs = [tuple(n)]
+        if self.rays > 1 and self.cone > 0:
+            a = np.cross(n, [1.0, 0, 0])
+            if np.linalg.norm(a) < 1e-6:
+                a = np.cross(n, [0, 1.0, 0])
+            a /= np.linalg.norm(a)
+            b = np.cross(n, a)
+            for k in range(self.rays - 1):
+                phi = 2 * math.pi * k / (self.rays - 1)
+                d = math.cos(self.cone) * n + math.sin(self.cone) * (math.cos(phi) * a + math.sin(phi) * b)
+                dirs.append(tuple(d / np.linalg.norm(d)))
+        return dirs
+
+
+class SkinError(ValueError):
+    """A sensor declaration cannot be turned into cells (e.g. a link without collision mesh)."""
+
+
+def _axis(name: str) -> np.ndarray:
+    return {"x": np.array([1.0, 0, 0]), "y": np.array([0, 1.0, 0]), "z": np.array([0, 0, 1.0])}[name]
+
+
+def ring_cells(s: S.ProximityRing) -> list[SkinCell]:
+    a = _axis(s.axis)
+    u = _axis({"x": "y", "y": "z", "z": "x"}[s.axis])
+    w = np.cross(a, u)
+    cells = []
+    for i in range(s.cells):
+        th = s.phase + 2 * math.pi * i / s.cells
+        n = math.cos(th) * u + math.sin(th) * w
+        p = s.at * a + s.radius * n
+        cells.append(SkinCell(s.name, i, s.link, tuple(map(float, p)), tuple(map(float, n)), s.range, s.rays, s.cone))
+    return cells
+
+
+def list_cells(s: S.CellList) -> list[SkinCell]:
+    out = []
+    for i, c in enumerate(s.cells):
+        n = np.asarray(c.normal, dtype=float)
+        n = n / np.linalg.norm(n)
+        out.append(SkinCell(s.name, i, c.link, tuple(map(float, c.position)), tuple(map(float, n)), s.range, s.rays,
+                            s.cone))
+    return out
+
+
+def link_surfaces(robot: RobotModel, links: tuple[str, ...]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Collision-mesh triangles of each link, in the link frame: (vertices (k,3), faces (t,3))."""
+    geom = pin.buildGeomFromUrdf(robot.model, str(robot.urdf_path), pin.GeometryType.COLLISION,
+                                 package_dirs=package_dirs())
+    model = robot.model
+    out: dict[str, tuple[list, list]] = {l: ([], []) for l in links}
+    for name in links:
+        fid = robot.frame_id(name)
+        frame = model.frames[fid]
+        jMf = frame.placement
+        for obj in geom.geometryObjects:
+            if obj.parentJoint != frame.parentJoint:
+                continue
+            # a geometry belongs to a link when its parent frame is that link (or attached to it)
+            if obj.parentFrame != fid and model.frames[obj.parentFrame].name != name:
+                continue
+            g = obj.geometry
+            if not hasattr(g, "num_tris") or g.num_tris == 0:
+                continue
+            verts = _vertices(g)
+            tris = _triangles(g)
+            fMg = jMf.inverse() * obj.placement
+            vl = (fMg.rotation @ verts.T).T + fMg.translation
+            vs, fs = out[name]
+            fs.append(tris + sum(len(v) for v in vs))
+            vs.append(vl)
+    result = {}
+    for name, (vs, fs) in out.items():
+        if not vs:
+            raise SkinError(f"link '{name}' has no collision mesh to cover with cells")
+        result[name] = (np.vstack(vs), np.vstack(fs))
+    return result
+
+
+def _vertices(g) -> np.ndarray:
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        return np.array([np.asarray(g.vertices(i)) for i in range(g.num_vertices)], dtype=float)
+
+
+def _triangles(g) -> np.ndarray:
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        out = []
+        for i in range(g.num_tris):
+            t = g.tri_indices(i)
+            out.append([t[0], t[1], t[2]])
+        return np.array(out, dtype=int)
+
+
+def cover_cells(s: S.LinkCover, robot: RobotModel) -> list[SkinCell]:
+    """About ``s.cells`` cells spread evenly (farthest-point sampling) over the links' surfaces."""
+    surfaces = link_surfaces(robot, s.links)
+    rng = np.random.default_rng(s.seed)
+    # dense area-weighted samples on every link, then farthest-point subsampling to the cell count
+    samples_p, samples_n, samples_link = [], [], []
+    for li, name in enumerate(s.links):
+        V, F = surfaces[name]
+        a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+        cross = np.cross(b - a, c - a)
+        area = 0.5 * np.linalg.norm(cross, axis=1)
+        keep = area > 1e-12
+        a, b, c, cross, area = a[keep], b[keep], c[keep], cross[keep], area[keep]
+        normals = cross / (2 * area[:, None])
+        k = max(40 * s.cells // len(s.links), 200)
+        idx = rng.choice(len(area), size=k, p=area / area.sum())
+        r1, r2 = rng.random(k), rng.random(k)
+        flip = r1 + r2 > 1
+        r1[flip], r2[flip] = 1 - r1[flip], 1 - r2[flip]
+        pts = a[idx] + r1[:, None] * (b[idx] - a[idx]) + r2[:, None] * (c[idx] - a[idx])
+        samples_p.append(pts)
+        samples_n.append(normals[idx])
+        samples_link.append(np.full(k, li))
+    P = np.vstack(samples_p)
+    N = np.vstack(samples_n)
+    L = np.concatenate(samples_link)
+    # cells per link in proportion to its area, then farthest-point sampling within each link
+    total_area = []
+    for name in s.links:
+        V, F = surfaces[name]
+        a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+        total_area.append(0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1).sum())
+    total_area = np.array(total_area)
+    quota = np.maximum(1, np.round(s.cells * total_area / total_area.sum()).astype(int))
+    cells: list[SkinCell] = []
+    for li, name in enumerate(s.links):
+        mask = L == li
+        Pl, Nl = P[mask], N[mask]
+        chosen = [int(rng.integers(len(Pl)))]
+        dist = np.linalg.norm(Pl - Pl[chosen[0]], axis=1)
+        for _ in range(min(quota[li], len(Pl)) - 1):
+            j = int(np.argmax(dist))
+            chosen.append(j)
+            dist = np.minimum(dist, np.linalg.norm(Pl - Pl[j], axis=1))
+        for j in chosen:
+            n = Nl[j] / np.linalg.norm(Nl[j])
+            p = Pl[j] + s.offset * n
+            cells.append(SkinCell(s.name, len(cells), name, tuple(map(float, p)), tuple(map(float, n)), s.range,
+                                  s.rays, s.cone))
+    return cells
+
+
+def expand_sensors(spec: S.Spec, robot: RobotModel) -> dict[str, list[SkinCell]]:
+    """Every sensor group of the spec as its list of cells, in declaration order."""
+    out = {}
+    for s in spec.sensors:
+        if isinstance(s, S.ProximityRing):
+            out[s.name] = ring_cells(s)
+        elif isinstance(s, S.CellList):
+            out[s.name] = list_cells(s)
+        elif isinstance(s, S.LinkCover):
+            out[s.name] = cover_cells(s, robot)
+        else:  # pragma: no cover - the schema admits no other kinds
+            raise SkinError(f"unknown sensor kind {type(s).__name__}")
+    return out

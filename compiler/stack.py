@@ -1,0 +1,358 @@
+"""Lower a Spec to a :class:`CompiledStack`: decision variables, ordered levels and one
+CasADi function from the tick's parameters to every level's rows ``(A, lb, ub)``.
+
+The function exists in two forms built from the same expressions:
+
+* ``function`` — named inputs (one per parameter slot) and outputs ``A_<k>``, ``lb_<k>``,
+  ``ub_<k>`` for each level k: for inspection, tests and ``lexstack compile``;
+* ``flat`` — one input vector (all slots concatenated) and one output vector (all
+  levels' A column-major, then lb, ub), used on the hot path through a zero-copy
+  CasADi buffer, optionally code-generated to C (:mod:`lexstack.compiler.codegen`).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from lexstack.dsl import spec as S
+from lexstack.dsl.errors import Reporter, SpecError
+from lexstack.dsl.writer import to_text
+
+from .lowering import LoweringContext, LoweringError, ParamSlot, Rows, Variable, weighted
+from .resolve import _reporter_for, resolve
+from .robots import RobotModel
+from .skin import SkinCell, SkinError, expand_sensors
+from .tasks import LOWERINGS
+
+FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class TaskRows:
+    """Where one task's rows sit inside its level."""
+
+    label: str
+    kind: str
+    start: int
+    stop: int
+    weight: float
+    eq: bool
+
+
+@dataclass(frozen=True)
+class LevelInfo:
+    name: str
+    hard: bool
+    tasks: tuple[TaskRows, ...]
+    row_names: tuple[str, ...]
+    eq: tuple[bool, ...]
+
+    @property
+    def n_rows(self) -> int:
+        return len(self.row_names)
+
+    @property
+    def n_eq(self) -> int:
+        return sum(self.eq)
+
+    @property
+    def n_ineq(self) -> int:
+        return self.n_rows - self.n_eq
+
+
+@dataclass
+class LevelRows:
+    """One level's numbers for one tick: lb ≤ A x ≤ ub (A: m×n)."""
+
+    A: np.ndarray
+    lb: np.ndarray
+    ub: np.ndarray
+    eq: np.ndarray
+    hard: bool
+    name: str
+
+
+class CompiledStack:
+    """A compiled controller: what the runtime evaluates and solves every tick."""
+
+    def __init__(self, *, spec_text: str, spec_hash: str, robot: str, floating: bool, mode: str, dt: float,
+                 damping: float, n: int, variables: list[Variable], levels: list[LevelInfo],
+                 params: list[ParamSlot], function: ca.Function, flat: ca.Function,
+                 cells: dict[str, list[SkinCell]], contacts: dict, references: dict, uncertain_links: list[str]):
+        self.spec_text = spec_text
+        self.spec_hash = spec_hash
+        self.robot = robot
+        self.floating = floating
+        self.mode = mode
+        self.dt = dt
+        self.damping = damping
+        self.n = n
+        self.variables = variables
+        self.levels = levels
+        self.params = params
+        self.function = function
+        self.flat = flat
+        self.cells = cells
+        self.contacts = contacts
+        self.references = references
+        self.uncertain_links = uncertain_links
+        self.param_offsets: dict[str, tuple[int, int]] = {}
+        off = 0
+        for p in params:
+            self.param_offsets[p.name] = (off, off + p.size)
+            off += p.size
+        self.n_params = off
+        self._out_layout = []
+        off = 0
+        for lv in levels:
+            m = lv.n_rows
+            self._out_layout.append((off, off + m * n, off + m * n + m, off + m * n + 2 * m))
+            off += m * (n + 2)
+        self.n_out = off
+        self._eq = [np.array(lv.eq, dtype=bool) for lv in levels]
+        self._evaluator = None
+        self.codegen_library: str | None = None
+
+    # -- evaluation -------------------------------------------------------------------
+    def _ensure_evaluator(self):
+        if self._evaluator is None:
+            self._in = np.zeros(self.n_params)
+            self._out = np.zeros(self.n_out)
+            buf, trigger = self.flat.buffer()
+            buf.set_arg(0, memoryview(self._in))
+            buf.set_res(0, memoryview(self._out))
+            self._evaluator = (buf, trigger)
+        return self._evaluator
+
+    def evaluate_flat(self, p: np.ndarray) -> list[LevelRows]:
+        """Rows of every level for a packed parameter vector (see :meth:`pack`)."""
+        _, trigger = self._ensure_evaluator()
+        self._in[:] = p
+        trigger()
+        out = self._out
+        n = self.n
+        result = []
+        for lv, (a0, a1, l1, u1), eq in zip(self.levels, self._out_layout, self._eq):
+            m = lv.n_rows
+            A = out[a0:a1].reshape((m, n), order="F").copy()
+            result.append(LevelRows(A, out[a1:l1].copy(), out[l1:u1].copy(), eq, lv.hard, lv.name))
+        return result
+
+    def pack(self, values: dict[str, np.ndarray]) -> np.ndarray:
+        """Pack named parameter values (column-major for matrices) into the flat input vector."""
+        p = np.zeros(self.n_params)
+        for slot in self.params:
+            a, b = self.param_offsets[slot.name]
+            if slot.name not in values:
+                raise KeyError(f"missing parameter '{slot.name}' ({slot.source})")
+            p[a:b] = np.asarray(values[slot.name], dtype=float).reshape((slot.rows, slot.cols)).ravel(order="F")
+        return p
+
+    def evaluate(self, values: dict[str, np.ndarray]) -> list[LevelRows]:
+        return self.evaluate_flat(self.pack(values))
+
+    # -- description --------------------------------------------------------------------
+    def structure(self) -> str:
+        """Human-readable structure: variables, then per level tasks, rows, equalities, inequalities."""
+        lines = [f"compiled stack for robot {self.robot} ({self.mode} mode, dt {self.dt * 1000:g} ms), "
+                 f"spec hash {self.spec_hash[:12]}"]
+        lines.append(f"variables ({self.n}): " + ", ".join(f"{v.name}[{v.size}]" for v in self.variables))
+        lines.append(f"parameters ({self.n_params} numbers): " + ", ".join(
+            f"{p.name}[{p.rows}x{p.cols}]" if p.cols > 1 else f"{p.name}[{p.rows}]" for p in self.params))
+        lines.append(f"levels ({len(self.levels)}):")
+        for i, lv in enumerate(self.levels, 1):
+            lines.append(f"  {i}. {lv.name}{' (hard)' if lv.hard else ''}: {lv.n_rows} rows "
+                         f"({lv.n_eq} equalities, {lv.n_ineq} inequalities)")
+            for t in lv.tasks:
+                w = f", weight {t.weight:g}" if t.weight != 1.0 else ""
+                lines.append(f"       {t.label} ({t.kind}): {t.stop - t.start} {'equality' if t.eq else 'inequality'}"
+                             f" rows{w}")
+        return "\n".join(lines)
+
+    def summary_json(self) -> dict:
+        return {
+            "robot": self.robot, "mode": self.mode, "dt": self.dt, "spec_hash": self.spec_hash,
+            "variables": [asdict(v) for v in self.variables],
+            "levels": [{"name": lv.name, "hard": lv.hard, "rows": lv.n_rows, "equalities": lv.n_eq,
+                        "inequalities": lv.n_ineq,
+                        "tasks": [asdict(t) for t in lv.tasks]} for lv in self.levels],
+        }
+
+    # -- persistence ----------------------------------------------------------------------
+    def save(self, directory: str | Path) -> Path:
+        d = Path(directory)
+        d.mkdir(parents=True, exist_ok=True)
+        self.function.save(str(d / "rows.casadi"))
+        self.flat.save(str(d / "rows_flat.casadi"))
+        meta = {
+            "format": FORMAT_VERSION, "spec_hash": self.spec_hash, "robot": self.robot, "floating": self.floating,
+            "mode": self.mode, "dt": self.dt, "damping": self.damping, "n": self.n,
+            "variables": [asdict(v) for v in self.variables],
+            "levels": [{"name": lv.name, "hard": lv.hard, "row_names": list(lv.row_names), "eq": list(lv.eq),
+                        "tasks": [asdict(t) for t in lv.tasks]} for lv in self.levels],
+            "params": [asdict(p) for p in self.params],
+            "cells": {g: [asdict(c) for c in cs] for g, cs in self.cells.items()},
+            "contacts": self.contacts, "references": self.references, "uncertain_links": self.uncertain_links,
+            "codegen_library": self.codegen_library,
+        }
+        (d / "stack.json").write_text(json.dumps(meta, indent=1), encoding="utf-8")
+        (d / "spec.stack").write_text(self.spec_text, encoding="utf-8")
+        (d / "structure.txt").write_text(self.structure() + "\n", encoding="utf-8")
+        return d
+
+    @classmethod
+    def load(cls, directory: str | Path) -> "CompiledStack":
+        d = Path(directory)
+        meta = json.loads((d / "stack.json").read_text(encoding="utf-8"))
+        if meta.get("format") != FORMAT_VERSION:
+            raise ValueError(f"{d} was compiled by an incompatible lexstack (format {meta.get('format')})")
+        levels = [LevelInfo(l["name"], l["hard"], tuple(TaskRows(**t) for t in l["tasks"]), tuple(l["row_names"]),
+                            tuple(l["eq"])) for l in meta["levels"]]
+        flat = ca.Function.load(str(d / "rows_flat.casadi"))
+        lib = meta.get("codegen_library")
+        if lib:
+            from .codegen import load_library
+            flat = load_library(Path(lib), "rows_flat") or flat
+        stack = cls(spec_text=(d / "spec.stack").read_text(encoding="utf-8"), spec_hash=meta["spec_hash"],
+                    robot=meta["robot"], floating=meta["floating"], mode=meta["mode"], dt=meta["dt"],
+                    damping=meta["damping"], n=meta["n"], variables=[Variable(**v) for v in meta["variables"]],
+                    levels=levels, params=[ParamSlot(**p) for p in meta["params"]],
+                    function=ca.Function.load(str(d / "rows.casadi")), flat=flat,
+                    cells={g: [SkinCell(**{**c, "position": tuple(c["position"]), "normal": tuple(c["normal"])})
+                               for c in cs] for g, cs in meta["cells"].items()},
+                    contacts=meta["contacts"], references=meta["references"],
+                    uncertain_links=meta["uncertain_links"])
+        stack.codegen_library = lib
+        return stack
+
+
+def spec_hash(spec: S.Spec, robot: RobotModel, options: dict) -> str:
+    """Hash of everything the compiled function depends on (never the file name)."""
+    import importlib.metadata as md
+    h = hashlib.sha256()
+    h.update(to_text(spec).encode())
+    h.update(json.dumps(options, sort_keys=True).encode())
+    h.update(Path(robot.urdf_path).read_bytes())
+    for pkg in ("casadi", "pin", "lexstack"):
+        try:
+            h.update(f"{pkg}={md.version(pkg)}".encode())
+        except md.PackageNotFoundError:
+            h.update(f"{pkg}=?".encode())
+    h.update(str(FORMAT_VERSION).encode())
+    return h.hexdigest()
+
+
+def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tuple[str, ...] = (),
+                 rep: Reporter | None = None) -> CompiledStack:
+    """Lower ``spec`` (tasks named in ``disable`` left out) to a CompiledStack.
+
+    ``robot`` is the model used for compile-time constants (limits, polytope vertices);
+    by default the spec's robot is loaded and every name resolved first.
+    """
+    rep = rep or _reporter_for(spec)
+    if robot is None:
+        robot = resolve(spec, rep)
+    spec = _without(spec, disable, rep)
+    try:
+        cells = expand_sensors(spec, robot)
+    except SkinError as exc:
+        raise rep.fail(spec.sensors[0].loc if spec.sensors else spec.loc, str(exc)) from None
+    ctx = LoweringContext(spec, robot, cells)
+    level_rows: list[list[tuple[S.Task, Rows]]] = []
+    for level in spec.levels:
+        rows = []
+        for t in level.tasks:
+            try:
+                r = LOWERINGS[type(t)](t, ctx)
+            except LoweringError as exc:
+                raise rep.fail(exc.loc, exc.message, hint=exc.hint) from None
+            rows.append((t, weighted(r, t.weight) if not level.hard else r))
+        level_rows.append(rows)
+
+    levels, outs, out_names = [], [], []
+    for li, (level, rows) in enumerate(zip(spec.levels, level_rows)):
+        tasks, names, eqs, As, lbs, ubs = [], [], [], [], [], []
+        start = 0
+        for t, r in rows:
+            tasks.append(TaskRows(t.label, t.KIND, start, start + r.m, t.weight, r.eq))
+            start += r.m
+            names += r.names
+            eqs += [r.eq] * r.m
+            As.append(r.A)
+            lbs.append(r.lb)
+            ubs.append(r.ub)
+        A = ca.vertcat(*As) if As else ca.SX.zeros(0, ctx.n)
+        lb = ca.vertcat(*lbs) if lbs else ca.SX.zeros(0, 1)
+        ub = ca.vertcat(*ubs) if ubs else ca.SX.zeros(0, 1)
+        label = level.name if level.name is not None else level.label
+        levels.append(LevelInfo(label, level.hard, tuple(tasks), tuple(names), tuple(eqs)))
+        outs += [A, lb, ub]
+        out_names += [f"A_{li + 1}", f"lb_{li + 1}", f"ub_{li + 1}"]
+
+    slots = [s for s, _ in ctx.params.values()]
+    syms = [sym for _, sym in ctx.params.values()]
+    # expressions may still carry the zero increments of the kinematics: remove them
+    outs = [ca.densify(ctx.kin.at_zero(o) if isinstance(o, ca.SX) else ca.SX(o)) for o in outs]
+    function = ca.Function("rows", syms, outs, [s.name for s in slots], out_names)
+    flat = _flat_function(syms, outs)
+    from .resolve import uncertain_links as _ul
+    covered = _ul(spec, robot)
+    stack = CompiledStack(
+        spec_text=to_text(spec), spec_hash=spec_hash(spec, robot, {"disable": sorted(disable)}), robot=robot.name,
+        floating=robot.floating, mode=ctx.mode, dt=ctx.dt, damping=spec.control.damping, n=ctx.n,
+        variables=ctx.variables, levels=levels, params=slots, function=function, flat=flat, cells=cells,
+        contacts={name: {"frame": c.frame, "corners": c.corners.tolist(), "mu": c.mu, "force_start": c.force_start}
+                  for name, c in ctx.contacts.items()},
+        references=_references(spec),
+        uncertain_links=[l for p in spec.uncertainties for l in covered[p.name]],
+    )
+    return stack
+
+
+def _flat_function(syms: list[ca.SX], outs: list[ca.SX]) -> ca.Function:
+    """One input vector p (all slots, column-major) -> one output vector (all rows)."""
+    sizes = [s.numel() for s in syms]
+    p = ca.SX.sym("p", int(sum(sizes)))
+    pieces, off = [], 0
+    for s, k in zip(syms, sizes):
+        pieces.append(ca.reshape(p[off: off + k], s.shape[0], s.shape[1]))
+        off += k
+    flat_out = ca.vertcat(*[ca.vec(ca.densify(o)) for o in outs])
+    expr = ca.densify(ca.substitute([flat_out], syms, pieces)[0])
+    return ca.Function("rows_flat", [p], [expr], ["p"], ["rows"])
+
+
+def _references(spec: S.Spec) -> dict:
+    out = {}
+    for r in spec.references:
+        if isinstance(r, S.JointTrajectory):
+            out[r.name] = {"kind": r.KIND, "waypoints": [{"q": list(w.q), "duration": w.duration} for w in r.waypoints]}
+        elif isinstance(r, S.JointPosture):
+            out[r.name] = {"kind": r.KIND, "q": list(r.q), "state": r.state}
+        elif isinstance(r, S.FrameTarget):
+            out[r.name] = {"kind": r.KIND, "position": list(r.position), "rpy": list(r.rpy), "relative": r.relative}
+    return out
+
+
+def _without(spec: S.Spec, disable: tuple[str, ...], rep: Reporter) -> S.Spec:
+    """The spec without the tasks whose label or kind is in ``disable`` (empty levels dropped)."""
+    import dataclasses
+    if not disable:
+        return spec
+    labels = {t.label for _, t in spec.tasks()} | {t.KIND for _, t in spec.tasks()}
+    for d in disable:
+        if d not in labels:
+            from lexstack.dsl.errors import Diagnostic, SourceLoc, suggest
+            raise SpecError([Diagnostic(SourceLoc("--disable", 0, 0), f"no task named '{d}' in the spec",
+                                        choices=tuple(sorted(labels)), hint=suggest(d, labels))])
+    levels = []
+    for lv in spec.levels:
+        tasks = tuple(t for t in lv.tasks if t.label not in disable and t.KIND not in disable)
+        if tasks:
+            levels.append(dataclasses.replace(lv, tasks=tasks))
+    return dataclasses.replace(spec, levels=tuple(levels))

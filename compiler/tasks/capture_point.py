@@ -1,0 +1,131 @@
+"""Capture-point balance bounds (thesis eq. 3.2) and their robust form (eqs. 3.3–3.6).
+
+Classic, with ξ = c_xy + ċ_xy/ω, ω = sqrt(g / h_c), the CoM height h_c above the support:
+
+    B (c_xy + α ċ_xy + β) + D v̇ ≤ b,   D = (Δt/ω) B J_com,xy,  β = (Δt/ω) J̇_com,xy v,  α = Δt + 1/ω
+
+where Bx ≤ b is the support polygon (convex hull of the contacts' corners, outward
+unit normals, shrunk by ``margin``), recomputed every tick by the runtime.
+
+Robust: only c_xy is uncertain (as in the thesis). Row i becomes
+
+    D_i v̇ + max_{φ∈U} B_i c_xy(φ) ≤ b_i − B_i (α ċ_xy + β).
+
+c(φ) = N(φ)/D(φ) with N = Σ_j m_j (p_j + R_j c_j) and D = Σ_j m_j is a ratio of linear
+functions of each link's (m_j, m_j c_j); for a fixed ratio t, max_φ (B_i N − t D) splits
+into a sum of per-link maxima over the links' polytope vertices, enumerated at compile
+time (eq. 3.6). With t_0 the nominal value and t_{s+1} = t_s + g(t_s)/D_max (lower bounds
+of the maximum), the row uses u = t_S + g(t_S)/D_min, an upper bound for any number of
+steps; with the thesis' assumption of a known total mass (D_min = D_max) it is exact.
+"""
+from __future__ import annotations
+
+import itertools
+
+import casadi as ca
+import numpy as np
+
+from lexstack.dsl import spec as S
+
+from ..lowering import LoweringContext, Rows
+from ..resolve import uncertain_links
+
+GRAVITY = 9.81
+REFINEMENT_STEPS = 3
+
+
+def polytope_vertices(mass: float, com: np.ndarray, mass_err: float, com_err: float,
+                      offsets: tuple = ()) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (masses (k,), CoMs (k, 3) in the link frame) of one link's uncertainty polytope."""
+    masses = sorted({mass * (1 - mass_err), mass * (1 + mass_err)})
+    if offsets:
+        coms = [com + np.asarray(o) for o in offsets]
+    else:
+        coms = [com + com_err * np.array(s) for s in itertools.product((-1.0, 1.0), repeat=3)] if com_err > 0 \
+            else [com]
+    ms, cs = [], []
+    for m in masses:
+        for c in coms:
+            ms.append(m)
+            cs.append(c)
+    return np.array(ms), np.array(cs)
+
+
+def support_polygon(ctx: LoweringContext, task: S.CapturePoint):
+    edges = sum(len(ctx.spec.contact(c).corners) for c in task.support)
+    B = ctx.param(f"{task.label}_B", edges, 2, f"polygon:{task.label}:B",
+                  "support polygon outward unit normals (rows), world xy")
+    b = ctx.param(f"{task.label}_b", edges, 1, f"polygon:{task.label}:b",
+                  "support polygon offsets [m] (+inf for unused rows)")
+    z = ctx.param(f"{task.label}_z", 1, 1, f"polygon:{task.label}:z", "height of the support plane, world, m")
+    return B, b, z
+
+
+def lower(task: S.CapturePoint, ctx: LoweringContext) -> Rows:
+    B, b, z = support_polygon(ctx, task)
+    c, J, dJv = ctx.com_terms()
+    dt = task.horizon if task.horizon is not None else ctx.dt
+    omega = ca.sqrt(GRAVITY / ca.fmax(c[2] - z, 1e-3))
+    alpha = dt + 1 / omega
+    cdot = J @ ctx.v
+    D = (dt / omega) * (B @ J[:2, :])
+    beta = (dt / omega) * dJv[:2]
+    E = B.shape[0]
+    names = [f"{task.label}[edge{i}]" for i in range(E)]
+    if not task.robust:
+        ub = b - B @ (c[:2] + alpha * cdot[:2] + beta)
+        return Rows(ctx.on_v(D), -ca.DM.inf(E, 1), ub, False, names)
+    worst = robust_com_bound(ctx, task, B, c)
+    ub = b - B @ (alpha * cdot[:2] + beta) - worst
+    return Rows(ctx.on_v(D), -ca.DM.inf(E, 1), ub, False, names)
+
+
+def robust_com_bound(ctx: LoweringContext, task: S.CapturePoint, B: ca.SX, c_nominal: ca.SX) -> ca.SX:
+    """Per row i an upper bound of max over the polytopes of B_i c_xy(φ) (E×1)."""
+    model = ctx.robot.model
+    covered = uncertain_links(ctx.spec, ctx.robot)
+    from ..resolve import moving_links
+    link_joint = moving_links(ctx.robot)
+    polys = {p.name: p for p in ctx.spec.uncertainties}
+    uncertain: list[tuple[int, object]] = []
+    for pname in task.robust:
+        for link in covered[pname]:
+            uncertain.append((link_joint[link], polys[pname]))
+    uncertain_ids = {j for j, _ in uncertain}
+    L = len(uncertain)
+    P = ctx.param("links_p", 3, L, "links:p", "positions of the uncertain links' joint frames, world, m")
+    R = ctx.param("links_R", 3, 3 * L, "links:R", "rotations of the uncertain links' joint frames (3×3 blocks)")
+    Np = ctx.param("certain_N", 3, 1, "links:certain_N", "Σ m_j c_j (world) over links without uncertainty [kg m]")
+    D0 = float(sum(model.inertias[j].mass for j in range(1, model.njoints) if j not in uncertain_ids))
+    # vertices per uncertain link (compile time)
+    verts = []
+    for j, poly in uncertain:
+        inertia = model.inertias[j]
+        verts.append(polytope_vertices(inertia.mass, np.asarray(inertia.lever), poly.mass, poly.com, poly.vertices))
+    D_min = D0 + sum(m.min() for m, _ in verts)
+    D_max = D0 + sum(m.max() for m, _ in verts)
+    E = B.shape[0]
+    out = []
+    for i in range(E):
+        Bi = ca.vertcat(B[i, 0], B[i, 1], 0)  # 3×1
+        # per link and vertex k: a_jk = m_k Bi·(p_j + R_j c_k), masses m_k
+        terms = []
+        for li, (ms, cs) in enumerate(verts):
+            pj = P[:, li]
+            Rj = R[:, 3 * li: 3 * li + 3]
+            BR = Rj.T @ Bi                                  # Bi expressed in the link frame
+            a = [float(mk) * (ca.dot(Bi, pj) + ca.dot(BR, ca.DM(ck))) for mk, ck in zip(ms, cs)]
+            terms.append((a, ms))
+        N0 = ca.dot(Bi, Np)
+        t = ca.dot(Bi, c_nominal)
+
+        def g(tv):
+            total = N0 - tv * D0
+            for a, ms in terms:
+                total += ca.mmax(ca.vertcat(*[ak - tv * float(mk) for ak, mk in zip(a, ms)]))
+            return total
+
+        for _ in range(REFINEMENT_STEPS):
+            t = t + ca.fmax(g(t), 0) / D_max
+        out.append(t + ca.fmax(g(t), 0) / D_min)
+    return ca.vertcat(*out)

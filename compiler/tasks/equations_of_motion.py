@@ -1,0 +1,57 @@
+"""Equations of motion and rigid contacts (thesis eq. 3.1), to be declared in a hard level.
+
+With x = (v̇, f) and the corner forces f (world frame) of the active contacts:
+
+    M v̇ + h = Sᵀ τ + J_cᵀ f                (J_c: stacked corner Jacobians, 3k × nv)
+
+The floating-base rows (no actuator) are kept as equalities; the actuated rows
+define τ = M_a v̇ + h_a − J_c,aᵀ f, which is eliminated (see :func:`torque_map`).
+Each contact frame has zero acceleration: J_6 v̇ + J̇_6 v = 0 (6 rows per contact;
+the four corners of a rigid sole move together, so 6 rows are enough and avoid
+the rank-deficient 12).
+"""
+from __future__ import annotations
+
+import casadi as ca
+
+from lexstack.dsl import spec as S
+
+from ..lowering import LoweringContext, Rows
+
+
+def contact_force_map(ctx: LoweringContext) -> ca.SX:
+    """J_cᵀ f as an (nv × n) matrix acting on x."""
+    nv = ctx.nv
+    total = ca.SX.zeros(nv, ctx.n)
+    for name in ctx.contacts:
+        Jc, _ = ctx.corner_jacobians(name)
+        total += Jc.T @ ctx.forces(name)
+    return total
+
+
+def torque_map(ctx: LoweringContext) -> tuple[ca.SX, ca.SX]:
+    """(A, b) with τ = A x + b for the actuated joints."""
+    M, h = ctx.model_M(), ctx.model_h()
+    base = ctx.robot.base_nv
+    A = ctx.on_v(M[base:, :]) - contact_force_map(ctx)[base:, :]
+    return A, h[base:]
+
+
+def lower(task: S.EquationsOfMotion, ctx: LoweringContext) -> Rows:
+    blocks, rhs, names = [], [], []
+    base = ctx.robot.base_nv
+    if base:
+        M, h = ctx.model_M(), ctx.model_h()
+        blocks.append(ctx.on_v(M[:base, :]) - contact_force_map(ctx)[:base, :])
+        rhs.append(-h[:base])
+        names += [f"{task.label}[base:{i}]" for i in range(base)]
+    for name in task.contacts:
+        J6, dJv, _, _ = ctx.contact_terms(name)
+        blocks.append(ctx.on_v(J6))
+        rhs.append(-dJv)
+        names += [f"{task.label}[{name}:{a}]" for a in ("x", "y", "z", "rx", "ry", "rz")]
+    if not blocks:
+        # fixed base without contacts: the dynamics only define τ; nothing to constrain
+        return Rows(ca.SX.zeros(0, ctx.n), ca.SX.zeros(0, 1), ca.SX.zeros(0, 1), True, [])
+    b = ca.vertcat(*rhs)
+    return Rows(ca.vertcat(*blocks), b, b, True, names)

@@ -1,0 +1,31 @@
+"""Joint position limits.
+
+Velocity mode (thesis T1): K (q_min + margin − q) ≤ q̇ ≤ K (q_max − margin − q), K in /s.
+Torque mode: bounds on v̇ that stop the joint at its limit within one period dt,
+v̇ ∈ [2 (q_min − q − v dt) / dt², 2 (q_max − q − v dt) / dt²] (position-limit
+acceleration bounds, Table 3.2 footnote).
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from lexstack.dsl import spec as S
+
+from ..lowering import LoweringContext, Rows
+
+
+def lower(task: S.JointLimits, ctx: LoweringContext) -> Rows:
+    idx = ctx.joint_indices(task.joints)
+    lo, hi = ctx.robot.position_limits()
+    lo = np.asarray(lo)[idx] + task.margin
+    hi = np.asarray(hi)[idx] - task.margin
+    q = ca.vertcat(*[ctx.q[ctx.q_index(i)] for i in idx])
+    names = [f"{task.label}[{ctx.robot.joints[i]}]" for i in idx]
+    if ctx.mode == "velocity":
+        K = task.gain
+        return Rows(ctx.on_v(ctx.select(idx)), K * (ca.DM(lo) - q), K * (ca.DM(hi) - q), False, names)
+    v = ca.vertcat(*[ctx.v[ctx.v_index(i)] for i in idx])
+    dt = ctx.dt
+    return Rows(ctx.on_v(ctx.select(idx)), 2 * (ca.DM(lo) - q - v * dt) / dt ** 2,
+                2 * (ca.DM(hi) - q - v * dt) / dt ** 2, False, names)

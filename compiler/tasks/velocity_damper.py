@@ -1,0 +1,46 @@
+"""Velocity damper per skin cell (thesis eq. 2.8–2.10, §2.4.4.1).
+
+For cell i at c_i(q) with outward normal n_i(q) (world frame) reading distance d_i:
+
+    n_iᵀ J_i(q) q̇ ≤ K (d_i − d_min)
+
+i.e. the cell may approach the obstacle seen along its normal at most at the rate
+that makes d_i − d_min decay like e^{−K t}. In the thesis' notation the distance
+gradient is ∂d_i/∂q = −n_iᵀ J_i (n there points from the obstacle to the cell),
+so this is −∂d_i/∂q q̇ ≤ K (d_i − d_min). A cell that sees nothing (distance +inf,
+or not less than its range) gives an inactive row (ub = +inf).
+"""
+from __future__ import annotations
+
+import casadi as ca
+
+from lexstack.dsl import spec as S
+
+from ..lowering import LoweringContext, Rows
+
+
+def cell_point_and_normal(ctx: LoweringContext, cell):
+    """World position (3×1, m) and outward unit normal (3×1) of a cell as functions of q ⊕ increments."""
+    pose = ctx.kin.frame_pose(cell.link)
+    p = pose.point(cell.position)
+    n = pose.R @ ca.DM(list(cell.normal))
+    return p, n
+
+
+def lower(task: S.VelocityDamper, ctx: LoweringContext) -> Rows:
+    rows_A, ub, names = [], [], []
+    for group in task.sensors:
+        cells = ctx.cells[group]
+        d = ctx.param(f"d_{group}", len(cells), 1, f"sensor:{group}",
+                      f"distances read by the {len(cells)} cells of {group} [m], +inf when nothing is seen")
+        for cell in cells:
+            p, n = cell_point_and_normal(ctx, cell)
+            J = ctx.kin.jacobian(p)                      # 3 × nv
+            n0 = ctx.kin.at_zero(n)
+            rows_A.append(n0.T @ J)
+            di = d[cell.index]
+            ub.append(ca.if_else(di < cell.range, task.gain * (di - task.d_min), ca.inf))
+            names.append(f"{task.label}[{group}:{cell.index}]")
+    A = ca.vertcat(*rows_A)
+    m = A.shape[0]
+    return Rows(ctx.on_v(A), ca.SX(ca.DM.inf(m, 1) * -1), ca.vertcat(*ub), False, names)

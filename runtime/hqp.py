@@ -1,0 +1,380 @@
+"""Strict hierarchical QP (lexicographic least violation), solved as a cascade of QPs.
+
+Semantics (DESIGN.md "Hierarchy semantics"): level k minimises the squared
+violation ‖w_k‖² of its rows lb ≤ A x ≤ ub (w = A x − proj_[lb,ub](A x)) while every
+higher level keeps its optimal violation. Every soft level is relaxed with slacks,
+so the cascade always has a solution: the hard-constrained optimum when the rows
+are feasible, the least-violation compromise when they are not. Hard levels are
+never relaxed; if they cannot be met the solve fails (the runtime then applies its
+safe command). A damping term ε‖x‖² keeps each QP strictly convex.
+
+Freezing: after level k, its rows are replaced by lb + w*_k ≤ A x ≤ ub + w*_k; the
+optimal slack vector w*_k is unique, so this is exactly the set of minimisers.
+Equality-only levels are frozen through an orthonormal basis of their row space
+(A x = A x*), which stays well posed when rows are linearly dependent.
+
+Shortcut: inequality-only levels above an equality level are first assumed
+satisfiable and added as hard constraints; if the next QP is feasible that
+assumption was right (their optimal violation is 0) and one QP replaced several.
+Otherwise the cascade goes back and solves them one by one.
+
+Backends (same interface, :class:`QPBackend`): DAQP (dense active set, default) and
+Clarabel (interior point, reference).
+"""
+from __future__ import annotations
+
+import abc
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+INF = 1e30          # solvers' infinity
+FREEZE_TOL = 1e-7   # widening of frozen inequality bounds (absolute, plus relative to the slack)
+
+
+@dataclass
+class LevelProblem:
+    """One level for one tick: lb ≤ A x ≤ ub; ``eq`` marks equality rows (lb == ub)."""
+
+    A: np.ndarray
+    lb: np.ndarray
+    ub: np.ndarray
+    eq: np.ndarray
+    hard: bool = False
+    name: str = ""
+
+
+@dataclass
+class HQPResult:
+    """Solution of one hierarchy solve.
+
+    status: ``ok`` (every level's rows met), ``relaxed`` (some soft level violated —
+    the least-violation compromise), ``failed`` (a hard level cannot be met or the QP
+    solver failed; ``x`` is None).
+    """
+
+    x: np.ndarray | None
+    status: str
+    violations: list[float]
+    qp_solves: int
+    solve_time: float
+    message: str = ""
+    stalled: bool = False
+
+
+class QPError(RuntimeError):
+    """The QP backend reported a failure other than infeasibility."""
+
+
+class QPBackend(abc.ABC):
+    """min ½ xᵀHx + fᵀx  s.t.  lb ≤ A x ≤ ub  (rows with ``eq`` are equalities).
+
+    ``solve`` returns (x, feasible) and raises QPError on any other solver failure.
+    """
+
+    name = "base"
+
+    @abc.abstractmethod
+    def solve(self, H, f, A, lb, ub, eq, definite: bool = True) -> tuple[np.ndarray | None, bool]:
+        """Solve one dense QP (see the class docstring); ``definite`` False: H is only semidefinite."""
+
+
+class DaqpBackend(QPBackend):
+    name = "daqp"
+
+    def __init__(self):
+        import daqp
+        self._daqp = daqp
+
+    def solve(self, H, f, A, lb, ub, eq, definite=True):
+        n = H.shape[0]
+        if A.shape[0] == 0:
+            A = np.zeros((0, n))
+        sense = np.where(eq, 5, 0).astype(np.int32)
+        bu = np.minimum(ub, INF)
+        bl = np.maximum(lb, -INF)
+        # semidefinite H: proximal-point iterations, which converge to an exact (unbiased) minimiser
+        x, _, flag, _ = self._daqp.solve(np.ascontiguousarray(H), np.ascontiguousarray(f), np.ascontiguousarray(A),
+                                         np.ascontiguousarray(bu), np.ascontiguousarray(bl), sense,
+                                         primal_tol=1e-9, iter_limit=5000, eps_prox=0.0 if definite else 1e-3)
+        if flag in (1, 2):
+            return np.asarray(x), True
+        if flag == -1:
+            return None, False
+        raise QPError(f"DAQP exit flag {flag}")
+
+
+class ClarabelBackend(QPBackend):
+    name = "clarabel"
+
+    def __init__(self):
+        import clarabel
+        from scipy import sparse
+        self._clarabel = clarabel
+        self._sparse = sparse
+
+    def solve(self, H, f, A, lb, ub, eq, definite=True):
+        sp, cl = self._sparse, self._clarabel
+        rows_eq = np.where(eq)[0]
+        up = np.where(~eq & (ub < INF))[0]
+        lo = np.where(~eq & (lb > -INF))[0]
+        blocks = [A[rows_eq], A[up], -A[lo]]
+        rhs = [lb[rows_eq], ub[up], -lb[lo]]
+        Acat = np.vstack(blocks) if any(len(b) for b in blocks) else np.zeros((0, H.shape[0]))
+        b = np.concatenate(rhs)
+        cones = []
+        if len(rows_eq):
+            cones.append(cl.ZeroConeT(len(rows_eq)))
+        if len(up) + len(lo):
+            cones.append(cl.NonnegativeConeT(len(up) + len(lo)))
+        settings = cl.DefaultSettings()
+        settings.verbose = False
+        settings.tol_gap_abs = 1e-10
+        settings.tol_gap_rel = 1e-10
+        settings.tol_feas = 1e-10
+        P = sp.csc_matrix(np.triu(H))
+        solver = cl.DefaultSolver(P, np.asarray(f, float), sp.csc_matrix(Acat), b, cones, settings)
+        sol = solver.solve()
+        status = str(sol.status)
+        if status in ("Solved", "AlmostSolved"):
+            return np.asarray(sol.x), True
+        if "Infeasible" in status:
+            return None, False
+        raise QPError(f"Clarabel status {status}")
+
+
+BACKENDS = {"daqp": DaqpBackend, "clarabel": ClarabelBackend}
+
+
+def make_backend(name: str) -> QPBackend:
+    try:
+        return BACKENDS[name]()
+    except KeyError:
+        raise ValueError(f"unknown solver backend '{name}' (choices: {', '.join(BACKENDS)})") from None
+
+
+def violation(level: LevelProblem, x: np.ndarray) -> np.ndarray:
+    """Signed per-row violation w = A x − proj_[lb, ub](A x)."""
+    y = level.A @ x
+    return np.maximum(y - level.ub, 0.0) - np.maximum(level.lb - y, 0.0)
+
+
+def _prune(level: LevelProblem) -> LevelProblem:
+    """Drop rows that constrain nothing (both bounds infinite)."""
+    keep = (level.lb > -INF) | (level.ub < INF)
+    if keep.all():
+        return level
+    return LevelProblem(level.A[keep], level.lb[keep], level.ub[keep], level.eq[keep], level.hard, level.name)
+
+
+class _Feasible:
+    """The set every remaining level is solved in: x = x0 + Z y (equalities eliminated, Z orthonormal)
+    and inequalities lb ≤ A x ≤ ub."""
+
+    def __init__(self, n: int):
+        self.n = n
+        self.x0 = np.zeros(n)
+        self.Z = np.eye(n)
+        self.identity = True          # Z = I and x0 = 0: no equality eliminated yet
+        self._A: list = []
+        self._lb: list = []
+        self._ub: list = []
+
+    def copy(self) -> "_Feasible":
+        c = _Feasible.__new__(_Feasible)
+        c.n, c.x0, c.Z, c.identity = self.n, self.x0, self.Z, self.identity
+        c._A, c._lb, c._ub = list(self._A), list(self._lb), list(self._ub)
+        return c
+
+    def add_inequalities(self, A, lb, ub) -> None:
+        if A.shape[0]:
+            self._A.append(A)
+            self._lb.append(lb)
+            self._ub.append(ub)
+
+    @property
+    def A(self):
+        return np.vstack(self._A) if self._A else np.zeros((0, self.n))
+
+    @property
+    def lb(self):
+        return np.concatenate(self._lb) if self._lb else np.zeros(0)
+
+    @property
+    def ub(self):
+        return np.concatenate(self._ub) if self._ub else np.zeros(0)
+
+    def add_equalities(self, A, b, tol: float = 1e-9) -> bool:
+        """Restrict to A x = b; False if that is inconsistent with the current equalities."""
+        if A.shape[0] == 0 or self.Z.shape[1] == 0:
+            return A.shape[0] == 0 or np.allclose(A @ self.x0, b, atol=1e-7 * (1 + np.abs(b).max()))
+        AZ = A @ self.Z
+        r = b - A @ self.x0
+        U, s, Vt = np.linalg.svd(AZ, full_matrices=True)
+        rank = int(np.sum(s > tol * max(1.0, s[0] if s.size else 1.0)))
+        y = Vt[:rank].T @ ((U[:, :rank].T @ r) / s[:rank]) if rank else np.zeros(self.Z.shape[1])
+        if np.abs(AZ @ y - r).max(initial=0.0) > 1e-7 * (1 + np.abs(b).max(initial=0.0)):
+            return False
+        self.x0 = self.x0 + self.Z @ y
+        self.Z = self.Z @ Vt[rank:].T
+        self.identity = False
+        return True
+
+    def reduced(self):
+        """Inequalities in y: lb − A x0 ≤ (A Z) y ≤ ub − A x0."""
+        A, lb, ub = self.A, self.lb, self.ub
+        if self.identity:
+            return A, lb, ub
+        off = A @ self.x0
+        return A @ self.Z, lb - off, ub - off
+
+
+class HQPSolver:
+    """Cascade solver over a QP backend (see the module docstring for the algorithm)."""
+
+    def __init__(self, backend: str | QPBackend = "daqp", damping: float = 1e-6, optimistic: bool = True):
+        self.backend = make_backend(backend) if isinstance(backend, str) else backend
+        self.damping = damping
+        self.optimistic = optimistic
+
+    @property
+    def name(self) -> str:
+        return self.backend.name
+
+    def solve(self, levels: list[LevelProblem], n: int) -> HQPResult:
+        t0 = time.perf_counter()
+        self._solves = 0
+        try:
+            x, status, msg = self._cascade([_prune(l) for l in levels], n)
+        except QPError as exc:
+            return HQPResult(None, "failed", [], self._solves, time.perf_counter() - t0, str(exc))
+        if x is None:
+            return HQPResult(None, "failed", [], self._solves, time.perf_counter() - t0, msg)
+        viols = []
+        for l in levels:
+            w = violation(l, x)
+            viols.append(float(w @ w))
+        stalled = status == "relaxed"
+        if not status:
+            status = "ok" if all(v <= 1e-10 for v in viols) else "relaxed"
+        return HQPResult(x, status, viols, self._solves, time.perf_counter() - t0, msg, stalled)
+
+    # -- the cascade ---------------------------------------------------------------------
+    def _cascade(self, levels: list[LevelProblem], n: int):
+        feas = _Feasible(n)
+        pending: list[LevelProblem] = []
+        x = None
+        last_soft = max((i for i, l in enumerate(levels) if not l.hard), default=-1)
+        for k, level in enumerate(levels):
+            if level.hard:
+                eq = level.eq
+                feas.add_inequalities(level.A[~eq], level.lb[~eq], level.ub[~eq])
+                if not feas.add_equalities(level.A[eq], level.lb[eq]):
+                    return None, "", f"hard level '{level.name}' has inconsistent equalities"
+                continue
+            if self.optimistic and k != last_soft and not level.eq.any():
+                pending.append(level)
+                continue
+            trial = feas.copy()
+            for p in pending:
+                trial.add_inequalities(p.A, p.lb, p.ub)
+            is_last = k == last_soft
+            sol = self._level(level, trial, is_last)
+            if sol is None and pending:
+                for p in pending:
+                    solp = self._level(p, feas, False)
+                    if solp is None:
+                        return self._stalled(x, feas, p)
+                    self._freeze(feas, p, *solp)
+                    x = solp[0]
+                pending = []
+                sol = self._level(level, feas, is_last)
+            elif sol is not None:
+                if not is_last:
+                    for p in pending:   # their optimal violation is zero: freeze them as met
+                        self._freeze(feas, p, sol[0], np.zeros(p.A.shape[0]))
+                pending = []
+            if sol is None:
+                return self._stalled(x, feas, level)
+            x = sol[0]
+            if not is_last:
+                self._freeze(feas, level, *sol)
+        if x is None or last_soft < 0:
+            empty = LevelProblem(np.zeros((0, n)), np.zeros(0), np.zeros(0), np.zeros(0, bool))
+            sol = self._level(empty, feas, True)
+            if sol is None:
+                return None, "", "hard constraints infeasible"
+            x = sol[0]
+        return x, "", ""
+
+    def _stalled(self, x, feas: _Feasible, level: LevelProblem):
+        """A QP over a set that contains the previous level's solution reported infeasibility.
+
+        That can only be round-off (the set holds x by construction); the previous
+        solution is kept — it is optimal for every level above — and the result says so.
+        With no previous solution the hard levels are infeasible.
+        """
+        if x is None:
+            return None, "", f"hard constraints infeasible while solving level '{level.name}'"
+        return x, "relaxed", f"numerical stall at level '{level.name}': kept the solution of the level above"
+
+    def _level(self, level: LevelProblem, feas: _Feasible, last: bool):
+        """Solve one level over ``feas``: returns (x, w) or None if the QP is infeasible.
+
+        Only the last level carries the damping ε‖x‖² (its x is the answer); the others
+        need only their optimal slack, which damping would bias, so they are solved
+        undamped (semidefinite).
+        """
+        Ai, li, ui = feas.reduced()
+        Z, x0 = feas.Z, feas.x0
+        r = Z.shape[1]
+        m = level.A.shape[0]
+        eps = self.damping if last else 0.0
+        self._solves += 1
+        if r == 0:
+            x = x0.copy()
+            if Ai.shape[0] and (np.any(feas.A @ x < feas.lb - 1e-6) or np.any(feas.A @ x > feas.ub + 1e-6)):
+                return None
+            return x, violation(level, x)
+        AZ = level.A if feas.identity else level.A @ Z
+        if m == 0 or level.eq.all():
+            b = level.lb if feas.identity else level.lb - level.A @ x0
+            H = AZ.T @ AZ + eps * np.eye(r)
+            f = -AZ.T @ b if feas.identity else -AZ.T @ b + eps * (Z.T @ x0)
+            y, ok = self.backend.solve(H, f, Ai, li, ui, np.zeros(Ai.shape[0], bool), definite=last)
+            if not ok:
+                return None
+            x = y if feas.identity else x0 + Z @ y
+            return x, None
+        # slack form: z = (y, w), min ½‖w‖² + ½ε‖x‖², lb ≤ A x − w ≤ ub
+        off = level.A @ x0
+        H = np.diag(np.concatenate([np.full(r, eps), np.ones(m)]))
+        f = np.concatenate([eps * (Z.T @ x0), np.zeros(m)])
+        Az = np.block([[Ai, np.zeros((Ai.shape[0], m))], [AZ, -np.eye(m)]])
+        lz = np.concatenate([li, level.lb - off])
+        uz = np.concatenate([ui, level.ub - off])
+        ez = np.concatenate([np.zeros(Ai.shape[0], bool), level.eq])
+        z, ok = self.backend.solve(H, f, Az, lz, uz, ez, definite=last)
+        if not ok:
+            return None
+        x = x0 + Z @ z[:r]
+        return x, None
+
+    def _freeze(self, feas: _Feasible, level: LevelProblem, x: np.ndarray, w: np.ndarray | None) -> None:
+        """Restrict ``feas`` to the minimisers of ``level`` (its optimal slack ``w``, reached at ``x``)."""
+        if level.A.shape[0] == 0:
+            return
+        if w is None:
+            w = violation(level, x)
+        eq = level.eq
+        if eq.any():
+            # equality rows (or the whole row space of an equality level): A x = A x*
+            feas.add_equalities(level.A[eq], level.A[eq] @ x)
+        ineq = ~eq
+        if ineq.any():
+            wi = w[ineq]
+            tol = FREEZE_TOL * (1.0 + np.abs(wi))
+            lb = np.where(level.lb[ineq] > -INF, level.lb[ineq] + wi - tol, -INF)
+            ub = np.where(level.ub[ineq] < INF, level.ub[ineq] + wi + tol, INF)
+            feas.add_inequalities(level.A[ineq], lb, ub)
