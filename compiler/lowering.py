@@ -18,13 +18,12 @@ tells the runtime how to fill it (``q``, ``v``, ``sensor:skin``, ``model:M``, ..
 from __future__ import annotations
 
 import fnmatch
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 from lexstack.dsl import spec as S
-from lexstack.dsl.errors import Reporter
 
 from .kinematics import SymbolicKinematics
 from .robots import RobotModel
@@ -113,6 +112,8 @@ class LoweringContext:
         self.kin = SymbolicKinematics(robot, self.q)
         self.contacts: dict[str, ContactInfo] = {}
         self.variables: list[Variable] = []
+        #: data the runtime needs to fill parameters (support polygons, robust link lists), JSON-able
+        self.extras: dict = {}
         if self.mode == "velocity":
             self.variables.append(Variable("v", 0, robot.nv, "commanded generalized velocity [rad/s, m/s]"))
             self.n = robot.nv

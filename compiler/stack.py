@@ -82,8 +82,8 @@ class CompiledStack:
 
     def __init__(self, *, spec_text: str, spec_hash: str, robot: str, floating: bool, mode: str, dt: float,
                  damping: float, n: int, variables: list[Variable], levels: list[LevelInfo],
-                 params: list[ParamSlot], function: ca.Function, flat: ca.Function,
-                 cells: dict[str, list[SkinCell]], contacts: dict, references: dict, uncertain_links: list[str]):
+                 params: list[ParamSlot], function: ca.Function, flat: ca.Function, n_act: int,
+                 cells: dict[str, list[SkinCell]], contacts: dict, references: dict, extras: dict):
         self.spec_text = spec_text
         self.spec_hash = spec_hash
         self.robot = robot
@@ -97,10 +97,11 @@ class CompiledStack:
         self.params = params
         self.function = function
         self.flat = flat
+        self.flat_source = flat       # the CasADi (SX) version, kept when ``flat`` is code-generated
         self.cells = cells
         self.contacts = contacts
         self.references = references
-        self.uncertain_links = uncertain_links
+        self.extras = extras
         self.param_offsets: dict[str, tuple[int, int]] = {}
         off = 0
         for p in params:
@@ -113,6 +114,11 @@ class CompiledStack:
             m = lv.n_rows
             self._out_layout.append((off, off + m * n, off + m * n + m, off + m * n + 2 * m))
             off += m * (n + 2)
+        self.n_act = n_act
+        self._tau_layout = None
+        if mode == "torque":
+            self._tau_layout = (off, off + n_act * n, off + n_act * n + n_act)
+            off += n_act * (n + 1)
         self.n_out = off
         self._eq = [np.array(lv.eq, dtype=bool) for lv in levels]
         self._evaluator = None
@@ -142,6 +148,13 @@ class CompiledStack:
             A = out[a0:a1].reshape((m, n), order="F").copy()
             result.append(LevelRows(A, out[a1:l1].copy(), out[l1:u1].copy(), eq, lv.hard, lv.name))
         return result
+
+    def command_map(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Torque mode: (A, b) with τ = A x + b from the last evaluation; None in velocity mode."""
+        if self._tau_layout is None:
+            return None
+        a0, a1, b1 = self._tau_layout
+        return self._out[a0:a1].reshape((self.n_act, self.n), order="F").copy(), self._out[a1:b1].copy()
 
     def pack(self, values: dict[str, np.ndarray]) -> np.ndarray:
         """Pack named parameter values (column-major for matrices) into the flat input vector."""
@@ -188,16 +201,16 @@ class CompiledStack:
         d = Path(directory)
         d.mkdir(parents=True, exist_ok=True)
         self.function.save(str(d / "rows.casadi"))
-        self.flat.save(str(d / "rows_flat.casadi"))
+        self.flat_source.save(str(d / "rows_flat.casadi"))
         meta = {
             "format": FORMAT_VERSION, "spec_hash": self.spec_hash, "robot": self.robot, "floating": self.floating,
-            "mode": self.mode, "dt": self.dt, "damping": self.damping, "n": self.n,
+            "mode": self.mode, "dt": self.dt, "damping": self.damping, "n": self.n, "n_act": self.n_act,
             "variables": [asdict(v) for v in self.variables],
             "levels": [{"name": lv.name, "hard": lv.hard, "row_names": list(lv.row_names), "eq": list(lv.eq),
                         "tasks": [asdict(t) for t in lv.tasks]} for lv in self.levels],
             "params": [asdict(p) for p in self.params],
             "cells": {g: [asdict(c) for c in cs] for g, cs in self.cells.items()},
-            "contacts": self.contacts, "references": self.references, "uncertain_links": self.uncertain_links,
+            "contacts": self.contacts, "references": self.references, "extras": self.extras,
             "codegen_library": self.codegen_library,
         }
         (d / "stack.json").write_text(json.dumps(meta, indent=1), encoding="utf-8")
@@ -213,21 +226,22 @@ class CompiledStack:
             raise ValueError(f"{d} was compiled by an incompatible lexstack (format {meta.get('format')})")
         levels = [LevelInfo(l["name"], l["hard"], tuple(TaskRows(**t) for t in l["tasks"]), tuple(l["row_names"]),
                             tuple(l["eq"])) for l in meta["levels"]]
-        flat = ca.Function.load(str(d / "rows_flat.casadi"))
+        flat_source = ca.Function.load(str(d / "rows_flat.casadi"))
+        flat = flat_source
         lib = meta.get("codegen_library")
         if lib:
             from .codegen import load_library
-            flat = load_library(Path(lib), "rows_flat") or flat
+            flat = load_library(Path(lib), "rows_flat", reference=flat_source) or flat_source
         stack = cls(spec_text=(d / "spec.stack").read_text(encoding="utf-8"), spec_hash=meta["spec_hash"],
                     robot=meta["robot"], floating=meta["floating"], mode=meta["mode"], dt=meta["dt"],
                     damping=meta["damping"], n=meta["n"], variables=[Variable(**v) for v in meta["variables"]],
-                    levels=levels, params=[ParamSlot(**p) for p in meta["params"]],
+                    levels=levels, params=[ParamSlot(**p) for p in meta["params"]], n_act=meta["n_act"],
                     function=ca.Function.load(str(d / "rows.casadi")), flat=flat,
                     cells={g: [SkinCell(**{**c, "position": tuple(c["position"]), "normal": tuple(c["normal"])})
                                for c in cs] for g, cs in meta["cells"].items()},
-                    contacts=meta["contacts"], references=meta["references"],
-                    uncertain_links=meta["uncertain_links"])
-        stack.codegen_library = lib
+                    contacts=meta["contacts"], references=meta["references"], extras=meta["extras"])
+        stack.flat_source = flat_source
+        stack.codegen_library = lib if flat is not flat_source else None
         return stack
 
 
@@ -294,22 +308,26 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
         outs += [A, lb, ub]
         out_names += [f"A_{li + 1}", f"lb_{li + 1}", f"ub_{li + 1}"]
 
+    # the command: velocity mode x itself (actuated part); torque mode τ = A x + b
+    if ctx.mode == "torque":
+        from .tasks.equations_of_motion import torque_map
+        At, bt = torque_map(ctx)
+        outs += [At, bt]
+        out_names += ["A_tau", "b_tau"]
     slots = [s for s, _ in ctx.params.values()]
     syms = [sym for _, sym in ctx.params.values()]
     # expressions may still carry the zero increments of the kinematics: remove them
     outs = [ca.densify(ctx.kin.at_zero(o) if isinstance(o, ca.SX) else ca.SX(o)) for o in outs]
     function = ca.Function("rows", syms, outs, [s.name for s in slots], out_names)
     flat = _flat_function(syms, outs)
-    from .resolve import uncertain_links as _ul
-    covered = _ul(spec, robot)
     stack = CompiledStack(
         spec_text=to_text(spec), spec_hash=spec_hash(spec, robot, {"disable": sorted(disable)}), robot=robot.name,
         floating=robot.floating, mode=ctx.mode, dt=ctx.dt, damping=spec.control.damping, n=ctx.n,
-        variables=ctx.variables, levels=levels, params=slots, function=function, flat=flat, cells=cells,
+        variables=ctx.variables, levels=levels, params=slots, function=function, flat=flat, n_act=robot.n_actuated,
+        cells=cells,
         contacts={name: {"frame": c.frame, "corners": c.corners.tolist(), "mu": c.mu, "force_start": c.force_start}
                   for name, c in ctx.contacts.items()},
-        references=_references(spec),
-        uncertain_links=[l for p in spec.uncertainties for l in covered[p.name]],
+        references=_references(spec), extras=ctx.extras,
     )
     return stack
 

@@ -81,7 +81,7 @@ def reference_markdown() -> str:
             "`name: reach` in YAML.", ""]
     out += _section("Scenario sections", (SC.Initial, SC.TrajectorySupply, SC.TargetSupply, SC.Box, SC.Sphere,
                                           SC.Capsule, SC.PathPoint, SC.SyntheticDistances, SC.CellProfile,
-                                          SC.Sample, SC.Push, SC.SensorFault, SC.ModelErrors, SC.Fall))
+                                          SC.Sample, SC.Push, SC.SensorFault, SC.ModelErrors, SC.Fall, SC.Phase))
     out += [END]
     return "\n".join(out) + "\n"
 

@@ -168,6 +168,16 @@ class Fall(Node):
 
 
 @dataclass(frozen=True)
+class Phase(Node):
+    """A named time window reported separately in the run summary."""
+
+    KIND = "phase"
+    name: str = param("name", "phase name", positional=True)
+    start: float = param("quantity", "from", dim=u.TIME, minimum=0.0)
+    end: float = param("quantity", "until", dim=u.TIME, minimum=0.0)
+
+
+@dataclass(frozen=True)
 class Scenario(Node):
     KIND = "scenario"
     name: str = param("string", "scenario name")
@@ -186,6 +196,7 @@ class Scenario(Node):
     sensor_faults: tuple[SensorFault, ...] = ()
     model_errors: ModelErrors | None = None
     fall: Fall = Fall()
+    phases: tuple[Phase, ...] = ()
     overrides: tuple["Override", ...] = ()
 
 
@@ -200,7 +211,7 @@ class Override(Node):
 
 SECTIONS = ("scenario", "description", "robot", "duration", "seed", "timestep", "initial", "trajectory",
             "targets", "obstacles", "synthetic_distances", "perturbations", "sensor_faults", "model_errors",
-            "fall", "overrides")
+            "fall", "phases", "overrides")
 _SCALARS = ("scenario", "description", "robot", "duration", "seed", "timestep")
 
 
@@ -244,6 +255,13 @@ def parse_scenario(source: SourceText) -> Scenario:
         by_kind = {k.KIND: k for k in kinds}
         out = []
         for item in e.value.items:
+            single = len(kinds) == 1 and isinstance(item, SynMap) and not (
+                len(item.entries) == 1 and item.entries[0].key in by_kind)
+            if single:     # a list of one kind may leave the kind out: [{...}, {...}]
+                node = decode(kinds[0], item, rep, what)
+                if node is not None:
+                    out.append(node)
+                continue
             call = as_call(item, rep, what, tuple(by_kind))
             if call is None:
                 continue
@@ -260,6 +278,7 @@ def parse_scenario(source: SourceText) -> Scenario:
     many("obstacles", OBSTACLE_KINDS, "obstacle")
     many("perturbations", (Push,), "perturbation")
     many("sensor_faults", (SensorFault,), "sensor fault")
+    many("phases", (Phase,), "phase")
     tg = root.get("targets")
     if tg is not None:
         if not isinstance(tg.value, SynMap):
@@ -320,6 +339,9 @@ def _validate(s: Scenario, rep: Reporter) -> None:
     for f in s.sensor_faults:
         if f.end < f.start:
             rep.error(f.loc_of("end"), "sensor fault ends before it starts")
+    for ph in s.phases:
+        if ph.end <= ph.start:
+            rep.error(ph.loc_of("end"), f"phase '{ph.name}' ends before it starts")
     tnames = set()
     for t in s.targets:
         if t.name in tnames:

@@ -158,6 +158,9 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("-o", "--output", metavar="OUT", help="write here instead of stdout")
     f.set_defaults(func=cmd_fmt)
 
+    from lexstack.runtime import commands
+    commands.register(sub)
+
     return p
 
 

@@ -49,9 +49,10 @@ class LevelProblem:
 class HQPResult:
     """Solution of one hierarchy solve.
 
-    status: ``ok`` (every level's rows met), ``relaxed`` (some soft level violated —
-    the least-violation compromise), ``failed`` (a hard level cannot be met or the QP
-    solver failed; ``x`` is None).
+    status: ``ok`` (the rows of every level above the last are met — the last level is an
+    objective and is usually not met exactly), ``relaxed`` (a level above the last could
+    not be met: the least-violation compromise), ``failed`` (a hard level cannot be met
+    or the QP solver failed; ``x`` is None). ``violations`` lists ‖w_k‖² per level.
     """
 
     x: np.ndarray | None
@@ -257,7 +258,9 @@ class HQPSolver:
             viols.append(float(w @ w))
         stalled = status == "relaxed"
         if not status:
-            status = "ok" if all(v <= 1e-10 for v in viols) else "relaxed"
+            last = max((i for i, l in enumerate(levels) if not l.hard), default=-1)
+            above = [v for i, v in enumerate(viols) if i != last]
+            status = "ok" if all(v <= 1e-10 for v in above) else "relaxed"
         return HQPResult(x, status, viols, self._solves, time.perf_counter() - t0, msg, stalled)
 
     # -- the cascade ---------------------------------------------------------------------

@@ -53,6 +53,10 @@ def polytope_vertices(mass: float, com: np.ndarray, mass_err: float, com_err: fl
 
 def support_polygon(ctx: LoweringContext, task: S.CapturePoint):
     edges = sum(len(ctx.spec.contact(c).corners) for c in task.support)
+    ctx.extras.setdefault("polygons", {})[task.label] = {
+        "frames": {c: ctx.spec.contact(c).frame for c in task.support},
+        "corners": {c: [list(x) for x in ctx.spec.contact(c).corners] for c in task.support},
+        "margin": task.margin}
     B = ctx.param(f"{task.label}_B", edges, 2, f"polygon:{task.label}:B",
                   "support polygon outward unit normals (rows), world xy")
     b = ctx.param(f"{task.label}_b", edges, 1, f"polygon:{task.label}:b",
@@ -93,9 +97,13 @@ def robust_com_bound(ctx: LoweringContext, task: S.CapturePoint, B: ca.SX, c_nom
             uncertain.append((link_joint[link], polys[pname]))
     uncertain_ids = {j for j, _ in uncertain}
     L = len(uncertain)
-    P = ctx.param("links_p", 3, L, "links:p", "positions of the uncertain links' joint frames, world, m")
-    R = ctx.param("links_R", 3, 3 * L, "links:R", "rotations of the uncertain links' joint frames (3×3 blocks)")
-    Np = ctx.param("certain_N", 3, 1, "links:certain_N", "Σ m_j c_j (world) over links without uncertainty [kg m]")
+    lab = task.label
+    ctx.extras.setdefault("robust", {})[lab] = [j for j, _ in uncertain]
+    P = ctx.param(f"{lab}_links_p", 3, L, f"links:{lab}:p", "positions of the uncertain links' joint frames, world, m")
+    R = ctx.param(f"{lab}_links_R", 3, 3 * L, f"links:{lab}:R",
+                  "rotations of the uncertain links' joint frames (3×3 blocks)")
+    Np = ctx.param(f"{lab}_certain_N", 3, 1, f"links:{lab}:certain_N",
+                   "Σ m_j c_j (world) over links without uncertainty [kg m]")
     D0 = float(sum(model.inertias[j].mass for j in range(1, model.njoints) if j not in uncertain_ids))
     # vertices per uncertain link (compile time)
     verts = []

@@ -19,6 +19,7 @@ def target_rotation(ctx: LoweringContext, name: str) -> ca.SX:
 
 def lower(task: S.FrameOrientation, ctx: LoweringContext) -> Rows:
     Rt = target_rotation(ctx, task.target)
+    ctx.extras.setdefault("target_frames", {}).setdefault(task.target, []).append(task.frame)
     names = [f"{task.label}[{a}]" for a in ("rx", "ry", "rz")]
     if ctx.mode == "velocity":
         pose = ctx.kin.frame_pose(task.frame)

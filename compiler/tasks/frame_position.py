@@ -22,6 +22,7 @@ def target_position(ctx: LoweringContext, name: str) -> ca.SX:
 def lower(task: S.FramePosition, ctx: LoweringContext) -> Rows:
     rows = [AXES[a] for a in task.axes]
     target = target_position(ctx, task.target)
+    ctx.extras.setdefault("target_frames", {}).setdefault(task.target, []).append(task.frame)
     names = [f"{task.label}[{'xyz'[r]}]" for r in rows]
     if ctx.mode == "velocity":
         pose = ctx.kin.frame_pose(task.frame)

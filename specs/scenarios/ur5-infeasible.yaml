@@ -29,3 +29,6 @@ synthetic_distances:
         - {time: 10 s, distance: 59 mm}
         - {time: 14 s, distance: 50 mm}
         - {time: 20 s, distance: 50 mm}
+phases:
+  - {name: lone-cell, start: 0 s, end: 10 s}
+  - {name: surrounded, start: 10 s, end: 20 s}

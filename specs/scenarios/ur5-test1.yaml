@@ -13,4 +13,5 @@ trajectory:
     - {q: "[0, -90, 0, -90, 0, 0] deg"}
     - {q: "[0, -40, 60, -110, -90, 0] deg", duration: 8 s}
 obstacles:
-  - box: {name: box, position: "[0.0, 0.3, 0.45] m", size: "[0.3, 0.1, 0.3] m"}
+  # in front of the upper arm, at the height of the skin ring, as the arm swings forward
+  - box: {name: box, position: "[19, 13.6, 18] cm", size: "[10, 20, 14] cm"}

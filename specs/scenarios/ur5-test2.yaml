@@ -12,4 +12,5 @@ trajectory:
     - {q: "[0, -40, 60, -110, -90, 0] deg"}
     - {q: "[90, -40, 60, -110, -90, 0] deg", duration: 6 s}
 obstacles:
-  - box: {name: box, position: "[0.25, 0.25, 0.55] m", size: "[0.1, 0.1, 0.1] m"}
+  # above and inside the upper arm's sweep, half way through the pan motion
+  - sphere: {name: ball, position: "[0.9, 15, 30] cm", radius: 5 cm}

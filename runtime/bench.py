@@ -1,0 +1,79 @@
+"""`lexstack bench`: per-tick timing of a compiled stack in a scenario (never a timed test).
+
+Times reported per control tick, in microseconds: ``evaluate`` (filling the
+parameters and evaluating the compiled function), ``solve`` (the hierarchy), and
+``total`` (both plus applying the command; physics excluded), as median and p99,
+plus the raw QP backend time and the overhead ratio total / raw solver time.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def bench_stack(spec_path: str, scenario_path: str | None = None, ticks: int | None = None, backend: str = "daqp",
+                codegen: bool = False, repeats: int = 1) -> dict:
+    from lexstack.runtime.commands import DEFAULT_BENCH_SCENARIO, bundled_specs_dir, prepare
+    from lexstack.runtime.loop import RunOptions, Simulation
+    from lexstack.dsl import load_spec
+    from lexstack.compiler.resolve import load_spec_robot
+
+    if scenario_path is None:
+        spec = load_spec(spec_path)
+        robot_name = spec.robot.model
+        default = DEFAULT_BENCH_SCENARIO.get(robot_name)
+        if default is not None:
+            scenario_path = str(bundled_specs_dir() / "scenarios" / default)
+    spec, scenario, robot, compiled = prepare(spec_path, scenario_path, (), codegen)
+    samples = {"evaluate": [], "solve": [], "total": [], "qp": [], "pack": []}
+    n_ticks = 0
+    qp_solves = []
+    for _ in range(repeats):
+        sim = Simulation(compiled, robot, scenario, RunOptions(backend=backend, clearance=False))
+        duration = ticks * compiled.dt if ticks is not None else None
+        res = sim.run(duration)
+        log = res.log
+        samples["evaluate"].append(log["t_eval"])
+        samples["pack"].append(log["t_pack"])
+        samples["solve"].append(log["t_solve"])
+        samples["total"].append(log["t_total"])
+        qp_solves.append(log["qp_solves"])
+        n_ticks += len(log["t"])
+    report: dict = {"spec": spec_path, "scenario": scenario_path, "robot": robot.name, "mode": compiled.mode,
+                    "solver": backend, "codegen": bool(compiled.codegen_library), "ticks": n_ticks,
+                    "variables": compiled.n, "rows": [lv.n_rows for lv in compiled.levels]}
+    for name in ("pack", "evaluate", "solve", "total"):
+        a = np.concatenate(samples[name]) * 1e6
+        report[f"{name}_median_us"] = round(float(np.median(a)), 2)
+        report[f"{name}_p99_us"] = round(float(np.percentile(a, 99)), 2)
+    report["qp_solves_per_tick"] = round(float(np.mean(np.concatenate(qp_solves))), 3)
+    raw = _raw_qp_time(compiled, robot, scenario, backend)
+    report["raw_qp_median_us"] = round(raw * 1e6, 2)
+    report["overhead_ratio"] = round(report["total_median_us"] / max(raw * 1e6, 1e-9), 2)
+    return report
+
+
+def _raw_qp_time(compiled, robot, scenario, backend: str) -> float:
+    """Median time of the backend QP calls alone, on the problems of a short replay."""
+    from lexstack.runtime import hqp
+    from lexstack.runtime.loop import RunOptions, Simulation
+
+    calls = []
+    solver_cls = hqp.BACKENDS[backend]
+
+    class Timed(solver_cls):
+        def solve(self, *a, **kw):
+            t0 = time.perf_counter()
+            out = super().solve(*a, **kw)
+            calls.append(time.perf_counter() - t0)
+            return out
+
+    sim = Simulation(compiled, robot, scenario, RunOptions(backend=backend, clearance=False))
+    sim.solver.backend = Timed()
+    sim.run(min(scenario.duration if scenario else 2.0, 400 * compiled.dt))
+    if not calls:
+        return float("nan")
+    # per tick: the sum of its QP calls; approximate with median call × calls per tick
+    return float(np.median(calls))

@@ -1,0 +1,130 @@
+"""Reference signals for the compiled stack's parameters: joint trajectories, postures, targets.
+
+A joint trajectory is a list of waypoints joined by straight lines in joint space
+with a time parametrization: waypoint k is reached ``duration_k`` after waypoint
+k−1 (thesis §2.3.3, the trajectory sequencer). Before the first waypoint and after
+the last one the reference holds still.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from lexstack.compiler.robots import RobotModel
+from lexstack.compiler.stack import CompiledStack
+from lexstack.dsl import scenario as SC
+
+
+@dataclass
+class JointTrajectorySequencer:
+    """Piecewise-linear joint reference q_ref(t) [rad] and its velocity [rad/s]."""
+
+    times: np.ndarray       # (k,) arrival time of each waypoint [s]
+    points: np.ndarray      # (k, n) joint values [rad]
+
+    @classmethod
+    def from_waypoints(cls, waypoints) -> "JointTrajectorySequencer":
+        times, t = [], 0.0
+        for w in waypoints:
+            t += w.duration
+            times.append(t)
+        return cls(np.array(times), np.array([w.q for w in waypoints], dtype=float))
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        T, P = self.times, self.points
+        if len(T) == 1 or t <= T[0]:
+            return P[0].copy(), np.zeros(P.shape[1])
+        if t >= T[-1]:
+            return P[-1].copy(), np.zeros(P.shape[1])
+        k = int(np.searchsorted(T, t, side="right"))
+        t0, t1 = T[k - 1], T[k]
+        s = (t - t0) / (t1 - t0) if t1 > t0 else 1.0
+        return P[k - 1] + s * (P[k] - P[k - 1]), (P[k] - P[k - 1]) / (t1 - t0) if t1 > t0 else np.zeros(P.shape[1])
+
+    @property
+    def goal(self) -> np.ndarray:
+        return self.points[-1].copy()
+
+    @property
+    def end_time(self) -> float:
+        return float(self.times[-1])
+
+
+def _rpy_matrix(rpy) -> np.ndarray:
+    return pin.rpy.rpyToMatrix(*[float(x) for x in rpy])
+
+
+class References:
+    """Every reference and target a compiled stack reads, for a given scenario."""
+
+    def __init__(self, compiled: CompiledStack, robot: RobotModel, scenario: SC.Scenario | None, q0: np.ndarray):
+        self.compiled = compiled
+        self.trajectories: dict[str, JointTrajectorySequencer] = {}
+        self.constants: dict[str, np.ndarray] = {}
+        self.targets: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        n0 = robot.base_nq
+        initial = q0[n0:].copy()
+        supplied = {}
+        if scenario is not None and scenario.trajectory is not None:
+            supplied[scenario.trajectory.reference] = scenario.trajectory.waypoints
+        for name, ref in compiled.references.items():
+            kind = ref["kind"]
+            if kind == "joint_trajectory":
+                waypoints = supplied.get(name)
+                if waypoints is None:
+                    waypoints = [_W(np.asarray(w["q"]), w["duration"]) for w in ref["waypoints"]]
+                if not waypoints:
+                    waypoints = [_W(initial, 0.0)]
+                self.trajectories[name] = JointTrajectorySequencer.from_waypoints(waypoints)
+            elif kind == "joint_posture":
+                if ref["state"] == "initial":
+                    self.constants[name] = initial
+                elif ref["state"] is not None:
+                    self.constants[name] = robot.posture(ref["state"])[n0:]
+                else:
+                    self.constants[name] = np.asarray(ref["q"], dtype=float)
+        self.constants["initial"] = initial
+        # frame targets: the scenario's value overrides the spec's
+        data = robot.model.createData()
+        pin.framesForwardKinematics(robot.model, data, q0)
+        overrides = {t.name: t for t in (scenario.targets if scenario is not None else ())}
+        for name, ref in compiled.references.items():
+            if ref["kind"] != "frame_target":
+                continue
+            o = overrides.get(name)
+            position = np.asarray(o.position if o is not None else ref["position"], dtype=float)
+            rpy = o.rpy if o is not None and o.rpy is not None else ref["rpy"]
+            relative = o.relative if o is not None else ref["relative"]
+            frame = self._frame_of(name)
+            if relative:
+                if frame is None:
+                    raise ValueError(f"relative target '{name}' is not used by any frame task")
+                M = data.oMf[robot.frame_id(frame)]
+                self.targets[name] = (M.translation + position, _rpy_matrix(rpy) @ M.rotation)
+            else:
+                self.targets[name] = (position, _rpy_matrix(rpy))
+
+    def _frame_of(self, target: str) -> str | None:
+        """The frame whose task uses this target (relative targets are offsets from its initial pose)."""
+        users = self.compiled.extras.get("target_frames", {}).get(target)
+        return users[0] if users else None
+
+    def joint_refs(self, t: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        out = {name: seq(t) for name, seq in self.trajectories.items()}
+        for name, q in self.constants.items():
+            out[name] = (q, np.zeros_like(q))
+        return out
+
+    def goal(self) -> np.ndarray | None:
+        """Final joint goal of the (first) trajectory, for the final joint error."""
+        for seq in self.trajectories.values():
+            return seq.goal
+        return None
+
+
+@dataclass
+class _W:
+    q: np.ndarray
+    duration: float

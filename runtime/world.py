@@ -1,0 +1,341 @@
+"""MuJoCo worlds built from the robot's URDF plus what the spec and scenario add (via MjSpec).
+
+* The URDF is read by MuJoCo with its visual elements stripped and ``package://`` mesh
+  URIs resolved into the example-robot-data folder; links stay separate bodies
+  (``fusestatic="false"``) so every URDF link (tool0, sole frames...) is a body.
+* Robot collision geoms are made transparent (rgba alpha 0): MuJoCo's ray casting —
+  hence the rangefinders — ignores transparent geoms, so the skin sees obstacles and
+  not the robot itself. Robot geoms collide with obstacles and the floor, not with
+  each other.
+* Skin: one site per cell and ray on the cell's link, z axis along the ray, and one
+  ``rangefinder`` sensor per site with ``cutoff`` = the sensor range.
+* Velocity mode: one ``intvelocity`` actuator per joint — the control is the joint
+  velocity command, integrated into a position target tracked by a stiff servo —
+  and gravity compensation on every robot body (an ideal velocity-controlled arm
+  such as the UR5's speedj interface).
+* Torque mode: one ``motor`` per joint, bounded by the model's effort limits; a free
+  joint for a floating base; box soles matching each contact's corner points (the
+  foot meshes do not touch the floor); a floor plane.
+* Obstacles: boxes, spheres and capsules; those with a path are mocap bodies moved
+  by linear interpolation every physics step.
+
+Conversions to pinocchio's convention (q: base xyz + quaternion xyzw + joints; v:
+base linear and angular velocity in the base frame + joints) are in :meth:`World.state`.
+"""
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from lexstack.compiler.robots import RobotModel, package_dirs
+from lexstack.compiler.stack import CompiledStack
+from lexstack.dsl import scenario as SC
+
+ROBOT_CONTYPE, ROBOT_CONAFFINITY = 1, 0
+WORLD_CONTYPE, WORLD_CONAFFINITY = 0, 1
+SOLE_THICKNESS = 0.01  # m
+
+
+def _urdf_for_mujoco(robot: RobotModel) -> str:
+    root = ET.parse(str(robot.urdf_path)).getroot()
+    for link in root.iter("link"):
+        for vis in list(link.findall("visual")):
+            link.remove(vis)
+    share = package_dirs()[0]
+    base = robot.urdf_path.parent
+    for m in root.iter("mesh"):
+        fn = m.get("filename", "")
+        if fn.startswith("package://"):
+            m.set("filename", f"{share}/{fn[len('package://'):]}")
+        elif not fn.startswith("/"):
+            m.set("filename", str((base / fn).resolve()))
+    for old in root.findall("mujoco"):
+        root.remove(old)
+    mj = ET.SubElement(root, "mujoco")
+    ET.SubElement(mj, "compiler", {"strippath": "false", "fusestatic": "false", "discardvisual": "true",
+                                   "balanceinertia": "true", "angle": "radian"})
+    return ET.tostring(root, encoding="unicode")
+
+
+def _quat_z_to(d: np.ndarray) -> list[float]:
+    """Quaternion (w, x, y, z) rotating the z axis onto unit vector d."""
+    z = np.array([0.0, 0.0, 1.0])
+    d = d / np.linalg.norm(d)
+    c = float(np.dot(z, d))
+    if c > 1 - 1e-12:
+        return [1.0, 0.0, 0.0, 0.0]
+    if c < -1 + 1e-12:
+        return [0.0, 1.0, 0.0, 0.0]
+    axis = np.cross(z, d)
+    axis /= np.linalg.norm(axis)
+    ang = math.acos(c)
+    return [math.cos(ang / 2), *(math.sin(ang / 2) * axis)]
+
+
+def _rpy_quat(rpy) -> list[float]:
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = (math.cos(r / 2), math.sin(r / 2), math.cos(p / 2), math.sin(p / 2),
+                              math.cos(y / 2), math.sin(y / 2))
+    return [cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy]
+
+
+@dataclass
+class MovingObstacle:
+    mocap: int
+    times: np.ndarray
+    points: np.ndarray
+
+    def position(self, t: float) -> np.ndarray:
+        return np.array([np.interp(t, self.times, self.points[:, k]) for k in range(3)])
+
+
+@dataclass
+class World:
+    """A compiled MuJoCo scene and the maps between it and the controller's conventions."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    floating: bool
+    qpos_adr: np.ndarray          # per actuated joint (pinocchio order)
+    dof_adr: np.ndarray
+    actuators: np.ndarray
+    robot_geoms: np.ndarray
+    obstacle_geoms: np.ndarray
+    sole_geoms: np.ndarray
+    floor_geom: int
+    skin: dict[str, list[list[int]]]   # group -> per cell -> sensordata addresses of its rays
+    moving: list[MovingObstacle] = field(default_factory=list)
+    control_substeps: int = 1
+    mode: str = "velocity"
+
+    # -- state -------------------------------------------------------------------------
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v) in pinocchio's convention."""
+        d = self.data
+        qj = d.qpos[self.qpos_adr]
+        vj = d.qvel[self.dof_adr]
+        if not self.floating:
+            return qj.copy(), vj.copy()
+        pos = d.qpos[0:3]
+        w, x, y, z = d.qpos[3:7]
+        R = np.empty(9)
+        mujoco.mju_quat2Mat(R, d.qpos[3:7])
+        R = R.reshape(3, 3)
+        lin = R.T @ d.qvel[0:3]
+        ang = d.qvel[3:6]
+        return np.concatenate([pos, [x, y, z, w], qj]), np.concatenate([lin, ang, vj])
+
+    def set_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
+        """Put the simulator in configuration q (pinocchio convention), velocity v (default 0)."""
+        d = self.data
+        if self.floating:
+            d.qpos[0:3] = q[0:3]
+            d.qpos[3:7] = [q[6], q[3], q[4], q[5]]
+            d.qpos[self.qpos_adr] = q[7:]
+        else:
+            d.qpos[self.qpos_adr] = q
+        d.qvel[:] = 0.0
+        if v is not None:
+            if self.floating:
+                R = np.empty(9)
+                mujoco.mju_quat2Mat(R, d.qpos[3:7])
+                d.qvel[0:3] = R.reshape(3, 3) @ v[0:3]
+                d.qvel[3:6] = v[3:6]
+                d.qvel[self.dof_adr] = v[6:]
+            else:
+                d.qvel[self.dof_adr] = v
+        if self.mode == "velocity" and self.model.na:
+            d.act[:] = d.qpos[self.qpos_adr]
+        mujoco.mj_forward(self.model, d)
+
+    # -- sensors -----------------------------------------------------------------------
+    def read_skin(self, group: str) -> np.ndarray:
+        """Raw distances per cell [m]: the minimum over the cell's rays; -1 when no ray hits."""
+        sd = self.data.sensordata
+        out = np.empty(len(self.skin[group]))
+        for i, adrs in enumerate(self.skin[group]):
+            vals = sd[adrs]
+            hits = vals[vals >= 0]
+            out[i] = hits.min() if hits.size else -1.0
+        return out
+
+    def robot_obstacle_contacts(self) -> int:
+        """Number of active contacts between robot geoms and obstacles."""
+        d = self.data
+        if not self.obstacle_geoms.size or d.ncon == 0:
+            return 0
+        g1 = d.contact.geom1[: d.ncon]
+        g2 = d.contact.geom2[: d.ncon]
+        rob = np.isin(g1, self.robot_geoms) & np.isin(g2, self.obstacle_geoms) | \
+            np.isin(g2, self.robot_geoms) & np.isin(g1, self.obstacle_geoms)
+        return int(np.count_nonzero(rob & (d.contact.dist[: d.ncon] <= 0)))
+
+    def non_sole_floor_contacts(self) -> int:
+        d = self.data
+        if self.floor_geom < 0 or d.ncon == 0:
+            return 0
+        g1 = d.contact.geom1[: d.ncon]
+        g2 = d.contact.geom2[: d.ncon]
+        other = np.where(g1 == self.floor_geom, g2, np.where(g2 == self.floor_geom, g1, -1))
+        return int(np.count_nonzero((other >= 0) & ~np.isin(other, self.sole_geoms)))
+
+    def clearance(self, cutoff: float = 0.2) -> float:
+        """True minimum distance between the robot and the obstacles [m] (≤ cutoff)."""
+        best = cutoff
+        for g in self.robot_geoms:
+            for o in self.obstacle_geoms:
+                dist = mujoco.mj_geomDistance(self.model, self.data, int(g), int(o), cutoff, None)
+                best = min(best, dist)
+        return best
+
+    # -- acting ----------------------------------------------------------------------------
+    def apply(self, command: np.ndarray) -> None:
+        """Velocity mode: joint velocity command [rad/s]; torque mode: joint torques [N m]."""
+        self.data.ctrl[self.actuators] = command
+
+    def step(self, t: float, pushes: tuple = ()) -> None:
+        """One control period: ``control_substeps`` physics steps starting at time t."""
+        m, d = self.model, self.data
+        dt = m.opt.timestep
+        for k in range(self.control_substeps):
+            tk = t + k * dt
+            for mo in self.moving:
+                d.mocap_pos[mo.mocap] = mo.position(tk)
+            d.xfrc_applied[:] = 0.0
+            for body, force, start, duration in pushes:
+                if start <= tk < start + duration:
+                    d.xfrc_applied[body, :3] = force
+            mujoco.mj_step(m, d)
+
+
+def build_world(robot: RobotModel, compiled: CompiledStack, scenario: SC.Scenario | None,
+                physics_dt: float | None = None) -> World:
+    """Assemble the MuJoCo scene for a compiled stack and a scenario."""
+    spec = mujoco.MjSpec.from_string(_urdf_for_mujoco(robot))
+    torque = compiled.mode == "torque"
+    spec.option.timestep = physics_dt or (0.001 if torque else 0.002)
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC if torque else mujoco.mjtCone.mjCONE_PYRAMIDAL
+    spec.visual.global_.offwidth = 960
+    spec.visual.global_.offheight = 720
+
+    robot_bodies = [b for b in spec.bodies if b.name not in ("world", "")]
+    for b in robot_bodies:
+        for g in b.geoms:
+            g.rgba = [0.7, 0.7, 0.75, 0.0]
+            g.contype, g.conaffinity = ROBOT_CONTYPE, ROBOT_CONAFFINITY
+            g.group = 3
+        if not torque:
+            b.gravcomp = 1.0
+    if robot.floating:
+        root = [b for b in spec.worldbody.bodies][0]
+        root.add_freejoint(name="root")
+
+    # box soles for the contacts (torque mode)
+    sole_names = []
+    if torque:
+        for name, c in compiled.contacts.items():
+            body = spec.body(c["frame"])
+            corners = np.asarray(c["corners"])
+            lo, hi = corners.min(0), corners.max(0)
+            for b in (body, body.parent):
+                if b is not None:
+                    for g in b.geoms:
+                        g.contype = 0
+            g = body.add_geom(name=f"sole_{name}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                              size=[(hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2, SOLE_THICKNESS / 2],
+                              pos=[(hi[0] + lo[0]) / 2, (hi[1] + lo[1]) / 2, lo[2] + SOLE_THICKNESS / 2],
+                              rgba=[0.3, 0.3, 0.3, 0.0], contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY,
+                              friction=[1.0, 0.005, 0.0001], mass=0.0)
+            g.group = 3
+            sole_names.append(g.name)
+
+    floor = None
+    if robot.floating:
+        floor = spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[5, 5, 0.1],
+                                        rgba=[0.8, 0.8, 0.8, 1], contype=WORLD_CONTYPE,
+                                        conaffinity=WORLD_CONAFFINITY, friction=[1.0, 0.005, 0.0001])
+
+    # skin sites and rangefinders
+    sensor_names: dict[str, list[list[str]]] = {}
+    for group, cells in compiled.cells.items():
+        sensor_names[group] = []
+        for cell in cells:
+            body = spec.body(cell.link)
+            rays = []
+            for r, direction in enumerate(cell.ray_directions()):
+                sname = f"skin_{group}_{cell.index}_{r}"
+                body.add_site(name=sname, pos=list(cell.position), quat=_quat_z_to(np.asarray(direction)),
+                              size=[0.004, 0.004, 0.004], rgba=[1, 0.2, 0.2, 1], group=4)
+                spec.add_sensor(name=sname, type=mujoco.mjtSensor.mjSENS_RANGEFINDER,
+                                objtype=mujoco.mjtObj.mjOBJ_SITE, objname=sname, cutoff=cell.range,
+                                intprm=[1, 0, 0])  # data = distance only
+                rays.append(sname)
+            sensor_names[group].append(rays)
+
+    # obstacles
+    moving_specs = []
+    for i, ob in enumerate(scenario.obstacles if scenario is not None else ()):
+        kind = {"box": mujoco.mjtGeom.mjGEOM_BOX, "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
+                "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE}[ob.KIND]
+        if isinstance(ob, SC.Box):
+            size = [s / 2 for s in ob.size]
+        elif isinstance(ob, SC.Sphere):
+            size = [ob.radius, 0, 0]
+        else:
+            size = [ob.radius, ob.length / 2, 0]
+        if ob.path:
+            body = spec.worldbody.add_body(name=f"obstacle_{ob.name}", mocap=True, pos=list(ob.path[0].position),
+                                           quat=_rpy_quat(ob.rpy))
+            moving_specs.append((body.name, ob))
+            parent, pos, quat = body, [0, 0, 0], [1, 0, 0, 0]
+        else:
+            parent, pos, quat = spec.worldbody, list(ob.position), _rpy_quat(ob.rpy)
+        parent.add_geom(name=f"obstacle_{ob.name}", type=kind, size=size, pos=pos, quat=quat,
+                        rgba=[0.85, 0.55, 0.2, 1.0], contype=WORLD_CONTYPE, conaffinity=WORLD_CONAFFINITY)
+
+    # actuators
+    limits_lo, limits_hi = robot.position_limits()
+    vmax = robot.velocity_limits()
+    effort = robot.effort_limits()
+    for i, jname in enumerate(robot.joints):
+        a = spec.add_actuator(name=f"act_{jname}", target=jname, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        if torque:
+            a.set_to_motor()
+            a.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            a.ctrlrange = [-effort[i], effort[i]]
+        else:
+            a.set_to_intvelocity(kp=5000.0, dampratio=1.0)
+            a.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            a.ctrlrange = [-vmax[i], vmax[i]]
+            a.actlimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            a.actrange = [limits_lo[i], limits_hi[i]]
+
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    jid = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in robot.joints]
+    qpos_adr = np.array([model.jnt_qposadr[j] for j in jid], dtype=int)
+    dof_adr = np.array([model.jnt_dofadr[j] for j in jid], dtype=int)
+    actuators = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"act_{j}") for j in robot.joints])
+    robot_body_ids = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b.name) for b in robot_bodies}
+    robot_geoms = np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] in robot_body_ids
+                            and model.geom_contype[g]], dtype=int)
+    obstacle_geoms = np.array([g for g in range(model.ngeom) if (model.geom(g).name or "").startswith("obstacle_")],
+                              dtype=int)
+    sole_geoms = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, s) for s in sole_names], dtype=int)
+    skin = {g: [[int(model.sensor_adr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, s)]) for s in rays]
+                for rays in cells] for g, cells in sensor_names.items()}
+    moving = []
+    for bname, ob in moving_specs:
+        bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, bname)
+        moving.append(MovingObstacle(int(model.body_mocapid[bid]), np.array([p.time for p in ob.path]),
+                                     np.array([p.position for p in ob.path])))
+    substeps = max(1, int(round(compiled.dt / model.opt.timestep)))
+    return World(model, data, robot.floating, qpos_adr, dof_adr, actuators, robot_geoms, obstacle_geoms, sole_geoms,
+                 mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor") if floor is not None else -1, skin,
+                 moving, substeps, compiled.mode)
