@@ -83,6 +83,11 @@ class TickInputs:
             frames |= set(info["frames"].values())
         self._frame_ids = {f: robot.frame_id(f) for f in frames}
         self.com_initial: np.ndarray | None = None
+        self._buffer = np.zeros(compiled.n_params)
+        self._plan = []
+        for slot in compiled.params:
+            kind, _, rest = slot.source.partition(":")
+            self._plan.append((compiled.param_offsets[slot.name], kind, rest))
 
     def set_model(self, model: pin.Model) -> None:
         """Use another controller model (e.g. one with inertial errors for a trial)."""
@@ -150,7 +155,25 @@ class TickInputs:
         return out
 
     def pack(self, q, v, sensors, refs, targets) -> np.ndarray:
-        return self.compiled.pack(self.values(q, v, sensors, refs, targets))
+        """The packed parameter vector (column-major matrices), without building a dict when possible."""
+        if self.torque:
+            return self.compiled.pack(self.values(q, v, sensors, refs, targets))
+        # velocity mode: every slot is a vector copied straight from the inputs
+        p = self._buffer
+        for (a, b), src, key in self._plan:
+            if src == "q":
+                p[a:b] = q
+            elif src == "v":
+                p[a:b] = v
+            elif src == "sensor":
+                p[a:b] = sensors[key]
+            elif src == "ref_q":
+                p[a:b] = refs[key][0]
+            elif src == "ref_v":
+                p[a:b] = refs[key][1]
+            else:
+                return self.compiled.pack(self.values(q, v, sensors, refs, targets))
+        return p
 
     # -- providers -----------------------------------------------------------------------
     def _frame_quantity(self, frame: str, what: str, q: np.ndarray) -> np.ndarray:

@@ -246,6 +246,10 @@ class HQPSolver:
     def solve(self, levels: list[LevelProblem], n: int) -> HQPResult:
         t0 = time.perf_counter()
         self._solves = 0
+        if self.optimistic:
+            fast = self._single_qp(levels, n, t0)
+            if fast is not None:
+                return fast
         try:
             x, status, msg = self._cascade([_prune(l) for l in levels], n)
         except QPError as exc:
@@ -262,6 +266,40 @@ class HQPSolver:
             above = [v for i, v in enumerate(viols) if i != last]
             status = "ok" if all(v <= 1e-10 for v in above) else "relaxed"
         return HQPResult(x, status, viols, self._solves, time.perf_counter() - t0, msg, stalled)
+
+    def _single_qp(self, levels: list[LevelProblem], n: int, t0: float) -> HQPResult | None:
+        """The common case in one QP: every level above the last holds only inequalities and
+        they can all be met — then they are hard constraints of the last level's QP. Returns
+        None (go through the cascade) when that QP is infeasible or the stack has another shape."""
+        if not levels:
+            return None
+        last = levels[-1]
+        above = levels[:-1]
+        if last.hard or not last.eq.all() or any(l.hard or l.eq.any() for l in above):
+            return None
+        if above:
+            A = np.vstack([l.A for l in above]) if len(above) > 1 else above[0].A
+            lb = np.concatenate([l.lb for l in above]) if len(above) > 1 else above[0].lb
+            ub = np.concatenate([l.ub for l in above]) if len(above) > 1 else above[0].ub
+            keep = (lb > -INF) | (ub < INF)
+            if not keep.all():
+                A, lb, ub = A[keep], lb[keep], ub[keep]
+        else:
+            A, lb, ub = np.zeros((0, n)), np.zeros(0), np.zeros(0)
+        L, b = last.A, last.lb
+        H = L.T @ L
+        H[np.diag_indices(n)] += self.damping
+        self._solves = 1
+        try:
+            x, ok = self.backend.solve(H, -(L.T @ b), A, lb, ub, np.zeros(A.shape[0], dtype=bool))
+        except QPError:
+            return None
+        if not ok:
+            return None
+        viols = [0.0] * len(above)
+        w = L @ x - b
+        viols.append(float(w @ w))
+        return HQPResult(x, "ok", viols, 1, time.perf_counter() - t0)
 
     # -- the cascade ---------------------------------------------------------------------
     def _cascade(self, levels: list[LevelProblem], n: int):

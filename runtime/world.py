@@ -112,6 +112,7 @@ class World:
     moving: list[MovingObstacle] = field(default_factory=list)
     control_substeps: int = 1
     mode: str = "velocity"
+    _skin_index: dict = field(default_factory=dict)
 
     # -- state -------------------------------------------------------------------------
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -156,13 +157,15 @@ class World:
     # -- sensors -----------------------------------------------------------------------
     def read_skin(self, group: str) -> np.ndarray:
         """Raw distances per cell [m]: the minimum over the cell's rays; -1 when no ray hits."""
-        sd = self.data.sensordata
-        out = np.empty(len(self.skin[group]))
-        for i, adrs in enumerate(self.skin[group]):
-            vals = sd[adrs]
-            hits = vals[vals >= 0]
-            out[i] = hits.min() if hits.size else -1.0
-        return out
+        idx = self._skin_index.get(group)
+        if idx is None:
+            rays = self.skin[group]
+            width = max(len(r) for r in rays) if rays else 1
+            idx = np.array([r + [r[0]] * (width - len(r)) for r in rays], dtype=int).reshape(len(rays), width)
+            self._skin_index[group] = idx
+        vals = self.data.sensordata[idx]
+        best = np.where(vals >= 0, vals, np.inf).min(axis=1)
+        return np.where(np.isfinite(best), best, -1.0)
 
     def robot_obstacle_contacts(self) -> int:
         """Number of active contacts between robot geoms and obstacles."""

@@ -1,0 +1,138 @@
+"""Control tick of lexstack's UR5 skin stack vs mink on the equivalent problem, in one process.
+
+Both controllers see the same MuJoCo UR5, the same box (scenario ur5-test1) and the
+same sequence of robot states (replayed from a lexstack run of ur5-test1, so the
+box is within sensor range for a good part of it):
+
+* lexstack: strict 3-level hierarchy — joint limits > velocity damper on the 8-cell
+  skin ring (distances from the rangefinders) > posture; cascade over DAQP.
+* mink: one weighted QP — posture task, ConfigurationLimit, CollisionAvoidanceLimit
+  between the robot's collision geoms and the box (geometric distances); DAQP via
+  qpsolvers.
+
+Timed per tick: lexstack = fill parameters + evaluate the compiled function + solve
+the hierarchy; mink = Configuration.update + solve_ik. Simulation and sensing
+(mj_forward) are excluded on both sides. Prints medians, percentiles and the ratio.
+
+    pip install mink
+    python benchmarks/ur5_vs_mink.py [--json] [--codegen] [--repeats 3]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def stats(a: np.ndarray) -> dict:
+    a = np.asarray(a) * 1e6
+    return {"median_us": round(float(np.median(a)), 2), "p90_us": round(float(np.percentile(a, 90)), 2),
+            "p99_us": round(float(np.percentile(a, 99)), 2), "n": int(a.size)}
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--codegen", action="store_true", help="use lexstack's generated C for the rows")
+    p.add_argument("--repeats", type=int, default=3, help="passes over the replayed states")
+    p.add_argument("--spec", default=str(ROOT / "specs" / "ur5_skin.stack"))
+    p.add_argument("--scenario", default=str(ROOT / "specs" / "scenarios" / "ur5-test1.yaml"))
+    args = p.parse_args(argv)
+
+    try:
+        import mink
+    except ImportError:
+        print("mink is not installed: pip install mink", file=sys.stderr)
+        return 2
+
+    from lexstack.compiler.inputs import TickInputs
+    from lexstack.runtime.commands import prepare
+    from lexstack.runtime.hqp import HQPSolver, LevelProblem
+    from lexstack.runtime.loop import RunOptions, Simulation
+    from lexstack.runtime.references import References
+    from lexstack.runtime.sensing import SkinSensing
+
+    spec, scenario, robot, compiled = prepare(args.spec, args.scenario, (), args.codegen)
+    # the states to replay: a lexstack run of the scenario
+    sim = Simulation(compiled, robot, scenario, RunOptions(clearance=False))
+    replay = sim.run()
+    qs = replay.log["q"]
+    world = sim.world
+    refs = References(compiled, robot, scenario, sim.initial_configuration())
+    inputs = TickInputs(compiled, robot)
+    solver = HQPSolver("daqp", damping=compiled.damping)
+    sensing = SkinSensing(world, {g: len(c) for g, c in compiled.cells.items()}, scenario)
+
+    # mink on the same MuJoCo model
+    model, data = world.model, world.data
+    configuration = mink.Configuration(model)
+    posture = mink.PostureTask(model, cost=1.0)
+    box = [g for g in world.obstacle_geoms]
+    d_min = next(t.d_min for _, t in spec.tasks() if t.KIND == "velocity_damper")
+    rng = next(iter(compiled.cells.values()))[0].range
+    limits = [mink.ConfigurationLimit(model, gain=0.2 * compiled.dt),
+              mink.CollisionAvoidanceLimit(model, geom_pairs=[(list(world.robot_geoms), box)], gain=0.1,
+                                           minimum_distance_from_collisions=d_min,
+                                           collision_detection_distance=rng)]
+
+    ours, theirs, active = [], [], 0
+    for rep in range(args.repeats):
+        for k, q in enumerate(qs):
+            t = k * compiled.dt
+            world.set_state(q)                       # mj_forward: sensors for us, kinematics for mink
+            distances, _, _ = sensing.read(t, k)
+            jrefs = refs.joint_refs(t)
+            q_ref = jrefs["trajectory"][0]
+            v = np.zeros(robot.nv)
+            t0 = time.perf_counter()
+            p_vec = inputs.pack(q, v, distances, jrefs, refs.targets)
+            rows = compiled.evaluate_flat(p_vec)
+            res = solver.solve([LevelProblem(r.A, r.lb, r.ub, r.eq, r.hard, r.name) for r in rows], compiled.n)
+            t1 = time.perf_counter()
+            configuration.update(q)
+            posture.set_target(q_ref)
+            vel = mink.solve_ik(configuration, [posture], compiled.dt, solver="daqp", damping=1e-6, limits=limits)
+            t2 = time.perf_counter()
+            if res.x is None or vel is None:
+                raise RuntimeError("a solver failed during the benchmark")
+            if rep == 0 and np.isfinite(rows[1].ub).any():
+                active += 1
+            if k >= 5 or rep > 0:             # skip warm-up
+                ours.append(t1 - t0)
+                theirs.append(t2 - t1)
+    o, m = stats(ours), stats(theirs)
+    report = {
+        "problem": "UR5, posture + joint limits + collision avoidance against the ur5-test1 box, DAQP",
+        "states": int(len(qs)), "ticks_with_active_damper_rows": int(active), "repeats": args.repeats,
+        "lexstack": {**o, "hierarchy": "strict, 3 levels", "cells": int(sum(len(c) for c in compiled.cells.values())),
+                     "codegen": bool(compiled.codegen_library)},
+        "mink": {**m, "hierarchy": "weighted, 1 QP", "version": _version("mink")},
+        "ratio_mink_over_lexstack_median": round(m["median_us"] / o["median_us"], 3),
+    }
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        print(f"lexstack (strict 3 levels, {report['lexstack']['cells']} cells): median {o['median_us']} us, "
+              f"p99 {o['p99_us']} us")
+        print(f"mink (weighted QP, box distance limit):       median {m['median_us']} us, p99 {m['p99_us']} us")
+        print(f"ratio mink / lexstack (median): {report['ratio_mink_over_lexstack_median']}")
+    return 0
+
+
+def _version(pkg: str) -> str:
+    import importlib.metadata as md
+    try:
+        return md.version(pkg)
+    except md.PackageNotFoundError:
+        return "?"
+
+
+if __name__ == "__main__":
+    sys.exit(main())
