@@ -42,7 +42,7 @@ class Control(Node):
     dt: float = param("quantity", "control period", dim=u.TIME, minimum=0.0, exclusive_minimum=True,
                       example="10 ms")
     damping: float = param("quantity", "regularisation weight on the decision variables in the last level",
-                           minimum=0.0, default=1e-6)
+                           minimum=0.0, default=1e-8)
 
 
 # =========================================================================================

@@ -95,10 +95,14 @@ class DaqpBackend(QPBackend):
         sense = np.where(eq, 5, 0).astype(np.int32)
         bu = np.minimum(ub, INF)
         bl = np.maximum(lb, -INF)
-        # semidefinite H: proximal-point iterations, which converge to an exact (unbiased) minimiser
-        x, _, flag, _ = self._daqp.solve(np.ascontiguousarray(H), np.ascontiguousarray(f), np.ascontiguousarray(A),
-                                         np.ascontiguousarray(bu), np.ascontiguousarray(bl), sense,
-                                         primal_tol=1e-9, iter_limit=5000, eps_prox=0.0 if definite else 1e-3)
+        # semidefinite H: proximal-point iterations, which converge to an exact (unbiased) minimiser;
+        # if they cycle or run out of iterations, once more with a stronger proximal term
+        args = (np.ascontiguousarray(H), np.ascontiguousarray(f), np.ascontiguousarray(A), np.ascontiguousarray(bu),
+                np.ascontiguousarray(bl), sense)
+        for eps, eta in (((0.0, -1.0),) if definite else ((1e-3, 1e-12), (1e-2, 1e-10))):
+            x, _, flag, _ = self._daqp.solve(*args, primal_tol=1e-9, iter_limit=5000, eps_prox=eps, eta_prox=eta)
+            if flag in (1, 2, -1):
+                break
         if flag in (1, 2):
             return np.asarray(x), True
         if flag == -1:
@@ -116,33 +120,61 @@ class ClarabelBackend(QPBackend):
         self._sparse = sparse
 
     def solve(self, H, f, A, lb, ub, eq, definite=True):
-        sp, cl = self._sparse, self._clarabel
+        cl = self._clarabel
         rows_eq = np.where(eq)[0]
         up = np.where(~eq & (ub < INF))[0]
         lo = np.where(~eq & (lb > -INF))[0]
         blocks = [A[rows_eq], A[up], -A[lo]]
-        rhs = [lb[rows_eq], ub[up], -lb[lo]]
         Acat = np.vstack(blocks) if any(len(b) for b in blocks) else np.zeros((0, H.shape[0]))
-        b = np.concatenate(rhs)
+        b = np.concatenate([lb[rows_eq], ub[up], -lb[lo]])
         cones = []
         if len(rows_eq):
             cones.append(cl.ZeroConeT(len(rows_eq)))
         if len(up) + len(lo):
             cones.append(cl.NonnegativeConeT(len(up) + len(lo)))
+        # squared slacks: an objective gap g leaves slacks of order sqrt(g), so ask for tight
+        # tolerances first; if the method stalls there, take its default ones
+        last_status = ""
+        for tol in (1e-11, 1e-8):
+            sol = self._run(H, f, Acat, b, cones, tol)
+            status = str(sol.status)
+            last_status = status
+            if status in ("Solved", "AlmostSolved"):
+                return self._polish(H, f, Acat, b, len(rows_eq), np.asarray(sol.x)), True
+            if "Infeasible" in status:
+                return None, False
+        raise QPError(f"Clarabel status {last_status}")
+
+    def _run(self, H, f, A, b, cones, tol):
+        sp, cl = self._sparse, self._clarabel
         settings = cl.DefaultSettings()
         settings.verbose = False
-        settings.tol_gap_abs = 1e-10
-        settings.tol_gap_rel = 1e-10
-        settings.tol_feas = 1e-10
-        P = sp.csc_matrix(np.triu(H))
-        solver = cl.DefaultSolver(P, np.asarray(f, float), sp.csc_matrix(Acat), b, cones, settings)
-        sol = solver.solve()
-        status = str(sol.status)
-        if status in ("Solved", "AlmostSolved"):
-            return np.asarray(sol.x), True
-        if "Infeasible" in status:
-            return None, False
-        raise QPError(f"Clarabel status {status}")
+        settings.tol_gap_abs = tol
+        settings.tol_gap_rel = tol
+        settings.tol_feas = tol
+        solver = cl.DefaultSolver(sp.csc_matrix(np.triu(H)), np.asarray(f, float), sp.csc_matrix(A), b, cones,
+                                  settings)
+        return solver.solve()
+
+    @staticmethod
+    def _polish(H, f, A, b, n_eq, x):
+        """Refine an interior-point solution on its active set (as OSQP does): solve the KKT system
+        of the rows that are (nearly) tight exactly; keep it only if it is feasible and no worse."""
+        r = b - A @ x                      # ≥ 0 for inequalities, 0 for equalities
+        tight = np.abs(r) <= 1e-6 * (1.0 + np.abs(b))
+        tight[:n_eq] = True
+        At, bt = A[tight], b[tight]
+        n, m = H.shape[0], At.shape[0]
+        K = np.block([[H, At.T], [At, np.zeros((m, m))]])
+        rhs = np.concatenate([-f, bt])
+        sol = np.linalg.lstsq(K, rhs, rcond=None)[0]
+        xp = sol[:n]
+        rp = b - A @ xp
+        feasible = np.all(np.abs(rp[:n_eq]) <= 1e-9 * (1 + np.abs(b[:n_eq]))) and np.all(rp[n_eq:] >= -1e-9)
+        obj = lambda z: 0.5 * z @ H @ z + f @ z
+        if feasible and obj(xp) <= obj(x) + 1e-9 * (1 + abs(obj(x))):
+            return xp
+        return x
 
 
 BACKENDS = {"daqp": DaqpBackend, "clarabel": ClarabelBackend}
@@ -234,10 +266,13 @@ class _Feasible:
 class HQPSolver:
     """Cascade solver over a QP backend (see the module docstring for the algorithm)."""
 
-    def __init__(self, backend: str | QPBackend = "daqp", damping: float = 1e-6, optimistic: bool = True):
+    def __init__(self, backend: str | QPBackend = "daqp", damping: float = 1e-8, optimistic: bool = True,
+                 backup: str | None = "clarabel"):
         self.backend = make_backend(backend) if isinstance(backend, str) else backend
         self.damping = damping
         self.optimistic = optimistic
+        self.backup = make_backend(backup) if backup is not None and backup != self.backend.name else None
+        self.backup_solves = 0       # QPs the main backend failed on and the backup solved (counted, logged)
 
     @property
     def name(self) -> str:
@@ -253,7 +288,20 @@ class HQPSolver:
         try:
             x, status, msg = self._cascade([_prune(l) for l in levels], n)
         except QPError as exc:
-            return HQPResult(None, "failed", [], self._solves, time.perf_counter() - t0, str(exc))
+            if self.backup is None:
+                return HQPResult(None, "failed", [], self._solves, time.perf_counter() - t0, str(exc))
+            # the whole cascade again on the backup backend (a QP failure is rare: cycling or
+            # iteration limits of the active set); counted so a run reports it
+            main, self.backend = self.backend, self.backup
+            try:
+                x, status, msg = self._cascade([_prune(l) for l in levels], n)
+                self.backup_solves += 1
+                msg = f"{main.name} failed ({exc}); solved with {self.backup.name}"
+            except QPError as exc2:
+                return HQPResult(None, "failed", [], self._solves, time.perf_counter() - t0,
+                                 f"{exc}; backup {self.backup.name}: {exc2}")
+            finally:
+                self.backend = main
         if x is None:
             return HQPResult(None, "failed", [], self._solves, time.perf_counter() - t0, msg)
         viols = []
@@ -290,12 +338,15 @@ class HQPSolver:
         H = L.T @ L
         H[np.diag_indices(n)] += self.damping
         self._solves = 1
-        try:
-            x, ok = self.backend.solve(H, -(L.T @ b), A, lb, ub, np.zeros(A.shape[0], dtype=bool))
-        except QPError:
-            return None
-        if not ok:
-            return None
+        f = -(L.T @ b)
+        x = np.linalg.solve(H, -f)              # unconstrained first: exact and usually feasible
+        if A.shape[0] and not (np.all(A @ x >= lb - 1e-12) and np.all(A @ x <= ub + 1e-12)):
+            try:
+                x, ok = self.backend.solve(H, f, A, lb, ub, np.zeros(A.shape[0], dtype=bool))
+            except QPError:
+                return None
+            if not ok:
+                return None
         viols = [0.0] * len(above)
         w = L @ x - b
         viols.append(float(w @ w))
@@ -321,7 +372,7 @@ class HQPSolver:
             for p in pending:
                 trial.add_inequalities(p.A, p.lb, p.ub)
             is_last = k == last_soft
-            sol = self._level(level, trial, is_last)
+            sol = self._solve_level(level, trial, is_last)
             if sol is None and pending:
                 for p in pending:
                     solp = self._level(p, feas, False)
@@ -330,7 +381,7 @@ class HQPSolver:
                     self._freeze(feas, p, *solp)
                     x = solp[0]
                 pending = []
-                sol = self._level(level, feas, is_last)
+                sol = self._solve_level(level, feas, is_last)
             elif sol is not None:
                 if not is_last:
                     for p in pending:   # their optimal violation is zero: freeze them as met
@@ -342,12 +393,44 @@ class HQPSolver:
             if not is_last:
                 self._freeze(feas, level, *sol)
         if x is None or last_soft < 0:
-            empty = LevelProblem(np.zeros((0, n)), np.zeros(0), np.zeros(0), np.zeros(0, bool))
-            sol = self._level(empty, feas, True)
-            if sol is None:
+            x = self._min_norm(feas)
+            if x is None:
                 return None, "", "hard constraints infeasible"
-            x = sol[0]
         return x, "", ""
+
+    def _solve_level(self, level: LevelProblem, feas: _Feasible, last: bool):
+        """A level solved exactly (undamped); for the last level, the minimiser of least norm
+        among its minimisers (the damping of DESIGN.md, as a final priority level)."""
+        sol = self._level(level, feas, False)
+        if sol is None or not last:
+            return sol
+        x, w = sol
+        if level.eq.all() and level.A.shape[0]:
+            AZ = level.A @ feas.Z
+            if AZ.shape[1] and np.linalg.matrix_rank(AZ) == AZ.shape[1]:
+                return sol          # the minimiser is unique already
+        optimal = feas.copy()
+        self._freeze(optimal, level, x, w)
+        xm = self._min_norm(optimal)
+        return (xm if xm is not None else x), w
+
+    def _min_norm(self, feas: _Feasible) -> np.ndarray | None:
+        """argmin ½‖x‖² over ``feas``."""
+        Ai, li, ui = feas.reduced()
+        Z, x0 = feas.Z, feas.x0
+        r = Z.shape[1]
+        self._solves += 1
+        if r == 0:
+            A, lb, ub = feas.A, feas.lb, feas.ub
+            inside = A.shape[0] == 0 or (np.all(A @ x0 >= lb - 1e-9 * (1 + np.abs(lb)))
+                                         and np.all(A @ x0 <= ub + 1e-9 * (1 + np.abs(ub))))
+            return x0.copy() if inside else None
+        f = Z.T @ x0
+        y = -f
+        if Ai.shape[0] == 0 or (np.all(Ai @ y >= li - 1e-12) and np.all(Ai @ y <= ui + 1e-12)):
+            return x0 + Z @ y
+        y, ok = self.backend.solve(np.eye(r), f, Ai, li, ui, np.zeros(Ai.shape[0], bool), definite=True)
+        return x0 + Z @ y if ok else None
 
     def _stalled(self, x, feas: _Feasible, level: LevelProblem):
         """A QP over a set that contains the previous level's solution reported infeasibility.
@@ -383,6 +466,21 @@ class HQPSolver:
             b = level.lb if feas.identity else level.lb - level.A @ x0
             H = AZ.T @ AZ + eps * np.eye(r)
             f = -AZ.T @ b if feas.identity else -AZ.T @ b + eps * (Z.T @ x0)
+            # the unconstrained least-squares point first: exact, and usually inside the inequalities
+            if eps > 0:
+                y = np.linalg.solve(H, -f)
+            else:
+                y = np.linalg.lstsq(AZ, b, rcond=None)[0] if m else np.zeros(r)
+            if Ai.shape[0] == 0 or (np.all(Ai @ y >= li - 1e-12) and np.all(Ai @ y <= ui + 1e-12)):
+                return (y if feas.identity else x0 + Z @ y), None
+            if m and np.abs(AZ @ y - b).max() <= 1e-10 * (1 + np.abs(b).max()):
+                # the equalities are consistent: if they can be met inside the inequalities the
+                # level's optimum is exactly zero — check that first, as hard equalities
+                exact = feas.copy()
+                if exact.add_equalities(level.A, level.lb):
+                    xe = self._min_norm(exact)
+                    if xe is not None:
+                        return xe, None
             y, ok = self.backend.solve(H, f, Ai, li, ui, np.zeros(Ai.shape[0], bool), definite=last)
             if not ok:
                 return None

@@ -1,0 +1,118 @@
+"""Hierarchy semantics of the HQP solver (DESIGN.md): strict priorities, slack relaxation."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from lexstack.runtime.hqp import HQPSolver, LevelProblem, violation
+
+SOLVERS = {"daqp": HQPSolver("daqp", backup=None), "clarabel": HQPSolver("clarabel", backup=None),
+           "daqp-cascade": HQPSolver("daqp", optimistic=False, backup=None)}
+#: how exactly each backend meets feasible rows: DAQP (active set) to 1e-6; Clarabel (interior point
+#: on squared slacks — an objective gap g leaves slacks of order sqrt(g) — polished on the active
+#: set, which does not always succeed) to 5e-4
+ROW_TOL = {"daqp": 1e-6, "daqp-cascade": 1e-6, "clarabel": 5e-4}
+
+
+@st.composite
+def stacks(draw, feasible=False):
+    seed = draw(st.integers(0, 2**31 - 1))
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 7))
+    x_star = rng.normal(size=n)
+    levels = []
+    for _ in range(int(rng.integers(1, 5))):
+        m = int(rng.integers(1, 6))
+        A = rng.normal(size=(m, n))
+        kind = rng.choice(["eq", "ineq", "mixed"])
+        eq = np.ones(m, bool) if kind == "eq" else np.zeros(m, bool) if kind == "ineq" else rng.random(m) < 0.5
+        centre = A @ x_star if feasible else rng.normal(size=m) * 2
+        lo = centre - np.abs(rng.normal(size=m)) * (0 if feasible else 1)
+        hi = centre + np.abs(rng.normal(size=m))
+        if feasible:
+            lo = np.minimum(lo, centre)
+        lb = np.where(eq, centre, lo)
+        ub = np.where(eq, centre, hi)
+        one_sided = ~eq & (rng.random(m) < 0.3)
+        lb = np.where(one_sided, -np.inf, lb)
+        levels.append(LevelProblem(A, lb, ub, eq, False, f"L{len(levels)}"))
+    return n, levels
+
+
+def total(level, x):
+    w = violation(level, x)
+    return float(w @ w)
+
+
+@settings(max_examples=150)
+@given(stacks(feasible=True))
+def test_feasible_hierarchy_is_satisfied(case):
+    n, levels = case
+    for name, solver in SOLVERS.items():
+        res = solver.solve(levels, n)
+        assert res.x is not None, name
+        for lv in levels:
+            w = violation(lv, res.x)
+            scale = 1 + np.abs(lv.ub[np.isfinite(lv.ub)]).max(initial=1)
+            assert np.abs(w).max() <= ROW_TOL[name] * scale, (name, lv.name)
+
+
+@settings(max_examples=150)
+@given(stacks())
+def test_lower_levels_never_degrade_higher_ones(case):
+    n, levels = case
+    for name, solver in SOLVERS.items():
+        full = solver.solve(levels, n)
+        assert full.x is not None, name
+        for k in range(len(levels)):
+            alone = solver.solve(levels[: k + 1], n)
+            best = total(levels[k], alone.x)
+            got = total(levels[k], full.x)
+            assert got <= best + 1e-6 * (1 + best), (name, k, got, best)
+
+
+@settings(max_examples=150)
+@given(stacks())
+def test_backends_agree(case):
+    """Same violations per level; on the last level the damping ε‖x‖² may add up to ε‖x*‖²."""
+    n, levels = case
+    ref = SOLVERS["daqp-cascade"].solve(levels, n)
+    slack = 1e-8 * (1 + float(ref.x @ ref.x))
+    for name in ("daqp", "clarabel"):
+        res = SOLVERS[name].solve(levels, n)
+        assert res.x is not None, (name, res.message)
+        for k, lv in enumerate(levels):
+            a, b = total(lv, res.x), total(lv, ref.x)
+            extra = slack if k == len(levels) - 1 else 0.0
+            assert abs(a - b) <= 1e-2 * abs(b) + 1e-6 + extra, (name, lv.name, a, b)
+
+
+def test_conflicting_inequalities_give_the_least_squares_compromise():
+    # x <= 1 and x >= 2 in one level: the compromise is x = 1.5 (thesis §2.5.2)
+    A = np.array([[1.0], [1.0]])
+    level = LevelProblem(A, np.array([-np.inf, 2.0]), np.array([1.0, np.inf]), np.zeros(2, bool))
+    follow = LevelProblem(np.array([[1.0]]), np.array([5.0]), np.array([5.0]), np.ones(1, bool))
+    for name, solver in SOLVERS.items():
+        res = solver.solve([level, follow], 1)
+        assert res.status == "relaxed", name
+        assert res.x[0] == pytest.approx(1.5, abs=1e-6), name
+
+
+def test_priority_is_strict_not_weighted():
+    # level 1 wants x0 = 0; level 2 wants x0 = 1000: level 2 must not move x0 at all
+    l1 = LevelProblem(np.array([[1.0, 0.0]]), np.zeros(1), np.zeros(1), np.ones(1, bool))
+    l2 = LevelProblem(np.array([[1.0, 0.0], [0.0, 1.0]]), np.array([1000.0, 3.0]), np.array([1000.0, 3.0]),
+                      np.ones(2, bool))
+    for name, solver in SOLVERS.items():
+        res = solver.solve([l1, l2], 2)
+        assert abs(res.x[0]) < 1e-8 and res.x[1] == pytest.approx(3.0, abs=1e-5), name
+
+
+def test_infeasible_hard_level_fails_and_says_so():
+    hard = LevelProblem(np.array([[1.0], [1.0]]), np.array([1.0, 2.0]), np.array([1.0, 2.0]), np.ones(2, bool),
+                        hard=True)
+    soft = LevelProblem(np.array([[1.0]]), np.zeros(1), np.zeros(1), np.ones(1, bool))
+    for name, solver in SOLVERS.items():
+        res = solver.solve([hard, soft], 1)
+        assert res.x is None and res.status == "failed" and res.message, name
