@@ -92,7 +92,7 @@ class DaqpBackend(QPBackend):
         n = H.shape[0]
         if A.shape[0] == 0:
             A = np.zeros((0, n))
-        sense = np.where(eq, 5, 0).astype(np.int32)
+        sense = (eq.astype(np.int32) * 5) if eq.any() else np.zeros(eq.shape[0], dtype=np.int32)
         bu = np.minimum(ub, INF)
         bl = np.maximum(lb, -INF)
         # semidefinite H: proximal-point iterations, which converge to an exact (unbiased) minimiser;
@@ -339,14 +339,12 @@ class HQPSolver:
         H[np.diag_indices(n)] += self.damping
         self._solves = 1
         f = -(L.T @ b)
-        x = np.linalg.solve(H, -f)              # unconstrained first: exact and usually feasible
-        if A.shape[0] and not (np.all(A @ x >= lb - 1e-12) and np.all(A @ x <= ub + 1e-12)):
-            try:
-                x, ok = self.backend.solve(H, f, A, lb, ub, np.zeros(A.shape[0], dtype=bool))
-            except QPError:
-                return None
-            if not ok:
-                return None
+        try:
+            x, ok = self.backend.solve(H, f, A, lb, ub, np.zeros(A.shape[0], dtype=bool))
+        except QPError:
+            return None
+        if not ok:
+            return None
         viols = [0.0] * len(above)
         w = L @ x - b
         viols.append(float(w @ w))
