@@ -129,7 +129,6 @@ def _run_with_viewer(sim, args) -> int:
     # robot geoms are transparent so that the skin does not see the robot (docs/runtime.md);
     # the viewer shows the obstacles, the skin sites and the joint frames
     with mujoco.viewer.launch_passive(w.model, w.data) as viewer:
-        viewer.opt.geomgroup[3] = 1
         result = sim.run(args.duration, progress=lambda k, n: viewer.sync())
     print(json.dumps(_jsonable(result.summary), indent=2))
     return 0

@@ -62,6 +62,8 @@ class HQPResult:
     solve_time: float
     message: str = ""
     stalled: bool = False
+    #: why a solve failed: "hard_infeasible" (hard rows cannot be met) or "qp_error" (backend failure)
+    reason: str | None = None
 
 
 class QPError(RuntimeError):
@@ -289,7 +291,8 @@ class HQPSolver:
             x, status, msg = self._cascade([_prune(l) for l in levels], n)
         except QPError as exc:
             if self.backup is None:
-                return HQPResult(None, "failed", [], self._solves, time.perf_counter() - t0, str(exc))
+                return HQPResult(None, "failed", [], self._solves, time.perf_counter() - t0, str(exc),
+                                 reason="qp_error")
             # the whole cascade again on the backup backend (a QP failure is rare: cycling or
             # iteration limits of the active set); counted so a run reports it
             main, self.backend = self.backend, self.backup
@@ -299,11 +302,12 @@ class HQPSolver:
                 msg = f"{main.name} failed ({exc}); solved with {self.backup.name}"
             except QPError as exc2:
                 return HQPResult(None, "failed", [], self._solves, time.perf_counter() - t0,
-                                 f"{exc}; backup {self.backup.name}: {exc2}")
+                                 f"{exc}; backup {self.backup.name}: {exc2}", reason="qp_error")
             finally:
                 self.backend = main
         if x is None:
-            return HQPResult(None, "failed", [], self._solves, time.perf_counter() - t0, msg)
+            return HQPResult(None, "failed", [], self._solves, time.perf_counter() - t0, msg,
+                             reason="hard_infeasible")
         viols = []
         for l in levels:
             w = violation(l, x)
@@ -361,7 +365,7 @@ class HQPSolver:
                 eq = level.eq
                 feas.add_inequalities(level.A[~eq], level.lb[~eq], level.ub[~eq])
                 if not feas.add_equalities(level.A[eq], level.lb[eq]):
-                    return None, "", f"hard level '{level.name}' has inconsistent equalities"
+                    return None, "", f"hard level '{level.name}' is infeasible (inconsistent equalities)"
                 continue
             if self.optimistic and k != last_soft and not level.eq.any():
                 pending.append(level)

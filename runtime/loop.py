@@ -145,7 +145,7 @@ class Simulation:
                                                c.n)
                     if result.x is None:
                         counters["solver_failures"] += 1
-                        if "infeasible" in result.message:
+                        if result.reason == "hard_infeasible":
                             counters["hard_infeasible"] += 1
                         fallback_reason = f"solver: {result.message}"
                     else:

@@ -1,0 +1,98 @@
+"""`lexstack compile`, `run` and `bench` as a user runs them."""
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from lexstack.compiler.stack import CompiledStack
+from lexstack.runtime.cli import main
+
+from conftest import SPECS
+
+UR5 = str(SPECS / "ur5_skin.stack")
+TEST2 = str(SPECS / "scenarios" / "ur5-test2.yaml")
+
+
+def test_compile_prints_the_structure_and_saves(tmp_path, capsys):
+    out = tmp_path / "ur5"
+    assert main(["compile", UR5, "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "levels (3):" in text
+    assert "1. joint_limits: 6 rows (0 equalities, 6 inequalities)" in text
+    assert "2. velocity_damper: 8 rows (0 equalities, 8 inequalities)" in text
+    assert "3. posture: 6 rows (6 equalities, 0 inequalities)" in text
+    loaded = CompiledStack.load(out)
+    assert [lv.n_rows for lv in loaded.levels] == [6, 8, 6]
+    p = np.random.default_rng(0).normal(size=loaded.n_params)
+    rows = loaded.evaluate_flat(p)
+    assert rows[0].A.shape == (6, 6)
+
+
+@pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")
+def test_codegen_builds_loads_and_caches_by_content(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("LEXSTACK_CACHE", str(tmp_path / "cache"))
+    out = tmp_path / "ur5c"
+    assert main(["compile", UR5, "-o", str(out), "--codegen", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    lib = info["codegen_library"]
+    assert lib and lib.endswith(".so")
+    loaded = CompiledStack.load(out)
+    assert loaded.codegen_library == lib
+    p = np.random.default_rng(1).normal(size=loaded.n_params)
+    a = loaded.evaluate_flat(p)
+    ref = np.asarray(loaded.flat_source(p)).ravel()
+    assert np.allclose(np.concatenate([np.concatenate([r.A.ravel(order="F"), r.lb, r.ub]) for r in a]), ref,
+                       equal_nan=True)
+    # the same content reuses the library; another spec gets another one
+    assert main(["compile", UR5, "-o", str(tmp_path / "again"), "--codegen", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["codegen_library"] == lib
+    assert main(["compile", UR5, "-o", str(tmp_path / "other"), "--codegen", "--json",
+                 "--disable", "velocity_damper"]) == 0
+    assert json.loads(capsys.readouterr().out)["codegen_library"] != lib
+
+
+def test_run_json_log_and_plot(tmp_path, capsys):
+    log_npz, log_csv, plot = tmp_path / "run.npz", tmp_path / "run.csv", tmp_path / "run.png"
+    assert main(["run", UR5, "--scenario", TEST2, "--json", "--no-progress", "--duration", "2",
+                 "--log", str(log_npz), "--plot", str(plot)]) == 0
+    s = json.loads(capsys.readouterr().out)
+    for key in ("ticks", "sim_time_s", "min_distance_m", "contacts", "final_joint_error_rad", "solver_failures",
+                "fallback_ticks"):
+        assert key in s
+    assert s["ticks"] == 200
+    data = np.load(log_npz)
+    assert data["q"].shape == (200, 6)
+    assert plot.stat().st_size > 10_000
+    assert main(["run", UR5, "--scenario", TEST2, "--no-progress", "--duration", "0.5", "--log", str(log_csv)]) == 0
+    header = log_csv.read_text().splitlines()[0]
+    assert "q_shoulder_pan_joint" in header and "dist_skin_0" in header
+
+
+def test_run_disable_unknown_task_is_a_clear_error(capsys):
+    assert main(["run", UR5, "--scenario", TEST2, "--disable", "velocity_dampr", "--no-progress"]) == 1
+    err = capsys.readouterr().err
+    assert "no task named 'velocity_dampr'" in err and "velocity_damper" in err
+
+
+def test_run_rejects_a_scenario_for_another_robot(capsys):
+    talos = str(SPECS / "scenarios" / "balance-test1.yaml")
+    assert main(["run", UR5, "--scenario", talos, "--no-progress"]) == 1
+    assert "written for robot 'talos'" in capsys.readouterr().err
+
+
+def test_viewer_without_display_is_a_usage_error(monkeypatch, capsys):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["run", UR5, "--scenario", TEST2, "--viewer"]) == 2
+    assert "display" in capsys.readouterr().err
+
+
+def test_bench_json(capsys):
+    assert main(["bench", UR5, "--ticks", "100", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    for key in ("evaluate_median_us", "evaluate_p99_us", "solve_median_us", "solve_p99_us", "total_median_us",
+                "total_p99_us", "overhead_ratio"):
+        assert r[key] > 0

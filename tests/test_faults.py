@@ -1,0 +1,105 @@
+"""Runtime faults are detected, handled by the documented fallback, counted — and never end a run."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from lexstack.dsl.scenario import SensorFault
+from lexstack.runtime.commands import prepare
+from lexstack.runtime.hqp import QPError
+from lexstack.runtime.loop import RunOptions, Simulation
+
+from conftest import SPECS
+
+
+def setup(scenario="ur5-test2.yaml"):
+    return prepare(str(SPECS / "ur5_skin.stack"), str(SPECS / "scenarios" / scenario))
+
+
+def test_sensor_faults_trigger_the_hold_fallback():
+    _, sc, robot, compiled = setup()
+    faults = (SensorFault(sensor="skin", cell=1, fault="nan", start=0.5, end=0.6),
+              SensorFault(sensor="skin", cell=2, fault="inf", start=1.0, end=1.05),
+              SensorFault(sensor="skin", cell=3, fault="negative", start=1.5, end=1.52),
+              SensorFault(sensor="skin", cell=4, fault="stale", start=2.0, end=2.5))
+    sc = dataclasses.replace(sc, sensor_faults=faults)
+    r = Simulation(compiled, robot, sc, RunOptions(clearance=False)).run(3.0)
+    s = r.summary
+    assert s["ticks"] == 300                       # the run went on
+    assert s["sensor_faults"] > 0 and s["fallback_ticks"] == s["sensor_faults"]
+    held = r.log["status"] == 2
+    assert np.all(r.log["cmd"][held] == 0.0)        # hold: zero joint velocity
+    t = r.log["t"][held]
+    assert ((t >= 0.5) & (t <= 0.61)).any() and ((t >= 2.0) & (t <= 2.51)).any()
+    # stale data is only a fault once it is older than the allowed age
+    assert not ((t > 2.0) & (t < 2.02)).any()
+
+
+class _Broken:
+    name = "broken"
+
+    def __init__(self, every: int, burst: int = 4):
+        self.every, self.burst, self.calls = every, burst, 0
+
+    def solve(self, *a, **kw):
+        self.calls += 1
+        if self.calls % self.every < self.burst:     # a burst of failures: every path of a tick fails
+            raise QPError("injected failure")
+        from lexstack.runtime.hqp import DaqpBackend
+        return DaqpBackend().solve(*a, **kw)
+
+
+def test_solver_failures_fall_back_and_are_counted():
+    _, sc, robot, compiled = setup()
+    sim = Simulation(compiled, robot, sc, RunOptions(clearance=False))
+    sim.solver.backend = _Broken(every=20)
+    sim.solver.backup = None
+    s = sim.run(2.0).summary
+    assert s["ticks"] == 200
+    assert s["solver_failures"] > 0 and s["fallback_ticks"] >= s["solver_failures"]
+
+
+def test_backup_backend_absorbs_main_backend_failures():
+    _, sc, robot, compiled = setup()
+    sim = Simulation(compiled, robot, sc, RunOptions(clearance=False))
+    sim.solver.backend = _Broken(every=20)
+    s = sim.run(1.0).summary
+    assert s["solver_failures"] == 0 and sim.solver.backup_solves > 0
+
+
+def test_nonfinite_rows_are_caught(monkeypatch):
+    _, sc, robot, compiled = setup()
+    sim = Simulation(compiled, robot, sc, RunOptions(clearance=False))
+    real = sim.inputs.pack
+    count = {"n": 0}
+
+    def corrupt(*a, **kw):
+        p = real(*a, **kw).copy()
+        count["n"] += 1
+        if count["n"] % 10 == 0:
+            p[0] = np.nan                            # a NaN joint reading
+        return p
+    monkeypatch.setattr(sim.inputs, "pack", corrupt)
+    s = sim.run(1.0).summary
+    assert s["nonfinite_rows"] == 10 and s["fallback_ticks"] == 10 and s["ticks"] == 100
+
+
+def test_infeasible_hard_rows_fall_back():
+    import dataclasses as dc
+    from lexstack.dsl import spec as S
+    from lexstack.runtime.commands import prepare as prep
+    spec, sc, robot, _ = setup()
+    # a hard level that asks for two different shoulder velocities at once
+    bad = S.Level(name="impossible", hard=True, tasks=(
+        S.Expression(name="a", constraint=_c("q[0]", "==", 1.0), gain=1.0),
+        S.Expression(name="b", constraint=_c("q[0]", "==", -1.0), gain=1.0)))
+    spec2 = dc.replace(spec, levels=(bad,) + spec.levels)
+    _, _, _, compiled = prep(str(SPECS / "ur5_skin.stack"), None, spec_override=spec2)
+    s = Simulation(compiled, robot, sc, RunOptions(clearance=False)).run(0.5).summary
+    assert s["ticks"] == 50 and s["hard_infeasible"] == 50 and s["fallback_ticks"] == 50
+
+
+def _c(lhs, op, value):
+    from lexstack.dsl import expr as ex
+    return ex.Constraint(op, ex.Index(ex.Sym("q"), (int(lhs[2]),)), ex.Num(value))
