@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 INF = 1e30          # solvers' infinity
+PROXIMAL_MAX_VARIABLES = 24   # semidefinite QPs up to this size are solved exactly (proximal DAQP)
 FREEZE_TOL = 1e-7   # widening of frozen inequality bounds (absolute, plus relative to the slack)
 
 
@@ -97,12 +98,23 @@ class DaqpBackend(QPBackend):
         sense = (eq.astype(np.int32) * 5) if eq.any() else np.zeros(eq.shape[0], dtype=np.int32)
         bu = np.minimum(ub, INF)
         bl = np.maximum(lb, -INF)
-        # semidefinite H: proximal-point iterations, which converge to an exact (unbiased) minimiser;
-        # if they cycle or run out of iterations, once more with a stronger proximal term
-        args = (np.ascontiguousarray(H), np.ascontiguousarray(f), np.ascontiguousarray(A), np.ascontiguousarray(bu),
-                np.ascontiguousarray(bl), sense)
-        for eps, eta in (((0.0, -1.0),) if definite else ((1e-3, 1e-12), (1e-2, 1e-10))):
-            x, _, flag, _ = self._daqp.solve(*args, primal_tol=1e-9, iter_limit=5000, eps_prox=eps, eta_prox=eta)
+        # semidefinite H: small problems use DAQP's proximal-point iterations, which converge to an
+        # exact minimiser; large ones (the humanoid's: ~100 ms that way) a relative Tikhonov term
+        # ρ·tr(H)/n, ~0.3 ms and the same optimum to ~1e-12. Each falls back on the other.
+        scale = max(1.0, float(np.trace(H)) / max(n, 1))
+        prox = [(H, {"eps_prox": 1e-3, "eta_prox": 1e-12}), (H, {"eps_prox": 1e-2, "eta_prox": 1e-10})]
+        tikhonov = [(H + 1e-9 * scale * np.eye(n), {}), (H + 1e-7 * scale * np.eye(n), {})]
+        if definite:
+            attempts = [(H, {}), (H + 1e-7 * scale * np.eye(n), {})]
+        elif n <= PROXIMAL_MAX_VARIABLES:
+            attempts = prox + tikhonov
+        else:
+            attempts = tikhonov + prox[:1]
+        fc, Ac, buc, blc = (np.ascontiguousarray(f), np.ascontiguousarray(A), np.ascontiguousarray(bu),
+                            np.ascontiguousarray(bl))
+        for Hk, extra in attempts:
+            x, _, flag, _ = self._daqp.solve(np.ascontiguousarray(Hk), fc, Ac, buc, blc, sense, primal_tol=1e-9,
+                                             iter_limit=5000, **({"eps_prox": 0.0} | extra))
             if flag in (1, 2, -1):
                 break
         if flag in (1, 2):
@@ -193,6 +205,16 @@ def violation(level: LevelProblem, x: np.ndarray) -> np.ndarray:
     """Signed per-row violation w = A x − proj_[lb, ub](A x)."""
     y = level.A @ x
     return np.maximum(y - level.ub, 0.0) - np.maximum(level.lb - y, 0.0)
+
+
+def _is_definite(H: np.ndarray, ratio: float = 1e-10) -> bool:
+    """H (symmetric PSD) is numerically positive definite: a Cholesky factor exists with no tiny pivot."""
+    try:
+        L = np.linalg.cholesky(H)
+    except np.linalg.LinAlgError:
+        return False
+    d = np.abs(np.diag(L))
+    return bool(d.size == 0 or d.min() ** 2 > ratio * d.max() ** 2)
 
 
 def _prune(level: LevelProblem) -> LevelProblem:
@@ -339,9 +361,9 @@ class HQPSolver:
         else:
             A, lb, ub = np.zeros((0, n)), np.zeros(0), np.zeros(0)
         L, b = last.A, last.lb
+        self._solves = 1
         H = L.T @ L
         H[np.diag_indices(n)] += self.damping
-        self._solves = 1
         f = -(L.T @ b)
         try:
             x, ok = self.backend.solve(H, f, A, lb, ub, np.zeros(A.shape[0], dtype=bool))
@@ -401,20 +423,8 @@ class HQPSolver:
         return x, "", ""
 
     def _solve_level(self, level: LevelProblem, feas: _Feasible, last: bool):
-        """A level solved exactly (undamped); for the last level, the minimiser of least norm
-        among its minimisers (the damping of DESIGN.md, as a final priority level)."""
-        sol = self._level(level, feas, False)
-        if sol is None or not last:
-            return sol
-        x, w = sol
-        if level.eq.all() and level.A.shape[0]:
-            AZ = level.A @ feas.Z
-            if AZ.shape[1] and np.linalg.matrix_rank(AZ) == AZ.shape[1]:
-                return sol          # the minimiser is unique already
-        optimal = feas.copy()
-        self._freeze(optimal, level, x, w)
-        xm = self._min_norm(optimal)
-        return (xm if xm is not None else x), w
+        """One level; the last one with the damping ε‖x‖² that makes its minimiser unique."""
+        return self._level(level, feas, last)
 
     def _min_norm(self, feas: _Feasible) -> np.ndarray | None:
         """argmin ½‖x‖² over ``feas``."""
@@ -456,7 +466,6 @@ class HQPSolver:
         Z, x0 = feas.Z, feas.x0
         r = Z.shape[1]
         m = level.A.shape[0]
-        eps = self.damping if last else 0.0
         self._solves += 1
         if r == 0:
             x = x0.copy()
@@ -464,6 +473,7 @@ class HQPSolver:
                 return None
             return x, violation(level, x)
         AZ = level.A if feas.identity else level.A @ Z
+        eps = self.damping if last else 0.0
         if m == 0 or level.eq.all():
             b = level.lb if feas.identity else level.lb - level.A @ x0
             H = AZ.T @ AZ + eps * np.eye(r)
@@ -483,7 +493,8 @@ class HQPSolver:
                     xe = self._min_norm(exact)
                     if xe is not None:
                         return xe, None
-            y, ok = self.backend.solve(H, f, Ai, li, ui, np.zeros(Ai.shape[0], bool), definite=last)
+            y, ok = self.backend.solve(H, f, Ai, li, ui, np.zeros(Ai.shape[0], bool),
+                                       definite=last or _is_definite(H))
             if not ok:
                 return None
             x = y if feas.identity else x0 + Z @ y

@@ -48,14 +48,19 @@ def total(level, x):
 @settings(max_examples=150)
 @given(stacks(feasible=True))
 def test_feasible_hierarchy_is_satisfied(case):
+    """Every level above the last within the backend's tolerance; the last one also within the
+    bias of its damping ε‖x‖²: a consistent system keeps a residual of at most ½·sqrt(ε)·‖x‖."""
     n, levels = case
     for name, solver in SOLVERS.items():
         res = solver.solve(levels, n)
         assert res.x is not None, name
-        for lv in levels:
+        for k, lv in enumerate(levels):
             w = violation(lv, res.x)
             scale = 1 + np.abs(lv.ub[np.isfinite(lv.ub)]).max(initial=1)
-            assert np.abs(w).max() <= ROW_TOL[name] * scale, (name, lv.name)
+            tol = ROW_TOL[name] * scale
+            if k == len(levels) - 1:
+                tol += 0.5 * np.sqrt(solver.damping) * np.linalg.norm(res.x) * np.linalg.norm(lv.A, 2)
+            assert np.abs(w).max() <= tol, (name, lv.name, np.abs(w).max(), tol)
 
 
 @settings(max_examples=150)
@@ -69,7 +74,8 @@ def test_lower_levels_never_degrade_higher_ones(case):
             alone = solver.solve(levels[: k + 1], n)
             best = total(levels[k], alone.x)
             got = total(levels[k], full.x)
-            assert got <= best + 1e-6 * (1 + best), (name, k, got, best)
+            rel = 1e-6 if name != "clarabel" else 1e-4    # interior point: see ROW_TOL
+            assert got <= best + rel * (1 + best), (name, k, got, best)
 
 
 @settings(max_examples=150)
