@@ -64,6 +64,15 @@ def support_polygon(points_xy: np.ndarray, margin: float, rows: int) -> tuple[np
     return B, b
 
 
+class _Tick:
+    """What one tick's parameters are computed from."""
+
+    __slots__ = ("q", "v", "sensors", "refs", "targets", "M")
+
+    def __init__(self, q, v, sensors, refs, targets, M):
+        self.q, self.v, self.sensors, self.refs, self.targets, self.M = q, v, sensors, refs, targets, M
+
+
 class TickInputs:
     """Computes the packed parameter vector of a compiled stack from state, sensors and references."""
 
@@ -84,95 +93,93 @@ class TickInputs:
         self._frame_ids = {f: robot.frame_id(f) for f in frames}
         self.com_initial: np.ndarray | None = None
         self._buffer = np.zeros(compiled.n_params)
-        self._plan = []
-        for slot in compiled.params:
-            kind, _, rest = slot.source.partition(":")
-            self._plan.append((compiled.param_offsets[slot.name], kind, rest))
+        self._zero_v = np.zeros(self.model.nv)
+        self._tick_cache: dict = {}
+        self._getters = [(*compiled.param_offsets[slot.name], self._getter(slot)) for slot in compiled.params]
+        self._link_consts: dict = {}
+        self._polygon_memo: dict = {}
 
     def set_model(self, model: pin.Model) -> None:
         """Use another controller model (e.g. one with inertial errors for a trial)."""
         self.model = model
         self.data = model.createData()
+        self._zero_v = np.zeros(model.nv)
+        self._link_consts = {}
 
     def reset(self, q: np.ndarray) -> None:
-        """Things fixed at the start of a run (the initial CoM)."""
+        """Things fixed at the start of a run: the initial CoM and contact frame poses."""
         self.com_initial = np.array(pin.centerOfMass(self.model, self.data, q))
+        pin.framesForwardKinematics(self.model, self.data, q)
+        self.initial_pose = {f: (self.data.oMf[fid].translation.copy(), self.data.oMf[fid].rotation.copy())
+                             for f, fid in self._frame_ids.items()}
+
+    def _getter(self, slot):
+        """A function of the tick context giving this slot's value."""
+        src = slot.source
+        kind, _, rest = src.partition(":")
+        if src == "q":
+            return lambda c: c.q
+        if src == "v":
+            return lambda c: c.v
+        if kind == "sensor":
+            return lambda c: c.sensors[rest]
+        if kind == "ref_q":
+            return lambda c: c.refs[rest][0]
+        if kind == "ref_v":
+            return lambda c: c.refs[rest][1]
+        if kind == "target_p":
+            return lambda c: c.targets[rest][0]
+        if kind == "target_R":
+            return lambda c: c.targets[rest][1]
+        if src == "com_initial":
+            return lambda c: self.com_initial
+        if src == "model:M":
+            return lambda c: c.M
+        if src == "model:h":
+            return lambda c: self.data.nle
+        if src == "model:com":
+            return lambda c: self.data.com[0]
+        if src == "model:J_com":
+            return lambda c: self.data.Jcom
+        if src == "model:dJcom_v":
+            return lambda c: self.data.acom[0]
+        if kind in ("contact", "frame"):
+            name, _, what = rest.partition(":")
+            frame = self.compiled.contacts[name]["frame"] if kind == "contact" else name
+            return lambda c: self._frame_quantity(frame, what, c.q)
+        if kind == "polygon":
+            label, _, what = rest.partition(":")
+            rows = slot.rows
+            return lambda c: self._polygon(label, what, rows)
+        if kind == "links":
+            return lambda c: self._links(rest)
+        raise KeyError(f"no provider for parameter source '{src}'")
+
+    def _context(self, q, v, sensors, refs, targets) -> "_Tick":
+        model, data = self.model, self.data
+        self._tick_cache = {}
+        M = None
+        if self.torque:
+            pin.computeAllTerms(model, data, q, v)
+            M = np.triu(data.M) + np.triu(data.M, 1).T
+            pin.forwardKinematics(model, data, q, v, self._zero_v)
+            pin.updateFramePlacements(model, data)
+            pin.centerOfMass(model, data, q, v, self._zero_v)
+        return _Tick(q, v, sensors, refs, targets, M)
 
     def values(self, q: np.ndarray, v: np.ndarray, sensors: dict[str, np.ndarray],
                refs: dict[str, tuple[np.ndarray, np.ndarray]],
                targets: dict[str, tuple[np.ndarray, np.ndarray]]) -> dict[str, np.ndarray]:
         """Every parameter by name (see :class:`~lexstack.compiler.lowering.ParamSlot`)."""
-        out: dict[str, np.ndarray] = {}
-        model, data = self.model, self.data
-        if self.torque:
-            pin.computeAllTerms(model, data, q, v)
-            M = data.M
-            M = np.triu(M) + np.triu(M, 1).T
-            pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
-            pin.updateFramePlacements(model, data)
-            pin.centerOfMass(model, data, q, v, np.zeros(model.nv))
-        for slot in self.compiled.params:
-            src = slot.source
-            kind, _, rest = src.partition(":")
-            if src == "q":
-                val = q
-            elif src == "v":
-                val = v
-            elif kind == "sensor":
-                val = sensors[rest]
-            elif kind == "ref_q":
-                val = refs[rest][0]
-            elif kind == "ref_v":
-                val = refs[rest][1]
-            elif kind == "target_p":
-                val = targets[rest][0]
-            elif kind == "target_R":
-                val = targets[rest][1]
-            elif src == "com_initial":
-                val = self.com_initial
-            elif src == "model:M":
-                val = M
-            elif src == "model:h":
-                val = data.nle
-            elif src == "model:com":
-                val = data.com[0]
-            elif src == "model:J_com":
-                val = data.Jcom
-            elif src == "model:dJcom_v":
-                val = data.acom[0]
-            elif kind in ("contact", "frame"):
-                name, _, what = rest.partition(":")
-                frame = self.compiled.contacts[name]["frame"] if kind == "contact" else name
-                val = self._frame_quantity(frame, what, q)
-            elif kind == "polygon":
-                label, _, what = rest.partition(":")
-                val = self._polygon(label, what, slot.rows)
-            elif kind == "links":
-                val = self._links(rest)
-            else:
-                raise KeyError(f"no provider for parameter source '{src}'")
-            out[slot.name] = val
-        return out
+        ctx = self._context(q, v, sensors, refs, targets)
+        return {slot.name: get(ctx) for slot, (_, _, get) in zip(self.compiled.params, self._getters)}
 
     def pack(self, q, v, sensors, refs, targets) -> np.ndarray:
-        """The packed parameter vector (column-major matrices), without building a dict when possible."""
-        if self.torque:
-            return self.compiled.pack(self.values(q, v, sensors, refs, targets))
-        # velocity mode: every slot is a vector copied straight from the inputs
+        """The packed parameter vector (column-major matrices), filled slot by slot."""
+        ctx = self._context(q, v, sensors, refs, targets)
         p = self._buffer
-        for (a, b), src, key in self._plan:
-            if src == "q":
-                p[a:b] = q
-            elif src == "v":
-                p[a:b] = v
-            elif src == "sensor":
-                p[a:b] = sensors[key]
-            elif src == "ref_q":
-                p[a:b] = refs[key][0]
-            elif src == "ref_v":
-                p[a:b] = refs[key][1]
-            else:
-                return self.compiled.pack(self.values(q, v, sensors, refs, targets))
+        for a, b, get in self._getters:
+            p[a:b] = np.ravel(get(ctx), order="F")
         return p
 
     # -- providers -----------------------------------------------------------------------
@@ -188,9 +195,20 @@ class TickInputs:
         if what == "dJv":
             a = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
             return np.concatenate([a.linear, a.angular])
+        if what == "p0":
+            return self.initial_pose[frame][0]
+        if what == "R0":
+            return self.initial_pose[frame][1]
         raise KeyError(what)
 
     def _polygon(self, label: str, what: str, rows: int) -> np.ndarray:
+        key = ("polygon", label)
+        if key not in self._tick_cache:
+            self._tick_cache[key] = self._compute_polygon(label, rows)
+        B, b, z = self._tick_cache[key]
+        return {"B": B, "b": b, "z": z}[what]
+
+    def _compute_polygon(self, label: str, rows: int):
         info = self.polygons[label]
         pts = []
         for c, frame in info["frames"].items():
@@ -198,26 +216,35 @@ class TickInputs:
             for corner in info["corners"][c]:
                 pts.append(M.act(np.asarray(corner, dtype=float)))
         pts = np.array(pts)
-        if what == "z":
-            return np.array([pts[:, 2].mean()])
+        # the feet rarely move: reuse the hull while the corners stay within 0.1 mm of where it was
+        # computed (far below the polygon margin)
+        key = (label, np.round(pts, 4).tobytes())
+        memo = self._polygon_memo.get(label)
+        if memo is not None and memo[0] == key:
+            return memo[1]
         B, b = support_polygon(pts[:, :2], info["margin"], rows)
-        return B if what == "B" else b
+        result = (B, b, np.array([pts[:, 2].mean()]))
+        self._polygon_memo[label] = (key, result)
+        return result
 
     def _links(self, spec: str) -> np.ndarray:
         label, _, what = spec.partition(":")
-        joints = self.robust[label]
-        data, model = self.data, self.model
-        if what == "p":
-            return np.array([data.oMi[j].translation for j in joints]).T.reshape(3, -1)
-        if what == "R":
-            return np.hstack([data.oMi[j].rotation for j in joints]) if joints else np.zeros((3, 0))
-        if what == "certain_N":
-            acc = np.zeros(3)
-            skip = set(joints)
-            for j in range(1, model.njoints):
-                if j in skip:
-                    continue
-                I = model.inertias[j]
-                acc += I.mass * data.oMi[j].act(np.asarray(I.lever))
-            return acc
-        raise KeyError(what)
+        key = ("links", label)
+        if key not in self._tick_cache:
+            joints = self.robust[label]
+            data = self.data
+            if label not in self._link_consts:
+                masses = np.array([self.model.inertias[j].mass for j in joints])
+                levers = np.array([np.asarray(self.model.inertias[j].lever) for j in joints]).reshape(-1, 3)
+                total = float(sum(i.mass for i in self.model.inertias))
+                self._link_consts[label] = (masses, masses[:, None] * levers, total)
+            masses, mlevers, total = self._link_consts[label]
+            oMi = data.oMi
+            P = np.array([oMi[j].translation for j in joints]).reshape(-1, 3)
+            Rs = np.array([oMi[j].rotation for j in joints]).reshape(-1, 3, 3)
+            # Σ m_j c_j (world) over the certain links = M c − Σ_uncertain m_j (p_j + R_j c_j)
+            uncertain = masses @ P + np.einsum("lij,lj->i", Rs, mlevers)
+            certain = total * np.asarray(data.com[0]) - uncertain
+            self._tick_cache[key] = {"p": P.T, "R": np.hstack(Rs) if len(joints) else np.zeros((3, 0)),
+                                     "certain_N": certain}
+        return self._tick_cache[key][what]

@@ -89,6 +89,9 @@ class RobotModel:
         self.postures: dict[str, np.ndarray] = {}
         if self.srdf_path is not None:
             self.postures = _srdf_states(self.model, self.srdf_path)
+            if _has_rotor_params(self.srdf_path):
+                # motor rotors reflected through the gears: armature = I_rotor · ratio² on each joint
+                pin.loadRotorParameters(self.model, str(self.srdf_path))
 
     # -- names ------------------------------------------------------------------------
     @property
@@ -155,6 +158,10 @@ class RobotModel:
         """Actuated joint velocity limits [rad/s or m/s]."""
         return np.asarray(self.model.velocityLimit)[self.base_nv:].copy()
 
+    def armature(self) -> np.ndarray:
+        """Reflected rotor inertia of the actuated joints [kg m²] (0 without SRDF rotor parameters)."""
+        return np.asarray(self.model.armature)[self.base_nv:].copy()
+
     def effort_limits(self) -> np.ndarray:
         """Actuated joint torque limits [N m or N]."""
         return np.asarray(self.model.effortLimit)[self.base_nv:].copy()
@@ -177,6 +184,10 @@ class RobotModel:
     def summary(self) -> str:
         return (f"{self.name}: {self.n_actuated} actuated joints, {'floating' if self.floating else 'fixed'} base, "
                 f"{len(self.links)} links, total mass {sum(i.mass for i in self.model.inertias):.2f} kg")
+
+
+def _has_rotor_params(srdf: Path) -> bool:
+    return ET.parse(str(srdf)).getroot().find("rotor_params") is not None
 
 
 def _srdf_states(model: pin.Model, srdf: Path) -> dict[str, np.ndarray]:

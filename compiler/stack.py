@@ -136,7 +136,10 @@ class CompiledStack:
         return self._evaluator
 
     def evaluate_flat(self, p: np.ndarray) -> list[LevelRows]:
-        """Rows of every level for a packed parameter vector (see :meth:`pack`)."""
+        """Rows of every level for a packed parameter vector (see :meth:`pack`).
+
+        The arrays are views into one output buffer, overwritten by the next call: copy what
+        must outlive the tick."""
         _, trigger = self._ensure_evaluator()
         self._in[:] = p
         trigger()
@@ -145,8 +148,9 @@ class CompiledStack:
         result = []
         for lv, (a0, a1, l1, u1), eq in zip(self.levels, self._out_layout, self._eq):
             m = lv.n_rows
-            A = out[a0:a1].reshape((m, n), order="F").copy()
-            result.append(LevelRows(A, out[a1:l1].copy(), out[l1:u1].copy(), eq, lv.hard, lv.name))
+            # views into the output buffer: valid until the next evaluation
+            A = out[a0:a1].reshape((m, n), order="F")
+            result.append(LevelRows(A, out[a1:l1], out[l1:u1], eq, lv.hard, lv.name))
         return result
 
     def command_map(self) -> tuple[np.ndarray, np.ndarray] | None:

@@ -131,6 +131,10 @@ class Sole(Node):
     mu: float = param("quantity", "friction coefficient", minimum=0.0, exclusive_minimum=True)
     min_force: float = param("quantity", "minimum normal force per corner", dim=u.FORCE, minimum=0.0,
                              default=0.0)
+    kp: float = param("quantity", "stiffness holding the contact frame at its pose at start (drift correction)",
+                      dim=u.STIFFNESS, minimum=0.0, default=0.0)
+    kd: float = param("quantity", "damping of the contact frame's velocity (drift correction)", dim=u.RATE,
+                      minimum=0.0, default=0.0)
 
 
 @dataclass(frozen=True)

@@ -30,13 +30,14 @@ def prepare(spec_path: str, scenario_path: str | None, disable=(), codegen: bool
     if scenario_path is not None:
         scenario = load_scenario(scenario_path)
         source = read_source(scenario_path)
+        spec_robot = spec.robot.model or Path(spec.robot.urdf or spec.robot.mjcf or "").stem
+        if scenario.robot is not None and scenario.robot != spec_robot:
+            raise Reporter(source).fail(scenario.loc_of("robot"), f"scenario is written for robot "
+                                                                  f"'{scenario.robot}', the spec uses '{spec_robot}'")
         spec = apply_overrides(spec, scenario, source)
     robot = resolve(spec)
     if scenario is not None:
         rep = Reporter(read_source(scenario_path))
-        if scenario.robot is not None and scenario.robot != robot.name:
-            rep.error(scenario.loc_of("robot"), f"scenario is written for robot '{scenario.robot}', "
-                                                f"the spec uses '{robot.name}'")
         check_scenario_against(scenario, spec, robot, rep)
         rep.raise_if_any()
     compiled = compile_spec(spec, robot, disable=tuple(disable))
@@ -193,3 +194,6 @@ def register(sub) -> None:
     b.add_argument("--codegen", action="store_true")
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=cmd_bench)
+
+    from lexstack.runtime import sweep
+    sweep.register(sub)

@@ -268,6 +268,18 @@ class _Feasible:
             return A.shape[0] == 0 or np.allclose(A @ self.x0, b, atol=1e-7 * (1 + np.abs(b).max()))
         AZ = A @ self.Z
         r = b - A @ self.x0
+        k, p = AZ.shape
+        if k <= p:
+            # full row rank (the usual case): a complete QR of (AZ)ᵀ gives both the least-norm
+            # solution and the null space, at a fraction of an SVD's cost
+            Q, R = np.linalg.qr(AZ.T, mode="complete")
+            d = np.abs(np.diag(R[:k, :k]))
+            if d.size and d.min() > tol * max(1.0, d.max()):
+                y = Q[:, :k] @ np.linalg.solve(R[:k, :k].T, r)
+                self.x0 = self.x0 + self.Z @ y
+                self.Z = self.Z @ Q[:, k:]
+                self.identity = False
+                return True
         U, s, Vt = np.linalg.svd(AZ, full_matrices=True)
         rank = int(np.sum(s > tol * max(1.0, s[0] if s.size else 1.0)))
         y = Vt[:rank].T @ ((U[:, :rank].T @ r) / s[:rank]) if rank else np.zeros(self.Z.shape[1])

@@ -108,6 +108,7 @@ class Simulation:
         pushes = self._pushes()
 
         damper_rows = [(li, t) for li, lv in enumerate(c.levels) for t in lv.tasks if t.kind == "velocity_damper"]
+        self._support_z = 0.0
         reach = self._reach_task()
         L = _Log(ticks, n_act, {g: len(cells) for g, cells in c.cells.items()},
                  sum(t.stop - t.start for _, t in damper_rows))
@@ -212,6 +213,8 @@ class Simulation:
             if reach is not None:
                 L.reach_pos[k] = self._frame_position(reach[0])
             if self.torque and w.floating:
+                self._log_balance(L, k, q, v)
+            if self.torque and w.floating:
                 why = self._fallen()
                 if why is not None and not fell:
                     fell, fall_time, fall_reason = True, t + dt, why
@@ -224,6 +227,10 @@ class Simulation:
             k = ticks
         n_done = k
         L.trim(n_done)
+        if self.torque and w.floating:
+            L.support_polygon = self._support_points(q0)
+            if reach is not None:
+                L.target = np.tile(refs.targets[reach[1]][0], (n_done, 1))
         summary = self._summary(L, counters, n_done, contact_ticks, min_clearance, refs, fell, fall_time, fall_reason,
                                 reach)
         return RunResult(summary, L.as_dict())
@@ -259,6 +266,34 @@ class Simulation:
         data = self.robot.model.createData()
         pin.framesForwardKinematics(self.robot.model, data, q)
         return data.oMf[self.robot.frame_id(frame)].translation.copy()
+
+    def _support_points(self, q0: np.ndarray) -> np.ndarray:
+        """World positions of every contact corner at the start (the feet do not move), (k, 3)."""
+        data = self.robot.model.createData()
+        pin.framesForwardKinematics(self.robot.model, data, q0)
+        pts = []
+        for c in self.compiled.contacts.values():
+            M = data.oMf[self.robot.frame_id(c["frame"])]
+            pts += [M.act(np.asarray(p, dtype=float)) for p in c["corners"]]
+        return np.array(pts)
+
+    def _log_balance(self, L, k: int, q: np.ndarray, v: np.ndarray) -> None:
+        """Estimated (controller model) and true (simulator) CoM and capture point, world xy [m]."""
+        model = self.inputs.model
+        data = self.inputs.data
+        c_est = np.array(data.com[0]) if k else np.array(pin.centerOfMass(model, data, q))
+        vc_est = np.array(data.vcom[0]) if k else np.zeros(3)
+        true_model = self.robot.model
+        td = self._true_data if hasattr(self, "_true_data") else true_model.createData()
+        self._true_data = td
+        pin.centerOfMass(true_model, td, q, v)
+        c_true, vc_true = np.array(td.com[0]), np.array(td.vcom[0])
+        g = 9.81
+        z = self._support_z
+        for name, c, vc in (("est", c_est, vc_est), ("true", c_true, vc_true)):
+            omega = np.sqrt(g / max(c[2] - z, 1e-3))
+            getattr(L, f"com_{name}")[k] = c[:2]
+            getattr(L, f"cp_{name}")[k] = c[:2] + vc[:2] / omega
 
     def _fallen(self) -> str | None:
         """Fall test (docs/balance.md): base too low, a sole tilted, or another body on the floor."""
@@ -360,6 +395,10 @@ class _Log:
         self.contacts = np.zeros(ticks, dtype=np.int32)
         self.clearance = np.full(ticks, np.nan)
         self.reach_pos = np.full((ticks, 3), np.nan)
+        self.com_est = np.full((ticks, 2), np.nan)
+        self.com_true = np.full((ticks, 2), np.nan)
+        self.cp_est = np.full((ticks, 2), np.nan)
+        self.cp_true = np.full((ticks, 2), np.nan)
         self.t_eval = np.zeros(ticks)
         self.t_pack = np.zeros(ticks)
         self.t_solve = np.zeros(ticks)

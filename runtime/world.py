@@ -38,6 +38,10 @@ from lexstack.dsl import scenario as SC
 ROBOT_CONTYPE, ROBOT_CONAFFINITY = 1, 0
 WORLD_CONTYPE, WORLD_CONAFFINITY = 0, 1
 SOLE_THICKNESS = 0.01  # m
+#: stiff floor contacts (time constant 4 ms, critically damped): the thesis' simulator has rigid
+#: contacts, and soft ones let a sole pivot before its centre of pressure reaches the edge
+FLOOR_SOLREF = (0.004, 1.0)
+FLOOR_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
 
 
 def _urdf_for_mujoco(robot: RobotModel) -> str:
@@ -113,6 +117,7 @@ class World:
     control_substeps: int = 1
     mode: str = "velocity"
     _skin_index: dict = field(default_factory=dict)
+    _sole_set: set | None = None
 
     # -- state -------------------------------------------------------------------------
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -182,10 +187,15 @@ class World:
         d = self.data
         if self.floor_geom < 0 or d.ncon == 0:
             return 0
-        g1 = d.contact.geom1[: d.ncon]
-        g2 = d.contact.geom2[: d.ncon]
-        other = np.where(g1 == self.floor_geom, g2, np.where(g2 == self.floor_geom, g1, -1))
-        return int(np.count_nonzero((other >= 0) & ~np.isin(other, self.sole_geoms)))
+        soles = self._sole_set if self._sole_set is not None else set(int(g) for g in self.sole_geoms)
+        self._sole_set = soles
+        floor = self.floor_geom
+        n = 0
+        for g1, g2 in zip(d.contact.geom1[: d.ncon], d.contact.geom2[: d.ncon]):
+            other = g2 if g1 == floor else g1 if g2 == floor else -1
+            if other >= 0 and int(other) not in soles:
+                n += 1
+        return n
 
     def clearance(self, cutoff: float = 0.2) -> float:
         """True minimum distance between the robot and the obstacles [m] (≤ cutoff)."""
@@ -228,6 +238,13 @@ def build_world(robot: RobotModel, compiled: CompiledStack, scenario: SC.Scenari
     spec.visual.global_.offheight = 720
 
     robot_bodies = [b for b in spec.bodies if b.name not in ("world", "")]
+    # the simulator plays the nominal rigid-body model: no joint damping or dry friction from the URDF
+    # (the controller's pinocchio model has none either)
+    armature = dict(zip(robot.joints, robot.armature()))
+    for j in spec.joints:
+        j.damping = np.zeros(len(np.atleast_1d(j.damping)))
+        j.frictionloss = 0.0
+        j.armature = float(armature.get(j.name, 0.0))     # motor rotors, as in the pinocchio model
     for b in robot_bodies:
         for g in b.geoms:
             g.rgba = [0.7, 0.7, 0.75, 0.0]
@@ -262,7 +279,8 @@ def build_world(robot: RobotModel, compiled: CompiledStack, scenario: SC.Scenari
     if robot.floating:
         floor = spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[5, 5, 0.1],
                                         rgba=[0.8, 0.8, 0.8, 1], contype=WORLD_CONTYPE,
-                                        conaffinity=WORLD_CONAFFINITY, friction=[1.0, 0.005, 0.0001])
+                                        conaffinity=WORLD_CONAFFINITY, friction=[1.0, 0.005, 0.0001],
+                                        solref=list(FLOOR_SOLREF), solimp=list(FLOOR_SOLIMP))
 
     # skin sites and rangefinders
     sensor_names: dict[str, list[list[str]]] = {}

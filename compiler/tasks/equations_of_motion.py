@@ -8,7 +8,9 @@ The floating-base rows (no actuator) are kept as equalities; the actuated rows
 define τ = M_a v̇ + h_a − J_c,aᵀ f, which is eliminated (see :func:`torque_map`).
 Each contact frame has zero acceleration: J_6 v̇ + J̇_6 v = 0 (6 rows per contact;
 the four corners of a rigid sole move together, so 6 rows are enough and avoid
-the rank-deficient 12).
+the rank-deficient 12). With the contact's ``kp``/``kd`` the right-hand side also
+pulls the frame back to its pose at start, −kp e − kd J_6 v (e: position and
+rotation-vector error, world frame), which stops acceleration-level drift.
 """
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ import casadi as ca
 
 from lexstack.dsl import spec as S
 
+from ..kinematics import log3
 from ..lowering import LoweringContext, Rows
 
 
@@ -46,9 +49,17 @@ def lower(task: S.EquationsOfMotion, ctx: LoweringContext) -> Rows:
         rhs.append(-h[:base])
         names += [f"{task.label}[base:{i}]" for i in range(base)]
     for name in task.contacts:
-        J6, dJv, _, _ = ctx.contact_terms(name)
+        J6, dJv, R, p = ctx.contact_terms(name)
+        c = ctx.spec.contact(name)
         blocks.append(ctx.on_v(J6))
-        rhs.append(-dJv)
+        target = -dJv
+        if c.kd > 0:
+            target = target - c.kd * (J6 @ ctx.v)
+        if c.kp > 0:
+            p0 = ctx.param(f"{name}_p0", 3, 1, f"contact:{name}:p0", f"position of {name} at start, world, m")
+            R0 = ctx.param(f"{name}_R0", 3, 3, f"contact:{name}:R0", f"rotation of {name} at start")
+            target = target - c.kp * ca.vertcat(p - p0, log3(R @ R0.T))
+        rhs.append(target)
         names += [f"{task.label}[{name}:{a}]" for a in ("x", "y", "z", "rx", "ry", "rz")]
     if not blocks:
         # fixed base without contacts: the dynamics only define τ; nothing to constrain

@@ -7,4 +7,6 @@ duration: 6 s
 seed: 11
 initial: {state: half_sitting}
 targets:
-  target: {position: "[0.55, -0.1, -0.25] m", relative: true}
+  target: {position: "[0.45, 0.3, -0.2] m", relative: true}
+overrides:
+  reach: {kp: 1 /s^2}

@@ -1,0 +1,320 @@
+"""Monte Carlo sweeps over inertial-parameter errors: classic vs robust balance (thesis §3.5).
+
+Each trial samples the errors of the controller's model — per body, mass uniform
+within ±X % of the true value and CoM uniform within ±Y per axis (§3.5.1); the
+simulator keeps the true (nominal) model — and runs the *same* errors with both
+controllers:
+
+* **robust** — the spec as written, its uncertainty polytopes set to cover the
+  trial's errors: the true mass is est / (1 + u), |u| ≤ X, so the polytope's mass
+  bound is X / (1 − X) around the estimate; the CoM bound is Y;
+* **classic** — the same spec with the ``robust`` part of every capture-point task
+  removed (eq. 3.2 instead of eqs. 3.3–3.6).
+
+Trials run in local worker processes (``workers``) or on a Dask distributed
+cluster (``scheduler``); every worker compiles the two stacks once.
+"""
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+CONTROLLERS = ("classic", "robust")
+CSV_FIELDS = ("trial", "seed", "controller", "mass_error", "com_error", "fell", "fall_time_s", "fall_reason",
+              "task_time_s", "task_error_mm", "solver_failures", "fallback_ticks", "relaxed_ticks", "ticks",
+              "wall_s")
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepConfig:
+    spec: str
+    scenario: str
+    mass_error: float      # relative, e.g. 0.1
+    com_error: float       # m, e.g. 0.01
+    codegen: bool = False
+    backend: str = "daqp"
+
+
+def controller_specs(spec, mass_error: float, com_error: float):
+    """(classic, robust) specs for a sweep row (see the module docstring)."""
+    from lexstack.dsl import spec as S
+    robust_tasks = [t for _, t in spec.tasks() if isinstance(t, S.CapturePoint) and t.robust]
+    if not robust_tasks:
+        raise ValueError("the spec has no robust capture_point task to compare with its classic version")
+    mass_bound = mass_error / (1.0 - mass_error) if mass_error < 1 else mass_error
+    polys = tuple(dataclasses.replace(p, mass=mass_bound, com=com_error if not p.vertices else 0.0)
+                  for p in spec.uncertainties)
+    robust = dataclasses.replace(spec, uncertainties=polys)
+    levels = []
+    for lv in spec.levels:
+        tasks = tuple(dataclasses.replace(t, robust=()) if isinstance(t, S.CapturePoint) else t for t in lv.tasks)
+        levels.append(dataclasses.replace(lv, tasks=tasks))
+    classic = dataclasses.replace(spec, levels=tuple(levels), uncertainties=())
+    return classic, robust
+
+
+# -- worker side -------------------------------------------------------------------------------
+_WORKER_CACHE: dict = {}
+
+
+def _prepared(cfg: SweepConfig):
+    """(scenario, robot, {controller: compiled}) for this process, compiled once."""
+    key = cfg
+    if key not in _WORKER_CACHE:
+        from lexstack.runtime.commands import prepare
+        from lexstack.dsl import load_spec
+        from lexstack.dsl.errors import read_source
+        from lexstack.dsl.scenario import apply_overrides, load_scenario
+        spec = load_spec(cfg.spec)
+        scenario = load_scenario(cfg.scenario)
+        spec = apply_overrides(spec, scenario, read_source(cfg.scenario))
+        classic, robust = controller_specs(spec, cfg.mass_error, cfg.com_error)
+        compiled = {}
+        robot = None
+        for name, s in (("classic", classic), ("robust", robust)):
+            _, sc, robot, comp = prepare(cfg.spec, None, (), cfg.codegen, spec_override=s)
+            compiled[name] = comp
+        _WORKER_CACHE[key] = (scenario, robot, compiled)
+    return _WORKER_CACHE[key]
+
+
+def trial_seed(base_seed: int, trial: int) -> int:
+    return (base_seed * 1_000_003 + trial * 7919) % (2**31 - 1)
+
+
+def run_trial(cfg: SweepConfig, trial: int, base_seed: int, controller: str) -> dict:
+    """One trial of one controller; returns a CSV row."""
+    from lexstack.runtime.loop import RunOptions, Simulation, sample_model_errors
+    scenario, robot, compiled = _prepared(cfg)
+    seed = trial_seed(base_seed, trial)
+    me, ce = sample_model_errors(robot, cfg.mass_error, cfg.com_error, seed)
+    t0 = time.perf_counter()
+    sim = Simulation(compiled[controller], robot, scenario,
+                     RunOptions(backend=cfg.backend, clearance=False, mass_errors=me, com_errors=ce))
+    s = sim.run().summary
+    return {"trial": trial, "seed": seed, "controller": controller, "mass_error": cfg.mass_error,
+            "com_error": cfg.com_error, "fell": bool(s.get("fell")), "fall_time_s": s.get("fall_time_s"),
+            "fall_reason": s.get("fall_reason"), "task_time_s": s.get("task_time_s"),
+            "task_error_mm": s.get("task_error_mm"), "solver_failures": s["solver_failures"],
+            "fallback_ticks": s["fallback_ticks"], "relaxed_ticks": s["relaxed_ticks"], "ticks": s["ticks"],
+            "wall_s": round(time.perf_counter() - t0, 3)}
+
+
+def _run_trial_packed(packed):
+    return run_trial(*packed)
+
+
+def _init_worker():
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+# -- driver side ---------------------------------------------------------------------------------
+def sweep(cfg: SweepConfig, trials: int, seed: int = 0, workers: int | None = None, scheduler: str | None = None,
+          progress=None, first_trial: int = 0) -> list[dict]:
+    """All trials of both controllers; rows ordered by (trial, controller)."""
+    jobs = [(cfg, first_trial + i, seed, c) for i in range(trials) for c in CONTROLLERS]
+    rows: list[dict] = []
+    if scheduler is not None:
+        from distributed import Client, as_completed
+        with Client(scheduler) as client:
+            futures = [client.submit(run_trial, *job, pure=False) for job in jobs]
+            for fut in as_completed(futures):
+                rows.append(fut.result())
+                if progress:
+                    progress(len(rows), len(jobs))
+    else:
+        workers = workers if workers is not None else max(1, (os.cpu_count() or 1))
+        if workers <= 1:
+            for job in jobs:
+                rows.append(run_trial(*job))
+                if progress:
+                    progress(len(rows), len(jobs))
+        else:
+            import multiprocessing as mp
+            ctx = mp.get_context("fork" if hasattr(os, "fork") else "spawn")
+            with ctx.Pool(workers, initializer=_init_worker, maxtasksperchild=None) as pool:
+                for row in pool.imap_unordered(_run_trial_packed, jobs, chunksize=1):
+                    rows.append(row)
+                    if progress:
+                        progress(len(rows), len(jobs))
+    rows.sort(key=lambda r: (r["trial"], CONTROLLERS.index(r["controller"])))
+    return rows
+
+
+def summarize(rows: list[dict]) -> dict:
+    """Per controller: falls [%], mean task time [s] and task error [mm] of the trials that did not fall."""
+    out = {}
+    for c in CONTROLLERS:
+        rs = [r for r in rows if r["controller"] == c]
+        if not rs:
+            continue
+        ok = [r for r in rs if not r["fell"]]
+        out[c] = {
+            "trials": len(rs),
+            "falls_pct": round(100.0 * sum(r["fell"] for r in rs) / len(rs), 2),
+            "task_time_s": round(float(np.mean([r["task_time_s"] for r in ok])), 3) if ok else None,
+            "task_error_mm": round(float(np.mean([r["task_error_mm"] for r in ok])), 2) if ok else None,
+            "solver_failures": int(sum(r["solver_failures"] for r in rs)),
+            "fallback_ticks": int(sum(r["fallback_ticks"] for r in rs)),
+        }
+    return out
+
+
+def table_rows(results: list[tuple[float, float, dict]]) -> str:
+    """Markdown in the layout of Tables 3.3 / 3.4."""
+    head = ("| Max Mass Error [%] | Max CoM Error [mm] | Classic Falls [%] | Classic Task Time [s] | "
+            "Classic Task Error [mm] | Robust Falls [%] | Robust Task Time [s] | Robust Task Error [mm] |")
+    lines = [head, "|" + "---|" * 8]
+
+    def f(v, nd=2):
+        return "—" if v is None else (f"{v:.{nd}f}" if isinstance(v, float) else str(v))
+    for mass, com, s in results:
+        c, r = s.get("classic", {}), s.get("robust", {})
+        lines.append(f"| {mass * 100:g} | {com * 1000:g} | {f(c.get('falls_pct'), 0)} | {f(c.get('task_time_s'))} | "
+                     f"{f(c.get('task_error_mm'), 0)} | {f(r.get('falls_pct'), 0)} | {f(r.get('task_time_s'))} | "
+                     f"{f(r.get('task_error_mm'), 0)} |")
+    return "\n".join(lines)
+
+
+def write_csv(path: str | Path, rows: list[dict]) -> None:
+    with Path(path).open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=CSV_FIELDS)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: r.get(k) for k in CSV_FIELDS})
+
+
+# -- CLI ----------------------------------------------------------------------------------------
+def _fraction(text: str) -> float:
+    from lexstack.dsl.units import FRACTION, to_si
+    return _quantity(text, FRACTION)
+
+
+def _length(text: str) -> float:
+    from lexstack.dsl.units import LENGTH
+    return _quantity(text, LENGTH)
+
+
+def _quantity(text: str, dim) -> float:
+    import argparse
+    import re
+    from lexstack.dsl.units import UnitError, to_si
+    m = re.fullmatch(r"\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*(\S*)\s*", text)
+    if not m:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number with a unit")
+    try:
+        return to_si(float(m.group(1)), m.group(2) or None, dim)
+    except UnitError as exc:
+        raise argparse.ArgumentTypeError(f"{exc}; {exc.expected}") from None
+
+
+def _progress(total: int, enabled: bool, desc: str):
+    if not enabled:
+        return None, None
+    from tqdm import tqdm
+    import sys
+    bar = tqdm(total=total, desc=desc, unit="trial", file=sys.stderr, leave=False)
+
+    def update(k, n):
+        bar.update(k - bar.n)
+    return bar, update
+
+
+def cmd_sweep(args) -> int:
+    import sys
+    cfg = SweepConfig(args.spec, args.scenario, args.mass_error, args.com_error, args.codegen, args.solver)
+    t0 = time.perf_counter()
+    bar, update = _progress(2 * args.trials, not args.no_progress, Path(args.scenario).stem)
+    try:
+        rows = sweep(cfg, args.trials, args.seed, args.workers, args.scheduler, update)
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - t0
+    if args.csv:
+        write_csv(args.csv, rows)
+    s = summarize(rows)
+    if args.json:
+        print(json.dumps({**s, "mass_error": args.mass_error, "com_error": args.com_error, "seed": args.seed,
+                          "wall_s": round(wall, 2), "workers": args.workers, "scheduler": args.scheduler}, indent=2))
+    else:
+        print(f"{args.trials} trials of {Path(args.scenario).stem}, both controllers, in {wall:.1f} s")
+        print(table_rows([(args.mass_error, args.com_error, s)]))
+    return 0
+
+
+REPRODUCE_ROWS = ((0.10, 0.010), (0.10, 0.020), (0.10, 0.040), (0.20, 0.010), (0.20, 0.020), (0.20, 0.040))
+
+
+def cmd_reproduce(args) -> int:
+    from lexstack.runtime.commands import bundled_specs_dir
+    root = bundled_specs_dir()
+    spec = str(root / "talos_robust.stack.yaml")
+    out_dir = Path(args.output)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    sections = []
+    t_all = time.perf_counter()
+    for test, table in (("balance-test1", "3.3"), ("balance-test2", "3.4")):
+        scenario = str(root / "scenarios" / f"{test}.yaml")
+        results = []
+        for mass, com in REPRODUCE_ROWS:
+            cfg = SweepConfig(spec, scenario, mass, com, args.codegen)
+            t0 = time.perf_counter()
+            bar, update = _progress(2 * args.trials, not args.no_progress, f"{test} {mass:.0%} {com * 1000:g} mm")
+            try:
+                rows = sweep(cfg, args.trials, args.seed, args.workers, args.scheduler, update)
+            finally:
+                if bar is not None:
+                    bar.close()
+            write_csv(out_dir / f"{test}_m{int(mass * 100)}_c{int(round(com * 1000))}.csv", rows)
+            s = summarize(rows)
+            results.append((mass, com, s))
+            print(f"{test} mass {mass:.0%} CoM {com * 1000:g} mm: classic falls {s['classic']['falls_pct']:.0f} %, "
+                  f"robust falls {s['robust']['falls_pct']:.0f} % ({time.perf_counter() - t0:.0f} s)", flush=True)
+        sections.append((test, table, results))
+    text = ["# Balance under inertial uncertainty — measured tables", "",
+            f"Produced by `lexstack reproduce balance --trials {args.trials} --seed {args.seed}` in "
+            f"{(time.perf_counter() - t_all) / 60:.0f} min. Each row: {args.trials} trials, the same sampled errors "
+            "for both controllers; task time and error are averaged over the trials that did not fall.", ""]
+    for test, table, results in sections:
+        text += [f"## {test} (thesis Table {table})", "", table_rows(results), ""]
+    md = out_dir / "balance-tables.md"
+    md.write_text("\n".join(text), encoding="utf-8")
+    print(f"tables written to {md}")
+    return 0
+
+
+def register(sub) -> None:
+    s = sub.add_parser("sweep", help="Monte Carlo over inertial errors: classic vs robust capture-point balance")
+    s.add_argument("spec", metavar="SPEC", help="a spec with a robust capture_point task")
+    s.add_argument("--scenario", required=True, metavar="FILE")
+    s.add_argument("--trials", type=int, default=100)
+    s.add_argument("--mass-error", type=_fraction, default=0.1, metavar="X%", help="e.g. 10%%")
+    s.add_argument("--com-error", type=_length, default=0.01, metavar="Ymm", help="e.g. 10mm")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
+    s.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed cluster, e.g. tcp://host:8786")
+    s.add_argument("--csv", metavar="OUT.csv", help="one row per trial and controller")
+    s.add_argument("--solver", default="daqp", choices=("daqp", "clarabel"))
+    s.add_argument("--codegen", action="store_true")
+    s.add_argument("--json", action="store_true")
+    s.add_argument("--no-progress", action="store_true")
+    s.set_defaults(func=cmd_sweep)
+
+    r = sub.add_parser("reproduce", help="reproduce the thesis' experiments (balance: Tables 3.3 and 3.4)")
+    r.add_argument("experiment", choices=("balance",))
+    r.add_argument("--trials", type=int, default=100)
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--workers", type=int, default=None)
+    r.add_argument("--scheduler", metavar="ADDRESS")
+    r.add_argument("--output", default="docs", metavar="DIR")
+    r.add_argument("--codegen", action="store_true")
+    r.add_argument("--no-progress", action="store_true")
+    r.set_defaults(func=cmd_reproduce)
