@@ -354,31 +354,33 @@ class HQPSolver:
         return HQPResult(x, status, viols, self._solves, time.perf_counter() - t0, msg, stalled)
 
     def _single_qp(self, levels: list[LevelProblem], n: int, t0: float) -> HQPResult | None:
-        """The common case in one QP: every level above the last holds only inequalities and
-        they can all be met — then they are hard constraints of the last level's QP. Returns
-        None (go through the cascade) when that QP is infeasible or the stack has another shape."""
+        """The common case in one QP: the last level holds only equalities, every soft level above
+        it only inequalities, and they can all be met — then they (and the hard levels) are
+        constraints of the last level's least-squares QP. Returns None (go through the cascade)
+        when that QP is infeasible or the stack has another shape."""
         if not levels:
             return None
         last = levels[-1]
         above = levels[:-1]
-        if last.hard or not last.eq.all() or any(l.hard or l.eq.any() for l in above):
+        if last.hard or not last.eq.all() or any(not l.hard and l.eq.any() for l in above):
             return None
         if above:
             A = np.vstack([l.A for l in above]) if len(above) > 1 else above[0].A
             lb = np.concatenate([l.lb for l in above]) if len(above) > 1 else above[0].lb
             ub = np.concatenate([l.ub for l in above]) if len(above) > 1 else above[0].ub
+            eq = np.concatenate([l.eq for l in above]) if len(above) > 1 else above[0].eq
             keep = (lb > -INF) | (ub < INF)
             if not keep.all():
-                A, lb, ub = A[keep], lb[keep], ub[keep]
+                A, lb, ub, eq = A[keep], lb[keep], ub[keep], eq[keep]
         else:
-            A, lb, ub = np.zeros((0, n)), np.zeros(0), np.zeros(0)
+            A, lb, ub, eq = np.zeros((0, n)), np.zeros(0), np.zeros(0), np.zeros(0, dtype=bool)
         L, b = last.A, last.lb
         self._solves = 1
         H = L.T @ L
         H[np.diag_indices(n)] += self.damping
         f = -(L.T @ b)
         try:
-            x, ok = self.backend.solve(H, f, A, lb, ub, np.zeros(A.shape[0], dtype=bool))
+            x, ok = self.backend.solve(H, f, A, lb, ub, eq)
         except QPError:
             return None
         if not ok:

@@ -43,6 +43,7 @@ class RunOptions:
     physics_dt: float | None = None
     stop_on_fall: bool = True
     clearance: bool = True
+    detailed_log: bool = True               # CoM / capture point traces (plots); sweeps turn it off
     mass_errors: np.ndarray | None = None   # per body relative errors of the controller's model
     com_errors: np.ndarray | None = None    # per body CoM offsets (body frame, m)
 
@@ -80,6 +81,7 @@ class Simulation:
             model = perturbed_model(robot, self.options.mass_errors, self.options.com_errors)
         self.inputs = TickInputs(compiled, robot, model)
         self.torque = compiled.mode == "torque"
+        self._body_ids: dict[str, int] = {}
 
     # -- setup -----------------------------------------------------------------------------
     def initial_configuration(self) -> np.ndarray:
@@ -212,7 +214,7 @@ class Simulation:
                 min_clearance = min(min_clearance, cl)
             if reach is not None:
                 L.reach_pos[k] = self._frame_position(reach[0])
-            if self.torque and w.floating:
+            if self.torque and w.floating and self.options.detailed_log:
                 self._log_balance(L, k, q, v)
             if self.torque and w.floating:
                 why = self._fallen()
@@ -259,7 +261,9 @@ class Simulation:
     def _frame_position(self, frame: str) -> np.ndarray:
         import mujoco
         w = self.world
-        bid = mujoco.mj_name2id(w.model, mujoco.mjtObj.mjOBJ_BODY, frame)
+        if frame not in self._body_ids:
+            self._body_ids[frame] = mujoco.mj_name2id(w.model, mujoco.mjtObj.mjOBJ_BODY, frame)
+        bid = self._body_ids[frame]
         if bid >= 0:
             return w.data.xpos[bid].copy()
         q, _ = w.state()

@@ -40,6 +40,7 @@ class SweepConfig:
     com_error: float       # m, e.g. 0.01
     codegen: bool = False
     backend: str = "daqp"
+    physics_dt: float | None = None
 
 
 def controller_specs(spec, mass_error: float, com_error: float):
@@ -97,7 +98,8 @@ def run_trial(cfg: SweepConfig, trial: int, base_seed: int, controller: str) -> 
     me, ce = sample_model_errors(robot, cfg.mass_error, cfg.com_error, seed)
     t0 = time.perf_counter()
     sim = Simulation(compiled[controller], robot, scenario,
-                     RunOptions(backend=cfg.backend, clearance=False, mass_errors=me, com_errors=ce))
+                     RunOptions(backend=cfg.backend, clearance=False, detailed_log=False, mass_errors=me,
+                                com_errors=ce, physics_dt=cfg.physics_dt))
     s = sim.run().summary
     return {"trial": trial, "seed": seed, "controller": controller, "mass_error": cfg.mass_error,
             "com_error": cfg.com_error, "fell": bool(s.get("fell")), "fall_time_s": s.get("fall_time_s"),

@@ -231,7 +231,7 @@ def build_world(robot: RobotModel, compiled: CompiledStack, scenario: SC.Scenari
     """Assemble the MuJoCo scene for a compiled stack and a scenario."""
     spec = mujoco.MjSpec.from_string(_urdf_for_mujoco(robot))
     torque = compiled.mode == "torque"
-    spec.option.timestep = physics_dt or (0.001 if torque else 0.002)
+    spec.option.timestep = physics_dt or (compiled.dt if torque else 0.002)
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC if torque else mujoco.mjtCone.mjCONE_PYRAMIDAL
     spec.visual.global_.offwidth = 960

@@ -39,7 +39,7 @@ stack:
       - friction_cone: {contacts: [left_sole, right_sole]}
   - level: balance        # below the physical constraints: a lost balance never asks for pulling feet
     tasks:
-      - capture_point: {support: [left_sole, right_sole], margin: 3 mm}
+      - capture_point: {support: [left_sole, right_sole], margin: 2 mm}
   - level: tasks
     tasks:
       - frame_position: {name: reach, frame: gripper_right_base_link, target: target, kp: 10 /s^2, weight: 1}
