@@ -133,6 +133,7 @@ def sweep(cfg: SweepConfig, trials: int, seed: int = 0, workers: int | None = No
                     progress(len(rows), len(jobs))
     else:
         workers = workers if workers is not None else max(1, (os.cpu_count() or 1))
+        _prepared(cfg)          # compile once here; forked workers inherit the compiled stacks
         if workers <= 1:
             for job in jobs:
                 rows.append(run_trial(*job))

@@ -1,0 +1,166 @@
+"""What the chapter 3 rows mean: robust bounds are sound, friction rows are the pyramid,
+the equations of motion hold at the solution."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from lexstack.compiler.inputs import TickInputs
+from lexstack.compiler.resolve import moving_links, resolve
+from lexstack.compiler.stack import compile_spec
+from lexstack.dsl import load_spec
+from lexstack.runtime.hqp import HQPSolver, LevelProblem
+
+from conftest import SPECS
+
+_cache = {}
+
+
+def stacks():
+    if not _cache:
+        spec = load_spec(SPECS / "talos_robust.stack.yaml")
+        robot = resolve(spec)
+        classic = dataclasses.replace(spec, levels=tuple(
+            dataclasses.replace(lv, tasks=tuple(dataclasses.replace(t, robust=()) if t.KIND == "capture_point" else t
+                                                for t in lv.tasks)) for lv in spec.levels), uncertainties=())
+        zero = dataclasses.replace(spec, uncertainties=tuple(dataclasses.replace(p, mass=0.0, com=0.0)
+                                                             for p in spec.uncertainties))
+        _cache.update(spec=spec, robot=robot, robust=compile_spec(spec, robot), classic=compile_spec(classic, robot),
+                      zero=compile_spec(zero, robot))
+    return _cache
+
+
+def random_state(robot, seed):
+    rng = np.random.default_rng(seed)
+    q = robot.posture("half_sitting").copy()
+    q[7:] += rng.normal(scale=0.15, size=robot.n_actuated)
+    q[:3] += rng.normal(scale=0.02, size=3)
+    w = rng.normal(scale=0.05, size=3)
+    R = pin.exp3(w)
+    q[3:7] = pin.Quaternion(R).coeffs()
+    v = rng.normal(scale=0.3, size=robot.nv)
+    return q, v
+
+
+def rows_of(compiled, robot, q, v, kind, model=None):
+    ti = TickInputs(compiled, robot, model)
+    ti.reset(q)
+    n = robot.n_actuated
+    refs = {"initial": (q[7:], np.zeros(n))}
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    targets = {"target": (data.oMf[robot.frame_id("gripper_right_base_link")].translation + 0.1, np.eye(3))}
+    rows = compiled.evaluate(ti.values(q, v, {}, refs, targets))
+    for li, lv in enumerate(compiled.levels):
+        for t in lv.tasks:
+            if t.kind == kind:
+                r = rows[li]
+                return r.A[t.start:t.stop].copy(), r.lb[t.start:t.stop].copy(), r.ub[t.start:t.stop].copy(), ti
+    raise KeyError(kind)
+
+
+@settings(max_examples=30)
+@given(seed=st.integers(0, 2**31 - 1), draws=st.integers(1, 2**31 - 1))
+def test_robust_capture_point_rows_cover_every_parameter_in_the_polytopes(seed, draws):
+    c = stacks()
+    robot, spec = c["robot"], c["spec"]
+    q, v = random_state(robot, seed)
+    A_r, _, ub_r, ti = rows_of(c["robust"], robot, q, v, "capture_point")
+    A_c, _, ub_c, _ = rows_of(c["classic"], robot, q, v, "capture_point")
+    np.testing.assert_allclose(A_r, A_c, atol=1e-12)                 # same D, only the bound moves
+    poly = spec.uncertainties[0]
+    model = robot.model
+    data = model.createData()
+    pin.forwardKinematics(model, data, q)
+    c_nom = pin.centerOfMass(model, data, q)
+    links = set(moving_links(robot).values())
+    rng = np.random.default_rng(draws)
+    for _ in range(20):
+        N, D = np.zeros(3), 0.0
+        for j in range(1, model.njoints):
+            inertia = model.inertias[j]
+            m, lever = inertia.mass, np.asarray(inertia.lever)
+            if j in links:
+                m = m * (1 + rng.uniform(-poly.mass, poly.mass))
+                lever = lever + rng.uniform(-poly.com, poly.com, 3)
+            N += m * data.oMi[j].act(lever)
+            D += m
+        c_true = N / D
+        B = ti._polygon("capture_point", "B", len(ub_c))
+        # the true row: the classic bound with the true CoM in place of the nominal one
+        ub_true = ub_c + B @ (c_nom[:2] - c_true[:2])
+        finite = np.isfinite(ub_true)
+        assert np.all(ub_r[finite] <= ub_true[finite] + 1e-9)
+
+
+@settings(max_examples=15)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_zero_uncertainty_gives_the_classic_rows(seed):
+    c = stacks()
+    q, v = random_state(c["robot"], seed)
+    A0, _, ub0, _ = rows_of(c["zero"], c["robot"], q, v, "capture_point")
+    A1, _, ub1, _ = rows_of(c["classic"], c["robot"], q, v, "capture_point")
+    np.testing.assert_allclose(A0, A1, atol=1e-12)
+    finite = np.isfinite(ub1)
+    np.testing.assert_allclose(ub0[finite], ub1[finite], atol=1e-12)
+
+
+@settings(max_examples=200)
+@given(f=st.lists(st.floats(-300, 300), min_size=3, max_size=3), seed=st.integers(0, 1000))
+def test_friction_rows_admit_exactly_the_forces_in_the_pyramid(f, seed):
+    c = stacks()
+    robot, compiled = c["robot"], c["classic"]
+    q, v = random_state(robot, seed)
+    A, lb, ub, ti = rows_of(compiled, robot, q, v, "friction_cone")
+    info = compiled.contacts["left_sole"]
+    mu = info["mu"]
+    x = np.zeros(compiled.n)
+    x[info["force_start"]: info["force_start"] + 3] = f              # corner 0 of the left sole
+    rows = slice(0, 5)                                               # its 4 faces and its normal row
+    y = A[rows] @ x
+    inside_rows = bool(np.all(y <= ub[rows] + 1e-9) and np.all(y >= lb[rows] - 1e-9))
+    R = ti._frame_quantity(info["frame"], "R", q)
+    fl = R.T @ np.asarray(f)                                         # in the contact frame
+    inside = abs(fl[0]) <= mu * fl[2] + 1e-9 and abs(fl[1]) <= mu * fl[2] + 1e-9 and fl[2] >= -1e-9
+    assert inside_rows == inside
+
+
+@settings(max_examples=15)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_equations_of_motion_hold_at_the_solution(seed):
+    c = stacks()
+    robot, compiled = c["robot"], c["robust"]
+    q, v = random_state(robot, seed)
+    ti = TickInputs(compiled, robot)
+    ti.reset(q)
+    n = robot.n_actuated
+    refs = {"initial": (robot.posture("half_sitting")[7:], np.zeros(n))}
+    targets = {"target": (np.array([0.4, -0.3, 0.8]), np.eye(3))}
+    rows = compiled.evaluate(ti.values(q, v, {}, refs, targets))
+    res = HQPSolver("daqp").solve([LevelProblem(r.A, r.lb, r.ub, r.eq, r.hard, r.name) for r in rows], compiled.n)
+    assert res.x is not None
+    At, bt = compiled.command_map()
+    tau = At @ res.x + bt
+    dv = res.x[: robot.nv]
+    model, data = robot.model, robot.model.createData()
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    h = pin.nle(model, data, q, v)
+    pin.computeJointJacobians(model, data, q)
+    pin.framesForwardKinematics(model, data, q)
+    generalized = np.concatenate([np.zeros(6), tau])
+    for name, info in compiled.contacts.items():
+        fid = robot.frame_id(info["frame"])
+        J6 = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+        Rf, pf = data.oMf[fid].rotation, data.oMf[fid].translation
+        for k, corner in enumerate(info["corners"]):
+            r = Rf @ np.asarray(corner)
+            Jp = J6[:3] - pin.skew(r) @ J6[3:]
+            fk = res.x[info["force_start"] + 3 * k: info["force_start"] + 3 * k + 3]
+            generalized += Jp.T @ fk
+        del pf
+    np.testing.assert_allclose(M @ dv + h, generalized, atol=1e-6 * (1 + np.abs(h).max()))

@@ -1,0 +1,81 @@
+"""Chapter 3 in simulation: the robust controller balances and reaches; sweeps pair the controllers."""
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from lexstack.runtime.cli import main
+from lexstack.runtime.commands import prepare
+from lexstack.runtime.loop import RunOptions, Simulation
+from lexstack.runtime.sweep import SweepConfig, controller_specs, summarize, sweep
+
+from conftest import SPECS
+
+ROBUST = str(SPECS / "talos_robust.stack.yaml")
+TEST2 = str(SPECS / "scenarios" / "balance-test2.yaml")
+
+
+def test_nominal_robot_reaches_the_test2_target_with_the_robust_controller():
+    _, sc, robot, compiled = prepare(ROBUST, TEST2)
+    s = Simulation(compiled, robot, sc, RunOptions(clearance=False)).run().summary
+    assert s["fell"] is False
+    assert s["task_error_mm"] < 20
+    assert s["solver_failures"] == 0 and s["fallback_ticks"] == 0
+
+
+def test_run_json_reports_balance_fields(capsys):
+    assert main(["run", ROBUST, "--scenario", TEST2, "--json", "--no-progress", "--duration", "0.5"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    for key in ("fell", "fall_time_s", "task_time_s", "task_error_mm", "solver_failures", "fallback_ticks"):
+        assert key in s
+
+
+def test_classic_and_robust_specs_differ_only_in_the_capture_point_bound():
+    from lexstack.dsl import load_spec
+    spec = load_spec(ROBUST)
+    classic, robust = controller_specs(spec, 0.2, 0.04)
+    cp = [t for _, t in classic.tasks() if t.KIND == "capture_point"]
+    assert cp and all(not t.robust for t in cp)
+    assert robust.uncertainties[0].mass == pytest.approx(0.2 / 0.8) and robust.uncertainties[0].com == 0.04
+    assert [t.label for _, t in classic.tasks()] == [t.label for _, t in robust.tasks()]
+
+
+def test_short_sweep_pairs_the_controllers_on_the_same_errors(tmp_path):
+    cfg = SweepConfig(ROBUST, TEST2, 0.1, 0.01)
+    rows = sweep(cfg, trials=2, seed=3, workers=1)
+    assert [(r["trial"], r["controller"]) for r in rows] == [(0, "classic"), (0, "robust"), (1, "classic"),
+                                                              (1, "robust")]
+    assert rows[0]["seed"] == rows[1]["seed"] != rows[2]["seed"]
+    s = summarize(rows)
+    assert set(s) == {"classic", "robust"} and s["robust"]["trials"] == 2
+
+
+def test_sweep_cli_csv_and_json(tmp_path, capsys):
+    out = tmp_path / "sweep.csv"
+    assert main(["sweep", ROBUST, "--scenario", TEST2, "--trials", "1", "--mass-error", "10%", "--com-error",
+                 "10mm", "--seed", "1", "--workers", "2", "--csv", str(out), "--json", "--no-progress"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    for c in ("classic", "robust"):
+        assert set(report[c]) >= {"falls_pct", "task_time_s", "task_error_mm", "trials"}
+    lines = out.read_text().splitlines()
+    assert lines[0].startswith("trial,seed,controller,mass_error,com_error,fell,fall_time_s")
+    assert len(lines) == 3
+
+
+def test_sweep_cli_rejects_a_bad_error_unit(capsys):
+    assert main(["sweep", ROBUST, "--scenario", TEST2, "--mass-error", "10 m"]) == 2
+    assert "is a length, but this parameter is a fraction" in capsys.readouterr().err
+
+
+def test_sweep_on_a_local_dask_cluster():
+    distributed = pytest.importorskip("distributed")
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                       dashboard_address=None)
+    try:
+        rows = sweep(SweepConfig(ROBUST, TEST2, 0.1, 0.01), trials=1, seed=5, scheduler=cluster.scheduler_address)
+    finally:
+        cluster.close()
+    local = sweep(SweepConfig(ROBUST, TEST2, 0.1, 0.01), trials=1, seed=5, workers=1)
+    assert [(r["controller"], r["seed"], r["fell"]) for r in rows] == \
+        [(r["controller"], r["seed"], r["fell"]) for r in local]
