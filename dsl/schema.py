@@ -80,14 +80,21 @@ class Node:
 
 
 def params_of(cls: type) -> list[tuple[dataclasses.Field, Param]]:
-    """The parameters of a node class: positional ones first, then the class's own, then inherited."""
-    own = cls.__dict__.get("__annotations__", {})
+    """The parameters of a node class: positional ones first, then the class's own, then those
+    inherited from the nearest base, and so on up to the root."""
+
+    def depth(name: str) -> int:
+        for i, klass in enumerate(cls.__mro__):
+            if name in klass.__dict__.get("__annotations__", {}):
+                return i
+        return len(cls.__mro__)
+
     out = []
     for f in dataclasses.fields(cls):
         p = f.metadata.get("param")
         if p is not None:
             out.append((f, p))
-    out.sort(key=lambda fp: (not fp[1].positional, fp[0].name not in own))
+    out.sort(key=lambda fp: (not fp[1].positional, depth(fp[0].name)))
     return out
 
 

@@ -297,64 +297,55 @@ class VelocityDamper(Task):
 
 
 @dataclass(frozen=True)
-class Posture(Task):
+class GainedTask(Task):
+    """Base of the tracking tasks: one error e driven to zero with a first-order gain in
+    velocity mode (ė = −gain·e) or a PD law in torque mode (ë = −kp·e − kd·ė)."""
+
+    gain: float | None = param("quantity", "gain (velocity mode)", dim=u.RATE, minimum=0.0, exclusive_minimum=True,
+                               default=None, example="1 /s")
+    kp: float | None = param("quantity", "stiffness (torque mode)", dim=u.STIFFNESS, minimum=0.0,
+                             exclusive_minimum=True, default=None, example="10 /s^2")
+    kd: float | None = param("quantity", "damping (torque mode; default 2·sqrt(kp))", dim=u.RATE, minimum=0.0,
+                             default=None)
+
+
+@dataclass(frozen=True)
+class Posture(GainedTask):
     """Joint posture / trajectory tracking. Velocity: q̇ = q̇_ff − K (q − q_ref) (T3).
     Torque: v̇ = kp (q_ref − q) + kd (v_ref − v)."""
 
     KIND = "posture"
     reference: str = param("name", "joint reference (trajectory, posture or 'initial')", positional=True)
-    gain: float | None = param("quantity", "gain K (velocity mode)", dim=u.RATE, minimum=0.0,
-                               exclusive_minimum=True, default=None, example="1 /s")
-    kp: float | None = param("quantity", "stiffness (torque mode)", dim=u.STIFFNESS, minimum=0.0,
-                             exclusive_minimum=True, default=None, example="10 /s^2")
-    kd: float | None = param("quantity", "damping (torque mode; default 2·sqrt(kp))", dim=u.RATE, minimum=0.0,
-                             default=None)
     feedforward: bool = param("bool", "add the reference velocity", default=False)
     joints: tuple[str, ...] = param("strings", "joint name patterns (default all)", default=("*",))
 
 
 @dataclass(frozen=True)
-class FramePosition(Task):
+class FramePosition(GainedTask):
     """Drive a frame's origin to a target (world frame)."""
 
     KIND = "frame_position"
     frame: str = param("name", "frame to move", positional=True)
     target: str = param("name", "frame_target reference")
-    gain: float | None = param("quantity", "gain (velocity mode)", dim=u.RATE, minimum=0.0, exclusive_minimum=True,
-                               default=None)
-    kp: float | None = param("quantity", "stiffness (torque mode)", dim=u.STIFFNESS, minimum=0.0,
-                             exclusive_minimum=True, default=None)
-    kd: float | None = param("quantity", "damping (torque mode; default 2·sqrt(kp))", dim=u.RATE, minimum=0.0,
-                             default=None)
     axes: str = param("choice", "world axes to control", choices=("xyz", "xy", "xz", "yz", "x", "y", "z"),
                       default="xyz")
 
 
 @dataclass(frozen=True)
-class FrameOrientation(Task):
+class FrameOrientation(GainedTask):
     """Drive a frame's orientation to a target (world frame, log-map error)."""
 
     KIND = "frame_orientation"
     frame: str = param("name", "frame to orient", positional=True)
     target: str = param("name", "frame_target reference")
-    gain: float | None = param("quantity", "gain (velocity mode)", dim=u.RATE, minimum=0.0, exclusive_minimum=True,
-                               default=None)
-    kp: float | None = param("quantity", "stiffness (torque mode)", dim=u.STIFFNESS, minimum=0.0,
-                             exclusive_minimum=True, default=None)
-    kd: float | None = param("quantity", "damping (torque mode)", dim=u.RATE, minimum=0.0, default=None)
 
 
 @dataclass(frozen=True)
-class CenterOfMass(Task):
+class CenterOfMass(GainedTask):
     """Drive the centre of mass to a target position (world frame)."""
 
     KIND = "com"
     target: str = param("name", "frame_target reference, or 'initial'", positional=True)
-    gain: float | None = param("quantity", "gain (velocity mode)", dim=u.RATE, minimum=0.0, exclusive_minimum=True,
-                               default=None)
-    kp: float | None = param("quantity", "stiffness (torque mode)", dim=u.STIFFNESS, minimum=0.0,
-                             exclusive_minimum=True, default=None)
-    kd: float | None = param("quantity", "damping (torque mode)", dim=u.RATE, minimum=0.0, default=None)
     axes: str = param("choice", "world axes to control", choices=("xyz", "xy", "xz", "yz", "x", "y", "z"),
                       default="xyz")
 
@@ -409,17 +400,12 @@ class EquationsOfMotion(Task):
 
 
 @dataclass(frozen=True)
-class Expression(Task):
+class Expression(GainedTask):
     """A user task over q, com, position(frame), rotation(frame). Velocity: ė = −K e (equality)
     or the damper form for inequalities; torque: ë = −kp e − kd ė."""
 
     KIND = "expr"
     constraint: object = param("constraint", "e.g. position(tool0)[2] >= 30 cm", positional=True)
-    gain: float | None = param("quantity", "gain (velocity mode)", dim=u.RATE, minimum=0.0, exclusive_minimum=True,
-                               default=None)
-    kp: float | None = param("quantity", "stiffness (torque mode)", dim=u.STIFFNESS, minimum=0.0,
-                             exclusive_minimum=True, default=None)
-    kd: float | None = param("quantity", "damping (torque mode)", dim=u.RATE, minimum=0.0, default=None)
 
 
 TASK_KINDS = (JointLimits, VelocityLimits, AccelerationLimits, TorqueLimits, VelocityDamper, Posture,
