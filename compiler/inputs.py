@@ -93,7 +93,7 @@ class TickInputs:
         self._frame_ids = {f: robot.frame_id(f) for f in frames}
         self.com_initial: np.ndarray | None = None
         self._buffer = np.zeros(compiled.n_params)
-        self._zero_v = np.zeros(self.model.nv)
+        self._lower_triangle = np.tril_indices(self.model.nv, -1)
         self._tick_cache: dict = {}
         self._getters = [(*compiled.param_offsets[slot.name], self._getter(slot)) for slot in compiled.params]
         self._link_consts: dict = {}
@@ -103,7 +103,7 @@ class TickInputs:
         """Use another controller model (e.g. one with inertial errors for a trial)."""
         self.model = model
         self.data = model.createData()
-        self._zero_v = np.zeros(model.nv)
+        self._lower_triangle = np.tril_indices(model.nv, -1)
         self._link_consts = {}
 
     def reset(self, q: np.ndarray) -> None:
@@ -160,11 +160,14 @@ class TickInputs:
         self._tick_cache = {}
         M = None
         if self.torque:
+            # computeAllTerms leaves the joint placements, the Jacobians, the CoM and its velocity,
+            # and the accelerations of v̇ = 0 (what J̇v is read from) in data; frames need updating.
+            # It fills only the upper triangle of M.
             pin.computeAllTerms(model, data, q, v)
-            M = np.triu(data.M) + np.triu(data.M, 1).T
-            pin.forwardKinematics(model, data, q, v, self._zero_v)
             pin.updateFramePlacements(model, data)
-            pin.centerOfMass(model, data, q, v, self._zero_v)
+            M = data.M.copy()
+            lower = self._lower_triangle
+            M[lower] = M.T[lower]
         return _Tick(q, v, sensors, refs, targets, M)
 
     def values(self, q: np.ndarray, v: np.ndarray, sensors: dict[str, np.ndarray],
@@ -240,11 +243,13 @@ class TickInputs:
                 self._link_consts[label] = (masses, masses[:, None] * levers, total)
             masses, mlevers, total = self._link_consts[label]
             oMi = data.oMi
-            P = np.array([oMi[j].translation for j in joints]).reshape(-1, 3)
-            Rs = np.array([oMi[j].rotation for j in joints]).reshape(-1, 3, 3)
+            # one homogeneous matrix per link is ~3× faster than reading translation and rotation
+            H = np.array([oMi[j].homogeneous for j in joints]).reshape(-1, 4, 4)
+            P = H[:, :3, 3]
+            Rs = H[:, :3, :3]
             # Σ m_j c_j (world) over the certain links = M c − Σ_uncertain m_j (p_j + R_j c_j)
             uncertain = masses @ P + np.einsum("lij,lj->i", Rs, mlevers)
             certain = total * np.asarray(data.com[0]) - uncertain
-            self._tick_cache[key] = {"p": P.T, "R": np.hstack(Rs) if len(joints) else np.zeros((3, 0)),
+            self._tick_cache[key] = {"p": P.T, "R": Rs.transpose(1, 0, 2).reshape(3, -1),
                                      "certain_N": certain}
         return self._tick_cache[key][what]

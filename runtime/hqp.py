@@ -101,19 +101,23 @@ class DaqpBackend(QPBackend):
         # semidefinite H: small problems use DAQP's proximal-point iterations, which converge to an
         # exact minimiser; large ones (the humanoid's: ~100 ms that way) a relative Tikhonov term
         # ρ·tr(H)/n, ~0.3 ms and the same optimum to ~1e-12. Each falls back on the other.
-        scale = max(1.0, float(np.trace(H)) / max(n, 1))
-        prox = [(H, {"eps_prox": 1e-3, "eta_prox": 1e-12}), (H, {"eps_prox": 1e-2, "eta_prox": 1e-10})]
-        tikhonov = [(H + 1e-9 * scale * np.eye(n), {}), (H + 1e-7 * scale * np.eye(n), {})]
+        # attempts: (Tikhonov factor ρ or 0, proximal settings), tried in order
+        prox = [(0.0, {"eps_prox": 1e-3, "eta_prox": 1e-12}), (0.0, {"eps_prox": 1e-2, "eta_prox": 1e-10})]
+        tikhonov = [(1e-9, {}), (1e-7, {})]
         if definite:
-            attempts = [(H, {}), (H + 1e-7 * scale * np.eye(n), {})]
+            attempts = [(0.0, {}), (1e-7, {})]
         elif n <= PROXIMAL_MAX_VARIABLES:
             attempts = prox + tikhonov
         else:
             attempts = tikhonov + prox[:1]
         fc, Ac, buc, blc = (np.ascontiguousarray(f), np.ascontiguousarray(A), np.ascontiguousarray(bu),
                             np.ascontiguousarray(bl))
-        for Hk, extra in attempts:
-            x, _, flag, _ = self._daqp.solve(np.ascontiguousarray(Hk), fc, Ac, buc, blc, sense, primal_tol=1e-9,
+        diagonal = np.diag_indices(n)
+        for rho, extra in attempts:
+            Hk = np.array(H, order="C")
+            if rho:
+                Hk[diagonal] += rho * max(1.0, float(np.trace(H)) / max(n, 1))
+            x, _, flag, _ = self._daqp.solve(Hk, fc, Ac, buc, blc, sense, primal_tol=1e-9,
                                              iter_limit=5000, **({"eps_prox": 0.0} | extra))
             if flag in (1, 2, -1):
                 break

@@ -306,11 +306,12 @@ class Simulation:
         fall = self.scenario.fall if self.scenario is not None else SC.Fall()
         if w.data.qpos[2] < fall.base_height:
             return f"base height {w.data.qpos[2]:.3f} m < {fall.base_height:.3f} m"
-        for g in w.sole_geoms:
-            R = w.data.geom_xmat[g].reshape(3, 3)
-            tilt = float(np.arccos(np.clip(R[2, 2], -1, 1)))
-            if tilt > fall.foot_tilt:
-                return f"sole {w.model.geom(g).name} tilted {np.degrees(tilt):.1f} deg"
+        # a sole's tilt is the angle between its z axis and the world's: arccos of R[2, 2]
+        cos_tilt = w.data.geom_xmat[w.sole_geoms, 8]
+        if cos_tilt.size and cos_tilt.min() < np.cos(fall.foot_tilt):
+            i = int(np.argmin(cos_tilt))
+            tilt = float(np.arccos(np.clip(cos_tilt[i], -1, 1)))
+            return f"sole {w.model.geom(int(w.sole_geoms[i])).name} tilted {np.degrees(tilt):.1f} deg"
         if w.non_sole_floor_contacts():
             return "a body other than the soles touches the floor"
         return None

@@ -117,7 +117,11 @@ class World:
     control_substeps: int = 1
     mode: str = "velocity"
     _skin_index: dict = field(default_factory=dict)
-    _sole_set: set | None = None
+
+    def __post_init__(self) -> None:
+        #: per geom id: is it a sole (for the fall test, every tick)
+        self.is_sole = np.zeros(self.model.ngeom, dtype=bool)
+        self.is_sole[self.sole_geoms] = True
 
     # -- state -------------------------------------------------------------------------
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -184,18 +188,15 @@ class World:
         return int(np.count_nonzero(rob & (d.contact.dist[: d.ncon] <= 0)))
 
     def non_sole_floor_contacts(self) -> int:
+        """Contacts between the floor and any geom that is not a sole."""
         d = self.data
         if self.floor_geom < 0 or d.ncon == 0:
             return 0
-        soles = self._sole_set if self._sole_set is not None else set(int(g) for g in self.sole_geoms)
-        self._sole_set = soles
-        floor = self.floor_geom
-        n = 0
-        for g1, g2 in zip(d.contact.geom1[: d.ncon], d.contact.geom2[: d.ncon]):
-            other = g2 if g1 == floor else g1 if g2 == floor else -1
-            if other >= 0 and int(other) not in soles:
-                n += 1
-        return n
+        g1 = d.contact.geom1[: d.ncon]
+        g2 = d.contact.geom2[: d.ncon]
+        other = np.where(g1 == self.floor_geom, g2, np.where(g2 == self.floor_geom, g1, -1))
+        other = other[other >= 0]
+        return int(np.count_nonzero(~self.is_sole[other]))
 
     def clearance(self, cutoff: float = 0.2) -> float:
         """True minimum distance between the robot and the obstacles [m] (≤ cutoff)."""
@@ -219,10 +220,11 @@ class World:
             tk = t + k * dt
             for mo in self.moving:
                 d.mocap_pos[mo.mocap] = mo.position(tk)
-            d.xfrc_applied[:] = 0.0
-            for body, force, start, duration in pushes:
-                if start <= tk < start + duration:
-                    d.xfrc_applied[body, :3] = force
+            if pushes:
+                d.xfrc_applied[:] = 0.0
+                for body, force, start, duration in pushes:
+                    if start <= tk < start + duration:
+                        d.xfrc_applied[body, :3] = force
             mujoco.mj_step(m, d)
 
 

@@ -36,19 +36,16 @@ REFINEMENT_STEPS = 3
 
 def polytope_vertices(mass: float, com: np.ndarray, mass_err: float, com_err: float,
                       offsets: tuple = ()) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices (masses (k,), CoMs (k, 3) in the link frame) of one link's uncertainty polytope."""
-    masses = sorted({mass * (1 - mass_err), mass * (1 + mass_err)})
+    """One link's uncertainty polytope as the product of its two factors: the vertex masses
+    (1 or 2,) [kg] and the vertex CoMs (k, 3) in the link frame [m]. Its vertices are every
+    (mass, mass·CoM) pair."""
+    masses = np.array(sorted({mass * (1 - mass_err), mass * (1 + mass_err)}))
     if offsets:
         coms = [com + np.asarray(o) for o in offsets]
     else:
         coms = [com + com_err * np.array(s) for s in itertools.product((-1.0, 1.0), repeat=3)] if com_err > 0 \
             else [com]
-    ms, cs = [], []
-    for m in masses:
-        for c in coms:
-            ms.append(m)
-            cs.append(c)
-    return np.array(ms), np.array(cs)
+    return masses, np.array(coms)
 
 
 def support_polygon(ctx: LoweringContext, task: S.CapturePoint):
@@ -110,27 +107,28 @@ def robust_com_bound(ctx: LoweringContext, task: S.CapturePoint, B: ca.SX, c_nom
     for j, poly in uncertain:
         inertia = model.inertias[j]
         verts.append(polytope_vertices(inertia.mass, np.asarray(inertia.lever), poly.mass, poly.com, poly.vertices))
-    D_min = D0 + sum(m.min() for m, _ in verts)
-    D_max = D0 + sum(m.max() for m, _ in verts)
+    D_min = D0 + sum(ms.min() for ms, _ in verts)
+    D_max = D0 + sum(ms.max() for ms, _ in verts)
     E = B.shape[0]
     out = []
     for i in range(E):
         Bi = ca.vertcat(B[i, 0], B[i, 1], 0)  # 3×1
-        # per link and vertex k: a_jk = m_k Bi·(p_j + R_j c_k), masses m_k
+        # the contribution of link j at vertex (m, m c) is m (Bi·p_j + Bi·R_j c − t); m > 0, so its
+        # maximum over the vertices is max over the vertex masses of m (Bi·p_j − t + h_j) with
+        # h_j = max over the vertex CoMs of (R_jᵀ Bi)·c — which does not depend on t
         terms = []
         for li, (ms, cs) in enumerate(verts):
-            pj = P[:, li]
-            Rj = R[:, 3 * li: 3 * li + 3]
-            BR = Rj.T @ Bi                                  # Bi expressed in the link frame
-            a = [float(mk) * (ca.dot(Bi, pj) + ca.dot(BR, ca.DM(ck))) for mk, ck in zip(ms, cs)]
-            terms.append((a, ms))
+            BR = R[:, 3 * li: 3 * li + 3].T @ Bi           # Bi expressed in the link frame
+            h = ca.mmax(ca.vertcat(*[ca.dot(BR, ca.DM(ck)) for ck in cs]))
+            terms.append((ca.dot(Bi, P[:, li]) + h, ms))
         N0 = ca.dot(Bi, Np)
         t = ca.dot(Bi, c_nominal)
 
         def g(tv):
             total = N0 - tv * D0
             for a, ms in terms:
-                total += ca.mmax(ca.vertcat(*[ak - tv * float(mk) for ak, mk in zip(a, ms)]))
+                s = a - tv
+                total += ca.fmax(float(ms[0]) * s, float(ms[-1]) * s)
             return total
 
         for _ in range(REFINEMENT_STEPS):
