@@ -194,6 +194,54 @@ def write_csv(path: str | Path, rows: list[dict]) -> None:
             w.writerow({k: r.get(k) for k in CSV_FIELDS})
 
 
+_CSV_INT = ("trial", "seed", "solver_failures", "fallback_ticks", "relaxed_ticks", "ticks")
+_CSV_FLOAT = ("mass_error", "com_error", "fall_time_s", "task_time_s", "task_error_mm", "wall_s")
+
+
+def read_csv(path: str | Path) -> list[dict]:
+    """Rows written by :func:`write_csv`, with their types restored (empty cells become None)."""
+    rows = []
+    with Path(path).open(newline="") as fh:
+        for raw in csv.DictReader(fh):
+            row = {}
+            for k in CSV_FIELDS:
+                v = raw.get(k)
+                if v is None or v == "":
+                    row[k] = None
+                elif k in _CSV_INT:
+                    row[k] = int(v)
+                elif k in _CSV_FLOAT:
+                    row[k] = float(v)
+                elif k == "fell":
+                    row[k] = v == "True"
+                else:
+                    row[k] = v
+            rows.append(row)
+    return rows
+
+
+def finished_row(path: Path, trials: int, seed: int, mass_error: float, com_error: float) -> list[dict] | None:
+    """The rows of a previous run of this sweep row if ``path`` holds all of them, else None.
+
+    "All of them" means one row per (trial, controller) for trials 0..trials-1 with the
+    per-trial seeds of ``seed`` and the same error bounds — what :func:`sweep` would produce.
+    """
+    if not path.is_file():
+        return None
+    try:
+        rows = read_csv(path)
+    except (OSError, ValueError, csv.Error):
+        return None
+    expected = {(i, trial_seed(seed, i), c) for i in range(trials) for c in CONTROLLERS}
+    got = {(r["trial"], r["seed"], r["controller"]) for r in rows}
+    if len(rows) != len(expected) or got != expected:
+        return None
+    if any(not (math.isclose(r["mass_error"], mass_error) and math.isclose(r["com_error"], com_error))
+           for r in rows):
+        return None
+    return rows
+
+
 # -- CLI ----------------------------------------------------------------------------------------
 def _fraction(text: str) -> float:
     from lexstack.dsl.units import FRACTION, to_si
@@ -263,6 +311,7 @@ def cmd_reproduce(args) -> int:
     out_dir = Path(args.output)
     out_dir.mkdir(parents=True, exist_ok=True)
     sections = []
+    reused = 0
     t_all = time.perf_counter()
     for test, table in (("balance-test1", "3.3"), ("balance-test2", "3.4")):
         scenario = str(root / "scenarios" / f"{test}.yaml")
@@ -270,21 +319,30 @@ def cmd_reproduce(args) -> int:
         for mass, com in REPRODUCE_ROWS:
             cfg = SweepConfig(spec, scenario, mass, com, args.codegen)
             t0 = time.perf_counter()
-            bar, update = _progress(2 * args.trials, not args.no_progress, f"{test} {mass:.0%} {com * 1000:g} mm")
-            try:
-                rows = sweep(cfg, args.trials, args.seed, args.workers, args.scheduler, update)
-            finally:
-                if bar is not None:
-                    bar.close()
-            write_csv(out_dir / f"{test}_m{int(mass * 100)}_c{int(round(com * 1000))}.csv", rows)
+            csv_path = out_dir / f"{test}_m{int(mass * 100)}_c{int(round(com * 1000))}.csv"
+            rows = finished_row(csv_path, args.trials, args.seed, mass, com) if args.resume else None
+            if rows is not None:
+                reused += 1
+                how = f"reused {csv_path.name}"
+            else:
+                bar, update = _progress(2 * args.trials, not args.no_progress, f"{test} {mass:.0%} {com * 1000:g} mm")
+                try:
+                    rows = sweep(cfg, args.trials, args.seed, args.workers, args.scheduler, update)
+                finally:
+                    if bar is not None:
+                        bar.close()
+                write_csv(csv_path, rows)
+                how = f"{time.perf_counter() - t0:.0f} s"
             s = summarize(rows)
             results.append((mass, com, s))
             print(f"{test} mass {mass:.0%} CoM {com * 1000:g} mm: classic falls {s['classic']['falls_pct']:.0f} %, "
-                  f"robust falls {s['robust']['falls_pct']:.0f} % ({time.perf_counter() - t0:.0f} s)", flush=True)
+                  f"robust falls {s['robust']['falls_pct']:.0f} % ({how})", flush=True)
         sections.append((test, table, results))
     text = ["# Balance under inertial uncertainty — measured tables", "",
             f"Produced by `lexstack reproduce balance --trials {args.trials} --seed {args.seed}` in "
-            f"{(time.perf_counter() - t_all) / 60:.0f} min. Each row: {args.trials} trials, the same sampled errors "
+            f"{(time.perf_counter() - t_all) / 60:.0f} min"
+            + (f" ({reused} of {2 * len(REPRODUCE_ROWS)} rows reused from an interrupted run, `--resume`)" if reused else "")
+            + f". Each row: {args.trials} trials, the same sampled errors "
             "for both controllers; task time and error are averaged over the trials that did not fall.", ""]
     for test, table, results in sections:
         text += [f"## {test} (thesis Table {table})", "", table_rows(results), ""]
@@ -319,5 +377,7 @@ def register(sub) -> None:
     r.add_argument("--scheduler", metavar="ADDRESS")
     r.add_argument("--output", default="docs", metavar="DIR")
     r.add_argument("--codegen", action="store_true")
+    r.add_argument("--resume", action="store_true",
+                   help="reuse a row's CSV in DIR when it already holds every trial of that row (same seed)")
     r.add_argument("--no-progress", action="store_true")
     r.set_defaults(func=cmd_reproduce)

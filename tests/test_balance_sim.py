@@ -8,7 +8,8 @@ import pytest
 from lexstack.runtime.cli import main
 from lexstack.runtime.commands import prepare
 from lexstack.runtime.loop import RunOptions, Simulation
-from lexstack.runtime.sweep import SweepConfig, controller_specs, summarize, sweep
+from lexstack.runtime.sweep import (SweepConfig, controller_specs, finished_row, read_csv, summarize, sweep,
+                                    write_csv)
 
 from conftest import SPECS
 
@@ -49,6 +50,17 @@ def test_short_sweep_pairs_the_controllers_on_the_same_errors(tmp_path):
     assert rows[0]["seed"] == rows[1]["seed"] != rows[2]["seed"]
     s = summarize(rows)
     assert set(s) == {"classic", "robust"} and s["robust"]["trials"] == 2
+
+    # the CSV keeps every field and type, so an interrupted `reproduce --resume` can reuse a finished row
+    path = tmp_path / "row.csv"
+    write_csv(path, rows)
+    assert read_csv(path) == rows
+    assert finished_row(path, 2, 3, 0.1, 0.01) == rows
+    assert finished_row(path, 3, 3, 0.1, 0.01) is None          # more trials asked than stored
+    assert finished_row(path, 2, 4, 0.1, 0.01) is None          # other seed
+    assert finished_row(path, 2, 3, 0.2, 0.01) is None          # other error row
+    path.write_text(path.read_text().splitlines()[0] + "\n")
+    assert finished_row(path, 2, 3, 0.1, 0.01) is None          # header only: an aborted write
 
 
 def test_sweep_cli_csv_and_json(tmp_path, capsys):
