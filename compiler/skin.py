@@ -131,8 +131,26 @@ def _triangles(g) -> np.ndarray:
         return np.array(out, dtype=int)
 
 
+def _apportion(total: int, weights: np.ndarray) -> np.ndarray:
+    """Integer shares of ``total`` in proportion to ``weights``, each ≥ 1, summing to ``total``.
+
+    Largest remainder: floor of every exact share, then one more to the largest
+    fractional parts. Needs ``total ≥ len(weights)``.
+    """
+    n = len(weights)
+    spare = total - n                          # one cell per link first, the rest by area
+    exact = spare * weights / weights.sum()
+    share = np.floor(exact).astype(int)
+    left = spare - int(share.sum())
+    share[np.argsort(-(exact - share), kind="stable")[:left]] += 1
+    return share + 1
+
+
 def cover_cells(s: S.LinkCover, robot: RobotModel) -> list[SkinCell]:
-    """About ``s.cells`` cells spread evenly (farthest-point sampling) over the links' surfaces."""
+    """``s.cells`` cells spread evenly (farthest-point sampling) over the links' surfaces.
+
+    Each link gets a share in proportion to its surface area, at least one cell.
+    """
     surfaces = link_surfaces(robot, s.links)
     rng = np.random.default_rng(s.seed)
     # dense area-weighted samples on every link, then farthest-point subsampling to the cell count
@@ -164,7 +182,7 @@ def cover_cells(s: S.LinkCover, robot: RobotModel) -> list[SkinCell]:
         a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
         total_area.append(0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1).sum())
     total_area = np.array(total_area)
-    quota = np.maximum(1, np.round(s.cells * total_area / total_area.sum()).astype(int))
+    quota = _apportion(s.cells, total_area)
     cells: list[SkinCell] = []
     for li, name in enumerate(s.links):
         mask = L == li

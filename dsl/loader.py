@@ -324,6 +324,9 @@ def validate(spec: S.Spec, rep: Reporter) -> None:
             for i, cell in enumerate(s.cells):
                 if sum(x * x for x in cell.normal) < 1e-12:
                     rep.error(cell.loc_of("normal"), f"cell {i} of '{s.name}' has a zero normal")
+        if isinstance(s, S.LinkCover) and s.cells < len(s.links):
+            rep.error(s.loc_of("cells"), f"'{s.name}' covers {len(s.links)} links with {s.cells} cell(s); "
+                      "every link gets at least one", expected=f"cells ≥ {len(s.links)}")
 
     if not spec.levels:
         rep.error(spec.loc, "empty stack: declare at least one level",

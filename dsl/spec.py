@@ -84,7 +84,7 @@ class ProximityRing(SensorGroup):
 
 @dataclass(frozen=True)
 class LinkCover(SensorGroup):
-    """About ``cells`` cells spread evenly over the collision surfaces of ``links``."""
+    """Exactly ``cells`` cells spread evenly over the collision surfaces of ``links`` (≥ 1 per link, by area)."""
 
     KIND = "link_cover"
     links: tuple[str, ...] = param("names", "links to cover")

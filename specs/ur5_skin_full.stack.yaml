@@ -1,4 +1,4 @@
-# UR5 covered with ~320 proximity cells over the whole arm — the thesis' full skin (§2.5.1),
+# UR5 covered with 320 proximity cells over the whole arm — the thesis' full skin (§2.5.1),
 # which its solver could not handle (§2.6.2). Same gains as Table 2.1.
 robot: {model: ur5}
 control: {mode: velocity, dt: 10 ms}

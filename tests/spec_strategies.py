@@ -127,7 +127,7 @@ def specs(draw):
     for i in range(draw(st.integers(0, 2))):
         kind = draw(st.sampled_from(S.SENSOR_KINDS))
         sensors.append(draw(node(kind, fixed={"name": f"s{i}"}, range=floats(0.1, 10.0),
-                                 cells=st.integers(1, 50) if kind is not S.CellList else
+                                 cells=st.integers(3, 50) if kind is not S.CellList else  # link_cover: ≥ 1 per link (≤ 3)
                                  st.lists(node(S.Cell, normal=st.just((0.0, 0.0, 1.0))), min_size=1,
                                           max_size=3).map(tuple))))
     contacts = [draw(node(S.Sole, fixed={"name": f"c{i}"},

@@ -86,6 +86,9 @@ CASES = [
      "stack:\n  - joint_limits: {gain: 1 /s}\n", 1, 27, "unknown 'base' 'flying'", None),
     ("yaml: expression inside a string", "yaml", "robot: {model: ur5}\ncontrol: {mode: velocity, dt: 10 ms}\n"
      "stack:\n  - expr: {constraint: \"com[2] >= 30 cm @\", gain: 1 /s}\n", 4, 41, "unexpected character '@'", None),
+    ("fewer cover cells than links", "yaml", "robot: {model: ur5}\ncontrol: {mode: velocity, dt: 10 ms}\n"
+     "sensors:\n  skin:\n    link_cover: {links: [forearm_link, wrist_1_link], cells: 1, range: 6 cm}\n"
+     "stack:\n  - joint_limits: {gain: 1 /s}\n", 5, 62, "covers 2 links with 1 cell(s)", "cells ≥ 2"),
 ]
 
 
