@@ -154,7 +154,7 @@ def cover_cells(s: S.LinkCover, robot: RobotModel) -> list[SkinCell]:
     surfaces = link_surfaces(robot, s.links)
     rng = np.random.default_rng(s.seed)
     # dense area-weighted samples on every link, then farthest-point subsampling to the cell count
-    samples_p, samples_n, samples_link = [], [], []
+    samples_p, samples_n, samples_link, link_area = [], [], [], []
     for li, name in enumerate(s.links):
         V, F = surfaces[name]
         a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
@@ -163,6 +163,7 @@ def cover_cells(s: S.LinkCover, robot: RobotModel) -> list[SkinCell]:
         keep = area > 1e-12
         a, b, c, cross, area = a[keep], b[keep], c[keep], cross[keep], area[keep]
         normals = cross / (2 * area[:, None])
+        link_area.append(area.sum())
         k = max(40 * s.cells // len(s.links), 200)
         idx = rng.choice(len(area), size=k, p=area / area.sum())
         r1, r2 = rng.random(k), rng.random(k)
@@ -176,13 +177,7 @@ def cover_cells(s: S.LinkCover, robot: RobotModel) -> list[SkinCell]:
     N = np.vstack(samples_n)
     L = np.concatenate(samples_link)
     # cells per link in proportion to its area, then farthest-point sampling within each link
-    total_area = []
-    for name in s.links:
-        V, F = surfaces[name]
-        a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-        total_area.append(0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1).sum())
-    total_area = np.array(total_area)
-    quota = _apportion(s.cells, total_area)
+    quota = _apportion(s.cells, np.array(link_area))
     cells: list[SkinCell] = []
     for li, name in enumerate(s.links):
         mask = L == li

@@ -83,16 +83,21 @@ class _DropNewlinesInBrackets:
 
 @lru_cache(maxsize=None)
 def _parser(start: str) -> Lark:
-    grammar = resources.files("lexstack.dsl").joinpath("stack.lark").read_text(encoding="utf-8")
-    return Lark(grammar, parser="lalr", start=start, postlex=_DropNewlinesInBrackets(),
+    # maybe_placeholders: an omitted optional item ([...]) becomes None, so children keep their positions
+    return Lark(_grammar(), parser="lalr", start=start, postlex=_DropNewlinesInBrackets(),
                 propagate_positions=True, maybe_placeholders=True)
 
 
 @lru_cache(maxsize=None)
 def _embedded_parser(start: str) -> Lark:
     """Parser for text embedded in a YAML string: a constraint, or a list with a unit."""
-    grammar = resources.files("lexstack.dsl").joinpath("stack.lark").read_text(encoding="utf-8")
-    return Lark(grammar, parser="lalr", start=start, propagate_positions=True, maybe_placeholders=True)
+    return Lark(_grammar(), parser="lalr", start=start, propagate_positions=True, maybe_placeholders=True)
+
+
+@lru_cache(maxsize=None)
+def _grammar() -> str:
+    """The text of ``stack.lark``, shipped inside the package."""
+    return resources.files("lexstack.dsl").joinpath("stack.lark").read_text(encoding="utf-8")
 
 
 def _unescape(s: str) -> str:
