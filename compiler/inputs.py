@@ -80,6 +80,7 @@ class TickInputs:
         self.compiled = compiled
         self.robot = robot
         self.model = model if model is not None else robot.model
+        compiled.check_controller_model(self.model)
         self.data = self.model.createData()
         self.sources = {p.source for p in compiled.params}
         self.torque = compiled.mode == "torque"
@@ -100,7 +101,11 @@ class TickInputs:
         self._polygon_memo: dict = {}
 
     def set_model(self, model: pin.Model) -> None:
-        """Use another controller model (e.g. one with inertial errors for a trial)."""
+        """Use another controller model (e.g. one with inertial errors for a trial).
+
+        Raises :class:`~lexstack.compiler.stack.ModelMismatchError` when the stack baked the
+        inertias of another model into its rows at compile time."""
+        self.compiled.check_controller_model(model)
         self.model = model
         self.data = model.createData()
         self._lower_triangle = np.tril_indices(model.nv, -1)
@@ -237,11 +242,13 @@ class TickInputs:
             joints = self.robust[label]
             data = self.data
             if label not in self._link_consts:
+                # the controller's model: the polytopes of the robust bound are centred on it
                 masses = np.array([self.model.inertias[j].mass for j in joints])
                 levers = np.array([np.asarray(self.model.inertias[j].lever) for j in joints]).reshape(-1, 3)
                 total = float(sum(i.mass for i in self.model.inertias))
-                self._link_consts[label] = (masses, masses[:, None] * levers, total)
-            masses, mlevers, total = self._link_consts[label]
+                self._link_consts[label] = (masses, levers, masses[:, None] * levers, total,
+                                            np.array([total - masses.sum()]))
+            masses, levers, mlevers, total, certain_m = self._link_consts[label]
             oMi = data.oMi
             # one homogeneous matrix per link is ~3× faster than reading translation and rotation
             H = np.array([oMi[j].homogeneous for j in joints]).reshape(-1, 4, 4)
@@ -251,5 +258,5 @@ class TickInputs:
             uncertain = masses @ P + np.einsum("lij,lj->i", Rs, mlevers)
             certain = total * np.asarray(data.com[0]) - uncertain
             self._tick_cache[key] = {"p": P.T, "R": Rs.transpose(1, 0, 2).reshape(3, -1),
-                                     "certain_N": certain}
+                                     "m": masses, "c": levers.T, "certain_N": certain, "certain_m": certain_m}
         return self._tick_cache[key][what]

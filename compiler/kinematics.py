@@ -85,6 +85,8 @@ class SymbolicKinematics:
         self._joint_poses: list[Pose] = []
         self._build(model)
         self._frame_cache: dict[str, Pose] = {}
+        #: set once :meth:`com` has baked the compile-time model's inertias into an expression
+        self.used_inertias = False
 
     # -- construction -----------------------------------------------------------------
     def _joint_motion(self, joint, q, d, e) -> Pose:
@@ -142,7 +144,9 @@ class SymbolicKinematics:
         return self._frame_cache[name]
 
     def com(self) -> ca.SX:
-        """Centre of mass of the whole robot, world frame, m (nominal inertias)."""
+        """Centre of mass of the whole robot, world frame, m, with the inertias of the model the
+        stack is compiled with (recorded: the runtime then refuses another controller model)."""
+        self.used_inertias = True
         model = self.robot.model
         total = 0.0
         acc = ca.SX.zeros(3, 1)

@@ -73,6 +73,16 @@ def asset_path(relative: str) -> Path:
     return p
 
 
+def inertia_hash(model: pin.Model) -> str:
+    """A content hash of every body's inertial parameters (mass, CoM, rotational inertia),
+    exact to the bit: two models with the same hash give the same dynamics terms."""
+    import hashlib
+    h = hashlib.sha256()
+    for inertia in model.inertias:
+        h.update(np.ascontiguousarray(inertia.toDynamicParameters(), dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
 class RobotModel:
     """A robot loaded into pinocchio, with names and limits for resolution and lowering."""
 

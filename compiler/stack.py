@@ -25,11 +25,15 @@ from lexstack.dsl.writer import to_text
 
 from .lowering import LoweringContext, LoweringError, ParamSlot, Rows, Variable, weighted
 from .resolve import _reporter_for, resolve
-from .robots import RobotModel
+from .robots import RobotModel, inertia_hash
 from .skin import SkinCell, SkinError, expand_sensors
 from .tasks import LOWERINGS
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+
+
+class ModelMismatchError(ValueError):
+    """The controller model differs from the one whose inertias a stack's rows were built from."""
 
 
 @dataclass(frozen=True)
@@ -83,8 +87,14 @@ class CompiledStack:
     def __init__(self, *, spec_text: str, spec_hash: str, robot: str, floating: bool, mode: str, dt: float,
                  damping: float, n: int, variables: list[Variable], levels: list[LevelInfo],
                  params: list[ParamSlot], function: ca.Function, flat: ca.Function, n_act: int,
-                 cells: dict[str, list[SkinCell]], contacts: dict, references: dict, extras: dict):
+                 cells: dict[str, list[SkinCell]], contacts: dict, references: dict, extras: dict,
+                 model_hash: str, inertia_tasks: tuple[str, ...]):
         self.spec_text = spec_text
+        #: content hash (:func:`~lexstack.compiler.robots.inertia_hash`) of the model compiled with
+        self.model_hash = model_hash
+        #: tasks whose rows hold that model's inertias as constants (e.g. a velocity-mode ``com``);
+        #: empty when every inertial quantity is a tick parameter of the controller's model
+        self.inertia_tasks = tuple(inertia_tasks)
         self.spec_hash = spec_hash
         self.robot = robot
         self.floating = floating
@@ -123,6 +133,18 @@ class CompiledStack:
         self._eq = [np.array(lv.eq, dtype=bool) for lv in levels]
         self._evaluator = None
         self.codegen_library: str | None = None
+
+    def check_controller_model(self, model) -> None:
+        """Refuse a controller model (``pinocchio.Model``) other than the one whose inertias the
+        rows baked in at compile time; any model is fine when none did."""
+        if not self.inertia_tasks:
+            return
+        from .robots import inertia_hash
+        got = inertia_hash(model)
+        if got != self.model_hash:
+            raise ModelMismatchError(
+                f"task(s) {', '.join(self.inertia_tasks)} were compiled with the inertias of model "
+                f"{self.model_hash[:12]}, the controller model is {got[:12]}: compile the stack for that model")
 
     # -- evaluation -------------------------------------------------------------------
     def _ensure_evaluator(self):
@@ -215,7 +237,8 @@ class CompiledStack:
             "params": [asdict(p) for p in self.params],
             "cells": {g: [asdict(c) for c in cs] for g, cs in self.cells.items()},
             "contacts": self.contacts, "references": self.references, "extras": self.extras,
-            "codegen_library": self.codegen_library,
+            "codegen_library": self.codegen_library, "model_hash": self.model_hash,
+            "inertia_tasks": list(self.inertia_tasks),
         }
         (d / "stack.json").write_text(json.dumps(meta, indent=1), encoding="utf-8")
         (d / "spec.stack").write_text(self.spec_text, encoding="utf-8")
@@ -243,7 +266,8 @@ class CompiledStack:
                     function=ca.Function.load(str(d / "rows.casadi")), flat=flat,
                     cells={g: [SkinCell(**{**c, "position": tuple(c["position"]), "normal": tuple(c["normal"])})
                                for c in cs] for g, cs in meta["cells"].items()},
-                    contacts=meta["contacts"], references=meta["references"], extras=meta["extras"])
+                    contacts=meta["contacts"], references=meta["references"], extras=meta["extras"],
+                    model_hash=meta["model_hash"], inertia_tasks=tuple(meta["inertia_tasks"]))
         stack.flat_source = flat_source
         stack.codegen_library = lib if flat is not flat_source else None
         return stack
@@ -282,14 +306,18 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
         raise rep.fail(spec.sensors[0].loc if spec.sensors else spec.loc, str(exc)) from None
     ctx = LoweringContext(spec, robot, cells)
     level_rows: list[list[tuple[S.Task, Rows]]] = []
+    inertia_tasks: list[str] = []
     for level in spec.levels:
         rows = []
         for t in level.tasks:
+            ctx.kin.used_inertias = False
             try:
                 r = LOWERINGS[type(t)](t, ctx)
             except LoweringError as exc:
                 raise rep.fail(exc.loc, exc.message, hint=exc.hint) from None
             rows.append((t, weighted(r, t.weight) if not level.hard else r))
+            if ctx.kin.used_inertias:
+                inertia_tasks.append(t.label)
         level_rows.append(rows)
 
     levels, outs, out_names = [], [], []
@@ -331,7 +359,8 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
         cells=cells,
         contacts={name: {"frame": c.frame, "corners": c.corners.tolist(), "mu": c.mu, "force_start": c.force_start}
                   for name, c in ctx.contacts.items()},
-        references=_references(spec), extras=ctx.extras,
+        references=_references(spec), extras=ctx.extras, model_hash=inertia_hash(robot.model),
+        inertia_tasks=tuple(inertia_tasks),
     )
     return stack
 

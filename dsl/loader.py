@@ -402,6 +402,10 @@ def _check_refs(rep: Reporter, t: S.Task, names: dict, spec: S.Spec) -> None:
         values = value if isinstance(value, tuple) else (value,)
         for i, v in enumerate(values):
             loc = t.loc_of(f"{field}[{i}]") if isinstance(value, tuple) else t.loc_of(field)
+            if v in values[:i]:
+                rep.error(loc, f"{section} '{v}' is listed twice in '{field}' of task '{t.label}'",
+                          hint="name each one once")
+                continue
             if v in builtins:
                 continue
             node = names[section].get(v)

@@ -43,13 +43,36 @@ class SweepConfig:
     physics_dt: float | None = None
 
 
+class SweepError(ValueError):
+    """Sweep settings that cannot give a meaningful comparison."""
+
+
+def polytope_mass_bound(mass_error: float) -> float:
+    """The relative mass bound X / (1 − X) of a polytope around the estimate that contains the
+    truth when the estimate is off by at most ``mass_error`` = X of the true mass.
+
+    Raises :class:`SweepError` when the bound leaves the range the spec language allows
+    (a bound of 100 % or more admits non-positive link masses)."""
+    from lexstack.dsl import spec as S
+    from lexstack.dsl.schema import params_of
+    maximum = next(p.maximum for f, p in params_of(S.Polytope) if f.name == "mass")
+    largest = maximum / (1.0 + maximum)
+    if not 0.0 <= mass_error <= largest:
+        raise SweepError(f"mass error {mass_error:.3g} ({mass_error:.1%}) is out of range: the robust polytope "
+                         f"around the estimate needs ±X/(1 − X) of its mass, which must stay ≤ {maximum:.0%} for "
+                         f"positive vertex masses; use a mass error from 0 % to {largest:.1%}")
+    return mass_error / (1.0 - mass_error)
+
+
 def controller_specs(spec, mass_error: float, com_error: float):
     """(classic, robust) specs for a sweep row (see the module docstring)."""
     from lexstack.dsl import spec as S
     robust_tasks = [t for _, t in spec.tasks() if isinstance(t, S.CapturePoint) and t.robust]
     if not robust_tasks:
-        raise ValueError("the spec has no robust capture_point task to compare with its classic version")
-    mass_bound = mass_error / (1.0 - mass_error) if mass_error < 1 else mass_error
+        raise SweepError("the spec has no robust capture_point task to compare with its classic version")
+    if not com_error >= 0.0:
+        raise SweepError(f"CoM error {com_error:g} m must be ≥ 0")
+    mass_bound = polytope_mass_bound(mass_error)
     polys = tuple(dataclasses.replace(p, mass=mass_bound, com=com_error if not p.vertices else 0.0)
                   for p in spec.uncertainties)
     robust = dataclasses.replace(spec, uncertainties=polys)
@@ -243,14 +266,24 @@ def finished_row(path: Path, trials: int, seed: int, mass_error: float, com_erro
 
 
 # -- CLI ----------------------------------------------------------------------------------------
-def _fraction(text: str) -> float:
-    from lexstack.dsl.units import FRACTION, to_si
-    return _quantity(text, FRACTION)
+def _mass_error(text: str) -> float:
+    import argparse
+    from lexstack.dsl.units import FRACTION
+    value = _quantity(text, FRACTION)
+    try:
+        polytope_mass_bound(value)
+    except SweepError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return value
 
 
 def _length(text: str) -> float:
+    import argparse
     from lexstack.dsl.units import LENGTH
-    return _quantity(text, LENGTH)
+    value = _quantity(text, LENGTH)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"'{text}' must be ≥ 0")
+    return value
 
 
 def _quantity(text: str, dim) -> float:
@@ -285,6 +318,9 @@ def cmd_sweep(args) -> int:
     bar, update = _progress(2 * args.trials, not args.no_progress, Path(args.scenario).stem)
     try:
         rows = sweep(cfg, args.trials, args.seed, args.workers, args.scheduler, update)
+    except SweepError as exc:
+        from lexstack.runtime.cli import UsageError
+        raise UsageError(str(exc)) from None
     finally:
         if bar is not None:
             bar.close()
@@ -309,17 +345,18 @@ def cmd_reproduce(args) -> int:
     root = bundled_specs_dir()
     spec = str(root / "talos_robust.stack.yaml")
     out_dir = Path(args.output)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    trials_dir = out_dir / "balance-trials"
+    trials_dir.mkdir(parents=True, exist_ok=True)
     sections = []
     reused = 0
     t_all = time.perf_counter()
     for test, table in (("balance-test1", "3.3"), ("balance-test2", "3.4")):
         scenario = str(root / "scenarios" / f"{test}.yaml")
-        results = []
+        results, walls = [], []
         for mass, com in REPRODUCE_ROWS:
             cfg = SweepConfig(spec, scenario, mass, com, args.codegen)
             t0 = time.perf_counter()
-            csv_path = out_dir / f"{test}_m{int(mass * 100)}_c{int(round(com * 1000))}.csv"
+            csv_path = trials_dir / f"{test}_m{int(mass * 100)}_c{int(round(com * 1000))}.csv"
             rows = finished_row(csv_path, args.trials, args.seed, mass, com) if args.resume else None
             if rows is not None:
                 reused += 1
@@ -334,18 +371,22 @@ def cmd_reproduce(args) -> int:
                 write_csv(csv_path, rows)
                 how = f"{time.perf_counter() - t0:.0f} s"
             s = summarize(rows)
+            walls.append(how)
             results.append((mass, com, s))
             print(f"{test} mass {mass:.0%} CoM {com * 1000:g} mm: classic falls {s['classic']['falls_pct']:.0f} %, "
                   f"robust falls {s['robust']['falls_pct']:.0f} % ({how})", flush=True)
-        sections.append((test, table, results))
+        sections.append((test, table, results, walls))
     text = ["# Balance under inertial uncertainty — measured tables", "",
             f"Produced by `lexstack reproduce balance --trials {args.trials} --seed {args.seed}` in "
             f"{(time.perf_counter() - t_all) / 60:.0f} min"
             + (f" ({reused} of {2 * len(REPRODUCE_ROWS)} rows reused from an interrupted run, `--resume`)" if reused else "")
             + f". Each row: {args.trials} trials, the same sampled errors "
             "for both controllers; task time and error are averaged over the trials that did not fall.", ""]
-    for test, table, results in sections:
-        text += [f"## {test} (thesis Table {table})", "", table_rows(results), ""]
+    for test, table, results, walls in sections:
+        text += [f"## {test} (thesis Table {table})", "", table_rows(results), "",
+                 "Wall time per row (both controllers, "
+                 f"{args.workers or os.cpu_count()} worker(s)): "
+                 + ", ".join(f"{m * 100:g} %/{c * 1000:g} mm {w}" for (m, c, _), w in zip(results, walls)) + ".", ""]
     md = out_dir / "balance-tables.md"
     md.write_text("\n".join(text), encoding="utf-8")
     print(f"tables written to {md}")
@@ -357,7 +398,7 @@ def register(sub) -> None:
     s.add_argument("spec", metavar="SPEC", help="a spec with a robust capture_point task")
     s.add_argument("--scenario", required=True, metavar="FILE")
     s.add_argument("--trials", type=int, default=100)
-    s.add_argument("--mass-error", type=_fraction, default=0.1, metavar="X%", help="e.g. 10%%")
+    s.add_argument("--mass-error", type=_mass_error, default=0.1, metavar="X%", help="e.g. 10%%")
     s.add_argument("--com-error", type=_length, default=0.01, metavar="Ymm", help="e.g. 10mm")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")

@@ -89,6 +89,13 @@ CASES = [
     ("fewer cover cells than links", "yaml", "robot: {model: ur5}\ncontrol: {mode: velocity, dt: 10 ms}\n"
      "sensors:\n  skin:\n    link_cover: {links: [forearm_link, wrist_1_link], cells: 1, range: 6 cm}\n"
      "stack:\n  - joint_limits: {gain: 1 /s}\n", 5, 62, "covers 2 links with 1 cell(s)", "cells ≥ 2"),
+    ("yaml: polytope named twice in robust", "yaml", TALOS_YAML + "uncertainties:\n  u: {polytope: {links: [\"*\"], "
+     "mass: 10 %}}\nstack:\n  - level: d\n    hard: true\n    tasks: [{equations_of_motion: {contacts: [lf]}}]\n"
+     "  - capture_point: {support: [lf], robust: [u, u]}\n", 11, 48, "uncertainty 'u' is listed twice in 'robust'",
+     "name each one once"),
+    ("polytope mass error of 100 %", "yaml", TALOS_YAML + "uncertainties:\n  u: {polytope: {links: [\"*\"], "
+     "mass: 100 %}}\nstack:\n  - level: d\n    hard: true\n    tasks: [{equations_of_motion: {contacts: [lf]}}]\n",
+     6, 38, "'mass' must be ≤ 99 %", None),
 ]
 
 

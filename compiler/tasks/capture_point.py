@@ -13,10 +13,15 @@ Robust: only c_xy is uncertain (as in the thesis). Row i becomes
 
 c(φ) = N(φ)/D(φ) with N = Σ_j m_j (p_j + R_j c_j) and D = Σ_j m_j is a ratio of linear
 functions of each link's (m_j, m_j c_j); for a fixed ratio t, max_φ (B_i N − t D) splits
-into a sum of per-link maxima over the links' polytope vertices, enumerated at compile
-time (eq. 3.6). With t_0 the nominal value and t_{s+1} = t_s + g(t_s)/D_max (lower bounds
-of the maximum), the row uses u = t_S + g(t_S)/D_min, an upper bound for any number of
-steps; with the thesis' assumption of a known total mass (D_min = D_max) it is exact.
+into a sum of per-link maxima over the links' polytope vertices (eq. 3.6). With t_0 the
+nominal value and t_{s+1} = t_s + g(t_s)/D_max (lower bounds of the maximum), the row
+uses u = t_S + g(t_S)/D_min, an upper bound for any number of steps; it equals the
+maximum when the total mass is known (D_min = D_max, the thesis' assumption, here: no
+mass uncertainty).
+
+The polytopes are centred on the controller's own model: the links' masses and CoMs
+enter as tick parameters filled from the model that also gives M, h and the CoM (never
+from the robot the stack was compiled with); only the polytopes' shapes are compiled in.
 """
 from __future__ import annotations
 
@@ -27,25 +32,22 @@ import numpy as np
 
 from lexstack.dsl import spec as S
 
-from ..lowering import LoweringContext, Rows
+from ..lowering import LoweringContext, LoweringError, Rows
 from ..resolve import uncertain_links
 
 GRAVITY = 9.81
 REFINEMENT_STEPS = 3
 
 
-def polytope_vertices(mass: float, com: np.ndarray, mass_err: float, com_err: float,
-                      offsets: tuple = ()) -> tuple[np.ndarray, np.ndarray]:
-    """One link's uncertainty polytope as the product of its two factors: the vertex masses
-    (1 or 2,) [kg] and the vertex CoMs (k, 3) in the link frame [m]. Its vertices are every
-    (mass, mass·CoM) pair."""
-    masses = np.array(sorted({mass * (1 - mass_err), mass * (1 + mass_err)}))
-    if offsets:
-        coms = [com + np.asarray(o) for o in offsets]
-    else:
-        coms = [com + com_err * np.array(s) for s in itertools.product((-1.0, 1.0), repeat=3)] if com_err > 0 \
-            else [com]
-    return masses, np.array(coms)
+def com_offsets(poly: S.Polytope) -> np.ndarray:
+    """The vertices of one link's CoM polytope as offsets from the CoM the controller believes,
+    link frame, (k, 3) [m]: the explicit ``vertices``, the 8 corners of the ±``com`` box, or the
+    origin alone. They do not depend on any model, so they are compile-time constants."""
+    if poly.vertices:
+        return np.asarray(poly.vertices, dtype=float).reshape(-1, 3)
+    if poly.com > 0:
+        return poly.com * np.array(list(itertools.product((-1.0, 1.0), repeat=3)))
+    return np.zeros((1, 3))
 
 
 def support_polygon(ctx: LoweringContext, task: S.CapturePoint):
@@ -82,56 +84,82 @@ def lower(task: S.CapturePoint, ctx: LoweringContext) -> Rows:
 
 
 def robust_com_bound(ctx: LoweringContext, task: S.CapturePoint, B: ca.SX, c_nominal: ca.SX) -> ca.SX:
-    """Per row i an upper bound of max over the polytopes of B_i c_xy(φ) (E×1)."""
-    model = ctx.robot.model
-    covered = uncertain_links(ctx.spec, ctx.robot)
-    from ..resolve import moving_links
-    link_joint = moving_links(ctx.robot)
-    polys = {p.name: p for p in ctx.spec.uncertainties}
-    uncertain: list[tuple[int, object]] = []
-    for pname in task.robust:
-        for link in covered[pname]:
-            uncertain.append((link_joint[link], polys[pname]))
-    uncertain_ids = {j for j, _ in uncertain}
+    """Per row i an upper bound of max over the polytopes of B_i c_xy(φ) (E×1), centred on the
+    controller's model.
+
+    Every inertial quantity is a tick parameter filled from the model the controller believes
+    (the one that also gives M, h and the CoM): the uncertain links' masses ``m_j`` [kg] and CoMs
+    ``c_j`` (link frame, m), the certain links' mass ``D0`` [kg] and moment ``N0`` (world, kg m).
+    Only the polytopes' shapes — the relative mass bound ``X_j`` and the CoM offsets ``δ_k`` —
+    are compiled in. Link j's vertices are ``(m_j (1 ± X_j), c_j + δ_k)``.
+    """
+    uncertain = uncertain_joints(ctx, task)
     L = len(uncertain)
     lab = task.label
     ctx.extras.setdefault("robust", {})[lab] = [j for j, _ in uncertain]
     P = ctx.param(f"{lab}_links_p", 3, L, f"links:{lab}:p", "positions of the uncertain links' joint frames, world, m")
     R = ctx.param(f"{lab}_links_R", 3, 3 * L, f"links:{lab}:R",
                   "rotations of the uncertain links' joint frames (3×3 blocks)")
-    Np = ctx.param(f"{lab}_certain_N", 3, 1, f"links:{lab}:certain_N",
-                   "Σ m_j c_j (world) over links without uncertainty [kg m]")
-    D0 = float(sum(model.inertias[j].mass for j in range(1, model.njoints) if j not in uncertain_ids))
-    # vertices per uncertain link (compile time)
-    verts = []
-    for j, poly in uncertain:
-        inertia = model.inertias[j]
-        verts.append(polytope_vertices(inertia.mass, np.asarray(inertia.lever), poly.mass, poly.com, poly.vertices))
-    D_min = D0 + sum(ms.min() for ms, _ in verts)
-    D_max = D0 + sum(ms.max() for ms, _ in verts)
+    m = ctx.param(f"{lab}_links_m", 1, L, f"links:{lab}:m",
+                  "masses of the uncertain links in the controller's model [kg]")
+    c = ctx.param(f"{lab}_links_c", 3, L, f"links:{lab}:c",
+                  "CoMs of the uncertain links in the controller's model, link frame, m")
+    N0 = ctx.param(f"{lab}_certain_N", 3, 1, f"links:{lab}:certain_N",
+                   "Σ m_j c_j (world) over links without uncertainty, controller's model [kg m]")
+    D0 = ctx.param(f"{lab}_certain_m", 1, 1, f"links:{lab}:certain_m",
+                   "total mass of the links without uncertainty, controller's model [kg]")
+    X = ca.DM([[poly.mass for _, poly in uncertain]])                     # 1×L
+    # per polytope, the links it covers and its CoM offsets
+    groups: dict[str, tuple[list[int], np.ndarray]] = {}
+    for li, (_, poly) in enumerate(uncertain):
+        groups.setdefault(poly.name, ([], com_offsets(poly)))[0].append(li)
+    D_min = D0 + ca.sum2(m * (1 - X))
+    D_max = D0 + ca.sum2(m * (1 + X))
     E = B.shape[0]
     out = []
     for i in range(E):
-        Bi = ca.vertcat(B[i, 0], B[i, 1], 0)  # 3×1
-        # the contribution of link j at vertex (m, m c) is m (Bi·p_j + Bi·R_j c − t); m > 0, so its
-        # maximum over the vertices is max over the vertex masses of m (Bi·p_j − t + h_j) with
-        # h_j = max over the vertex CoMs of (R_jᵀ Bi)·c — which does not depend on t
-        terms = []
-        for li, (ms, cs) in enumerate(verts):
-            BR = R[:, 3 * li: 3 * li + 3].T @ Bi           # Bi expressed in the link frame
-            h = ca.mmax(ca.vertcat(*[ca.dot(BR, ca.DM(ck)) for ck in cs]))
-            terms.append((ca.dot(Bi, P[:, li]) + h, ms))
-        N0 = ca.dot(Bi, Np)
+        Bi = ca.vertcat(B[i, 0], B[i, 1], 0)                                # 3×1, world
+        # column l: Bi expressed in link l's frame, R_lᵀ Bi
+        BR = ca.reshape(Bi.T @ R, 3, L)
+        # link l's term at vertex (m (1 + x), c + δ), |x| ≤ X, is m (1 + x) (a_l + BR_l·δ − t) with
+        # a_l = Bi·(p_l + R_l c_l); its maximum is m (s + X |s|) where s = a_l + max_δ BR_l·δ − t
+        a = Bi.T @ P + ca.sum1(BR * c)                                      # 1×L
+        reach = ca.SX.zeros(1, L)
+        for links, offsets in groups.values():
+            for li in links:
+                reach[0, li] = ca.mmax(ca.DM(offsets) @ BR[:, li])
+        a = a + reach
+        n0 = ca.dot(Bi, N0)
         t = ca.dot(Bi, c_nominal)
 
         def g(tv):
-            total = N0 - tv * D0
-            for a, ms in terms:
-                s = a - tv
-                total += ca.fmax(float(ms[0]) * s, float(ms[-1]) * s)
-            return total
+            s = a - tv
+            return n0 - tv * D0 + ca.sum2(m * (s + X * ca.fabs(s)))
 
         for _ in range(REFINEMENT_STEPS):
             t = t + ca.fmax(g(t), 0) / D_max
         out.append(t + ca.fmax(g(t), 0) / D_min)
     return ca.vertcat(*out)
+
+
+def uncertain_joints(ctx: LoweringContext, task: S.CapturePoint) -> list[tuple[int, S.Polytope]]:
+    """(pinocchio joint id, polytope) of every link the task is robust to, each link once."""
+    from ..resolve import moving_links
+    covered = uncertain_links(ctx.spec, ctx.robot)
+    link_joint = moving_links(ctx.robot)
+    polys = {p.name: p for p in ctx.spec.uncertainties}
+    out: list[tuple[int, S.Polytope]] = []
+    seen: dict[int, str] = {}
+    for pname in task.robust:
+        poly = polys[pname]
+        if not poly.mass < 1.0:
+            raise LoweringError(poly.loc_of("mass"), f"uncertainty '{pname}': a mass error of "
+                                f"{poly.mass:.0%} allows non-positive link masses", hint="use less than 100 %")
+        for link in covered[pname]:
+            j = link_joint[link]
+            if j in seen:
+                raise LoweringError(task.loc_of("robust"), f"link '{link}' is covered twice, by '{seen[j]}' and "
+                                    f"'{pname}': its uncertainty would be counted twice")
+            seen[j] = pname
+            out.append((j, poly))
+    return out
