@@ -17,10 +17,12 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from lexstack.dsl.errors import LexstackError
+
 CFLAGS = ["-O2", "-fPIC", "-shared", "-fno-math-errno"]
 
 
-class CodegenError(RuntimeError):
+class CodegenError(LexstackError, RuntimeError):
     """C generation, compilation or loading failed."""
 
 

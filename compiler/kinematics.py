@@ -20,8 +20,10 @@ import pinocchio as pin
 
 from .robots import RobotModel
 
+from lexstack.dsl.errors import LexstackError
 
-class KinematicsError(ValueError):
+
+class KinematicsError(LexstackError, ValueError):
     """The model uses a joint type the symbolic kinematics do not support."""
 
 

@@ -24,6 +24,7 @@ import casadi as ca
 import numpy as np
 
 from lexstack.dsl import spec as S
+from lexstack.dsl.errors import LexstackError
 
 from .kinematics import SymbolicKinematics
 from .robots import RobotModel
@@ -73,7 +74,7 @@ class Variable:
     doc: str
 
 
-class LoweringError(ValueError):
+class LoweringError(LexstackError, ValueError):
     """A task cannot be lowered; carries the spec position."""
 
     def __init__(self, loc, message: str, hint: str | None = None):

@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from lexstack.dsl.errors import LexstackError
+
 
 @dataclass(frozen=True)
 class RobotAsset:
@@ -42,7 +44,7 @@ ASSETS: dict[str, RobotAsset] = {
 }
 
 
-class RobotDataError(RuntimeError):
+class RobotDataError(LexstackError, RuntimeError):
     """The example-robot-data package or one of its files cannot be found."""
 
 

@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from lexstack.dsl import spec as S
+from lexstack.dsl.errors import LexstackError
 
 from .robots import RobotModel, package_dirs
 
@@ -48,7 +49,7 @@ class SkinCell:
         return dirs
 
 
-class SkinError(ValueError):
+class SkinError(LexstackError, ValueError):
     """A sensor declaration cannot be turned into cells (e.g. a link without collision mesh)."""
 
 

@@ -20,7 +20,7 @@ import casadi as ca
 import numpy as np
 
 from lexstack.dsl import spec as S
-from lexstack.dsl.errors import Reporter, SpecError
+from lexstack.dsl.errors import LexstackError, Reporter, SpecError
 from lexstack.dsl.writer import to_text
 
 from .lowering import LoweringContext, LoweringError, ParamSlot, Rows, Variable, weighted
@@ -32,7 +32,11 @@ from .tasks import LOWERINGS
 FORMAT_VERSION = 2
 
 
-class ModelMismatchError(ValueError):
+class CompiledStackError(LexstackError, ValueError):
+    """A saved compiled stack cannot be loaded (missing files, another format version)."""
+
+
+class ModelMismatchError(LexstackError, ValueError):
     """The controller model differs from the one whose inertias a stack's rows were built from."""
 
 
@@ -250,7 +254,8 @@ class CompiledStack:
         d = Path(directory)
         meta = json.loads((d / "stack.json").read_text(encoding="utf-8"))
         if meta.get("format") != FORMAT_VERSION:
-            raise ValueError(f"{d} was compiled by an incompatible lexstack (format {meta.get('format')})")
+            raise CompiledStackError(f"{d} was compiled by an incompatible lexstack (format {meta.get('format')}, "
+                                     f"this one reads {FORMAT_VERSION}): compile the spec again")
         levels = [LevelInfo(l["name"], l["hard"], tuple(TaskRows(**t) for t in l["tasks"]), tuple(l["row_names"]),
                             tuple(l["eq"])) for l in meta["levels"]]
         flat_source = ca.Function.load(str(d / "rows_flat.casadi"))

@@ -74,7 +74,14 @@ class Diagnostic:
         }
 
 
-class SpecError(Exception):
+class LexstackError(Exception):
+    """Root of every error lexstack raises on purpose: ``except LexstackError`` catches them all.
+
+    Each subclass says where it comes from (a spec, a robot file, the compiler, the controller's
+    inputs, ...); the command-line interface turns any of them into a message and an exit code."""
+
+
+class SpecError(LexstackError):
     """Raised for any invalid spec or scenario content; holds one or more diagnostics."""
 
     def __init__(self, diagnostics: Sequence[Diagnostic]):

@@ -8,6 +8,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .errors import LexstackError
+
 
 @dataclass(frozen=True)
 class Dimension:
@@ -72,7 +74,7 @@ def units_of(dim: Dimension) -> list[str]:
     return syms
 
 
-class UnitError(ValueError):
+class UnitError(LexstackError, ValueError):
     """A unit is unknown or of the wrong dimension. ``choices`` lists the valid symbols."""
 
     def __init__(self, message: str, choices: list[str], expected: str):

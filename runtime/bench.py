@@ -12,16 +12,18 @@ from pathlib import Path
 
 import numpy as np
 
+#: scenario used by `lexstack bench` when none is given, by robot model
+DEFAULT_BENCH_SCENARIO = {"ur5": "ur5-test1.yaml", "talos": "balance-test2.yaml"}
+
 
 def bench_stack(spec_path: str, scenario_path: str | None = None, ticks: int | None = None, backend: str = "daqp",
                 codegen: bool = False, repeats: int = 1) -> dict:
-    from lexstack.runtime.commands import DEFAULT_BENCH_SCENARIO, bundled_specs_dir, prepare
+    from lexstack.runtime.loading import bundled_specs_dir, find_file, load_any_spec, prepare
     from lexstack.runtime.loop import RunOptions, Simulation
-    from lexstack.dsl import load_spec
-    from lexstack.compiler.resolve import load_spec_robot
 
+    spec_path = str(find_file(spec_path))
     if scenario_path is None:
-        spec = load_spec(spec_path)
+        spec = load_any_spec(spec_path)
         robot_name = spec.robot.model
         default = DEFAULT_BENCH_SCENARIO.get(robot_name)
         if default is not None:
@@ -71,7 +73,7 @@ def _raw_qp_time(compiled, robot, scenario, backend: str) -> float:
             return out
 
     sim = Simulation(compiled, robot, scenario, RunOptions(backend=backend, clearance=False))
-    sim.solver.backend = Timed()
+    sim.controller.solver.backend = Timed()
     sim.run(min(scenario.duration if scenario else 2.0, 400 * compiled.dt))
     if not calls:
         return float("nan")

@@ -18,9 +18,10 @@ import sys
 from pathlib import Path
 
 from lexstack.dsl import SpecError
+from lexstack.dsl.errors import LexstackError
 
 
-class UsageError(Exception):
+class UsageError(LexstackError):
     """Wrong command-line usage (exit code 2)."""
 
 
@@ -144,6 +145,7 @@ def cmd_fmt(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="lexstack", description="Declarative prioritized robot control.")
+    p.add_argument("--version", action="version", version=f"lexstack {_version()}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
 
@@ -178,9 +180,34 @@ def main(argv: list[str] | None = None) -> int:
     except SpecError as err:
         print(err.render(), file=sys.stderr)
         return 1
+    except LexstackError as exc:
+        print(f"lexstack {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+    except BrokenPipeError:
+        # the reader went away (`lexstack compile ... | head -3`): not an error of ours
+        _silence_stdout()
+        return 0
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so that the interpreter's final flush does not fail again."""
+    import os
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+
+
+def _version() -> str:
+    import importlib.metadata as md
+    try:
+        return md.version("lexstack")
+    except md.PackageNotFoundError:
+        return "unknown (not installed)"
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,4 +1,7 @@
-"""Runtime subcommands of the CLI: compile, run, bench (sweep and reproduce live in sweep.py)."""
+"""Runtime subcommands of the CLI: compile, run, bench (sweep and reproduce live in sweep.py).
+
+Only argument handling and printing live here; loading is :mod:`lexstack.runtime.loading`,
+ticking is :class:`lexstack.runtime.controller.Controller`."""
 from __future__ import annotations
 
 import json
@@ -7,44 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from lexstack.dsl import SpecError
+from .loading import find_file, prepare
 
-#: scenario used by `lexstack bench` when none is given, by robot model
-DEFAULT_BENCH_SCENARIO = {"ur5": "ur5-test1.yaml", "talos": "balance-test2.yaml"}
-
-
-def bundled_specs_dir() -> Path:
-    return Path(__file__).resolve().parents[1] / "specs"
-
-
-def prepare(spec_path: str, scenario_path: str | None, disable=(), codegen: bool = False, spec_override=None):
-    """Load, check (spec against scenario and robot) and compile; returns (spec, scenario, robot, compiled)."""
-    from lexstack.compiler.resolve import check_scenario_against, resolve
-    from lexstack.compiler.stack import compile_spec
-    from lexstack.dsl import load_spec
-    from lexstack.dsl.errors import Reporter, read_source
-    from lexstack.dsl.scenario import apply_overrides, load_scenario
-
-    spec = spec_override if spec_override is not None else load_spec(spec_path)
-    scenario = None
-    if scenario_path is not None:
-        scenario = load_scenario(scenario_path)
-        source = read_source(scenario_path)
-        spec_robot = spec.robot.model or Path(spec.robot.urdf or spec.robot.mjcf or "").stem
-        if scenario.robot is not None and scenario.robot != spec_robot:
-            raise Reporter(source).fail(scenario.loc_of("robot"), f"scenario is written for robot "
-                                                                  f"'{scenario.robot}', the spec uses '{spec_robot}'")
-        spec = apply_overrides(spec, scenario, source)
-    robot = resolve(spec)
-    if scenario is not None:
-        rep = Reporter(read_source(scenario_path))
-        check_scenario_against(scenario, spec, robot, rep)
-        rep.raise_if_any()
-    compiled = compile_spec(spec, robot, disable=tuple(disable))
-    if codegen:
-        from lexstack.compiler.codegen import codegen_stack
-        codegen_stack(compiled)
-    return spec, scenario, robot, compiled
 
 
 # -------------------------------------------------------------------------------------------
@@ -77,14 +44,13 @@ def _progress_bar(total: int, enabled: bool, desc: str):
 
 
 def cmd_run(args) -> int:
-    from lexstack.runtime.loop import RunOptions, Simulation, sample_model_errors
+    from lexstack.runtime.loading import scenario_model_errors
+    from lexstack.runtime.loop import RunOptions, Simulation
     from lexstack.runtime.report import format_summary, plot_run, save_log
 
     spec, scenario, robot, compiled = prepare(args.spec, args.scenario, args.disable, args.codegen)
     options = RunOptions(backend=args.solver)
-    if scenario is not None and scenario.model_errors is not None:
-        me = scenario.model_errors
-        options.mass_errors, options.com_errors = sample_model_errors(robot, me.mass, me.com, me.seed)
+    options.mass_errors, options.com_errors = scenario_model_errors(robot, scenario)
     sim = Simulation(compiled, robot, scenario, options)
     if args.viewer:
         return _run_with_viewer(sim, args)
@@ -96,8 +62,8 @@ def cmd_run(args) -> int:
         if bar is not None:
             bar.close()
     summary = result.summary
-    summary["spec"] = args.spec
-    summary["scenario"] = args.scenario
+    summary["spec"] = str(find_file(args.spec))
+    summary["scenario"] = str(find_file(args.scenario)) if args.scenario else None
     summary["disabled"] = list(args.disable)
     if args.log:
         save_log(args.log, result.log, robot.joints, summary)
@@ -186,7 +152,8 @@ def register(sub) -> None:
     r.set_defaults(func=cmd_run)
 
     b = sub.add_parser("bench", help="time the control tick: evaluate, solve, total (median, p99)")
-    b.add_argument("spec", metavar="SPEC")
+    b.add_argument("spec", metavar="SPEC", nargs="?", default="ur5_skin.stack",
+                   help="default: the bundled ur5_skin.stack")
     b.add_argument("--scenario", metavar="FILE", help="default: the bundled test scenario for the robot")
     b.add_argument("--ticks", type=int, default=None)
     b.add_argument("--repeats", type=int, default=1)

@@ -29,6 +29,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from lexstack.dsl.errors import LexstackError
+
 INF = 1e30          # solvers' infinity
 PROXIMAL_MAX_VARIABLES = 24   # semidefinite QPs up to this size are solved exactly (proximal DAQP)
 FREEZE_TOL = 1e-7   # widening of frozen inequality bounds (absolute, plus relative to the slack)
@@ -67,7 +69,7 @@ class HQPResult:
     reason: str | None = None
 
 
-class QPError(RuntimeError):
+class QPError(LexstackError, RuntimeError):
     """The QP backend reported a failure other than infeasibility."""
 
 

@@ -1,39 +1,33 @@
-"""The tick loop: read state and sensors, evaluate the compiled stack, solve the hierarchy,
-apply the command, step MuJoCo, log.
+"""The simulation loop: MuJoCo plays the robot, :class:`~lexstack.runtime.controller.Controller`
+ticks. Each control period reads the state and the simulated skin, calls
+``Controller.step``, applies its command, steps the physics and logs.
 
-Faults never end a run. Each is detected, counted in the summary and logged, and
-the tick applies the **fallback command** (docs/runtime.md):
-
-* velocity mode — hold: zero joint velocity;
-* torque mode — repeat the last valid torque command (gravity-compensating torques
-  of the controller's model when there is none yet).
-
-Faults: a sensor reading that is NaN, inf, negative or stale; non-finite rows from
-the compiled function; a QP solver failure; hard levels that cannot be met.
-A soft level that cannot be met is not a fault: the hierarchy returns the
-least-violation compromise and the tick is counted as *relaxed*.
+Faults never end a run: the controller handles them with its documented fallback
+command and counts them (see :mod:`lexstack.runtime.controller`). The simulated skin
+is a driver with MuJoCo's rangefinder convention (−1: no hit); it turns readings that
+driver could not produce — NaN, inf, negative other than −1, or stale for more than
+two ticks — into NaN, which the controller treats as a sensor fault.
 """
 from __future__ import annotations
 
-import logging
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 
-from lexstack.compiler.inputs import TickInputs, perturbed_model
+from lexstack.compiler.inputs import perturbed_model
 from lexstack.compiler.robots import RobotModel
 from lexstack.compiler.stack import CompiledStack
 from lexstack.dsl import scenario as SC
 
-from .hqp import HQPSolver, LevelProblem
-from .references import References
+from .controller import Controller, RobotState, Step, StepStatus
+from .loading import sample_model_errors  # noqa: F401  (re-exported for older callers)
 from .sensing import SkinSensing
 from .world import World, build_world
 
-log = logging.getLogger("lexstack.runtime")
-
+#: per-tick status codes of the log (``status`` column)
+STATUS_CODES = {StepStatus.OK: 0, StepStatus.RELAXED: 1, StepStatus.FALLBACK: 2, StepStatus.FAILED: 2}
 STATUS_OK, STATUS_RELAXED, STATUS_FALLBACK = 0, 1, 2
 
 
@@ -54,32 +48,23 @@ class RunResult:
     log: dict = field(default_factory=dict)
 
 
-def sample_model_errors(robot: RobotModel, mass: float, com: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """Uniform errors of the controller's model (thesis §3.5.1): per body mass within ±mass
-    (relative to the true value) and CoM within ±com per axis (m). Bodies without mass get none."""
-    rng = np.random.default_rng(seed)
-    nb = robot.model.njoints - 1
-    masses = np.array([robot.model.inertias[j].mass for j in range(1, robot.model.njoints)])
-    me = rng.uniform(-mass, mass, nb) * (masses > 0)
-    ce = rng.uniform(-com, com, (nb, 3)) * (masses > 0)[:, None]
-    return me, ce
-
-
 class Simulation:
-    """One run of a compiled stack in a scenario."""
+    """One run of a compiled stack in a scenario: a MuJoCo world around a Controller."""
 
     def __init__(self, compiled: CompiledStack, robot: RobotModel, scenario: SC.Scenario | None,
-                 options: RunOptions | None = None, world: World | None = None):
+                 options: RunOptions | None = None, world: World | None = None,
+                 controller: Controller | None = None):
         self.compiled = compiled
         self.robot = robot
         self.scenario = scenario
         self.options = options or RunOptions()
         self.world = world or build_world(robot, compiled, scenario, self.options.physics_dt)
-        self.solver = HQPSolver(self.options.backend, damping=compiled.damping)
-        model = robot.model
-        if self.options.mass_errors is not None or self.options.com_errors is not None:
-            model = perturbed_model(robot, self.options.mass_errors, self.options.com_errors)
-        self.inputs = TickInputs(compiled, robot, model)
+        if controller is None:
+            model = None
+            if self.options.mass_errors is not None or self.options.com_errors is not None:
+                model = perturbed_model(robot, self.options.mass_errors, self.options.com_errors)
+            controller = Controller(compiled, robot, scenario=scenario, solver=self.options.backend, model=model)
+        self.controller = controller
         self.torque = compiled.mode == "torque"
         self._body_ids: dict[str, int] = {}
 
@@ -96,146 +81,47 @@ class Simulation:
 
     # -- the run ------------------------------------------------------------------------------
     def run(self, duration: float | None = None, progress=None) -> RunResult:
-        c, w, robot = self.compiled, self.world, self.robot
-        sc = self.scenario
-        dt = c.dt
+        c, w, sc = self.compiled, self.world, self.scenario
         T = duration if duration is not None else (sc.duration if sc is not None else 5.0)
-        ticks = int(round(T / dt))
+        ticks = int(round(T / c.dt))
         q0 = self.initial_configuration()
         w.set_state(q0)
-        self.inputs.reset(q0)
-        refs = References(c, robot, sc, q0)
+        self.controller.reset(RobotState(q0, np.zeros(self.robot.nv)))
         sensing = SkinSensing(w, {g: len(cells) for g, cells in c.cells.items()}, sc)
-        n_act = robot.n_actuated
-        pushes = self._pushes()
-
         damper_rows = [(li, t) for li, lv in enumerate(c.levels) for t in lv.tasks if t.kind == "velocity_damper"]
         self._support_z = 0.0
         reach = self._reach_task()
-        L = _Log(ticks, n_act, {g: len(cells) for g, cells in c.cells.items()},
+        L = _Log(ticks, self.robot.n_actuated, {g: len(cells) for g, cells in c.cells.items()},
                  sum(t.stop - t.start for _, t in damper_rows))
-        counters = dict(solver_failures=0, fallback_ticks=0, relaxed_ticks=0, sensor_fault_ticks=0, stalls=0,
-                        hard_infeasible=0, nonfinite_rows=0)
-        last_tau = None
-        fell, fall_time, fall_reason = False, None, None
-        contact_ticks = 0
-        min_clearance = np.inf
-        k = 0
+        watch = _Watch(self, reach)
+        pushes = self._pushes()
+        n_done = 0
         for k in range(ticks):
-            t = k * dt
-            tick0 = time.perf_counter()
+            t = k * c.dt
             q, v = w.state()
-            distances, raw, faults = sensing.read(t, k)
-            jrefs = refs.joint_refs(t)
-            fallback_reason = None
-            if faults:
-                counters["sensor_fault_ticks"] += 1
-                fallback_reason = "sensor fault: " + ", ".join(f"{f.group}[{f.cell}] {f.kind}" for f in faults[:3])
-            p = self.inputs.pack(q, v, distances, jrefs, refs.targets)
-            t_pack = time.perf_counter()
-            rows = c.evaluate_flat(p)
-            t_eval = time.perf_counter()
-            x = None
-            status = STATUS_OK
-            result = None
-            if fallback_reason is None:
-                if not all(np.isfinite(r.A).all() and not np.isnan(r.lb).any() and not np.isnan(r.ub).any()
-                           for r in rows):
-                    counters["nonfinite_rows"] += 1
-                    fallback_reason = "non-finite rows"
-                else:
-                    result = self.solver.solve([LevelProblem(r.A, r.lb, r.ub, r.eq, r.hard, r.name) for r in rows],
-                                               c.n)
-                    if result.x is None:
-                        counters["solver_failures"] += 1
-                        if result.reason == "hard_infeasible":
-                            counters["hard_infeasible"] += 1
-                        fallback_reason = f"solver: {result.message}"
-                    else:
-                        x = result.x
-                        if result.stalled:
-                            counters["stalls"] += 1
-                        if result.status == "relaxed":
-                            counters["relaxed_ticks"] += 1
-                            status = STATUS_RELAXED
-            t_solve = time.perf_counter()
-            # command
-            if x is not None:
-                if self.torque:
-                    At, bt = c.command_map()
-                    cmd = At @ x + bt
-                    last_tau = cmd
-                else:
-                    cmd = x[robot.base_nv:]
-            else:
-                counters["fallback_ticks"] += 1
-                status = STATUS_FALLBACK
-                if L.n_fallback_logged < 20:
-                    log.warning("t=%.3f s: fallback command (%s)", t, fallback_reason)
-                L.n_fallback_logged += 1
-                if self.torque:
-                    cmd = last_tau if last_tau is not None else self._gravity_torque(q)
-                else:
-                    cmd = np.zeros(n_act)
-            w.apply(cmd)
-            tick1 = time.perf_counter()
-            # log
-            L.t[k] = t
-            L.q[k] = q[robot.base_nq:]
-            L.cmd[k] = cmd
-            if refs.trajectories or jrefs:
-                first = next(iter(refs.trajectories)) if refs.trajectories else "initial"
-                L.q_ref[k] = jrefs[first][0]
-            for g, d in raw.items():
-                L.dist[g][k] = d
-            if damper_rows and x is not None:
-                parts_rate, parts_bound = [], []
-                for li, task in damper_rows:
-                    r = rows[li]
-                    parts_rate.append(r.A[task.start:task.stop] @ x)
-                    parts_bound.append(r.ub[task.start:task.stop])
-                L.damper_rate[k] = np.concatenate(parts_rate)
-                L.damper_bound[k] = np.concatenate(parts_bound)
-            L.status[k] = status
-            L.t_eval[k] = t_eval - tick0
-            L.t_pack[k] = t_pack - tick0
-            L.t_solve[k] = t_solve - t_eval
-            L.t_total[k] = tick1 - tick0
-            if result is not None:
-                L.qp_solves[k] = result.qp_solves
-            # physics
+            distances, raw = sensing.read(t, k)
+            step = self.controller.step(RobotState(q, v), distances, time_s=t)
+            w.apply(step.command)
+            L.record(k, t, q[self.robot.base_nq:], step, raw, self._joint_reference(t), damper_rows)
             w.step(t, pushes)
-            ncon = w.robot_obstacle_contacts()
-            L.contacts[k] = ncon
-            contact_ticks += ncon > 0
-            if self.options.clearance and w.obstacle_geoms.size:
-                cl = w.clearance()
-                L.clearance[k] = cl
-                min_clearance = min(min_clearance, cl)
-            if reach is not None:
-                L.reach_pos[k] = self._frame_position(reach[0])
-            if self.torque and w.floating and self.options.detailed_log:
-                self._log_balance(L, k, q, v)
-            if self.torque and w.floating:
-                why = self._fallen()
-                if why is not None and not fell:
-                    fell, fall_time, fall_reason = True, t + dt, why
-                    if self.options.stop_on_fall:
-                        k += 1
-                        break
+            n_done = k + 1
+            if watch.after_physics(L, k, t, q, v):
+                break
             if progress is not None:
                 progress(k + 1, ticks)
-        else:
-            k = ticks
-        n_done = k
         L.trim(n_done)
         if self.torque and w.floating:
             L.support_polygon = self._support_points(q0)
             if reach is not None:
-                L.target = np.tile(refs.targets[reach[1]][0], (n_done, 1))
-        summary = self._summary(L, counters, n_done, contact_ticks, min_clearance, refs, fell, fall_time, fall_reason,
-                                reach)
-        return RunResult(summary, L.as_dict())
+                L.target = np.tile(self.controller.references.targets[reach[1]][0], (n_done, 1))
+        return RunResult(self._summary(L, n_done, watch, reach), L.as_dict())
+
+    def _joint_reference(self, t: float) -> np.ndarray | None:
+        """The logged joint reference: the first trajectory's, or the initial posture."""
+        refs = self.controller.references
+        if refs.trajectories:
+            return next(iter(refs.trajectories.values()))(t)[0]
+        return refs.constants["initial"]
 
     # -- helpers --------------------------------------------------------------------------------
     def _pushes(self):
@@ -245,11 +131,6 @@ class Simulation:
             bid = mujoco.mj_name2id(self.world.model, mujoco.mjtObj.mjOBJ_BODY, p.body)
             out.append((bid, np.asarray(p.force), p.at, p.duration))
         return tuple(out)
-
-    def _gravity_torque(self, q: np.ndarray) -> np.ndarray:
-        model = self.inputs.model
-        g = pin.computeGeneralizedGravity(model, model.createData(), q)
-        return g[self.robot.base_nv:]
 
     def _reach_task(self):
         """(frame, target) of the first frame_position task, for task time and error."""
@@ -283,8 +164,8 @@ class Simulation:
 
     def _log_balance(self, L, k: int, q: np.ndarray, v: np.ndarray) -> None:
         """Estimated (controller model) and true (simulator) CoM and capture point, world xy [m]."""
-        model = self.inputs.model
-        data = self.inputs.data
+        model = self.controller.model
+        data = self.controller.tick_inputs.data
         c_est = np.array(data.com[0]) if k else np.array(pin.centerOfMass(model, data, q))
         vc_est = np.array(data.vcom[0]) if k else np.zeros(3)
         true_model = self.robot.model
@@ -316,11 +197,11 @@ class Simulation:
             return "a body other than the soles touches the floor"
         return None
 
-    def _summary(self, L, counters, n, contact_ticks, min_clearance, refs, fell, fall_time, fall_reason, reach):
+    def _summary(self, L, n: int, watch: "_Watch", reach) -> dict:
         c = self.compiled
         dt = c.dt
         s: dict = {"ticks": int(n), "sim_time_s": round(n * dt, 6), "mode": c.mode, "robot": c.robot,
-                   "solver": self.solver.name}
+                   "solver": self.controller.solver.name}
         dmins = []
         for g, arr in L.dist.items():
             a = arr[:n]
@@ -328,15 +209,19 @@ class Simulation:
             valid = np.where((a >= 0) & np.isfinite(a), a, rng)
             dmins.append(valid.min() if valid.size else rng)
         s["min_distance_m"] = float(min(dmins)) if dmins else None
-        s["contacts"] = int(contact_ticks)
-        s["min_clearance_m"] = float(min_clearance) if np.isfinite(min_clearance) else None
+        s["contacts"] = int(watch.contact_ticks)
+        s["min_clearance_m"] = float(watch.min_clearance) if np.isfinite(watch.min_clearance) else None
+        refs = self.controller.references
         goal = refs.goal()
         if goal is not None and n:
             s["final_joint_error_rad"] = float(np.abs(L.q[n - 1] - goal).max())
         else:
             s["final_joint_error_rad"] = None
-        s.update({k: int(v) for k, v in counters.items()})
-        s["sensor_faults"] = s.pop("sensor_fault_ticks")
+        counters = self.controller.counters
+        for key in ("solver_failures", "fallback_ticks", "relaxed_ticks", "sensor_faults", "state_faults", "stalls",
+                    "hard_infeasible", "nonfinite_rows"):
+            s[key] = int(counters[key])
+        s["backup_solves"] = int(self.controller.solver.backup_solves)
         if L.damper_rate.shape[1] and n:
             viol = np.maximum(L.damper_rate[:n] - L.damper_bound[:n], 0)
             s["damper_max_violation_mps"] = float(viol.max())
@@ -348,9 +233,9 @@ class Simulation:
         if self.scenario is not None and self.scenario.phases:
             s["phases"] = [self._phase_summary(L, ph, n) for ph in self.scenario.phases]
         if c.mode == "torque":
-            s["fell"] = bool(fell)
-            s["fall_time_s"] = fall_time
-            s["fall_reason"] = fall_reason
+            s["fell"] = bool(watch.fell)
+            s["fall_time_s"] = watch.fall_time
+            s["fall_reason"] = watch.fall_reason
             if reach is not None and n:
                 tt, err = _task_metrics(L.t[:n], L.reach_pos[:n], refs.targets[reach[1]][0])
                 s["task_time_s"] = tt
@@ -387,6 +272,40 @@ def _task_metrics(t: np.ndarray, pos: np.ndarray, target: np.ndarray, settle_spe
     return float(t[-1] + dt), err
 
 
+class _Watch:
+    """What the simulation observes after each physics step: contacts with obstacles, true
+    clearance, the hand's position, balance traces, and falls."""
+
+    def __init__(self, sim: Simulation, reach):
+        self.sim = sim
+        self.reach = reach
+        self.contact_ticks = 0
+        self.min_clearance = np.inf
+        self.fell, self.fall_time, self.fall_reason = False, None, None
+
+    def after_physics(self, L: "_Log", k: int, t: float, q: np.ndarray, v: np.ndarray) -> bool:
+        """Log tick k's observations; True when the run should stop (a fall, if so configured)."""
+        sim, w = self.sim, self.sim.world
+        ncon = w.robot_obstacle_contacts()
+        L.contacts[k] = ncon
+        self.contact_ticks += ncon > 0
+        if sim.options.clearance and w.obstacle_geoms.size:
+            cl = w.clearance()
+            L.clearance[k] = cl
+            self.min_clearance = min(self.min_clearance, cl)
+        if self.reach is not None:
+            L.reach_pos[k] = sim._frame_position(self.reach[0])
+        if not (sim.torque and w.floating):
+            return False
+        if sim.options.detailed_log:
+            sim._log_balance(L, k, q, v)
+        why = sim._fallen()
+        if why is not None and not self.fell:
+            self.fell, self.fall_time, self.fall_reason = True, t + sim.compiled.dt, why
+            return sim.options.stop_on_fall
+        return False
+
+
 class _Log:
     def __init__(self, ticks: int, n: int, groups: dict[str, int], n_damper: int):
         self.t = np.zeros(ticks)
@@ -409,7 +328,31 @@ class _Log:
         self.t_solve = np.zeros(ticks)
         self.t_total = np.zeros(ticks)
         self.qp_solves = np.zeros(ticks, dtype=np.int16)
-        self.n_fallback_logged = 0
+
+    def record(self, k: int, t: float, q_joints: np.ndarray, step: Step, raw: dict, q_ref, damper_rows) -> None:
+        """One tick's entries: state, command, status, readings, damper rows, timings."""
+        self.t[k] = t
+        self.q[k] = q_joints
+        self.cmd[k] = step.command
+        if q_ref is not None:
+            self.q_ref[k] = q_ref
+        for g, d in raw.items():
+            self.dist[g][k] = d
+        if damper_rows and step.x is not None:
+            rate, bound = [], []
+            for li, task in damper_rows:
+                r = step.levels[li]
+                rate.append(r.A[task.start:task.stop] @ step.x)
+                bound.append(r.ub[task.start:task.stop])
+            self.damper_rate[k] = np.concatenate(rate)
+            self.damper_bound[k] = np.concatenate(bound)
+        self.status[k] = STATUS_CODES[step.status]
+        tm = step.timings
+        self.t_pack[k] = tm.pack
+        self.t_eval[k] = tm.pack + tm.evaluate
+        self.t_solve[k] = tm.solve
+        self.t_total[k] = tm.total
+        self.qp_solves[k] = step.qp_solves
 
     def trim(self, n: int) -> None:
         for k, v in list(vars(self).items()):

@@ -1,15 +1,14 @@
-"""Simulated proximity skin: readings, synthetic distances, injected faults and fault detection.
+"""Simulated proximity skin: readings, synthetic distances and injected faults.
 
-Reading convention (as MuJoCo's rangefinder): a distance in metres, or −1 when no
-ray of the cell hits anything within range. The controller gets +inf for "nothing
-seen". A reading is a *fault* when it is NaN, ±inf, negative (other than the −1
-no-hit code), or stale — its sample time has not advanced for more than
-``max_age`` ticks. A tick with any fault uses the fallback command (see
-docs/runtime.md); faults are counted and logged.
+A driver for MuJoCo's rangefinders (or a scenario's synthetic distances). Its raw
+convention is MuJoCo's: a distance in metres, or −1 when no ray of the cell hits
+anything within range. It hands the controller the controller's convention —
+``math.inf`` for "nothing seen" — and NaN for every reading this driver cannot
+produce: NaN, ±inf, negative other than −1, or stale (its sample time has not
+advanced for more than ``max_age`` ticks). The controller treats NaN as a sensor
+fault (fallback command, counted; see :mod:`lexstack.runtime.controller`).
 """
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -20,13 +19,6 @@ NO_HIT = -1.0
 
 def _profile(samples) -> tuple[np.ndarray, np.ndarray]:
     return np.array([s.time for s in samples]), np.array([s.distance for s in samples])
-
-
-@dataclass
-class SensorFaultReport:
-    group: str
-    cell: int
-    kind: str
 
 
 class SkinSensing:
@@ -57,10 +49,9 @@ class SkinSensing:
             return out
         return self.world.read_skin(group)
 
-    def read(self, t: float, tick: int) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray],
-                                                 list[SensorFaultReport]]:
-        """(controller distances [m, +inf = nothing seen], raw readings, faults) for this tick."""
-        distances, raws, faults = {}, {}, []
+    def read(self, t: float, tick: int) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """(controller distances [m, inf = nothing seen, NaN = invalid reading], raw readings)."""
+        distances, raws = {}, {}
         for group, n in self.groups.items():
             values = self.raw(group, t)
             stamp = np.full(n, tick)
@@ -78,12 +69,8 @@ class SkinSensing:
             self.last_value[group] = values.copy()
             self.sample_tick[group] = stamp
             bad = ~np.isfinite(values) | ((values < 0) & (values != NO_HIT)) | (tick - stamp > self.max_age)
-            for i in np.nonzero(bad)[0]:
-                v = values[i]
-                kind = "nan" if np.isnan(v) else "inf" if np.isinf(v) else "negative" if v < 0 else "stale"
-                faults.append(SensorFaultReport(group, int(i), kind))
             d = np.where(values == NO_HIT, np.inf, values)
-            d[bad] = np.inf
+            d[bad] = np.nan
             distances[group] = d
             raws[group] = values
-        return distances, raws, faults
+        return distances, raws

@@ -26,6 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from lexstack.dsl.errors import LexstackError
+
 CONTROLLERS = ("classic", "robust")
 CSV_FIELDS = ("trial", "seed", "controller", "mass_error", "com_error", "fell", "fall_time_s", "fall_reason",
               "task_time_s", "task_error_mm", "solver_failures", "fallback_ticks", "relaxed_ticks", "ticks",
@@ -43,7 +45,7 @@ class SweepConfig:
     physics_dt: float | None = None
 
 
-class SweepError(ValueError):
+class SweepError(LexstackError, ValueError):
     """Sweep settings that cannot give a meaningful comparison."""
 
 
@@ -92,18 +94,18 @@ def _prepared(cfg: SweepConfig):
     """(scenario, robot, {controller: compiled}) for this process, compiled once."""
     key = cfg
     if key not in _WORKER_CACHE:
-        from lexstack.runtime.commands import prepare
-        from lexstack.dsl import load_spec
         from lexstack.dsl.errors import read_source
         from lexstack.dsl.scenario import apply_overrides, load_scenario
-        spec = load_spec(cfg.spec)
-        scenario = load_scenario(cfg.scenario)
-        spec = apply_overrides(spec, scenario, read_source(cfg.scenario))
+        from lexstack.runtime.loading import find_file, load_any_spec, prepare
+        spec = load_any_spec(cfg.spec)
+        scenario_path = find_file(cfg.scenario)
+        scenario = load_scenario(scenario_path)
+        spec = apply_overrides(spec, scenario, read_source(scenario_path))
         classic, robust = controller_specs(spec, cfg.mass_error, cfg.com_error)
         compiled = {}
         robot = None
         for name, s in (("classic", classic), ("robust", robust)):
-            _, sc, robot, comp = prepare(cfg.spec, None, (), cfg.codegen, spec_override=s)
+            _, _, robot, comp = prepare(s, None, (), cfg.codegen)
             compiled[name] = comp
         _WORKER_CACHE[key] = (scenario, robot, compiled)
     return _WORKER_CACHE[key]
@@ -115,7 +117,8 @@ def trial_seed(base_seed: int, trial: int) -> int:
 
 def run_trial(cfg: SweepConfig, trial: int, base_seed: int, controller: str) -> dict:
     """One trial of one controller; returns a CSV row."""
-    from lexstack.runtime.loop import RunOptions, Simulation, sample_model_errors
+    from lexstack.runtime.loading import sample_model_errors
+    from lexstack.runtime.loop import RunOptions, Simulation
     scenario, robot, compiled = _prepared(cfg)
     seed = trial_seed(base_seed, trial)
     me, ce = sample_model_errors(robot, cfg.mass_error, cfg.com_error, seed)
@@ -341,7 +344,7 @@ REPRODUCE_ROWS = ((0.10, 0.010), (0.10, 0.020), (0.10, 0.040), (0.20, 0.010), (0
 
 
 def cmd_reproduce(args) -> int:
-    from lexstack.runtime.commands import bundled_specs_dir
+    from lexstack.runtime.loading import bundled_specs_dir
     root = bundled_specs_dir()
     spec = str(root / "talos_robust.stack.yaml")
     out_dir = Path(args.output)

@@ -6,7 +6,7 @@ import json
 import pytest
 
 from lexstack.runtime.cli import main
-from lexstack.runtime.commands import prepare
+from lexstack.runtime.loading import prepare
 from lexstack.runtime.loop import RunOptions, Simulation
 from lexstack.runtime.sweep import (SweepConfig, controller_specs, finished_row, read_csv, summarize, sweep,
                                     write_csv)

@@ -6,7 +6,7 @@ import dataclasses
 import numpy as np
 
 from lexstack.dsl.scenario import SensorFault
-from lexstack.runtime.commands import prepare
+from lexstack.runtime.loading import prepare
 from lexstack.runtime.hqp import QPError
 from lexstack.runtime.loop import RunOptions, Simulation
 
@@ -53,8 +53,8 @@ class _Broken:
 def test_solver_failures_fall_back_and_are_counted():
     _, sc, robot, compiled = setup()
     sim = Simulation(compiled, robot, sc, RunOptions(clearance=False))
-    sim.solver.backend = _Broken(every=20)
-    sim.solver.backup = None
+    sim.controller.solver.backend = _Broken(every=20)
+    sim.controller.solver.backup = None
     s = sim.run(2.0).summary
     assert s["ticks"] == 200
     assert s["solver_failures"] > 0 and s["fallback_ticks"] >= s["solver_failures"]
@@ -63,15 +63,15 @@ def test_solver_failures_fall_back_and_are_counted():
 def test_backup_backend_absorbs_main_backend_failures():
     _, sc, robot, compiled = setup()
     sim = Simulation(compiled, robot, sc, RunOptions(clearance=False))
-    sim.solver.backend = _Broken(every=20)
+    sim.controller.solver.backend = _Broken(every=20)
     s = sim.run(1.0).summary
-    assert s["solver_failures"] == 0 and sim.solver.backup_solves > 0
+    assert s["solver_failures"] == 0 and sim.controller.solver.backup_solves > 0
 
 
 def test_nonfinite_rows_are_caught(monkeypatch):
     _, sc, robot, compiled = setup()
     sim = Simulation(compiled, robot, sc, RunOptions(clearance=False))
-    real = sim.inputs.pack
+    real = sim.controller.tick_inputs.pack
     count = {"n": 0}
 
     def corrupt(*a, **kw):
@@ -80,7 +80,7 @@ def test_nonfinite_rows_are_caught(monkeypatch):
         if count["n"] % 10 == 0:
             p[0] = np.nan                            # a NaN joint reading
         return p
-    monkeypatch.setattr(sim.inputs, "pack", corrupt)
+    monkeypatch.setattr(sim.controller.tick_inputs, "pack", corrupt)
     s = sim.run(1.0).summary
     assert s["nonfinite_rows"] == 10 and s["fallback_ticks"] == 10 and s["ticks"] == 100
 
@@ -88,14 +88,14 @@ def test_nonfinite_rows_are_caught(monkeypatch):
 def test_infeasible_hard_rows_fall_back():
     import dataclasses as dc
     from lexstack.dsl import spec as S
-    from lexstack.runtime.commands import prepare as prep
+    from lexstack.runtime.loading import prepare as prep
     spec, sc, robot, _ = setup()
     # a hard level that asks for two different shoulder velocities at once
     bad = S.Level(name="impossible", hard=True, tasks=(
         S.Expression(name="a", constraint=_c("q[0]", "==", 1.0), gain=1.0),
         S.Expression(name="b", constraint=_c("q[0]", "==", -1.0), gain=1.0)))
     spec2 = dc.replace(spec, levels=(bad,) + spec.levels)
-    _, _, _, compiled = prep(str(SPECS / "ur5_skin.stack"), None, spec_override=spec2)
+    _, _, _, compiled = prep(spec2)
     s = Simulation(compiled, robot, sc, RunOptions(clearance=False)).run(0.5).summary
     assert s["ticks"] == 50 and s["hard_infeasible"] == 50 and s["fallback_ticks"] == 50
 

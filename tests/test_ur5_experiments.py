@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from lexstack.runtime.commands import prepare
+from lexstack.runtime.loading import prepare
 from lexstack.runtime.loop import RunOptions, Simulation
 
 from conftest import SPECS

@@ -1,0 +1,411 @@
+"""The controller: the one place a control tick happens.
+
+A :class:`Controller` holds a compiled stack, the controller's robot model and a
+hierarchy solver. Every tick, :meth:`Controller.step` takes the robot state, the
+sensor readings and any reference updates, and
+
+1. validates them — a reading that is NaN, ±inf other than "nothing seen", negative,
+   missing or of the wrong length is a **sensor fault**; a non-finite state is a
+   **state fault**;
+2. fills the compiled function's parameters and evaluates every level's rows;
+3. checks that the rows are finite, solves the strict hierarchy, and
+4. returns the command (:class:`Step`) — or the **fallback command** when the tick
+   cannot be solved safely.
+
+Fallback policy (never a dropped row: a tick with a fault does not solve at all):
+
+* velocity mode — hold: zero joint velocity;
+* torque mode — the last valid torque command, or gravity compensation of the
+  controller's model when there is none yet.
+
+Faults are counted (:attr:`Controller.counters`) and logged (the first 20 through the
+``lexstack.runtime`` logger). A soft level that cannot be met is not a fault: the
+hierarchy returns the least-violation compromise and the step is ``RELAXED``.
+
+Conventions: ``q`` (nq) and ``v`` (nv) in pinocchio's order. A floating base comes
+first: q = (base position in the world [m], base orientation as a unit quaternion
+x, y, z, w, joint positions), v = (base linear and angular velocity in the base
+frame, joint velocities). Skin readings: one distance per cell [m], ``math.inf``
+when the cell sees nothing within its range.
+"""
+from __future__ import annotations
+
+import enum
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from lexstack.compiler.inputs import TickInputs, perturbed_model
+from lexstack.compiler.robots import RobotModel
+from lexstack.compiler.stack import CompiledStack, LevelInfo, LevelRows
+from lexstack.dsl import scenario as SC
+from lexstack.dsl.errors import LexstackError
+
+from .hqp import HQPSolver, LevelProblem
+from .references import References
+
+log = logging.getLogger("lexstack.runtime")
+
+#: rows of a level above the last count as relaxed beyond this violation (row units)
+RELAXED_TOL = 1e-6
+#: fault messages logged per controller before going quiet (all are counted)
+LOGGED_FAULTS = 20
+
+
+class InputError(LexstackError, ValueError):
+    """A programming error in what was passed to the controller (wrong state size, unknown
+    reference name or shape). Bad sensor *data* is not an error: it is a counted fault."""
+
+
+class StepStatus(enum.Enum):
+    """How a tick ended."""
+
+    OK = "ok"                #: every level above the last is met
+    RELAXED = "relaxed"      #: a soft level could not be met: the least-violation compromise
+    FALLBACK = "fallback"    #: invalid input or non-finite rows: the fallback command, nothing solved
+    FAILED = "failed"        #: the hierarchy could not be solved (hard rows infeasible, solver error): fallback
+
+
+@dataclass(frozen=True)
+class RobotState:
+    """The robot's state: ``q`` (nq) and ``v`` (nv) in pinocchio's order (see the module docstring)."""
+
+    q: np.ndarray
+    v: np.ndarray
+
+
+@dataclass(frozen=True)
+class SensorFault:
+    """One invalid reading: sensor name, cell index (−1: the whole reading) and what was wrong."""
+
+    sensor: str
+    cell: int
+    kind: str        # "nan", "inf", "negative", "missing", "shape"
+
+
+@dataclass(frozen=True)
+class Timings:
+    """Where a tick's time went [s]: filling parameters, evaluating the rows, solving, in all."""
+
+    pack: float
+    evaluate: float
+    solve: float
+    total: float
+
+
+@dataclass(frozen=True)
+class InputInfo:
+    """One input of the compiled stack: what it is, its shape, unit and frame."""
+
+    name: str
+    kind: str            # "state", "sensor", "reference", "target", "model"
+    shape: tuple[int, ...]
+    unit: str
+    frame: str
+    doc: str
+
+
+@dataclass
+class Step:
+    """The result of one tick.
+
+    ``command`` — joint velocities [rad/s] (velocity mode) or joint torques [N m] (torque mode)
+    for ``joints``, in that order. ``x`` — the decision vector (None unless solved).
+    ``violations`` — squared violation ‖w‖² per level name. ``relaxed_rows`` — names of rows of
+    levels above the last that could not be met. ``levels`` — the evaluated rows of this tick
+    (views, valid until the next step). ``problem`` — copies of the rows on ``FAILED``.
+    """
+
+    command: np.ndarray
+    joints: tuple[str, ...]
+    mode: str
+    status: StepStatus
+    time: float
+    x: np.ndarray | None = None
+    violations: dict[str, float] = field(default_factory=dict)
+    relaxed_rows: tuple[str, ...] = ()
+    faults: tuple[SensorFault, ...] = ()
+    reason: str | None = None
+    qp_solves: int = 0
+    timings: Timings | None = None
+    levels: list[LevelRows] | None = None
+    problem: list[LevelRows] | None = None
+
+    @property
+    def ok(self) -> bool:
+        """True when the command comes from the hierarchy (OK or RELAXED)."""
+        return self.status in (StepStatus.OK, StepStatus.RELAXED)
+
+
+COUNTERS = ("ticks", "sensor_faults", "state_faults", "nonfinite_rows", "solver_failures", "hard_infeasible",
+            "fallback_ticks", "relaxed_ticks", "stalls")
+
+
+class Controller:
+    """A compiled stack ready to tick (see the module docstring). Make one with
+    :func:`lexstack.load` or :meth:`Controller.from_compiled`."""
+
+    def __init__(self, compiled: CompiledStack, robot: RobotModel, *, scenario: SC.Scenario | None = None,
+                 solver: str = "daqp", model: pin.Model | None = None):
+        self.compiled = compiled
+        self.robot = robot
+        self.scenario = scenario
+        #: the model the controller believes (dynamics terms, robust polytopes' centres)
+        self.model = model if model is not None else robot.model
+        self.tick_inputs = TickInputs(compiled, robot, self.model)
+        self.solver = HQPSolver(solver, damping=compiled.damping)
+        self._sensor_cells = {g: len(cells) for g, cells in compiled.cells.items()}
+        self._last_level = max((i for i, lv in enumerate(compiled.levels) if not lv.hard), default=-1)
+        self.counters: dict[str, int] = dict.fromkeys(COUNTERS, 0)
+        self.references: References | None = None
+        self._last_torque: np.ndarray | None = None
+        self._tick = 0
+        self._logged = 0
+        self._joint_overrides: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+
+    # -- construction ---------------------------------------------------------------------
+    @classmethod
+    def from_compiled(cls, directory: str | Path, *, solver: str = "daqp", model: pin.Model | None = None,
+                      scenario=None) -> "Controller":
+        """A controller for what ``lexstack compile -o DIR`` saved (the robot is loaded from the
+        spec stored with it)."""
+        from lexstack.compiler.resolve import resolve
+        from lexstack.dsl.errors import SourceText
+        from lexstack.dsl.loader import parse_spec
+        from .loading import load_any_scenario
+        compiled = CompiledStack.load(directory)
+        spec = parse_spec(SourceText(str(Path(directory) / "spec.stack"), compiled.spec_text), "stack")
+        robot = resolve(spec)
+        scenario, _ = load_any_scenario(scenario)
+        return cls(compiled, robot, scenario=scenario, solver=solver, model=model)
+
+    # -- introspection ----------------------------------------------------------------------
+    @property
+    def mode(self) -> str:
+        """``velocity`` or ``torque``."""
+        return self.compiled.mode
+
+    @property
+    def dt(self) -> float:
+        """Control period [s]."""
+        return self.compiled.dt
+
+    @property
+    def joints(self) -> tuple[str, ...]:
+        """Actuated joints, in the order of the command and of the joint part of q and v."""
+        return tuple(self.robot.joints)
+
+    @property
+    def levels(self) -> tuple[LevelInfo, ...]:
+        """The priority levels, highest first, with their tasks and row names."""
+        return tuple(self.compiled.levels)
+
+    @property
+    def inputs(self) -> tuple[InputInfo, ...]:
+        """Everything :meth:`step` reads: state, sensors, references and targets."""
+        r = self.robot
+        out = [InputInfo("q", "state", (r.nq,), "rad, m", "pinocchio order; floating base: world position, "
+                         "quaternion xyzw", "configuration"),
+               InputInfo("v", "state", (r.nv,), "rad/s, m/s", "pinocchio order; floating base: base frame",
+                         "generalized velocity")]
+        for name, n in self._sensor_cells.items():
+            out.append(InputInfo(name, "sensor", (n,), "m", "along each cell's normal",
+                                 "distance per skin cell; math.inf: nothing within range"))
+        for name, ref in self.compiled.references.items():
+            if ref["kind"] == "frame_target":
+                out.append(InputInfo(name, "target", (3,), "m", "world",
+                                     "frame target position, or (position (3,), rotation (3, 3))"))
+            else:
+                out.append(InputInfo(name, "reference", (r.n_actuated,), "rad", "joint space",
+                                     "joint reference q_ref, or (q_ref, v_ref)"))
+        return tuple(out)
+
+    # -- lifecycle --------------------------------------------------------------------------
+    def reset(self, state: RobotState) -> None:
+        """Start a run from ``state``: the references' time origin, relative targets and the
+        initial CoM and contact poses are taken from it; counters and the fallback memory
+        are cleared."""
+        q = self._checked_vector(state.q, self.robot.nq, "q")
+        self.tick_inputs.reset(q)
+        self.references = References(self.compiled, self.robot, self.scenario, q)
+        self.counters = dict.fromkeys(COUNTERS, 0)
+        self._last_torque = None
+        self._tick = 0
+        self._logged = 0
+        self._joint_overrides = {}
+
+    # -- the tick -----------------------------------------------------------------------------
+    def step(self, state: RobotState, sensors: dict | None = None, references: dict | None = None, *,
+             time_s: float | None = None) -> Step:
+        """One control tick (see the module docstring). ``sensors`` maps sensor names to readings;
+        ``references`` maps reference names to joint references (q_ref or (q_ref, v_ref)) for this
+        tick, or frame-target names to new targets (position, or (position, rotation)), kept until
+        changed. ``time_s`` is the references' time [s] (default: ticks since :meth:`reset` × dt).
+        The first step resets the controller if :meth:`reset` was not called."""
+        tick0 = time.perf_counter()
+        if self.references is None:
+            self.reset(state)
+        q = self._checked_vector(state.q, self.robot.nq, "q")
+        v = self._checked_vector(state.v, self.robot.nv, "v")
+        t = time_s if time_s is not None else self._tick * self.dt
+        self._tick += 1
+        self.counters["ticks"] += 1
+        refs = self.references
+        jrefs = refs.joint_refs(t)
+        if references:
+            jrefs = self._apply_references(references, jrefs)
+        distances, faults = self._validated_sensors(sensors)
+        if faults:
+            self.counters["sensor_faults"] += 1
+            return self._fallback(q, t, StepStatus.FALLBACK, "sensor fault: " + ", ".join(
+                f"{f.sensor}[{f.cell}] {f.kind}" for f in faults[:3]), tick0, faults=tuple(faults))
+        if not (np.isfinite(q).all() and np.isfinite(v).all()):
+            self.counters["state_faults"] += 1
+            return self._fallback(q, t, StepStatus.FALLBACK, "non-finite state", tick0)
+        c = self.compiled
+        p = self.tick_inputs.pack(q, v, distances, jrefs, refs.targets)
+        t_pack = time.perf_counter()
+        rows = c.evaluate_flat(p)
+        t_eval = time.perf_counter()
+        if not all(np.isfinite(r.A).all() and not np.isnan(r.lb).any() and not np.isnan(r.ub).any() for r in rows):
+            self.counters["nonfinite_rows"] += 1
+            return self._fallback(q, t, StepStatus.FALLBACK, "non-finite rows", tick0, rows=rows,
+                                  stamps=(t_pack, t_eval, time.perf_counter()))
+        problems = [LevelProblem(r.A, r.lb, r.ub, r.eq, r.hard, r.name) for r in rows]
+        result = self.solver.solve(problems, c.n)
+        t_solve = time.perf_counter()
+        if result.x is None:
+            self.counters["solver_failures"] += 1
+            if result.reason == "hard_infeasible":
+                self.counters["hard_infeasible"] += 1
+            problem = [LevelRows(r.A.copy(), r.lb.copy(), r.ub.copy(), r.eq.copy(), r.hard, r.name) for r in rows]
+            return self._fallback(q, t, StepStatus.FAILED, f"solver: {result.message}", tick0, rows=rows,
+                                  stamps=(t_pack, t_eval, t_solve), problem=problem, qp_solves=result.qp_solves)
+        x = result.x
+        if result.stalled:
+            self.counters["stalls"] += 1
+        status = StepStatus.OK
+        relaxed: tuple[str, ...] = ()
+        if result.status == "relaxed":
+            self.counters["relaxed_ticks"] += 1
+            status = StepStatus.RELAXED
+            relaxed = self._relaxed_rows(rows, x)
+        if c.mode == "torque":
+            At, bt = c.command_map()
+            command = At @ x + bt
+            self._last_torque = command
+        else:
+            command = x[self.robot.base_nv:].copy()
+        tick1 = time.perf_counter()
+        return Step(command, self.joints, c.mode, status, t, x=x,
+                    violations={lv.name: v for lv, v in zip(c.levels, result.violations)}, relaxed_rows=relaxed,
+                    qp_solves=result.qp_solves, timings=Timings(t_pack - tick0, t_eval - t_pack, t_solve - t_eval,
+                                                                tick1 - tick0), levels=rows)
+
+    # -- helpers ------------------------------------------------------------------------------
+    def _checked_vector(self, a, n: int, what: str) -> np.ndarray:
+        arr = np.asarray(a, dtype=float)
+        if arr.shape != (n,):
+            raise InputError(f"state.{what} must have shape ({n},) for robot '{self.robot.name}', got {arr.shape}")
+        return arr
+
+    def _validated_sensors(self, sensors: dict | None) -> tuple[dict[str, np.ndarray], list[SensorFault]]:
+        """Readings per sensor as the compiled rows expect them, and every fault found."""
+        sensors = sensors or {}
+        unknown = set(sensors) - set(self._sensor_cells)
+        if unknown:
+            raise InputError(f"unknown sensor(s) {', '.join(sorted(unknown))}; this stack reads "
+                             f"{', '.join(self._sensor_cells) or 'no sensors'}")
+        out, faults = {}, []
+        for name, n in self._sensor_cells.items():
+            if name not in sensors or sensors[name] is None:
+                faults.append(SensorFault(name, -1, "missing"))
+                continue
+            d = np.asarray(sensors[name], dtype=float)
+            if d.shape != (n,):
+                faults.append(SensorFault(name, -1, "shape"))
+                continue
+            bad = np.isnan(d) | (d < 0)
+            for i in np.nonzero(bad)[0]:
+                faults.append(SensorFault(name, int(i), "nan" if np.isnan(d[i]) else "negative"))
+            out[name] = d
+        return out, faults
+
+    def _apply_references(self, updates: dict, jrefs: dict) -> dict:
+        refs = self.references
+        jrefs = dict(jrefs)
+        for name, value in updates.items():
+            kind = self.compiled.references.get(name, {}).get("kind")
+            if kind == "frame_target":
+                if isinstance(value, tuple):
+                    pos, rot = value
+                else:
+                    pos, rot = value, refs.targets[name][1]
+                pos, rot = np.asarray(pos, dtype=float), np.asarray(rot, dtype=float)
+                if pos.shape != (3,) or rot.shape != (3, 3):
+                    raise InputError(f"target '{name}' needs a position (3,) and optionally a rotation (3, 3)")
+                refs.targets[name] = (pos, rot)
+            elif name in jrefs:
+                q_ref, v_ref = value if isinstance(value, tuple) else (value, np.zeros(self.robot.n_actuated))
+                q_ref, v_ref = np.asarray(q_ref, dtype=float), np.asarray(v_ref, dtype=float)
+                n = self.robot.n_actuated
+                if q_ref.shape != (n,) or v_ref.shape != (n,):
+                    raise InputError(f"joint reference '{name}' needs {n} values (joints {', '.join(self.joints)})")
+                jrefs[name] = (q_ref, v_ref)
+            else:
+                raise InputError(f"unknown reference '{name}'; this stack reads "
+                                 f"{', '.join(list(jrefs) + list(refs.targets))}")
+        return jrefs
+
+    def _relaxed_rows(self, rows: list[LevelRows], x: np.ndarray) -> tuple[str, ...]:
+        names = []
+        for li, (lv, r) in enumerate(zip(self.compiled.levels, rows)):
+            if li == self._last_level or r.A.shape[0] == 0:
+                continue
+            ax = r.A @ x
+            w = np.maximum(ax - r.ub, 0) + np.maximum(r.lb - ax, 0)
+            names += [lv.row_names[i] for i in np.nonzero(w > RELAXED_TOL)[0]]
+        return tuple(names)
+
+    def fallback_command(self, q: np.ndarray) -> np.ndarray:
+        """The documented safe command (see the module docstring)."""
+        if self.mode == "torque":
+            if self._last_torque is not None:
+                return self._last_torque.copy()
+            qq = q if np.isfinite(q).all() else self.robot.neutral()
+            g = pin.computeGeneralizedGravity(self.model, self.model.createData(), qq)
+            return g[self.robot.base_nv:]
+        return np.zeros(self.robot.n_actuated)
+
+    def _fallback(self, q, t, status: StepStatus, reason: str, tick0: float, *, faults=(), rows=None, stamps=None,
+                  problem=None, qp_solves: int = 0) -> Step:
+        self.counters["fallback_ticks"] += 1
+        if self._logged < LOGGED_FAULTS:
+            log.warning("t=%.3f s: fallback command (%s)", t, reason)
+        self._logged += 1
+        command = self.fallback_command(q)
+        tick1 = time.perf_counter()
+        if stamps is None:
+            stamps = (tick1, tick1, tick1)
+        timings = Timings(stamps[0] - tick0, stamps[1] - stamps[0], stamps[2] - stamps[1], tick1 - tick0)
+        return Step(command, self.joints, self.mode, status, t, faults=tuple(faults), reason=reason,
+                    qp_solves=qp_solves, timings=timings, levels=rows, problem=problem)
+
+
+def load(spec, scenario=None, *, codegen: bool = False, solver: str = "daqp", model: pin.Model | None = None,
+         disable: tuple[str, ...] = ()) -> Controller:
+    """A :class:`Controller` for ``spec`` — a path, spec text (either form) or a ``Spec`` — optionally
+    with a scenario (path or ``Scenario``) whose overrides, references, targets and model errors
+    apply. ``model`` replaces the controller's model (e.g. your identified inertias);
+    ``codegen`` compiles the rows to C (cached); ``disable`` leaves tasks out by label or kind."""
+    from .loading import prepare, scenario_model_errors
+    spec, scenario, robot, compiled = prepare(spec, scenario, disable, codegen)
+    if model is None:
+        me, ce = scenario_model_errors(robot, scenario)
+        if me is not None:
+            model = perturbed_model(robot, me, ce)
+    return Controller(compiled, robot, scenario=scenario, solver=solver, model=model)
