@@ -10,9 +10,10 @@ box is within sensor range for a good part of it):
   between the robot's collision geoms and the box (geometric distances); DAQP via
   qpsolvers.
 
-Timed per tick: lexstack = fill parameters + evaluate the compiled function + solve
-the hierarchy; mink = Configuration.update + solve_ik. Simulation and sensing
-(mj_forward) are excluded on both sides. Prints medians, percentiles and the ratio.
+Timed per tick: lexstack = ``Controller.step`` (input checks, parameters, rows, the
+hierarchy, the command); mink = Configuration.update + solve_ik. Simulation and sensing
+(mj_forward) are excluded on both sides. Prints medians, percentiles and
+``ratio`` = lexstack / mink (medians).
 
     pip install mink
     python benchmarks/ur5_vs_mink.py [--json] [--codegen] [--repeats 3]
@@ -52,11 +53,9 @@ def main(argv=None) -> int:
         print("mink is not installed: pip install mink", file=sys.stderr)
         return 2
 
-    from lexstack.compiler.inputs import TickInputs
-    from lexstack.runtime.commands import prepare
-    from lexstack.runtime.hqp import HQPSolver, LevelProblem
+    from lexstack.runtime.controller import Controller, RobotState
+    from lexstack.runtime.loading import prepare
     from lexstack.runtime.loop import RunOptions, Simulation
-    from lexstack.runtime.references import References
     from lexstack.runtime.sensing import SkinSensing
 
     spec, scenario, robot, compiled = prepare(args.spec, args.scenario, (), args.codegen)
@@ -65,9 +64,7 @@ def main(argv=None) -> int:
     replay = sim.run()
     qs = replay.log["q"]
     world = sim.world
-    refs = References(compiled, robot, scenario, sim.initial_configuration())
-    inputs = TickInputs(compiled, robot)
-    solver = HQPSolver("daqp", damping=compiled.damping)
+    controller = Controller(compiled, robot, scenario=scenario)
     sensing = SkinSensing(world, {g: len(c) for g, c in compiled.cells.items()}, scenario)
 
     # mink on the same MuJoCo model
@@ -83,26 +80,24 @@ def main(argv=None) -> int:
                                            collision_detection_distance=rng)]
 
     ours, theirs, active = [], [], 0
+    v = np.zeros(robot.nv)
     for rep in range(args.repeats):
+        controller.reset(RobotState(qs[0], v))
         for k, q in enumerate(qs):
             t = k * compiled.dt
             world.set_state(q)                       # mj_forward: sensors for us, kinematics for mink
-            distances, _, _ = sensing.read(t, k)
-            jrefs = refs.joint_refs(t)
-            q_ref = jrefs["trajectory"][0]
-            v = np.zeros(robot.nv)
+            distances, _ = sensing.read(t, k)
+            q_ref = controller.references.joint_refs(t)["trajectory"][0]
             t0 = time.perf_counter()
-            p_vec = inputs.pack(q, v, distances, jrefs, refs.targets)
-            rows = compiled.evaluate_flat(p_vec)
-            res = solver.solve([LevelProblem(r.A, r.lb, r.ub, r.eq, r.hard, r.name) for r in rows], compiled.n)
+            step = controller.step(RobotState(q, v), distances, time_s=t)
             t1 = time.perf_counter()
             configuration.update(q)
             posture.set_target(q_ref)
             vel = mink.solve_ik(configuration, [posture], compiled.dt, solver="daqp", damping=1e-6, limits=limits)
             t2 = time.perf_counter()
-            if res.x is None or vel is None:
+            if not step.ok or vel is None:
                 raise RuntimeError("a solver failed during the benchmark")
-            if rep == 0 and np.isfinite(rows[1].ub).any():
+            if rep == 0 and np.isfinite(step.levels[1].ub).any():
                 active += 1
             if k >= 5 or rep > 0:             # skip warm-up
                 ours.append(t1 - t0)
@@ -114,6 +109,7 @@ def main(argv=None) -> int:
         "lexstack": {**o, "hierarchy": "strict, 3 levels", "cells": int(sum(len(c) for c in compiled.cells.values())),
                      "codegen": bool(compiled.codegen_library)},
         "mink": {**m, "hierarchy": "weighted, 1 QP", "version": _version("mink")},
+        "ratio": round(o["median_us"] / m["median_us"], 3),
         "ratio_mink_over_lexstack_median": round(m["median_us"] / o["median_us"], 3),
     }
     if args.json:
@@ -122,7 +118,7 @@ def main(argv=None) -> int:
         print(f"lexstack (strict 3 levels, {report['lexstack']['cells']} cells): median {o['median_us']} us, "
               f"p99 {o['p99_us']} us")
         print(f"mink (weighted QP, box distance limit):       median {m['median_us']} us, p99 {m['p99_us']} us")
-        print(f"ratio mink / lexstack (median): {report['ratio_mink_over_lexstack_median']}")
+        print(f"ratio lexstack / mink (median): {report['ratio']}")
     return 0
 
 

@@ -12,8 +12,8 @@ Decision variables ``x``:
   * torque mode: (v̇ [nv], f [3 per contact corner]) — accelerations and world-frame
     corner forces [N]; torques are eliminated: τ = M_a v̇ + h_a − J_aᵀ f.
 
-Parameters are registered with :meth:`LoweringContext.param` under a *slot* that
-tells the runtime how to fill it (``q``, ``v``, ``sensor:skin``, ``model:M``, ...).
+Parameters are registered with :meth:`LoweringContext.param` with the typed input
+record (:mod:`lexstack.compiler.records`) that tells the runtime how to fill them.
 """
 from __future__ import annotations
 
@@ -26,7 +26,9 @@ import numpy as np
 from lexstack.dsl import spec as S
 from lexstack.dsl.errors import LexstackError
 
+from . import records as R
 from .kinematics import SymbolicKinematics
+from .records import TickInput
 from .robots import RobotModel
 from .skin import SkinCell
 
@@ -48,17 +50,13 @@ class Rows:
 
 @dataclass(frozen=True)
 class ParamSlot:
-    """One parameter of the compiled function.
-
-    ``source`` tells the runtime what to put there, e.g. ``q``, ``v``, ``sensor:skin``,
-    ``ref_q:trajectory``, ``ref_v:trajectory``, ``target_p:goal``, ``target_R:goal``,
-    ``model:M``, ``model:h``, ``contact:left_sole:J``, ``frame:tool0:p``, ``polygon:B``...
-    """
+    """One parameter of the compiled function: a (rows × cols) matrix named ``name`` whose
+    value each tick comes from its ``input`` record."""
 
     name: str
     rows: int
     cols: int
-    source: str
+    input: TickInput
     doc: str
 
     @property
@@ -108,13 +106,11 @@ class LoweringContext:
         self.params: dict[str, tuple[ParamSlot, ca.SX]] = {}
         self.nv = robot.nv
         self.n_act = robot.n_actuated
-        self.q = self.param("q", robot.nq, 1, "q", "configuration (pinocchio order)")
-        self.v = self.param("v", robot.nv, 1, "v", "generalized velocity (pinocchio order)")
+        self.q = self.param("q", robot.nq, 1, R.StateInput("q"), "configuration (pinocchio order)")
+        self.v = self.param("v", robot.nv, 1, R.StateInput("v"), "generalized velocity (pinocchio order)")
         self.kin = SymbolicKinematics(robot, self.q)
         self.contacts: dict[str, ContactInfo] = {}
         self.variables: list[Variable] = []
-        #: data the runtime needs to fill parameters (support polygons, robust link lists), JSON-able
-        self.extras: dict = {}
         if self.mode == "velocity":
             self.variables.append(Variable("v", 0, robot.nv, "commanded generalized velocity [rad/s, m/s]"))
             self.n = robot.nv
@@ -133,15 +129,16 @@ class LoweringContext:
             self.n = start
 
     # -- parameters -------------------------------------------------------------------
-    def param(self, name: str, rows: int, cols: int, source: str, doc: str) -> ca.SX:
-        """Register (once) and return the symbol of a parameter slot."""
+    def param(self, name: str, rows: int, cols: int, record: TickInput, doc: str) -> ca.SX:
+        """Register (once) and return the symbol of a parameter filled from ``record``."""
         if name in self.params:
             slot, sym = self.params[name]
-            if (slot.rows, slot.cols) != (rows, cols):
-                raise ValueError(f"parameter {name} registered with two shapes")
+            if (slot.rows, slot.cols, slot.input) != (rows, cols, record):
+                raise LoweringError(self.spec.loc, f"parameter {name} declared twice with different inputs "
+                                    f"({slot.input.describe()}, {record.describe()})")
             return sym
         sym = ca.SX.sym(name, rows, cols)
-        self.params[name] = (ParamSlot(name, rows, cols, source, doc), sym)
+        self.params[name] = (ParamSlot(name, rows, cols, record, doc), sym)
         return sym
 
     # -- joints -----------------------------------------------------------------------
@@ -179,17 +176,24 @@ class LoweringContext:
 
     # -- dynamics terms (torque mode; filled by the runtime from pinocchio) ------------
     def model_M(self) -> ca.SX:
-        return self.param("M", self.nv, self.nv, "model:M", "joint-space mass matrix M(q)")
+        return self.param("M", self.nv, self.nv, R.ModelTerm("M"), "joint-space mass matrix M(q)")
 
     def model_h(self) -> ca.SX:
-        return self.param("h", self.nv, 1, "model:h", "bias forces h(q, v) = C v + g")
+        return self.param("h", self.nv, 1, R.ModelTerm("h"), "bias forces h(q, v) = C v + g")
 
     def contact_terms(self, name: str):
         """(J6 (6×nv), dJ6v (6), R (3×3 world from contact frame), p (3)) of a contact frame."""
-        return (self.param(f"{name}_J", 6, self.nv, f"contact:{name}:J", f"Jacobian of {name}, world-aligned"),
-                self.param(f"{name}_dJv", 6, 1, f"contact:{name}:dJv", f"J̇v of {name}, world-aligned"),
-                self.param(f"{name}_R", 3, 3, f"contact:{name}:R", f"rotation of {name}"),
-                self.param(f"{name}_p", 3, 1, f"contact:{name}:p", f"position of {name}, world, m"))
+        frame = self.spec.contact(name).frame
+        return (self.param(f"{name}_J", 6, self.nv, R.FrameQuantity(frame, "J"), f"Jacobian of {name}, world-aligned"),
+                self.param(f"{name}_dJv", 6, 1, R.FrameQuantity(frame, "dJv"), f"J̇v of {name}, world-aligned"),
+                self.param(f"{name}_R", 3, 3, R.FrameQuantity(frame, "R"), f"rotation of {name}"),
+                self.param(f"{name}_p", 3, 1, R.FrameQuantity(frame, "p"), f"position of {name}, world, m"))
+
+    def contact_pose_at_start(self, name: str):
+        """(p0 (3), R0 (3×3)) of a contact frame at reset, world."""
+        frame = self.spec.contact(name).frame
+        return (self.param(f"{name}_p0", 3, 1, R.FrameQuantity(frame, "p0"), f"position of {name} at start, world, m"),
+                self.param(f"{name}_R0", 3, 3, R.FrameQuantity(frame, "R0"), f"rotation of {name} at start"))
 
     def corner_jacobians(self, name: str) -> tuple[ca.SX, list[ca.SX]]:
         """Stacked linear Jacobians of the contact's corners (3k × nv) and their world positions."""
@@ -213,16 +217,26 @@ class LoweringContext:
 
     def frame_terms(self, frame: str):
         """Torque mode frame quantities from the runtime: (p, R, J6, dJ6v), world-aligned."""
-        return (self.param(f"frame_{frame}_p", 3, 1, f"frame:{frame}:p", f"position of {frame}, world, m"),
-                self.param(f"frame_{frame}_R", 3, 3, f"frame:{frame}:R", f"rotation of {frame}"),
-                self.param(f"frame_{frame}_J", 6, self.nv, f"frame:{frame}:J", f"Jacobian of {frame}"),
-                self.param(f"frame_{frame}_dJv", 6, 1, f"frame:{frame}:dJv", f"J̇v of {frame}"))
+        return (self.param(f"frame_{frame}_p", 3, 1, R.FrameQuantity(frame, "p"), f"position of {frame}, world, m"),
+                self.param(f"frame_{frame}_R", 3, 3, R.FrameQuantity(frame, "R"), f"rotation of {frame}"),
+                self.param(f"frame_{frame}_J", 6, self.nv, R.FrameQuantity(frame, "J"), f"Jacobian of {frame}"),
+                self.param(f"frame_{frame}_dJv", 6, 1, R.FrameQuantity(frame, "dJv"), f"J̇v of {frame}"))
 
     def com_terms(self):
         """Torque mode CoM quantities: (c (3), J_com (3×nv), dJcom_v (3)), world frame."""
-        return (self.param("com", 3, 1, "model:com", "centre of mass, world, m"),
-                self.param("J_com", 3, self.nv, "model:J_com", "CoM Jacobian"),
-                self.param("dJcom_v", 3, 1, "model:dJcom_v", "CoM J̇v"))
+        return (self.param("com", 3, 1, R.ModelTerm("com"), "centre of mass, world, m"),
+                self.param("J_com", 3, self.nv, R.ModelTerm("J_com"), "CoM Jacobian"),
+                self.param("dJcom_v", 3, 1, R.ModelTerm("dJcom_v"), "CoM J̇v"))
+
+    def target_position(self, target: str, frame: str | None) -> ca.SX:
+        """Position (3×1, world, m) of a frame target that ``frame`` is driven to."""
+        return self.param(f"target_{target}_p", 3, 1, R.TargetPose(target, frame, "p"),
+                          f"target position '{target}', world, m")
+
+    def target_rotation(self, target: str, frame: str) -> ca.SX:
+        """Rotation (3×3, world from target) of a frame target that ``frame`` is driven to."""
+        return self.param(f"target_{target}_R", 3, 3, R.TargetPose(target, frame, "R"),
+                          f"target rotation '{target}', world from frame")
 
 
 def weighted(rows: Rows, weight: float) -> Rows:

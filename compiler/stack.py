@@ -24,6 +24,7 @@ from lexstack.dsl.errors import LexstackError, Reporter, SpecError
 from lexstack.dsl.writer import to_text
 
 from .lowering import LoweringContext, LoweringError, ParamSlot, Rows, Variable, weighted
+from .records import TargetPose, record_from_json
 from .resolve import _reporter_for, resolve
 from .robots import RobotModel, inertia_hash
 from .skin import SkinCell, SkinError, expand_sensors
@@ -75,14 +76,21 @@ class LevelInfo:
 
 @dataclass
 class LevelRows:
-    """One level's numbers for one tick: lb ≤ A x ≤ ub (A: m×n)."""
+    """One level's numbers for one tick: lb ≤ A x ≤ ub (A: m×n); ``eq`` marks equality rows
+    (lb == ub). The compiled stack's evaluation returns views into its output buffer — the
+    same objects every tick, overwritten by the next evaluation — and the solver takes them
+    as they are."""
 
     A: np.ndarray
     lb: np.ndarray
     ub: np.ndarray
     eq: np.ndarray
-    hard: bool
-    name: str
+    hard: bool = False
+    name: str = ""
+
+    def copy(self) -> "LevelRows":
+        """A copy that outlives the tick."""
+        return LevelRows(self.A.copy(), self.lb.copy(), self.ub.copy(), self.eq.copy(), self.hard, self.name)
 
 
 class CompiledStack:
@@ -91,7 +99,7 @@ class CompiledStack:
     def __init__(self, *, spec_text: str, spec_hash: str, robot: str, floating: bool, mode: str, dt: float,
                  damping: float, n: int, variables: list[Variable], levels: list[LevelInfo],
                  params: list[ParamSlot], function: ca.Function, flat: ca.Function, n_act: int,
-                 cells: dict[str, list[SkinCell]], contacts: dict, references: dict, extras: dict,
+                 cells: dict[str, list[SkinCell]], contacts: dict, references: dict,
                  model_hash: str, inertia_tasks: tuple[str, ...]):
         self.spec_text = spec_text
         #: content hash (:func:`~lexstack.compiler.robots.inertia_hash`) of the model compiled with
@@ -115,7 +123,6 @@ class CompiledStack:
         self.cells = cells
         self.contacts = contacts
         self.references = references
-        self.extras = extras
         self.param_offsets: dict[str, tuple[int, int]] = {}
         off = 0
         for p in params:
@@ -138,6 +145,14 @@ class CompiledStack:
         self._evaluator = None
         self.codegen_library: str | None = None
 
+    def target_frames(self) -> dict[str, str | None]:
+        """Frame target name -> the frame its task drives (None for a CoM task), first use wins."""
+        out: dict[str, str | None] = {}
+        for slot in self.params:
+            if isinstance(slot.input, TargetPose):
+                out.setdefault(slot.input.target, slot.input.frame)
+        return out
+
     def check_controller_model(self, model) -> None:
         """Refuse a controller model (``pinocchio.Model``) other than the one whose inertias the
         rows baked in at compile time; any model is fine when none did."""
@@ -159,25 +174,35 @@ class CompiledStack:
             buf.set_arg(0, memoryview(self._in))
             buf.set_res(0, memoryview(self._out))
             self._evaluator = (buf, trigger)
+            out, n = self._out, self.n
+            # views into the output buffer, valid for every evaluation
+            self._views = [LevelRows(out[a0:a1].reshape((lv.n_rows, n), order="F"), out[a1:l1], out[l1:u1], eq,
+                                     lv.hard, lv.name)
+                           for lv, (a0, a1, l1, u1), eq in zip(self.levels, self._out_layout, self._eq)]
+            self._a_slices = [(a0, a1) for a0, a1, _, _ in self._out_layout]
+            if self._tau_layout is not None:
+                self._a_slices.append(self._tau_layout[:2])
         return self._evaluator
 
     def evaluate_flat(self, p: np.ndarray) -> list[LevelRows]:
         """Rows of every level for a packed parameter vector (see :meth:`pack`).
 
         The arrays are views into one output buffer, overwritten by the next call: copy what
-        must outlive the tick."""
+        must outlive the tick (:meth:`LevelRows.copy`)."""
         _, trigger = self._ensure_evaluator()
         self._in[:] = p
         trigger()
+        return self._views
+
+    def rows_finite(self) -> bool:
+        """After an evaluation: every A entry finite, and no bound NaN (bounds may be ±inf)."""
         out = self._out
-        n = self.n
-        result = []
-        for lv, (a0, a1, l1, u1), eq in zip(self.levels, self._out_layout, self._eq):
-            m = lv.n_rows
-            # views into the output buffer: valid until the next evaluation
-            A = out[a0:a1].reshape((m, n), order="F")
-            result.append(LevelRows(A, out[a1:l1], out[l1:u1], eq, lv.hard, lv.name))
-        return result
+        if np.isnan(out).any():
+            return False
+        for a0, a1 in self._a_slices:
+            if not np.isfinite(out[a0:a1].sum()) and not np.isfinite(out[a0:a1]).all():
+                return False
+        return True
 
     def command_map(self) -> tuple[np.ndarray, np.ndarray] | None:
         """Torque mode: (A, b) with τ = A x + b from the last evaluation; None in velocity mode."""
@@ -192,7 +217,7 @@ class CompiledStack:
         for slot in self.params:
             a, b = self.param_offsets[slot.name]
             if slot.name not in values:
-                raise KeyError(f"missing parameter '{slot.name}' ({slot.source})")
+                raise KeyError(f"missing parameter '{slot.name}' ({slot.input.describe()})")
             p[a:b] = np.asarray(values[slot.name], dtype=float).reshape((slot.rows, slot.cols)).ravel(order="F")
         return p
 
@@ -238,9 +263,10 @@ class CompiledStack:
             "variables": [asdict(v) for v in self.variables],
             "levels": [{"name": lv.name, "hard": lv.hard, "row_names": list(lv.row_names), "eq": list(lv.eq),
                         "tasks": [asdict(t) for t in lv.tasks]} for lv in self.levels],
-            "params": [asdict(p) for p in self.params],
+            "params": [{"name": p.name, "rows": p.rows, "cols": p.cols, "input": p.input.to_json(), "doc": p.doc}
+                       for p in self.params],
             "cells": {g: [asdict(c) for c in cs] for g, cs in self.cells.items()},
-            "contacts": self.contacts, "references": self.references, "extras": self.extras,
+            "contacts": self.contacts, "references": self.references,
             "codegen_library": self.codegen_library, "model_hash": self.model_hash,
             "inertia_tasks": list(self.inertia_tasks),
         }
@@ -267,11 +293,13 @@ class CompiledStack:
         stack = cls(spec_text=(d / "spec.stack").read_text(encoding="utf-8"), spec_hash=meta["spec_hash"],
                     robot=meta["robot"], floating=meta["floating"], mode=meta["mode"], dt=meta["dt"],
                     damping=meta["damping"], n=meta["n"], variables=[Variable(**v) for v in meta["variables"]],
-                    levels=levels, params=[ParamSlot(**p) for p in meta["params"]], n_act=meta["n_act"],
+                    levels=levels, n_act=meta["n_act"],
+                    params=[ParamSlot(p["name"], p["rows"], p["cols"], record_from_json(p["input"]), p["doc"])
+                            for p in meta["params"]],
                     function=ca.Function.load(str(d / "rows.casadi")), flat=flat,
                     cells={g: [SkinCell(**{**c, "position": tuple(c["position"]), "normal": tuple(c["normal"])})
                                for c in cs] for g, cs in meta["cells"].items()},
-                    contacts=meta["contacts"], references=meta["references"], extras=meta["extras"],
+                    contacts=meta["contacts"], references=meta["references"],
                     model_hash=meta["model_hash"], inertia_tasks=tuple(meta["inertia_tasks"]))
         stack.flat_source = flat_source
         stack.codegen_library = lib if flat is not flat_source else None
@@ -364,7 +392,7 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
         cells=cells,
         contacts={name: {"frame": c.frame, "corners": c.corners.tolist(), "mu": c.mu, "force_start": c.force_start}
                   for name, c in ctx.contacts.items()},
-        references=_references(spec), extras=ctx.extras, model_hash=inertia_hash(robot.model),
+        references=_references(spec), model_hash=inertia_hash(robot.model),
         inertia_tasks=tuple(inertia_tasks),
     )
     return stack

@@ -45,7 +45,7 @@ from lexstack.compiler.stack import CompiledStack, LevelInfo, LevelRows
 from lexstack.dsl import scenario as SC
 from lexstack.dsl.errors import LexstackError
 
-from .hqp import HQPSolver, LevelProblem
+from .hqp import HQPSolver
 from .references import References
 
 log = logging.getLogger("lexstack.runtime")
@@ -159,6 +159,10 @@ class Controller:
         self.tick_inputs = TickInputs(compiled, robot, self.model)
         self.solver = HQPSolver(solver, damping=compiled.damping)
         self._sensor_cells = {g: len(cells) for g, cells in compiled.cells.items()}
+        self._joints = tuple(robot.joints)
+        self._n_act = robot.n_actuated
+        self._base_nv = robot.base_nv
+        self._nq, self._nv = robot.nq, robot.nv
         self._last_level = max((i for i, lv in enumerate(compiled.levels) if not lv.hard), default=-1)
         self.counters: dict[str, int] = dict.fromkeys(COUNTERS, 0)
         self.references: References | None = None
@@ -197,7 +201,7 @@ class Controller:
     @property
     def joints(self) -> tuple[str, ...]:
         """Actuated joints, in the order of the command and of the joint part of q and v."""
-        return tuple(self.robot.joints)
+        return self._joints
 
     @property
     def levels(self) -> tuple[LevelInfo, ...]:
@@ -249,8 +253,8 @@ class Controller:
         tick0 = time.perf_counter()
         if self.references is None:
             self.reset(state)
-        q = self._checked_vector(state.q, self.robot.nq, "q")
-        v = self._checked_vector(state.v, self.robot.nv, "v")
+        q = self._checked_vector(state.q, self._nq, "q")
+        v = self._checked_vector(state.v, self._nv, "v")
         t = time_s if time_s is not None else self._tick * self.dt
         self._tick += 1
         self.counters["ticks"] += 1
@@ -271,18 +275,17 @@ class Controller:
         t_pack = time.perf_counter()
         rows = c.evaluate_flat(p)
         t_eval = time.perf_counter()
-        if not all(np.isfinite(r.A).all() and not np.isnan(r.lb).any() and not np.isnan(r.ub).any() for r in rows):
+        if not c.rows_finite():
             self.counters["nonfinite_rows"] += 1
             return self._fallback(q, t, StepStatus.FALLBACK, "non-finite rows", tick0, rows=rows,
                                   stamps=(t_pack, t_eval, time.perf_counter()))
-        problems = [LevelProblem(r.A, r.lb, r.ub, r.eq, r.hard, r.name) for r in rows]
-        result = self.solver.solve(problems, c.n)
+        result = self.solver.solve(rows, c.n)
         t_solve = time.perf_counter()
         if result.x is None:
             self.counters["solver_failures"] += 1
             if result.reason == "hard_infeasible":
                 self.counters["hard_infeasible"] += 1
-            problem = [LevelRows(r.A.copy(), r.lb.copy(), r.ub.copy(), r.eq.copy(), r.hard, r.name) for r in rows]
+            problem = [r.copy() for r in rows]
             return self._fallback(q, t, StepStatus.FAILED, f"solver: {result.message}", tick0, rows=rows,
                                   stamps=(t_pack, t_eval, t_solve), problem=problem, qp_solves=result.qp_solves)
         x = result.x
@@ -299,7 +302,7 @@ class Controller:
             command = At @ x + bt
             self._last_torque = command
         else:
-            command = x[self.robot.base_nv:].copy()
+            command = x[self._base_nv:].copy()
         tick1 = time.perf_counter()
         return Step(command, self.joints, c.mode, status, t, x=x,
                     violations={lv.name: v for lv, v in zip(c.levels, result.violations)}, relaxed_rows=relaxed,
@@ -329,9 +332,9 @@ class Controller:
             if d.shape != (n,):
                 faults.append(SensorFault(name, -1, "shape"))
                 continue
-            bad = np.isnan(d) | (d < 0)
-            for i in np.nonzero(bad)[0]:
-                faults.append(SensorFault(name, int(i), "nan" if np.isnan(d[i]) else "negative"))
+            if not (d >= 0).all():                    # False for NaN and for negative readings
+                for i in np.nonzero(~(d >= 0))[0]:
+                    faults.append(SensorFault(name, int(i), "nan" if np.isnan(d[i]) else "negative"))
             out[name] = d
         return out, faults
 

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from lexstack.compiler.stack import LevelRows
 from lexstack.dsl.errors import LexstackError
 
 INF = 1e30          # solvers' infinity
@@ -36,16 +37,8 @@ PROXIMAL_MAX_VARIABLES = 24   # semidefinite QPs up to this size are solved exac
 FREEZE_TOL = 1e-7   # widening of frozen inequality bounds (absolute, plus relative to the slack)
 
 
-@dataclass
-class LevelProblem:
-    """One level for one tick: lb ≤ A x ≤ ub; ``eq`` marks equality rows (lb == ub)."""
-
-    A: np.ndarray
-    lb: np.ndarray
-    ub: np.ndarray
-    eq: np.ndarray
-    hard: bool = False
-    name: str = ""
+#: one level for one tick: lb ≤ A x ≤ ub; ``eq`` marks equality rows — the compiled stack's own type
+LevelProblem = LevelRows
 
 
 @dataclass

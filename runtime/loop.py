@@ -133,10 +133,10 @@ class Simulation:
         return tuple(out)
 
     def _reach_task(self):
-        """(frame, target) of the first frame_position task, for task time and error."""
-        frames = self.compiled.extras.get("target_frames", {})
-        for target, fs in frames.items():
-            return fs[0], target
+        """(frame, target) of the first task driving a frame to a target, for task time and error."""
+        for target, frame in self.compiled.target_frames().items():
+            if frame is not None:
+                return frame, target
         return None
 
     def _frame_position(self, frame: str) -> np.ndarray:

@@ -15,6 +15,11 @@ import pinocchio as pin
 from lexstack.compiler.robots import RobotModel
 from lexstack.compiler.stack import CompiledStack
 from lexstack.dsl import scenario as SC
+from lexstack.dsl.errors import LexstackError
+
+
+class ReferenceSetupError(LexstackError, ValueError):
+    """A reference cannot be set up for this stack (e.g. a relative target no frame task uses)."""
 
 
 @dataclass
@@ -64,6 +69,7 @@ class References:
         self.trajectories: dict[str, JointTrajectorySequencer] = {}
         self.constants: dict[str, np.ndarray] = {}
         self.targets: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        self._still = None          # cached (q, 0) pairs of the constant references
         n0 = robot.base_nq
         initial = q0[n0:].copy()
         supplied = {}
@@ -100,7 +106,8 @@ class References:
             frame = self._frame_of(name)
             if relative:
                 if frame is None:
-                    raise ValueError(f"relative target '{name}' is not used by any frame task")
+                    raise ReferenceSetupError(f"relative target '{name}' is not used by any frame task: "
+                                              f"its offset has no frame to start from")
                 M = data.oMf[robot.frame_id(frame)]
                 self.targets[name] = (M.translation + position, _rpy_matrix(rpy) @ M.rotation)
             else:
@@ -108,13 +115,14 @@ class References:
 
     def _frame_of(self, target: str) -> str | None:
         """The frame whose task uses this target (relative targets are offsets from its initial pose)."""
-        users = self.compiled.extras.get("target_frames", {}).get(target)
-        return users[0] if users else None
+        return self.compiled.target_frames().get(target)
 
     def joint_refs(self, t: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """(q_ref [rad], v_ref [rad/s]) of every joint reference at time t [s]."""
+        if self._still is None or self._still[0] is not self.constants:
+            self._still = (self.constants, {name: (q, np.zeros_like(q)) for name, q in self.constants.items()})
         out = {name: seq(t) for name, seq in self.trajectories.items()}
-        for name, q in self.constants.items():
-            out[name] = (q, np.zeros_like(q))
+        out.update(self._still[1])
         return out
 
     def goal(self) -> np.ndarray | None:

@@ -54,7 +54,9 @@ def rows_of(compiled, robot, q, v, kind, model=None):
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, q)
     targets = {"target": (data.oMf[robot.frame_id("gripper_right_base_link")].translation + 0.1, np.eye(3))}
-    rows = compiled.evaluate(ti.values(q, v, {}, refs, targets))
+    values = ti.values(q, v, {}, refs, targets)
+    ti.last_values = values
+    rows = compiled.evaluate(values)
     for li, lv in enumerate(compiled.levels):
         for t in lv.tasks:
             if t.kind == kind:
@@ -90,7 +92,7 @@ def test_robust_capture_point_rows_cover_every_parameter_in_the_polytopes(seed, 
             N += m * data.oMi[j].act(lever)
             D += m
         c_true = N / D
-        B = ti._polygon("capture_point", "B", len(ub_c))
+        B = ti.last_values["capture_point_B"]
         # the true row: the classic bound with the true CoM in place of the nominal one
         ub_true = ub_c + B @ (c_nom[:2] - c_true[:2])
         finite = np.isfinite(ub_true)
@@ -123,7 +125,7 @@ def test_friction_rows_admit_exactly_the_forces_in_the_pyramid(f, seed):
     rows = slice(0, 5)                                               # its 4 faces and its normal row
     y = A[rows] @ x
     inside_rows = bool(np.all(y <= ub[rows] + 1e-9) and np.all(y >= lb[rows] - 1e-9))
-    R = ti._frame_quantity(info["frame"], "R", q)
+    R = ti.last_values["left_sole_R"]
     fl = R.T @ np.asarray(f)                                         # in the contact frame
     inside = abs(fl[0]) <= mu * fl[2] + 1e-9 and abs(fl[1]) <= mu * fl[2] + 1e-9 and fl[2] >= -1e-9
     assert inside_rows == inside

@@ -34,3 +34,28 @@ def test_guide_examples_parse():
     assert blocks
     for b in blocks:
         resolve(parse_spec(SourceText("doc.stack", b), "stack"))
+
+
+def test_api_guide_example_runs(monkeypatch):
+    """The first Python example of docs/api.md runs as written (from the repository root)."""
+    import lexstack
+    text = (ROOT / "docs" / "api.md").read_text(encoding="utf-8")
+    code = re.search(r"```python\n(.*?)```", text, flags=re.S).group(1)
+    monkeypatch.chdir(ROOT)
+    scope: dict = {}
+    exec(compile(code, "docs/api.md", "exec"), scope)
+    assert scope["step"].status is lexstack.StepStatus.OK
+    assert scope["step"].command.shape == (6,)
+
+
+def test_every_error_class_has_the_one_root():
+    import inspect
+    import lexstack
+    from lexstack.compiler import codegen, kinematics, lowering, robots, skin, stack
+    from lexstack.dsl import units
+    from lexstack.runtime import cli, controller, hqp, references, sweep
+    for module in (codegen, kinematics, lowering, robots, skin, stack, units, cli, controller, hqp, references,
+                   sweep):
+        for name, obj in vars(module).items():
+            if inspect.isclass(obj) and issubclass(obj, Exception) and obj.__module__ == module.__name__:
+                assert issubclass(obj, lexstack.LexstackError), f"{module.__name__}.{name}"

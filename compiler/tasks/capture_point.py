@@ -32,6 +32,7 @@ import numpy as np
 
 from lexstack.dsl import spec as S
 
+from .. import records as R
 from ..lowering import LoweringContext, LoweringError, Rows
 from ..resolve import uncertain_links
 
@@ -51,16 +52,16 @@ def com_offsets(poly: S.Polytope) -> np.ndarray:
 
 
 def support_polygon(ctx: LoweringContext, task: S.CapturePoint):
+    """(B (E×2), b (E), z (1)) of the support polygon, filled each tick (one row per corner at most)."""
     edges = sum(len(ctx.spec.contact(c).corners) for c in task.support)
-    ctx.extras.setdefault("polygons", {})[task.label] = {
-        "frames": {c: ctx.spec.contact(c).frame for c in task.support},
-        "corners": {c: [list(x) for x in ctx.spec.contact(c).corners] for c in task.support},
-        "margin": task.margin}
-    B = ctx.param(f"{task.label}_B", edges, 2, f"polygon:{task.label}:B",
-                  "support polygon outward unit normals (rows), world xy")
-    b = ctx.param(f"{task.label}_b", edges, 1, f"polygon:{task.label}:b",
-                  "support polygon offsets [m] (+inf for unused rows)")
-    z = ctx.param(f"{task.label}_z", 1, 1, f"polygon:{task.label}:z", "height of the support plane, world, m")
+    frames = tuple(ctx.spec.contact(c).frame for c in task.support)
+    corners = tuple(tuple(tuple(float(v) for v in x) for x in ctx.spec.contact(c).corners) for c in task.support)
+
+    def polygon(what: str) -> R.SupportPolygon:
+        return R.SupportPolygon(task.label, frames, corners, task.margin, edges, what)
+    B = ctx.param(f"{task.label}_B", edges, 2, polygon("B"), "support polygon outward unit normals (rows), world xy")
+    b = ctx.param(f"{task.label}_b", edges, 1, polygon("b"), "support polygon offsets [m] (+inf for unused rows)")
+    z = ctx.param(f"{task.label}_z", 1, 1, polygon("z"), "height of the support plane, world, m")
     return B, b, z
 
 
@@ -96,17 +97,18 @@ def robust_com_bound(ctx: LoweringContext, task: S.CapturePoint, B: ca.SX, c_nom
     uncertain = uncertain_joints(ctx, task)
     L = len(uncertain)
     lab = task.label
-    ctx.extras.setdefault("robust", {})[lab] = [j for j, _ in uncertain]
-    P = ctx.param(f"{lab}_links_p", 3, L, f"links:{lab}:p", "positions of the uncertain links' joint frames, world, m")
-    R = ctx.param(f"{lab}_links_R", 3, 3 * L, f"links:{lab}:R",
-                  "rotations of the uncertain links' joint frames (3×3 blocks)")
-    m = ctx.param(f"{lab}_links_m", 1, L, f"links:{lab}:m",
-                  "masses of the uncertain links in the controller's model [kg]")
-    c = ctx.param(f"{lab}_links_c", 3, L, f"links:{lab}:c",
+    joints = tuple(j for j, _ in uncertain)
+
+    def links(what: str) -> R.UncertainLinks:
+        return R.UncertainLinks(lab, joints, what)
+    P = ctx.param(f"{lab}_links_p", 3, L, links("p"), "positions of the uncertain links' joint frames, world, m")
+    Rot = ctx.param(f"{lab}_links_R", 3, 3 * L, links("R"), "rotations of the uncertain links' joint frames (3×3 blocks)")
+    m = ctx.param(f"{lab}_links_m", 1, L, links("m"), "masses of the uncertain links in the controller's model [kg]")
+    c = ctx.param(f"{lab}_links_c", 3, L, links("c"),
                   "CoMs of the uncertain links in the controller's model, link frame, m")
-    N0 = ctx.param(f"{lab}_certain_N", 3, 1, f"links:{lab}:certain_N",
+    N0 = ctx.param(f"{lab}_certain_N", 3, 1, links("certain_N"),
                    "Σ m_j c_j (world) over links without uncertainty, controller's model [kg m]")
-    D0 = ctx.param(f"{lab}_certain_m", 1, 1, f"links:{lab}:certain_m",
+    D0 = ctx.param(f"{lab}_certain_m", 1, 1, links("certain_m"),
                    "total mass of the links without uncertainty, controller's model [kg]")
     X = ca.DM([[poly.mass for _, poly in uncertain]])                     # 1×L
     # per polytope, the links it covers and its CoM offsets
@@ -120,7 +122,7 @@ def robust_com_bound(ctx: LoweringContext, task: S.CapturePoint, B: ca.SX, c_nom
     for i in range(E):
         Bi = ca.vertcat(B[i, 0], B[i, 1], 0)                                # 3×1, world
         # column l: Bi expressed in link l's frame, R_lᵀ Bi
-        BR = ca.reshape(Bi.T @ R, 3, L)
+        BR = ca.reshape(Bi.T @ Rot, 3, L)
         # link l's term at vertex (m (1 + x), c + δ), |x| ≤ X, is m (1 + x) (a_l + BR_l·δ − t) with
         # a_l = Bi·(p_l + R_l c_l); its maximum is m (s + X |s|) where s = a_l + max_δ BR_l·δ − t
         a = Bi.T @ P + ca.sum1(BR * c)                                      # 1×L

@@ -9,14 +9,15 @@ import casadi as ca
 
 from lexstack.dsl import spec as S
 
+from .. import records as R
 from ..lowering import LoweringContext, Rows
-from .frame_position import AXES, target_position
+from .frame_position import AXES
 
 
 def lower(task: S.CenterOfMass, ctx: LoweringContext) -> Rows:
     rows = [AXES[a] for a in task.axes]
-    target = ctx.param("com_initial", 3, 1, "com_initial", "CoM at start, world, m") if task.target == "initial" \
-        else target_position(ctx, task.target)
+    target = ctx.param("com_initial", 3, 1, R.InitialCom(), "CoM at start, world, m") if task.target == "initial" \
+        else ctx.target_position(task.target, None)
     names = [f"{task.label}[{'xyz'[r]}]" for r in rows]
     if ctx.mode == "velocity":
         c = ctx.kin.com()

@@ -56,8 +56,7 @@ def lower(task: S.EquationsOfMotion, ctx: LoweringContext) -> Rows:
         if c.kd > 0:
             target = target - c.kd * (J6 @ ctx.v)
         if c.kp > 0:
-            p0 = ctx.param(f"{name}_p0", 3, 1, f"contact:{name}:p0", f"position of {name} at start, world, m")
-            R0 = ctx.param(f"{name}_R0", 3, 3, f"contact:{name}:R0", f"rotation of {name} at start")
+            p0, R0 = ctx.contact_pose_at_start(name)
             target = target - c.kp * ca.vertcat(p - p0, log3(R @ R0.T))
         rhs.append(target)
         names += [f"{task.label}[{name}:{a}]" for a in ("x", "y", "z", "rx", "ry", "rz")]

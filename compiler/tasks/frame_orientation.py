@@ -13,13 +13,8 @@ from ..kinematics import log3
 from ..lowering import LoweringContext, Rows
 
 
-def target_rotation(ctx: LoweringContext, name: str) -> ca.SX:
-    return ctx.param(f"target_{name}_R", 3, 3, f"target_R:{name}", f"target rotation '{name}', world from frame")
-
-
 def lower(task: S.FrameOrientation, ctx: LoweringContext) -> Rows:
-    Rt = target_rotation(ctx, task.target)
-    ctx.extras.setdefault("target_frames", {}).setdefault(task.target, []).append(task.frame)
+    Rt = ctx.target_rotation(task.target, task.frame)
     names = [f"{task.label}[{a}]" for a in ("rx", "ry", "rz")]
     if ctx.mode == "velocity":
         pose = ctx.kin.frame_pose(task.frame)

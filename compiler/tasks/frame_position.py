@@ -15,14 +15,9 @@ from ..lowering import LoweringContext, Rows
 AXES = {"x": 0, "y": 1, "z": 2}
 
 
-def target_position(ctx: LoweringContext, name: str) -> ca.SX:
-    return ctx.param(f"target_{name}_p", 3, 1, f"target_p:{name}", f"target position '{name}', world, m")
-
-
 def lower(task: S.FramePosition, ctx: LoweringContext) -> Rows:
     rows = [AXES[a] for a in task.axes]
-    target = target_position(ctx, task.target)
-    ctx.extras.setdefault("target_frames", {}).setdefault(task.target, []).append(task.frame)
+    target = ctx.target_position(task.target, task.frame)
     names = [f"{task.label}[{'xyz'[r]}]" for r in rows]
     if ctx.mode == "velocity":
         pose = ctx.kin.frame_pose(task.frame)

@@ -9,15 +9,16 @@ import casadi as ca
 
 from lexstack.dsl import spec as S
 
+from .. import records as R
 from ..lowering import LoweringContext, Rows
 
 
 def lower(task: S.Posture, ctx: LoweringContext) -> Rows:
     idx = ctx.joint_indices(task.joints)
     n = ctx.n_act
-    q_ref = ctx.param(f"ref_{task.reference}_q", n, 1, f"ref_q:{task.reference}",
+    q_ref = ctx.param(f"ref_{task.reference}_q", n, 1, R.JointReference(task.reference, "q"),
                       f"joint reference '{task.reference}' [rad]")
-    v_ref = ctx.param(f"ref_{task.reference}_v", n, 1, f"ref_v:{task.reference}",
+    v_ref = ctx.param(f"ref_{task.reference}_v", n, 1, R.JointReference(task.reference, "v"),
                       f"joint reference velocity '{task.reference}' [rad/s]")
     q = ca.vertcat(*[ctx.q[ctx.q_index(i)] for i in idx])
     v = ca.vertcat(*[ctx.v[ctx.v_index(i)] for i in idx])

@@ -16,6 +16,7 @@ import casadi as ca
 
 from lexstack.dsl import spec as S
 
+from .. import records as R
 from ..lowering import LoweringContext, Rows
 
 
@@ -31,7 +32,7 @@ def lower(task: S.VelocityDamper, ctx: LoweringContext) -> Rows:
     rows_A, ub, names = [], [], []
     for group in task.sensors:
         cells = ctx.cells[group]
-        d = ctx.param(f"d_{group}", len(cells), 1, f"sensor:{group}",
+        d = ctx.param(f"d_{group}", len(cells), 1, R.SensorReadings(group),
                       f"distances read by the {len(cells)} cells of {group} [m], +inf when nothing is seen")
         for cell in cells:
             p, n = cell_point_and_normal(ctx, cell)

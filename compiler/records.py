@@ -1,0 +1,290 @@
+"""What a tick needs: the typed input records behind the compiled function's parameters.
+
+Every parameter of a compiled stack holds one :class:`TickInput` — a small frozen record
+that a task family declares when it lowers its rows (a frame's Jacobian, a contact's pose
+at start, the support polygon, the uncertain links...). The record carries everything
+needed to compute its value each tick from the robot state, the sensor readings, the
+references and the controller's model (:class:`TickState`), so the runtime never parses
+names or keeps side tables. Records are serialised only by a compiled stack's save/load.
+
+Frames: world-aligned Jacobians (pinocchio ``LOCAL_WORLD_ALIGNED``); J̇v is the classical
+acceleration of the frame at v̇ = 0.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+
+class TickState:
+    """One tick's numeric context: state, sensor readings, references, the controller's model
+    and data (kinematics and dynamics already computed), and what is fixed at reset."""
+
+    __slots__ = ("q", "v", "sensors", "refs", "targets", "M", "model", "data", "frame_ids", "initial_pose",
+                 "com_initial", "cache", "memo")
+
+    def __init__(self, q, v, sensors, refs, targets, M, model, data, frame_ids, initial_pose, com_initial, memo):
+        self.q, self.v, self.sensors, self.refs, self.targets, self.M = q, v, sensors, refs, targets, M
+        self.model, self.data, self.frame_ids = model, data, frame_ids
+        self.initial_pose, self.com_initial = initial_pose, com_initial
+        self.cache: dict = {}           # shared by the records of this tick
+        self.memo = memo                # kept across ticks (reset with the controller model)
+
+
+@dataclass(frozen=True)
+class TickInput:
+    """Base of the records; ``value`` returns an array of the parameter's shape (or one that
+    ravels to it in column-major order)."""
+
+    def value(self, t: TickState) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def frames_read(self) -> tuple[str, ...]:
+        """Frames whose placement this record reads (the runtime resolves their ids once)."""
+        return ()
+
+    def describe(self) -> str:
+        fields = ", ".join(f"{f.name}={getattr(self, f.name)!r}" for f in dataclasses.fields(self)
+                           if f.name not in ("corners",))
+        return f"{type(self).__name__}({fields})"
+
+    def to_json(self) -> dict:
+        return {"type": type(self).__name__, **{k: _jsonable(v) for k, v in dataclasses.asdict(self).items()}}
+
+
+def _jsonable(v):
+    if isinstance(v, tuple):
+        return [_jsonable(x) for x in v]
+    return v
+
+
+def _tupled(v):
+    if isinstance(v, list):
+        return tuple(_tupled(x) for x in v)
+    return v
+
+
+@dataclass(frozen=True)
+class StateInput(TickInput):
+    """``q`` (nq) or ``v`` (nv), pinocchio order."""
+
+    what: str
+
+    def value(self, t):
+        return t.q if self.what == "q" else t.v
+
+
+@dataclass(frozen=True)
+class SensorReadings(TickInput):
+    """The distances of one skin sensor group, one per cell [m], +inf when nothing is seen."""
+
+    group: str
+
+    def value(self, t):
+        return t.sensors[self.group]
+
+
+@dataclass(frozen=True)
+class JointReference(TickInput):
+    """A joint reference's position (``what`` = q) [rad] or velocity (v) [rad/s]."""
+
+    reference: str
+    what: str
+
+    def value(self, t):
+        q, v = t.refs[self.reference]
+        return q if self.what == "q" else v
+
+
+@dataclass(frozen=True)
+class TargetPose(TickInput):
+    """A frame target's world position (``what`` = p) [m] or rotation (R); ``frame`` is the
+    frame the task drives there, None for the CoM (a relative target is an offset from the
+    frame's pose at start)."""
+
+    target: str
+    frame: str | None
+    what: str
+
+    def value(self, t):
+        p, R = t.targets[self.target]
+        return p if self.what == "p" else R
+
+
+@dataclass(frozen=True)
+class InitialCom(TickInput):
+    """The centre of mass at reset, world frame [m]."""
+
+    def value(self, t):
+        return t.com_initial
+
+
+@dataclass(frozen=True)
+class ModelTerm(TickInput):
+    """A dynamics term of the controller's model: ``M`` (nv×nv), ``h`` = C v + g (nv), ``com`` (3),
+    ``J_com`` (3×nv), ``dJcom_v`` (3), world frame."""
+
+    what: str
+
+    def value(self, t):
+        if self.what == "M":
+            return t.M
+        d = t.data
+        return {"h": d.nle, "com": d.com[0], "J_com": d.Jcom, "dJcom_v": d.acom[0]}[self.what]
+
+
+@dataclass(frozen=True)
+class FrameQuantity(TickInput):
+    """A frame's world position ``p`` [m], rotation ``R``, Jacobian ``J`` (6×nv, world-aligned),
+    ``dJv`` (6) now; or its position ``p0`` / rotation ``R0`` at reset."""
+
+    frame: str
+    what: str
+
+    def frames_read(self):
+        return (self.frame,)
+
+    def value(self, t):
+        what = self.what
+        if what == "p0":
+            return t.initial_pose[self.frame][0]
+        if what == "R0":
+            return t.initial_pose[self.frame][1]
+        fid = t.frame_ids[self.frame]
+        if what == "p":
+            return t.data.oMf[fid].translation
+        if what == "R":
+            return t.data.oMf[fid].rotation
+        if what == "J":
+            return pin.getFrameJacobian(t.model, t.data, fid, pin.LOCAL_WORLD_ALIGNED)
+        a = pin.getFrameClassicalAcceleration(t.model, t.data, fid, pin.LOCAL_WORLD_ALIGNED)
+        return np.concatenate([a.linear, a.angular])
+
+
+@dataclass(frozen=True)
+class SupportPolygon(TickInput):
+    """Half-planes ``B`` x ≤ ``b`` (outward unit normals, world xy, padded to ``rows`` with
+    (0, +inf)) of the convex hull of the contacts' corners, shrunk by ``margin`` [m]; ``z`` is
+    the support height [m]. ``frames`` and ``corners`` (contact frame, m) per contact."""
+
+    label: str
+    frames: tuple[str, ...]
+    corners: tuple[tuple[tuple[float, float, float], ...], ...]
+    margin: float
+    rows: int
+    what: str
+
+    def frames_read(self):
+        return self.frames
+
+    def value(self, t):
+        key = ("polygon", self.label)
+        if key not in t.cache:
+            t.cache[key] = self._compute(t)
+        B, b, z = t.cache[key]
+        return {"B": B, "b": b, "z": z}[self.what]
+
+    def _compute(self, t):
+        pts = []
+        for frame, corners in zip(self.frames, self.corners):
+            M = t.data.oMf[t.frame_ids[frame]]
+            for corner in corners:
+                pts.append(M.act(np.asarray(corner, dtype=float)))
+        pts = np.array(pts)
+        # the feet rarely move: reuse the hull while the corners stay within 0.1 mm of where it
+        # was computed (far below the polygon margin)
+        key = np.round(pts, 4).tobytes()
+        memo = t.memo.get(("polygon", self.label))
+        if memo is not None and memo[0] == key:
+            return memo[1]
+        B, b = support_polygon(pts[:, :2], self.margin, self.rows)
+        result = (B, b, np.array([pts[:, 2].mean()]))
+        t.memo[("polygon", self.label)] = (key, result)
+        return result
+
+
+@dataclass(frozen=True)
+class UncertainLinks(TickInput):
+    """For a robust capture-point task, per uncertain link (pinocchio ``joints``): world
+    positions ``p`` (3×L) [m] and rotations ``R`` (3×3L) of the joint frames; from the
+    controller's model their masses ``m`` (1×L) [kg] and CoMs ``c`` (3×L, link frame) [m]; and
+    the links without uncertainty's moment ``certain_N`` (3) [kg m] and mass ``certain_m`` [kg]."""
+
+    label: str
+    joints: tuple[int, ...]
+    what: str
+
+    def value(self, t):
+        key = ("links", self.label)
+        if key not in t.cache:
+            t.cache[key] = self._compute(t)
+        return t.cache[key][self.what]
+
+    def _constants(self, t):
+        """What only the controller's model decides (kept until the model changes)."""
+        key = ("links", self.label)
+        if key not in t.memo:
+            masses = np.array([t.model.inertias[j].mass for j in self.joints])
+            levers = np.array([np.asarray(t.model.inertias[j].lever) for j in self.joints]).reshape(-1, 3)
+            total = float(sum(i.mass for i in t.model.inertias))
+            t.memo[key] = (masses, levers, masses[:, None] * levers, total, np.array([total - masses.sum()]))
+        return t.memo[key]
+
+    def _compute(self, t):
+        masses, levers, mlevers, total, certain_m = self._constants(t)
+        # one homogeneous matrix per link is ~3× faster than reading translation and rotation
+        H = np.array([t.data.oMi[j].homogeneous for j in self.joints]).reshape(-1, 4, 4)
+        P, Rs = H[:, :3, 3], H[:, :3, :3]
+        # Σ m_j c_j (world) over the certain links = M c − Σ_uncertain m_j (p_j + R_j c_j)
+        uncertain = masses @ P + np.einsum("lij,lj->i", Rs, mlevers)
+        certain = total * np.asarray(t.data.com[0]) - uncertain
+        return {"p": P.T, "R": Rs.transpose(1, 0, 2).reshape(3, -1), "m": masses, "c": levers.T,
+                "certain_N": certain, "certain_m": certain_m}
+
+
+RECORDS = {cls.__name__: cls for cls in (StateInput, SensorReadings, JointReference, TargetPose, InitialCom,
+                                         ModelTerm, FrameQuantity, SupportPolygon, UncertainLinks)}
+
+
+def record_from_json(data: dict) -> TickInput:
+    """The record :meth:`TickInput.to_json` wrote."""
+    fields = dict(data)
+    cls = RECORDS[fields.pop("type")]
+    return cls(**{k: _tupled(v) for k, v in fields.items()})
+
+
+def support_polygon(points_xy: np.ndarray, margin: float, rows: int) -> tuple[np.ndarray, np.ndarray]:
+    """Half-planes B x ≤ b (outward unit normals) of the convex hull of ``points_xy`` (k×2, m),
+    shrunk by ``margin`` [m], padded to ``rows`` with (0, +inf)."""
+    pts = sorted(map(tuple, np.round(points_xy, 12)))
+    pts = list(dict.fromkeys(pts))
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower, upper = [], []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    hull = lower[:-1] + upper[:-1]          # counter-clockwise
+    B = np.zeros((rows, 2))
+    b = np.full(rows, np.inf)
+    for i in range(len(hull)):
+        a, c = np.asarray(hull[i]), np.asarray(hull[(i + 1) % len(hull)])
+        e = c - a
+        n = np.array([e[1], -e[0]])
+        norm = np.linalg.norm(n)
+        if norm < 1e-12 or i >= rows:
+            continue
+        n /= norm
+        B[i] = n
+        b[i] = n @ a - margin
+    return B, b
