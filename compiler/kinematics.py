@@ -145,6 +145,16 @@ class SymbolicKinematics:
             self._frame_cache[name] = self._joint_poses[f.parentJoint].act(_const_pose(f.placement))
         return self._frame_cache[name]
 
+    def joint_positions(self) -> ca.SX:
+        """The actuated joints' positions at q ⊕ δ ⊕ ε (n_actuated × 1) [rad or m]; a continuous
+        joint's angle is atan2 of its (cos, sin) entries plus its increments."""
+        r = self.robot
+        out = []
+        for i, (iq, iv) in enumerate(zip(r.joint_iq, r.joint_iv)):
+            base = ca.atan2(self.q[iq + 1], self.q[iq]) if r.continuous[i] else self.q[iq]
+            out.append(base + self.delta[iv] + self.eps[iv])
+        return ca.vertcat(*out)
+
     def com(self) -> ca.SX:
         """Centre of mass of the whole robot, world frame, m, with the inertias of the model the
         stack is compiled with (recorded: the runtime then refuses another controller model)."""

@@ -151,8 +151,20 @@ class LoweringContext:
         """Index in v of an actuated joint."""
         return self.robot.base_nv + actuated
 
-    def q_index(self, actuated: int) -> int:
-        return self.robot.base_nq + actuated
+    def joint_position(self, actuated: int) -> ca.SX:
+        """Position of an actuated joint [rad or m] as an expression of q (a continuous joint's
+        angle is atan2 of its (cos, sin) entries)."""
+        i = int(self.robot.joint_iq[actuated])
+        if self.robot.continuous[actuated]:
+            return ca.atan2(self.q[i + 1], self.q[i])
+        return self.q[i]
+
+    def joint_error(self, actuated: int, reference) -> ca.SX:
+        """Joint position minus a reference [rad or m]; wrapped into (−π, π] for continuous joints."""
+        e = self.joint_position(actuated) - reference
+        if self.robot.continuous[actuated]:
+            return ca.atan2(ca.sin(e), ca.cos(e))
+        return e
 
     def select(self, indices: list[int]) -> ca.DM:
         """Selection matrix (len(indices) × nv) of actuated joints."""

@@ -250,6 +250,13 @@ def _check_expression(t: S.Expression, robot: RobotModel, rep: Reporter) -> None
         rep.error(loc, err.message, choices=err.choices, near=err.near, expected=err.expected)
 
 
+def cell_count(sensor) -> int:
+    """Number of cells a sensor declaration makes."""
+    if isinstance(sensor, S.CellList):
+        return len(sensor.cells)
+    return int(sensor.cells)
+
+
 def check_scenario_against(scenario, spec: S.Spec | None, robot: RobotModel | None, rep: Reporter) -> None:
     """Scenario checks that need the robot (and, when given, the spec it runs with)."""
     if robot is None:
@@ -292,3 +299,12 @@ def check_scenario_against(scenario, spec: S.Spec | None, robot: RobotModel | No
         if name not in sensors:
             rep.error(node.loc_of("sensor"), f"the spec has no sensor group '{name}'", choices=tuple(sensors),
                       near=name)
+    # cell indices within the sensor group's cells
+    cells = [(c, syn.sensor) for c in syn.cells] if syn is not None else []
+    cells += [(f, f.sensor) for f in scenario.sensor_faults]
+    for node, name in cells:
+        if name in sensors:
+            n = cell_count(sensors[name])
+            if not 0 <= node.cell < n:
+                rep.error(node.loc_of("cell"), f"cell {node.cell} is out of range: sensor '{name}' has {n} cells "
+                          f"(0 to {n - 1})")

@@ -38,7 +38,10 @@ ASSETS: dict[str, RobotAsset] = {
                       "Universal Robots UR5, 6-dof arm (thesis chapter 2)"),
     "ur10": RobotAsset("ur_description/urdf/ur10_robot.urdf", None, "fixed", "Universal Robots UR10, 6-dof arm"),
     "panda": RobotAsset("panda_description/urdf/panda.urdf", "panda_description/srdf/panda.srdf", "fixed",
-                        "Franka Emika Panda, 7-dof arm with gripper"),
+                        "Franka Emika Panda: 9 joints, the 7 of the arm and the 2 gripper fingers "
+                        "(panda_finger_joint1/2, prismatic)"),
+    "kinova": RobotAsset("kinova_description/robots/kinova.urdf", "kinova_description/srdf/kinova.srdf", "fixed",
+                         "Kinova Jaco 2 (j2s6s200), 6 joints of which 3 continuous (no limits); COLLADA meshes"),
     "talos": RobotAsset("talos_data/robots/talos_reduced.urdf", "talos_data/srdf/talos.srdf", "floating",
                         "PAL Talos humanoid, reduced model (stands in for HRP-2, thesis chapter 3)"),
 }
@@ -98,6 +101,19 @@ class RobotModel:
             self.model: pin.Model = build(str(urdf_path), pin.JointModelFreeFlyer())
         else:
             self.model = build(str(urdf_path))
+        self._joint_names = tuple(n for j, n in zip(self.model.joints, self.model.names) if n != "universe"
+                                  and j.nv > 0 and not (floating and n == self.model.names[1]))
+        # per actuated joint: where it sits in q and v, and whether pinocchio stores it as (cos, sin)
+        first = 2 if floating else 1
+        joints = [self.model.joints[j] for j in range(first, self.model.njoints) if self.model.joints[j].nv > 0]
+        self.joint_iq = np.array([j.idx_q for j in joints], dtype=int)
+        self.joint_iv = np.array([j.idx_v for j in joints], dtype=int)
+        self.continuous = np.array([j.nq == 2 and j.nv == 1 for j in joints], dtype=bool)
+        unsupported = [self.model.names[j.id] for j in joints if not (j.nv == 1 and j.nq in (1, 2))]
+        if unsupported:
+            raise RobotDataError(f"robot '{name}': joints {', '.join(unsupported)} have several degrees of freedom "
+                                 f"(spherical, planar...): only revolute, prismatic and continuous joints are "
+                                 f"supported")
         self.postures: dict[str, np.ndarray] = {}
         if self.srdf_path is not None:
             self.postures = _srdf_states(self.model, self.srdf_path)
@@ -118,8 +134,7 @@ class RobotModel:
     @property
     def joints(self) -> list[str]:
         """Actuated joints in model order (no root / free-flyer joint)."""
-        return [n for j, n in zip(self.model.joints, self.model.names) if n != "universe" and j.nv > 0
-                and not (self.floating and n == self.model.names[1])]
+        return list(self._joint_names)
 
     @property
     def nq(self) -> int:
@@ -159,12 +174,23 @@ class RobotModel:
                 out[f.parentJoint] = f.name
         return out
 
+    # -- joint positions: one value per actuated joint ----------------------------------
+    def joint_positions(self, q: np.ndarray) -> np.ndarray:
+        """The actuated joints' positions [rad or m] from a full pinocchio q: a continuous
+        joint's angle is atan2(sin, cos) of its two entries."""
+        out = np.asarray(q, dtype=float)[self.joint_iq]
+        if self.continuous.any():
+            iq = self.joint_iq[self.continuous]
+            out[self.continuous] = np.arctan2(q[iq + 1], q[iq])
+        return out
+
     # -- limits -----------------------------------------------------------------------
     def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
-        """(lower, upper) of the actuated joints [rad or m]."""
-        lo = np.asarray(self.model.lowerPositionLimit)[self.base_nq:]
-        hi = np.asarray(self.model.upperPositionLimit)[self.base_nq:]
-        return lo.copy(), hi.copy()
+        """(lower, upper) of the actuated joints [rad or m]; ±inf for continuous joints."""
+        lo = np.asarray(self.model.lowerPositionLimit, dtype=float)[self.joint_iq].copy()
+        hi = np.asarray(self.model.upperPositionLimit, dtype=float)[self.joint_iq].copy()
+        lo[self.continuous], hi[self.continuous] = -np.inf, np.inf
+        return lo, hi
 
     def velocity_limits(self) -> np.ndarray:
         """Actuated joint velocity limits [rad/s or m/s]."""
@@ -182,16 +208,72 @@ class RobotModel:
         return pin.neutral(self.model)
 
     def configuration(self, actuated: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
-        """A full q from actuated joint values and (floating base) a 7-vector base pose."""
+        """A full q from the actuated joints' positions (n_actuated) [rad or m] and (floating base)
+        a 7-vector base pose; continuous joints become (cos, sin)."""
         q = self.neutral()
         if self.floating:
             q[:7] = base if base is not None else q[:7]
-        q[self.base_nq:] = actuated
+        actuated = np.asarray(actuated, dtype=float)
+        if actuated.shape != (self.n_actuated,):
+            raise RobotDataError(f"robot '{self.name}' has {self.n_actuated} actuated joints, got {actuated.shape} "
+                                 f"values")
+        plain = ~self.continuous
+        q[self.joint_iq[plain]] = actuated[plain]
+        if self.continuous.any():
+            iq = self.joint_iq[self.continuous]
+            q[iq], q[iq + 1] = np.cos(actuated[self.continuous]), np.sin(actuated[self.continuous])
         return q
 
     def posture(self, state: str) -> np.ndarray:
         """Full q of an SRDF group state."""
         return self.postures[state].copy()
+
+    def collision_mesh_vertices(self) -> dict[str, np.ndarray]:
+        """Resolved mesh file -> its vertices (k×3, mesh frame, unscaled) for every collision mesh
+        of the URDF, read by pinocchio's mesh loader (which reads formats MuJoCo does not)."""
+        geoms = pin.buildGeomFromUrdf(self.model, str(self.urdf_path), pin.GeometryType.COLLISION,
+                                      package_dirs=package_dirs())
+        out: dict[str, np.ndarray] = {}
+        for go in geoms.geometryObjects:
+            path = getattr(go, "meshPath", "")
+            geom = go.geometry
+            if path and hasattr(geom, "vertices"):
+                scale = np.asarray(go.meshScale, dtype=float)
+                out[str(Path(path).resolve())] = np.asarray(geom.vertices(), dtype=float) / np.where(scale, scale, 1)
+        return out
+
+    def describe(self) -> dict:
+        """What a spec author needs without opening pinocchio: joints in order with type, limits and
+        the mass of the body each moves (fixed children merged), links with their collision geometry, every frame, the SRDF states (as joint
+        positions). JSON-able; lengths in m, angles in rad."""
+        lo, hi = self.position_limits()
+        vmax, effort = self.velocity_limits(), self.effort_limits()
+        joints = []
+        for i, name in enumerate(self.joints):
+            jm = self.model.joints[self.model.getJointId(name)]
+            kind = "continuous" if self.continuous[i] else jm.shortname().replace("JointModel", "")
+            joints.append({"index": i, "name": name, "type": kind,
+                           "lower": None if np.isinf(lo[i]) else float(lo[i]),
+                           "upper": None if np.isinf(hi[i]) else float(hi[i]),
+                           "velocity": float(vmax[i]), "effort": float(effort[i]),
+                           "moved_mass": float(self.model.inertias[self.model.getJointId(name)].mass)})
+        try:
+            geoms = pin.buildGeomFromUrdf(self.model, str(self.urdf_path), pin.GeometryType.COLLISION,
+                                          package_dirs=package_dirs()).geometryObjects
+        except (ValueError, RuntimeError):
+            geoms = []
+        collision: dict[str, list[str]] = {}
+        for go in geoms:
+            link = self.model.frames[go.parentFrame].name
+            shape = type(go.geometry).__name__
+            what = Path(go.meshPath).name if getattr(go, "meshPath", "") else shape
+            collision.setdefault(link, []).append(what)
+        links = [{"name": f.name, "joint": self.model.names[f.parentJoint], "collision": collision.get(f.name, [])}
+                 for f in self.model.frames if f.type == pin.FrameType.BODY and f.name != "universe"]
+        return {"name": self.name, "file": str(self.urdf_path), "base": "floating" if self.floating else "fixed",
+                "nq": self.nq, "nv": self.nv, "joints": joints, "links": links, "frames": self.frames,
+                "states": {k: [float(x) for x in self.joint_positions(q)] for k, q in self.postures.items()},
+                "total_mass": float(sum(i.mass for i in self.model.inertias))}
 
     def summary(self) -> str:
         return (f"{self.name}: {self.n_actuated} actuated joints, {'floating' if self.floating else 'fixed'} base, "
@@ -215,6 +297,8 @@ def _srdf_states(model: pin.Model, srdf: Path) -> dict[str, np.ndarray]:
             jid = model.getJointId(name)
             joint = model.joints[jid]
             vals = np.array([float(x) for x in j.get("value").split()])
+            if joint.nq == 2 and joint.nv == 1 and vals.size == 1:        # a continuous joint's angle
+                vals = np.array([np.cos(vals[0]), np.sin(vals[0])])
             if vals.size != joint.nq:
                 continue
             q[joint.idx_q: joint.idx_q + joint.nq] = vals

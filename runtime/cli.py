@@ -48,19 +48,13 @@ def spec_summary(spec, robot) -> str:
         for t in level.tasks:
             extra = ""
             if isinstance(t, S.VelocityDamper):
-                n = sum(_cell_count(spec.sensor(s)) for s in t.sensors)
+                from lexstack.compiler.resolve import cell_count
+                n = sum(cell_count(spec.sensor(s)) for s in t.sensors)
                 extra = f" [{n} cells]"
             w = f" w={t.weight:g}" if len(level.tasks) > 1 else ""
             tasks.append(f"{t.label}{extra}{w}")
         lines.append(f"    {i}. {'hard ' if level.hard else ''}{', '.join(tasks)}")
     return "\n".join(lines)
-
-
-def _cell_count(sensor) -> int:
-    from lexstack.dsl import spec as S
-    if isinstance(sensor, S.CellList):
-        return len(sensor.cells)
-    return sensor.cells
 
 
 def check_file(path: str) -> tuple[bool, str, list[dict]]:
@@ -80,12 +74,10 @@ def check_file(path: str) -> tuple[bool, str, list[dict]]:
             scen = load_scenario(path)
             rep = Reporter(read_source(path))
             robot = None
-            if scen.robot is not None:
-                if scen.robot not in ASSETS:
-                    rep.error(scen.loc_of("robot"), f"unknown robot model '{scen.robot}'", choices=tuple(ASSETS),
-                              near=scen.robot)
-                else:
-                    robot = load_robot(model=scen.robot, floating=ASSETS[scen.robot].base == "floating")
+            # a bundled robot is checked here; a robot file's (its name is the file's stem) when the
+            # scenario is checked against a spec that loads it
+            if scen.robot is not None and scen.robot in ASSETS:
+                robot = load_robot(model=scen.robot, floating=ASSETS[scen.robot].base == "floating")
             check_scenario_against(scen, None, robot, rep)
             rep.raise_if_any()
             bits = [f"{scen.duration:g} s"]
@@ -106,16 +98,69 @@ def check_file(path: str) -> tuple[bool, str, list[dict]]:
         return False, err.render(), [d.as_json() for d in err.diagnostics]
 
 
+def spec_robot_name(spec) -> str:
+    """The name a scenario's ``robot:`` must give for this spec: the model name, or the robot
+    file's stem."""
+    return spec.robot.model or Path(spec.robot.urdf or spec.robot.mjcf or "").stem
+
+
+def check_against(spec_path: str, scenario_path: str) -> tuple[bool, str, list[dict]]:
+    """Check a scenario against a spec it will run with: robot, overrides, waypoint and
+    initial sizes, references, targets and sensors."""
+    from lexstack.compiler.resolve import check_scenario_against, resolve
+    from lexstack.dsl import load_spec
+    from lexstack.dsl.errors import Reporter, read_source
+    from lexstack.dsl.scenario import apply_overrides, load_scenario
+    try:
+        spec = load_spec(spec_path)
+        scen = load_scenario(scenario_path)
+        source = read_source(scenario_path)
+        spec = apply_overrides(spec, scen, source)
+        robot = resolve(spec)
+        rep = Reporter(source)
+        check_scenario_against(scen, spec, robot, rep)
+        rep.raise_if_any()
+        return True, f"{scenario_path}: ok with {spec_path}", []
+    except SpecError as err:
+        return False, err.render(), [d.as_json() for d in err.diagnostics]
+
+
+def _pairs(files: list[str], valid: set[str]) -> list[tuple[str, str]]:
+    """(spec, scenario) pairs to check together: each valid scenario with every valid spec given for
+    the same robot (every spec when the scenario names no robot)."""
+    from lexstack.dsl import load_spec
+    from lexstack.dsl.scenario import load_scenario
+    specs = {p: spec_robot_name(load_spec(p)) for p in files if _is_spec_file(p) and p in valid}
+    out = []
+    for p in files:
+        if _is_scenario_file(p) and p in valid:
+            robot = load_scenario(p).robot
+            out += [(s, p) for s, name in specs.items() if robot is None or robot == name]
+    return out
+
+
 def cmd_check(args) -> int:
     ok_all = True
     results = []
+    valid = set()
     for path in args.files:
         ok, text, diags = check_file(path)
         ok_all &= ok
+        if ok:
+            valid.add(path)
         if args.json:
             results.append({"file": path, "valid": ok, "errors": diags})
         else:
             print(text, file=sys.stdout if ok else sys.stderr)
+    for spec_path, scenario_path in _pairs(args.files, valid):
+        ok, text, diags = check_against(spec_path, scenario_path)
+        ok_all &= ok
+        if args.json:
+            results.append({"file": scenario_path, "spec": spec_path, "valid": ok, "errors": diags})
+        elif ok:
+            print(text)
+        else:
+            print(f"{scenario_path} with {spec_path}:\n{text}", file=sys.stderr)
     if args.json:
         print(json.dumps({"valid": ok_all, "files": results,
                           "errors": [d for r in results for d in r["errors"]]}, indent=2))
@@ -149,7 +194,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
 
-    c = sub.add_parser("check", help="parse, validate and resolve spec and scenario files")
+    c = sub.add_parser("check", help="parse, validate and resolve spec and scenario files; each scenario is "
+                                     "also checked against every spec given for its robot")
     c.add_argument("files", nargs="+", metavar="FILE")
     c.add_argument("--json", action="store_true", help="machine-readable errors {file, line, column, message, hint}")
     c.set_defaults(func=cmd_check)

@@ -128,6 +128,37 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_robot(args) -> int:
+    from lexstack.compiler.robots import ASSETS, RobotDataError, load_robot
+    from lexstack.runtime.cli import UsageError
+    floating = args.base == "floating"
+    if args.robot in ASSETS:
+        robot = load_robot(model=args.robot, floating=floating if args.base else ASSETS[args.robot].base == "floating")
+    elif Path(args.robot).is_file():
+        robot = load_robot(urdf=args.robot, srdf=args.srdf, floating=floating)
+    else:
+        raise UsageError(f"'{args.robot}' is neither a bundled robot ({', '.join(ASSETS)}) nor a URDF file")
+    info = robot.describe()
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return 0
+    print(f"{info['name']}: {info['base']} base, {len(info['joints'])} actuated joints (nq {info['nq']}, "
+          f"nv {info['nv']}), {info['total_mass']:.2f} kg — {info['file']}")
+    print("joints (command order; waypoints list one value per joint in this order):")
+    for j in info["joints"]:
+        lim = "no limits" if j["lower"] is None else f"[{j['lower']:.4g}, {j['upper']:.4g}]"
+        print(f"  {j['index']:2d} {j['name']:32s} {j['type']:10s} {lim:22s} |v| ≤ {j['velocity']:.3g}, "
+              f"|τ| ≤ {j['effort']:.3g}, moves {j['moved_mass']:.3g} kg")
+    print("links (collision geometry):")
+    for link in info["links"]:
+        print(f"  {link['name']:32s} on {link['joint']:28s} {', '.join(link['collision']) or '-'}")
+    others = sorted(set(info["frames"]) - {link["name"] for link in info["links"]})
+    print(f"other frames ({len(others)}): {', '.join(others)}")
+    for name, q in info["states"].items():
+        print(f"state {name}: [{', '.join(f'{x:.4g}' for x in q)}]")
+    return 0
+
+
 def register(sub) -> None:
     c = sub.add_parser("compile", help="lower a spec to a compiled stack and print its structure")
     c.add_argument("spec", metavar="SPEC")
@@ -161,6 +192,13 @@ def register(sub) -> None:
     b.add_argument("--codegen", action="store_true")
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=cmd_bench)
+
+    rb = sub.add_parser("robot", help="describe a robot: joints in order with limits, links, frames, states")
+    rb.add_argument("robot", metavar="NAME|URDF", help="a bundled robot name or a URDF file")
+    rb.add_argument("--srdf", metavar="FILE", help="SRDF with named states (URDF files only)")
+    rb.add_argument("--base", choices=("fixed", "floating"), default=None, help="default: the robot's usual base")
+    rb.add_argument("--json", action="store_true")
+    rb.set_defaults(func=cmd_robot)
 
     from lexstack.runtime import sweep
     sweep.register(sub)

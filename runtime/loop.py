@@ -102,7 +102,7 @@ class Simulation:
             distances, raw = sensing.read(t, k)
             step = self.controller.step(RobotState(q, v), distances, time_s=t)
             w.apply(step.command)
-            L.record(k, t, q[self.robot.base_nq:], step, raw, self._joint_reference(t), damper_rows)
+            L.record(k, t, self.robot.joint_positions(q), step, raw, self._joint_reference(t), damper_rows)
             w.step(t, pushes)
             n_done = k + 1
             if watch.after_physics(L, k, t, q, v):
@@ -214,7 +214,10 @@ class Simulation:
         refs = self.controller.references
         goal = refs.goal()
         if goal is not None and n:
-            s["final_joint_error_rad"] = float(np.abs(L.q[n - 1] - goal).max())
+            err = L.q[n - 1] - goal
+            cont = self.robot.continuous
+            err[cont] = np.arctan2(np.sin(err[cont]), np.cos(err[cont]))     # continuous joints: shortest way
+            s["final_joint_error_rad"] = float(np.abs(err).max())
         else:
             s["final_joint_error_rad"] = None
         counters = self.controller.counters

@@ -70,8 +70,7 @@ class References:
         self.constants: dict[str, np.ndarray] = {}
         self.targets: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._still = None          # cached (q, 0) pairs of the constant references
-        n0 = robot.base_nq
-        initial = q0[n0:].copy()
+        initial = robot.joint_positions(q0)
         supplied = {}
         if scenario is not None and scenario.trajectory is not None:
             supplied[scenario.trajectory.reference] = scenario.trajectory.waypoints
@@ -88,7 +87,7 @@ class References:
                 if ref["state"] == "initial":
                     self.constants[name] = initial
                 elif ref["state"] is not None:
-                    self.constants[name] = robot.posture(ref["state"])[n0:]
+                    self.constants[name] = robot.joint_positions(robot.posture(ref["state"]))
                 else:
                     self.constants[name] = np.asarray(ref["q"], dtype=float)
         self.constants["initial"] = initial
@@ -126,9 +125,13 @@ class References:
         return out
 
     def goal(self) -> np.ndarray | None:
-        """Final joint goal of the (first) trajectory, for the final joint error."""
+        """The joint goal for the final joint error: the first trajectory's last waypoint, else the
+        first joint posture other than the initial one; None when there is neither."""
         for seq in self.trajectories.values():
             return seq.goal
+        for name, q in self.constants.items():
+            if name != "initial":
+                return q.copy()
         return None
 
 

@@ -3,6 +3,9 @@
 * The URDF is read by MuJoCo with its visual elements stripped and ``package://`` mesh
   URIs resolved into the example-robot-data folder; links stay separate bodies
   (``fusestatic="false"``) so every URDF link (tool0, sole frames...) is a body.
+* Collision meshes MuJoCo cannot decode (COLLADA ``.dae``) are replaced by their
+  vertices as read by pinocchio's mesh loader — MuJoCo collides with a mesh's convex
+  hull anyway — with a warning.
 * Robot collision geoms are made transparent (rgba alpha 0): MuJoCo's ray casting —
   hence the rangefinders — ignores transparent geoms, so the skin sees obstacles and
   not the robot itself. Robot geoms collide with obstacles and the floor, not with
@@ -24,9 +27,11 @@ base linear and angular velocity in the base frame + joints) are in :meth:`World
 """
 from __future__ import annotations
 
+import logging
 import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -34,6 +39,13 @@ import numpy as np
 from lexstack.compiler.robots import RobotModel, package_dirs
 from lexstack.compiler.stack import CompiledStack
 from lexstack.dsl import scenario as SC
+from lexstack.dsl.errors import LexstackError
+
+log = logging.getLogger("lexstack.runtime")
+
+
+class WorldError(LexstackError, RuntimeError):
+    """The MuJoCo scene cannot be built for this robot and scenario."""
 
 ROBOT_CONTYPE, ROBOT_CONAFFINITY = 1, 0
 WORLD_CONTYPE, WORLD_CONAFFINITY = 0, 1
@@ -63,6 +75,51 @@ def _urdf_for_mujoco(robot: RobotModel) -> str:
     ET.SubElement(mj, "compiler", {"strippath": "false", "fusestatic": "false", "discardvisual": "true",
                                    "balanceinertia": "true", "angle": "radian"})
     return ET.tostring(root, encoding="unicode")
+
+
+#: mesh formats MuJoCo reads itself; others are replaced by their vertices (MuJoCo collides with the convex hull)
+MUJOCO_MESH_FORMATS = (".stl", ".obj", ".msh")
+
+
+def _replace_undecodable_meshes(spec: "mujoco.MjSpec", robot: RobotModel) -> list[str]:
+    """Give every mesh MuJoCo cannot decode (COLLADA ``.dae`` and the like) the vertices pinocchio's
+    mesh loader reads from it; returns the replaced files. Collisions in MuJoCo use a mesh's
+    convex hull in any case, so this changes no contact."""
+    todo = [m for m in spec.meshes if m.file and not m.file.lower().endswith(MUJOCO_MESH_FORMATS)]
+    if not todo:
+        return []
+    vertices = robot.collision_mesh_vertices()
+    done = []
+    for m in todo:
+        verts = vertices.get(str(Path(m.file).resolve()))
+        if verts is None or not len(verts):
+            raise WorldError(f"collision mesh {m.file} of robot '{robot.name}' cannot be read: MuJoCo has no "
+                             f"decoder for '{Path(m.file).suffix}' and pinocchio did not load it")
+        m.file = ""
+        m.uservert = np.ascontiguousarray(verts, dtype=float).ravel()
+        done.append(Path(m.name).name)
+    return done
+
+
+#: velocity servo stiffness [N m/rad], and the largest ω·dt (ω = sqrt(kp / I)) it may reach
+SERVO_KP, SERVO_MAX_OMEGA_DT = 5000.0, 1.2
+
+
+def _stable_servos(model: "mujoco.MjModel", data: "mujoco.MjData", dofs: list[int]) -> None:
+    """Lower the velocity servos' stiffness on joints so light that kp = 5000 would be unstable at
+    the physics step (ω·dt > 1.2 with the joint's inertia at the initial pose), keeping them
+    critically damped. The UR5 and Panda keep 5000 on every joint; a Kinova wrist gets ~300."""
+    mujoco.mj_forward(model, data)
+    M = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, M)
+    dt = model.opt.timestep
+    for a, dof in enumerate(dofs):
+        inertia = M[dof, dof]
+        kp = min(SERVO_KP, (SERVO_MAX_OMEGA_DT / dt) ** 2 * inertia)
+        if kp < SERVO_KP:
+            model.actuator_gainprm[a, 0] = kp
+            model.actuator_biasprm[a, 1] = -kp
+            model.actuator_biasprm[a, 2] = -2.0 * np.sqrt(kp * inertia)
 
 
 def _quat_z_to(d: np.ndarray) -> list[float]:
@@ -116,6 +173,8 @@ class World:
     moving: list[MovingObstacle] = field(default_factory=list)
     control_substeps: int = 1
     mode: str = "velocity"
+    #: the robot, when some joints are continuous (pinocchio stores them as (cos, sin), MuJoCo as an angle)
+    robot: RobotModel | None = None
     _skin_index: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -129,6 +188,17 @@ class World:
         d = self.data
         qj = d.qpos[self.qpos_adr]
         vj = d.qvel[self.dof_adr]
+        if self.robot is not None:
+            base = None
+            if self.floating:
+                w, x, y, z = d.qpos[3:7]
+                base = np.concatenate([d.qpos[0:3], [x, y, z, w]])
+            q = self.robot.configuration(qj, base)
+            if not self.floating:
+                return q, vj.copy()
+            R = np.empty(9)
+            mujoco.mju_quat2Mat(R, d.qpos[3:7])
+            return q, np.concatenate([R.reshape(3, 3).T @ d.qvel[0:3], d.qvel[3:6], vj])
         if not self.floating:
             return qj.copy(), vj.copy()
         pos = d.qpos[0:3]
@@ -143,12 +213,11 @@ class World:
     def set_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
         """Put the simulator in configuration q (pinocchio convention), velocity v (default 0)."""
         d = self.data
+        joints = self.robot.joint_positions(q) if self.robot is not None else (q[7:] if self.floating else q)
         if self.floating:
             d.qpos[0:3] = q[0:3]
             d.qpos[3:7] = [q[6], q[3], q[4], q[5]]
-            d.qpos[self.qpos_adr] = q[7:]
-        else:
-            d.qpos[self.qpos_adr] = q
+        d.qpos[self.qpos_adr] = joints
         d.qvel[:] = 0.0
         if v is not None:
             if self.floating:
@@ -232,6 +301,11 @@ def build_world(robot: RobotModel, compiled: CompiledStack, scenario: SC.Scenari
                 physics_dt: float | None = None) -> World:
     """Assemble the MuJoCo scene for a compiled stack and a scenario."""
     spec = mujoco.MjSpec.from_string(_urdf_for_mujoco(robot))
+    replaced = _replace_undecodable_meshes(spec, robot)
+    if replaced:
+        log.warning("robot '%s': %d collision mesh(es) MuJoCo cannot decode (%s) are used as the convex hulls of "
+                    "their vertices", robot.name, len(replaced), ", ".join(replaced[:4]) + (", ..." if len(replaced) > 4
+                                                                                          else ""))
     torque = compiled.mode == "torque"
     spec.option.timestep = physics_dt or (compiled.dt if torque else 0.002)
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
@@ -333,7 +407,7 @@ def build_world(robot: RobotModel, compiled: CompiledStack, scenario: SC.Scenari
             a.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
             a.ctrlrange = [-effort[i], effort[i]]
         else:
-            a.set_to_intvelocity(kp=5000.0, dampratio=1.0)
+            a.set_to_intvelocity(kp=SERVO_KP, dampratio=1.0)
             a.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
             a.ctrlrange = [-vmax[i], vmax[i]]
             a.actlimited = mujoco.mjtLimited.mjLIMITED_TRUE
@@ -343,6 +417,8 @@ def build_world(robot: RobotModel, compiled: CompiledStack, scenario: SC.Scenari
     data = mujoco.MjData(model)
     jid = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in robot.joints]
     qpos_adr = np.array([model.jnt_qposadr[j] for j in jid], dtype=int)
+    if not torque:
+        _stable_servos(model, data, [model.jnt_dofadr[j] for j in jid])
     dof_adr = np.array([model.jnt_dofadr[j] for j in jid], dtype=int)
     actuators = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"act_{j}") for j in robot.joints])
     robot_body_ids = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b.name) for b in robot_bodies}
@@ -361,4 +437,4 @@ def build_world(robot: RobotModel, compiled: CompiledStack, scenario: SC.Scenari
     substeps = max(1, int(round(compiled.dt / model.opt.timestep)))
     return World(model, data, robot.floating, qpos_adr, dof_adr, actuators, robot_geoms, obstacle_geoms, sole_geoms,
                  mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor") if floor is not None else -1, skin,
-                 moving, substeps, compiled.mode)
+                 moving, substeps, compiled.mode, robot if robot.continuous.any() else None)

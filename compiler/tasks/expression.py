@@ -23,7 +23,7 @@ def build(e: ex.Expr, kin: SymbolicKinematics) -> ca.SX:
         return ca.SX(e.value)
     if isinstance(e, ex.Sym):
         if e.name == "q":
-            return kin.q[kin.robot.base_nq:] + kin.delta[kin.robot.base_nv:] + kin.eps[kin.robot.base_nv:]
+            return kin.joint_positions()
         if e.name == "com":
             return kin.com()
         raise ValueError(f"unknown symbol {e.name}")

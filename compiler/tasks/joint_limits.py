@@ -1,5 +1,7 @@
 """Joint position limits.
 
+Continuous and unbounded joints get no rows.
+
 Velocity mode (thesis T1): K (q_min + margin − q) ≤ q̇ ≤ K (q_max − margin − q), K in /s.
 Torque mode: bounds on v̇ that stop the joint at its limit within one period dt,
 v̇ ∈ [2 (q_min − q − v dt) / dt², 2 (q_max − q − v dt) / dt²] (position-limit
@@ -16,11 +18,14 @@ from ..lowering import LoweringContext, Rows
 
 
 def lower(task: S.JointLimits, ctx: LoweringContext) -> Rows:
-    idx = ctx.joint_indices(task.joints)
     lo, hi = ctx.robot.position_limits()
+    # joints without limits (continuous, or unbounded in the robot file) get no rows
+    idx = [i for i in ctx.joint_indices(task.joints) if np.isfinite(lo[i]) or np.isfinite(hi[i])]
     lo = np.asarray(lo)[idx] + task.margin
     hi = np.asarray(hi)[idx] - task.margin
-    q = ca.vertcat(*[ctx.q[ctx.q_index(i)] for i in idx])
+    if not idx:
+        return Rows(ca.SX.zeros(0, ctx.n), ca.SX.zeros(0, 1), ca.SX.zeros(0, 1), False, [])
+    q = ca.vertcat(*[ctx.joint_position(i) for i in idx])
     names = [f"{task.label}[{ctx.robot.joints[i]}]" for i in idx]
     if ctx.mode == "velocity":
         K = task.gain

@@ -20,15 +20,14 @@ def lower(task: S.Posture, ctx: LoweringContext) -> Rows:
                       f"joint reference '{task.reference}' [rad]")
     v_ref = ctx.param(f"ref_{task.reference}_v", n, 1, R.JointReference(task.reference, "v"),
                       f"joint reference velocity '{task.reference}' [rad/s]")
-    q = ca.vertcat(*[ctx.q[ctx.q_index(i)] for i in idx])
+    e = ca.vertcat(*[ctx.joint_error(i, q_ref[i]) for i in idx])      # q − q_ref, wrapped when continuous
     v = ca.vertcat(*[ctx.v[ctx.v_index(i)] for i in idx])
-    qr = ca.vertcat(*[q_ref[i] for i in idx])
     vr = ca.vertcat(*[v_ref[i] for i in idx])
     names = [f"{task.label}[{ctx.robot.joints[i]}]" for i in idx]
     A = ctx.on_v(ctx.select(idx))
     if ctx.mode == "velocity":
-        b = -task.gain * (q - qr) + (vr if task.feedforward else 0)
+        b = -task.gain * e + (vr if task.feedforward else 0)
     else:
         kp, kd = ctx.gains(task)
-        b = kp * (qr - q) + kd * ((vr if task.feedforward else 0) - v)
+        b = -kp * e + kd * ((vr if task.feedforward else 0) - v)
     return Rows(A, b, b, True, names)
