@@ -12,6 +12,7 @@ from pathlib import Path
 from lexstack.dsl import expr as ex
 from lexstack.dsl import spec as S
 from lexstack.dsl.errors import Reporter, SourceLoc, SpecError, read_source
+from lexstack.dsl.schema import params_of
 
 from .robots import ASSETS, RobotDataError, RobotModel, load_robot
 
@@ -104,17 +105,23 @@ def resolve(spec: S.Spec, rep: Reporter | None = None) -> RobotModel:
                 rep.error(node.loc_of(f"{fieldname}[{i}]"), f"joint pattern '{pat}' matches no joint of '{robot.name}'",
                           choices=joints, near=pat)
 
-    for s in spec.sensors:
-        if isinstance(s, S.ProximityRing):
-            link(s, "link", s.link)
-        elif isinstance(s, S.LinkCover):
-            for i, l in enumerate(s.links):
-                link(s, f"links[{i}]", l)
-        elif isinstance(s, S.CellList):
-            for c in s.cells:
-                link(c, "link", c.link)
-    for c in spec.contacts:
-        frame(c, "frame", c.frame)
+    checks = {"link": link, "frame": frame}
+
+    def names(node) -> None:
+        """Every robot name a node's fields refer to (``refers`` in the schema), nested nodes too."""
+        for f, p in params_of(type(node)):
+            value = getattr(node, f.name)
+            if p.refers == "joint pattern":
+                joint_patterns(node, f.name, value)
+            elif p.refers is not None:
+                for i, v in enumerate(value if isinstance(value, tuple) else (value,)):
+                    checks[p.refers](node, f"{f.name}[{i}]" if isinstance(value, tuple) else f.name, v)
+            if p.kind == "nodes":
+                for child in value:
+                    names(child)
+
+    for node in (*spec.sensors, *spec.contacts, *(t for _, t in spec.tasks())):
+        names(node)
 
     covered: dict[str, str] = {}
     mov = moving_links(robot)
@@ -145,10 +152,6 @@ def resolve(spec: S.Spec, rep: Reporter | None = None) -> RobotModel:
                 rep.error(r.loc_of("q"), f"posture has {len(r.q)} joint values, robot '{robot.name}' has {n}")
 
     for _, t in spec.tasks():
-        if hasattr(t, "joints"):
-            joint_patterns(t, "joints", t.joints)
-        if isinstance(t, (S.FramePosition, S.FrameOrientation)):
-            frame(t, "frame", t.frame)
         if isinstance(t, S.Expression):
             _check_expression(t, robot, rep)
     rep.raise_if_any()

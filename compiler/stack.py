@@ -28,7 +28,7 @@ from .records import TargetPose, record_from_json
 from .resolve import _reporter_for, resolve
 from .robots import RobotModel, inertia_hash
 from .skin import SkinCell, SkinError, expand_sensors
-from .tasks import LOWERINGS
+from .tasks import FAMILIES, LOWERINGS
 
 FORMAT_VERSION = 2
 
@@ -51,6 +51,8 @@ class TaskRows:
     stop: int
     weight: float
     eq: bool
+    #: the family's MONITOR key: the runtime logs these rows' rates and bounds under it
+    monitor: str | None = None
 
 
 @dataclass(frozen=True)
@@ -358,7 +360,8 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
         tasks, names, eqs, As, lbs, ubs = [], [], [], [], [], []
         start = 0
         for t, r in rows:
-            tasks.append(TaskRows(t.label, t.KIND, start, start + r.m, t.weight, r.eq))
+            tasks.append(TaskRows(t.label, t.KIND, start, start + r.m, t.weight, r.eq,
+                                  getattr(FAMILIES[type(t)], "MONITOR", None)))
             start += r.m
             names += r.names
             eqs += [r.eq] * r.m

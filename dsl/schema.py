@@ -39,6 +39,9 @@ class Param:
     maximum: float | None = None
     node_types: tuple[type, ...] = ()  # nodes: allowed item classes (selected by kind name)
     example: str | None = None
+    #: what a name (or each of a list of names) must be on the robot: "link", "frame", "joint pattern";
+    #: checked against the robot model when the spec is resolved
+    refers: str | None = None
 
 
 def param(kind: str, doc: str, *, default: Any = MISSING, **kw) -> Any:
@@ -219,7 +222,8 @@ class Decoder:
     def name(self, syn: Syn, p: Param, what: str) -> str:
         if isinstance(syn, SynName):
             return syn.value
-        if isinstance(syn, SynString) and not syn.quoted and _is_identifier(syn.value):
+        # a quoted identifier is a name too: YAML users quote words YAML would read otherwise (no, on, null)
+        if isinstance(syn, SynString) and _is_identifier(syn.value):
             return syn.value
         self.rep.error(syn.loc, f"{what} must be a name, got {syn.describe()}")
         raise _Bad

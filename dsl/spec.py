@@ -72,7 +72,7 @@ class ProximityRing(SensorGroup):
     """
 
     KIND = "proximity_ring"
-    link: str = param("name", "link carrying the ring")
+    link: str = param("name", "link carrying the ring", refers="link")
     cells: int = param("int", "number of cells", minimum=1, maximum=10000)
     radius: float = param("quantity", "distance of the cells from the link axis", dim=u.LENGTH, minimum=0.0,
                           exclusive_minimum=True, example="6 cm")
@@ -87,7 +87,7 @@ class LinkCover(SensorGroup):
     """Exactly ``cells`` cells spread evenly over the collision surfaces of ``links`` (≥ 1 per link, by area)."""
 
     KIND = "link_cover"
-    links: tuple[str, ...] = param("names", "links to cover")
+    links: tuple[str, ...] = param("names", "links to cover", refers="link")
     cells: int = param("int", "total number of cells", minimum=1, maximum=100000)
     offset: float = param("quantity", "distance of the cells outside the surface", dim=u.LENGTH, minimum=0.0,
                           default=0.002)
@@ -99,7 +99,7 @@ class Cell(Node):
     """One explicit skin cell: position and outward normal in the link frame."""
 
     KIND = "cell"
-    link: str = param("name", "link carrying the cell", positional=True)
+    link: str = param("name", "link carrying the cell", positional=True, refers="link")
     position: tuple[float, ...] = param("vec", "cell position in the link frame", dim=u.LENGTH, length=3)
     normal: tuple[float, ...] = param("vec", "outward normal in the link frame (normalised)", length=3)
 
@@ -125,7 +125,7 @@ class Sole(Node):
 
     KIND = "sole"
     name: str = ""
-    frame: str = param("name", "frame of the contact surface (z along the surface normal)")
+    frame: str = param("name", "frame of the contact surface (z along the surface normal)", refers="frame")
     corners: tuple[tuple[float, ...], ...] = param("vecs", "contact points in the frame", dim=u.LENGTH,
                                                    length=3)
     mu: float = param("quantity", "friction coefficient", minimum=0.0, exclusive_minimum=True)
@@ -232,6 +232,13 @@ class Task(Node):
     MODES: ClassVar[tuple[str, ...]] = ("velocity", "torque")
     #: the task needs a floating base
     FLOATING_ONLY: ClassVar[bool] = False
+    #: every task kind, in the order defined (a subclass with a KIND registers itself)
+    REGISTRY: ClassVar[dict[str, type]] = {}
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if cls.__dict__.get("KIND"):
+            Task.REGISTRY[cls.KIND] = cls
 
     @property
     def label(self) -> str:
@@ -247,7 +254,8 @@ class JointLimits(Task):
     gain: float | None = param("quantity", "convergence gain K (velocity mode)", dim=u.RATE, minimum=0.0,
                                exclusive_minimum=True, default=None, example="0.2 /s")
     margin: float = param("quantity", "keep this far from the limits", dim=u.ANGLE, minimum=0.0, default=0.0)
-    joints: tuple[str, ...] = param("strings", "joint name patterns (default all)", default=("*",))
+    joints: tuple[str, ...] = param("strings", "joint name patterns (default all)", default=("*",),
+                                    refers="joint pattern")
 
 
 @dataclass(frozen=True)
@@ -259,7 +267,8 @@ class VelocityLimits(Task):
                          exclusive_minimum=True, default=1.0)
     max: float | None = param("quantity", "uniform limit replacing the model's", dim=u.ANGULAR_SPEED, minimum=0.0,
                               exclusive_minimum=True, default=None)
-    joints: tuple[str, ...] = param("strings", "joint name patterns (default all)", default=("*",))
+    joints: tuple[str, ...] = param("strings", "joint name patterns (default all)", default=("*",),
+                                    refers="joint pattern")
 
 
 @dataclass(frozen=True)
@@ -270,7 +279,8 @@ class AccelerationLimits(Task):
     MODES = ("torque",)
     max: float = param("quantity", "joint acceleration bound", dim=u.ANGULAR_ACCEL, minimum=0.0,
                        exclusive_minimum=True, example="10 rad/s^2")
-    joints: tuple[str, ...] = param("strings", "joint name patterns (default all)", default=("*",))
+    joints: tuple[str, ...] = param("strings", "joint name patterns (default all)", default=("*",),
+                                    refers="joint pattern")
 
 
 @dataclass(frozen=True)
@@ -317,7 +327,8 @@ class Posture(GainedTask):
     KIND = "posture"
     reference: str = param("name", "joint reference (trajectory, posture or 'initial')", positional=True)
     feedforward: bool = param("bool", "add the reference velocity", default=False)
-    joints: tuple[str, ...] = param("strings", "joint name patterns (default all)", default=("*",))
+    joints: tuple[str, ...] = param("strings", "joint name patterns (default all)", default=("*",),
+                                    refers="joint pattern")
 
 
 @dataclass(frozen=True)
@@ -325,7 +336,7 @@ class FramePosition(GainedTask):
     """Drive a frame's origin to a target (world frame)."""
 
     KIND = "frame_position"
-    frame: str = param("name", "frame to move", positional=True)
+    frame: str = param("name", "frame to move", positional=True, refers="frame")
     target: str = param("name", "frame_target reference")
     axes: str = param("choice", "world axes to control", choices=("xyz", "xy", "xz", "yz", "x", "y", "z"),
                       default="xyz")
@@ -336,7 +347,7 @@ class FrameOrientation(GainedTask):
     """Drive a frame's orientation to a target (world frame, log-map error)."""
 
     KIND = "frame_orientation"
-    frame: str = param("name", "frame to orient", positional=True)
+    frame: str = param("name", "frame to orient", positional=True, refers="frame")
     target: str = param("name", "frame_target reference")
 
 
@@ -408,10 +419,9 @@ class Expression(GainedTask):
     constraint: object = param("constraint", "e.g. position(tool0)[2] >= 30 cm", positional=True)
 
 
-TASK_KINDS = (JointLimits, VelocityLimits, AccelerationLimits, TorqueLimits, VelocityDamper, Posture,
-              FramePosition, FrameOrientation, CenterOfMass, CapturePoint, FrictionCone, ForceRegularization,
-              EquationsOfMotion, Expression)
-TASKS_BY_KIND = {t.KIND: t for t in TASK_KINDS}
+#: every task kind; a new kind is a Task subclass with a KIND defined in this module (it registers itself)
+TASKS_BY_KIND = Task.REGISTRY
+TASK_KINDS = tuple(TASKS_BY_KIND.values())
 
 
 @dataclass(frozen=True)

@@ -68,7 +68,7 @@ def cmd_run(args) -> int:
     if args.log:
         save_log(args.log, result.log, robot.joints, summary)
     if args.plot:
-        d_min = next((t.d_min for _, t in spec.tasks() if t.KIND == "velocity_damper"), None)
+        d_min = next((t.d_min for _, t in spec.tasks() if hasattr(t, "d_min")), None)
         ranges = {g: cells[0].range for g, cells in compiled.cells.items() if cells}
         cell = 0 if scenario is not None and scenario.synthetic_distances is not None else None
         title = f"{Path(args.spec).name} in {scenario.name if scenario else 'no scenario'}" + \

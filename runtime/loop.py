@@ -88,11 +88,15 @@ class Simulation:
         w.set_state(q0)
         self.controller.reset(RobotState(q0, np.zeros(self.robot.nv)))
         sensing = SkinSensing(w, {g: len(cells) for g, cells in c.cells.items()}, sc)
-        damper_rows = [(li, t) for li, lv in enumerate(c.levels) for t in lv.tasks if t.kind == "velocity_damper"]
+        monitored: dict[str, list] = {}
+        for li, lv in enumerate(c.levels):
+            for t in lv.tasks:
+                if t.monitor is not None:
+                    monitored.setdefault(t.monitor, []).append((li, t))
         self._support_z = 0.0
         reach = self._reach_task()
         L = _Log(ticks, self.robot.n_actuated, {g: len(cells) for g, cells in c.cells.items()},
-                 sum(t.stop - t.start for _, t in damper_rows))
+                 {key: sum(t.stop - t.start for _, t in rows) for key, rows in monitored.items()})
         watch = _Watch(self, reach)
         pushes = self._pushes()
         n_done = 0
@@ -102,7 +106,7 @@ class Simulation:
             distances, raw = sensing.read(t, k)
             step = self.controller.step(RobotState(q, v), distances, time_s=t)
             w.apply(step.command)
-            L.record(k, t, self.robot.joint_positions(q), step, raw, self._joint_reference(t), damper_rows)
+            L.record(k, t, self.robot.joint_positions(q), step, raw, self._joint_reference(t), monitored)
             w.step(t, pushes)
             n_done = k + 1
             if watch.after_physics(L, k, t, q, v):
@@ -225,9 +229,10 @@ class Simulation:
                     "hard_infeasible", "nonfinite_rows"):
             s[key] = int(counters[key])
         s["backup_solves"] = int(self.controller.solver.backup_solves)
-        if L.damper_rate.shape[1] and n:
-            viol = np.maximum(L.damper_rate[:n] - L.damper_bound[:n], 0)
-            s["damper_max_violation_mps"] = float(viol.max())
+        for key in L.rate:
+            if L.rate[key].shape[1] and n:
+                viol = np.maximum(L.rate[key][:n] - L.bound[key][:n], 0)
+                s[f"{key}_max_violation_mps"] = float(viol.max())
         for name, arr in (("evaluate", L.t_eval), ("solve", L.t_solve), ("total", L.t_total)):
             a = arr[:n] * 1e6
             if a.size:
@@ -250,9 +255,10 @@ class Simulation:
         m = (t >= ph.start) & (t < ph.end)
         out = {"name": ph.name, "ticks": int(m.sum()), "relaxed_ticks": int((L.status[:n][m] == STATUS_RELAXED).sum()),
                "fallback_ticks": int((L.status[:n][m] == STATUS_FALLBACK).sum())}
-        if L.damper_rate.shape[1] and m.any():
-            viol = np.maximum(L.damper_rate[:n][m] - L.damper_bound[:n][m], 0)
-            out["damper_max_violation_mps"] = float(viol.max())
+        for key in L.rate:
+            if L.rate[key].shape[1] and m.any():
+                viol = np.maximum(L.rate[key][:n][m] - L.bound[key][:n][m], 0)
+                out[f"{key}_max_violation_mps"] = float(viol.max())
         return out
 
 
@@ -310,14 +316,15 @@ class _Watch:
 
 
 class _Log:
-    def __init__(self, ticks: int, n: int, groups: dict[str, int], n_damper: int):
+    def __init__(self, ticks: int, n: int, groups: dict[str, int], monitored_rows: dict[str, int]):
         self.t = np.zeros(ticks)
         self.q = np.zeros((ticks, n))
         self.q_ref = np.full((ticks, n), np.nan)
         self.cmd = np.zeros((ticks, n))
         self.dist = {g: np.full((ticks, m), -1.0) for g, m in groups.items()}
-        self.damper_rate = np.zeros((ticks, n_damper))
-        self.damper_bound = np.zeros((ticks, n_damper))
+        #: per MONITOR key of the task families: the rows' rates A x and bounds ub
+        self.rate = {key: np.zeros((ticks, m)) for key, m in monitored_rows.items()}
+        self.bound = {key: np.zeros((ticks, m)) for key, m in monitored_rows.items()}
         self.status = np.zeros(ticks, dtype=np.int8)
         self.contacts = np.zeros(ticks, dtype=np.int32)
         self.clearance = np.full(ticks, np.nan)
@@ -332,8 +339,8 @@ class _Log:
         self.t_total = np.zeros(ticks)
         self.qp_solves = np.zeros(ticks, dtype=np.int16)
 
-    def record(self, k: int, t: float, q_joints: np.ndarray, step: Step, raw: dict, q_ref, damper_rows) -> None:
-        """One tick's entries: state, command, status, readings, damper rows, timings."""
+    def record(self, k: int, t: float, q_joints: np.ndarray, step: Step, raw: dict, q_ref, monitored) -> None:
+        """One tick's entries: state, command, status, readings, monitored rows, timings."""
         self.t[k] = t
         self.q[k] = q_joints
         self.cmd[k] = step.command
@@ -341,14 +348,15 @@ class _Log:
             self.q_ref[k] = q_ref
         for g, d in raw.items():
             self.dist[g][k] = d
-        if damper_rows and step.x is not None:
-            rate, bound = [], []
-            for li, task in damper_rows:
-                r = step.levels[li]
-                rate.append(r.A[task.start:task.stop] @ step.x)
-                bound.append(r.ub[task.start:task.stop])
-            self.damper_rate[k] = np.concatenate(rate)
-            self.damper_bound[k] = np.concatenate(bound)
+        if step.x is not None:
+            for key, rows in monitored.items():
+                rate, bound = [], []
+                for li, task in rows:
+                    r = step.levels[li]
+                    rate.append(r.A[task.start:task.stop] @ step.x)
+                    bound.append(r.ub[task.start:task.stop])
+                self.rate[key][k] = np.concatenate(rate)
+                self.bound[key][k] = np.concatenate(bound)
         self.status[k] = STATUS_CODES[step.status]
         tm = step.timings
         self.t_pack[k] = tm.pack
@@ -362,9 +370,13 @@ class _Log:
             if isinstance(v, np.ndarray):
                 setattr(self, k, v[:n])
         self.dist = {g: a[:n] for g, a in self.dist.items()}
+        self.rate = {key: a[:n] for key, a in self.rate.items()}
+        self.bound = {key: a[:n] for key, a in self.bound.items()}
 
     def as_dict(self) -> dict:
         out = {k: v for k, v in vars(self).items() if isinstance(v, np.ndarray)}
         for g, a in self.dist.items():
             out[f"dist_{g}"] = a
+        for key in self.rate:
+            out[f"{key}_rate"], out[f"{key}_bound"] = self.rate[key], self.bound[key]
         return out

@@ -55,7 +55,7 @@ def plot_run(path: str | Path, log: dict, joint_names: list[str], summary: dict,
     import matplotlib.pyplot as plt
 
     t = log["t"]
-    extra = cell is not None and log["damper_rate"].shape[1] > cell
+    extra = cell is not None and "damper_rate" in log and log["damper_rate"].shape[1] > cell
     n_rows = 4 + (1 if extra else 0)
     fig, axes = plt.subplots(n_rows, 1, figsize=(8, 2.0 * n_rows + 0.6), sharex=True)
     ax = axes[0]

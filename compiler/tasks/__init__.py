@@ -1,28 +1,21 @@
-"""Task families: one module each, one contract — ``lower(task, ctx) -> Rows``.
+"""Task families: one module each, one contract.
 
-See :mod:`lexstack.compiler.lowering` for the decision variables and parameters.
+A family module declares ``TASK`` (the spec node class it lowers) and ``lower(task, ctx) ->
+Rows``; see :mod:`lexstack.compiler.lowering` for the decision variables and parameters.
+Optionally ``MONITOR`` names a per-run summary key: the runtime then logs the task's row
+rates A x and bounds ub every tick and reports their largest violation under that key.
+Every module in this package is discovered: adding a kind needs no edit here.
 """
 from __future__ import annotations
 
-from lexstack.dsl import spec as S
+import importlib
+import pkgutil
 
-from . import (acceleration_limits, capture_point, com, equations_of_motion, expression, force_regularization,
-               frame_orientation, frame_position, friction_cone, joint_limits, posture, torque_limits,
-               velocity_damper, velocity_limits)
+FAMILIES = {}
+for _info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
+    _module = importlib.import_module(f"{__name__}.{_info.name}")
+    if hasattr(_module, "TASK") and hasattr(_module, "lower"):
+        FAMILIES[_module.TASK] = _module
 
-LOWERINGS = {
-    S.JointLimits: joint_limits.lower,
-    S.VelocityLimits: velocity_limits.lower,
-    S.AccelerationLimits: acceleration_limits.lower,
-    S.TorqueLimits: torque_limits.lower,
-    S.VelocityDamper: velocity_damper.lower,
-    S.Posture: posture.lower,
-    S.FramePosition: frame_position.lower,
-    S.FrameOrientation: frame_orientation.lower,
-    S.CenterOfMass: com.lower,
-    S.CapturePoint: capture_point.lower,
-    S.FrictionCone: friction_cone.lower,
-    S.ForceRegularization: force_regularization.lower,
-    S.EquationsOfMotion: equations_of_motion.lower,
-    S.Expression: expression.lower,
-}
+#: spec node class -> its lowering
+LOWERINGS = {cls: module.lower for cls, module in FAMILIES.items()}

@@ -8,6 +8,9 @@ from lexstack.dsl import spec as S
 
 from ..lowering import LoweringContext, Rows
 
+#: the spec node this family lowers
+TASK = S.AccelerationLimits
+
 
 def lower(task: S.AccelerationLimits, ctx: LoweringContext) -> Rows:
     idx = ctx.joint_indices(task.joints)

@@ -36,6 +36,9 @@ from .. import records as R
 from ..lowering import LoweringContext, LoweringError, Rows
 from ..resolve import uncertain_links
 
+#: the spec node this family lowers
+TASK = S.CapturePoint
+
 GRAVITY = 9.81
 REFINEMENT_STEPS = 3
 

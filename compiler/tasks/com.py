@@ -13,6 +13,9 @@ from .. import records as R
 from ..lowering import LoweringContext, Rows
 from .frame_position import AXES
 
+#: the spec node this family lowers
+TASK = S.CenterOfMass
+
 
 def lower(task: S.CenterOfMass, ctx: LoweringContext) -> Rows:
     rows = [AXES[a] for a in task.axes]

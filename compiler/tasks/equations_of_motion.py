@@ -21,6 +21,9 @@ from lexstack.dsl import spec as S
 from ..kinematics import log3
 from ..lowering import LoweringContext, Rows
 
+#: the spec node this family lowers
+TASK = S.EquationsOfMotion
+
 
 def contact_force_map(ctx: LoweringContext) -> ca.SX:
     """J_cᵀ f as an (nv × n) matrix acting on x."""

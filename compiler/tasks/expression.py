@@ -16,6 +16,9 @@ from lexstack.dsl import spec as S
 from ..kinematics import SymbolicKinematics
 from ..lowering import LoweringContext, Rows
 
+#: the spec node this family lowers
+TASK = S.Expression
+
 
 def build(e: ex.Expr, kin: SymbolicKinematics) -> ca.SX:
     """The CasADi expression of ``e`` (increments still inside; use kin.at_zero to evaluate)."""

@@ -12,6 +12,9 @@ from lexstack.dsl import spec as S
 from ..kinematics import skew
 from ..lowering import LoweringContext, Rows
 
+#: the spec node this family lowers
+TASK = S.ForceRegularization
+
 
 def lower(task: S.ForceRegularization, ctx: LoweringContext) -> Rows:
     rows, names = [], []

@@ -12,6 +12,9 @@ from lexstack.dsl import spec as S
 from ..kinematics import log3
 from ..lowering import LoweringContext, Rows
 
+#: the spec node this family lowers
+TASK = S.FrameOrientation
+
 
 def lower(task: S.FrameOrientation, ctx: LoweringContext) -> Rows:
     Rt = ctx.target_rotation(task.target, task.frame)

@@ -12,6 +12,9 @@ from lexstack.dsl import spec as S
 
 from ..lowering import LoweringContext, Rows
 
+#: the spec node this family lowers
+TASK = S.FramePosition
+
 AXES = {"x": 0, "y": 1, "z": 2}
 
 

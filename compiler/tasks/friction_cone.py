@@ -17,6 +17,9 @@ from lexstack.dsl import spec as S
 
 from ..lowering import LoweringContext, Rows
 
+#: the spec node this family lowers
+TASK = S.FrictionCone
+
 
 def lower(task: S.FrictionCone, ctx: LoweringContext) -> Rows:
     rows, lb, ub, names = [], [], [], []

@@ -16,6 +16,9 @@ from lexstack.dsl import spec as S
 
 from ..lowering import LoweringContext, Rows
 
+#: the spec node this family lowers
+TASK = S.JointLimits
+
 
 def lower(task: S.JointLimits, ctx: LoweringContext) -> Rows:
     lo, hi = ctx.robot.position_limits()

@@ -12,6 +12,9 @@ from lexstack.dsl import spec as S
 from .. import records as R
 from ..lowering import LoweringContext, Rows
 
+#: the spec node this family lowers
+TASK = S.Posture
+
 
 def lower(task: S.Posture, ctx: LoweringContext) -> Rows:
     idx = ctx.joint_indices(task.joints)

@@ -12,6 +12,9 @@ from lexstack.dsl import spec as S
 from ..lowering import LoweringContext, Rows
 from .equations_of_motion import torque_map
 
+#: the spec node this family lowers
+TASK = S.TorqueLimits
+
 
 def lower(task: S.TorqueLimits, ctx: LoweringContext) -> Rows:
     A, b = torque_map(ctx)           # τ = A x + b

@@ -19,6 +19,11 @@ from lexstack.dsl import spec as S
 from .. import records as R
 from ..lowering import LoweringContext, Rows
 
+#: the spec node this family lowers
+TASK = S.VelocityDamper
+#: logged per tick as damper_rate (nᵀJq̇) and damper_bound, summarised as damper_max_violation_mps
+MONITOR = "damper"
+
 
 def cell_point_and_normal(ctx: LoweringContext, cell):
     """World position (3×1, m) and outward unit normal (3×1) of a cell as functions of q ⊕ increments."""

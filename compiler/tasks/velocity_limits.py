@@ -12,6 +12,9 @@ from lexstack.dsl import spec as S
 
 from ..lowering import LoweringContext, Rows
 
+#: the spec node this family lowers
+TASK = S.VelocityLimits
+
 
 def lower(task: S.VelocityLimits, ctx: LoweringContext) -> Rows:
     idx = ctx.joint_indices(task.joints)
