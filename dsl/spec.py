@@ -307,6 +307,32 @@ class VelocityDamper(Task):
 
 
 @dataclass(frozen=True)
+class DistanceDamper(Task):
+    """Keep a sphere on one link away from a sphere on another link (self-collision) or on a link
+    fixed in the world such as ``world`` (a scene object): with d the distance between the
+    spheres' surfaces and n the unit vector from the second centre to the first (world),
+    −nᵀ(J_a − J_b) q̇ ≤ K (d − d_min) while d < ``influence`` (eq. 2.10 between two bodies)."""
+
+    KIND = "distance_damper"
+    MODES = ("velocity",)
+    link: str = param("name", "link carrying the first sphere", positional=True, refers="link")
+    other: str = param("name", "link carrying the second sphere (a link fixed in the world for a scene object)",
+                       refers="link")
+    at: tuple[float, ...] = param("vec", "centre of the first sphere in its link's frame", dim=u.LENGTH, length=3,
+                                  default=(0.0, 0.0, 0.0))
+    other_at: tuple[float, ...] = param("vec", "centre of the second sphere in its link's frame", dim=u.LENGTH,
+                                        length=3, default=(0.0, 0.0, 0.0))
+    radius: float = param("quantity", "radius of the first sphere", dim=u.LENGTH, minimum=0.0, default=0.0)
+    other_radius: float = param("quantity", "radius of the second sphere", dim=u.LENGTH, minimum=0.0, default=0.0)
+    d_min: float = param("quantity", "safety distance between the surfaces", dim=u.LENGTH, minimum=0.0,
+                         exclusive_minimum=True, example="5 cm")
+    influence: float | None = param("quantity", "rows are active below this distance (default: always)",
+                                    dim=u.LENGTH, minimum=0.0, exclusive_minimum=True, default=None)
+    gain: float = param("quantity", "damper gain K", dim=u.RATE, minimum=0.0, exclusive_minimum=True,
+                        example="0.5 /s")
+
+
+@dataclass(frozen=True)
 class GainedTask(Task):
     """Base of the tracking tasks: one error e driven to zero with a first-order gain in
     velocity mode (ė = −gain·e) or a PD law in torque mode (ë = −kp·e − kd·ė)."""
