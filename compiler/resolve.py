@@ -55,6 +55,8 @@ def load_spec_robot(spec: S.Spec, rep: Reporter | None = None) -> RobotModel:
         srdf = base / r.srdf if r.srdf else None
         if srdf is not None and not srdf.exists():
             raise rep.fail(r.loc_of("srdf"), f"SRDF file not found: {srdf}")
+        if key == "mjcf":
+            return load_robot(mjcf=path, srdf=srdf, floating=floating)
         return load_robot(urdf=path, srdf=srdf, floating=floating)
     except SpecError:
         raise

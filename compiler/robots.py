@@ -91,16 +91,23 @@ def inertia_hash(model: pin.Model) -> str:
 class RobotModel:
     """A robot loaded into pinocchio, with names and limits for resolution and lowering."""
 
-    def __init__(self, name: str, urdf_path: Path, srdf_path: Path | None, floating: bool):
+    def __init__(self, name: str, path: Path, srdf_path: Path | None, floating: bool, fmt: str = "urdf"):
         self.name = name
-        self.urdf_path = Path(urdf_path)
+        #: the robot file, and its format ("urdf" or "mjcf", as the spec's keyword says)
+        self.path = Path(path)
+        self.format = fmt
         self.srdf_path = Path(srdf_path) if srdf_path is not None else None
         self.floating = floating
-        build = pin.buildModelFromMJCF if self.urdf_path.suffix.lower() == ".xml" else pin.buildModelFromUrdf
-        if floating:
-            self.model: pin.Model = build(str(urdf_path), pin.JointModelFreeFlyer())
-        else:
-            self.model = build(str(urdf_path))
+        if fmt not in ("urdf", "mjcf"):
+            raise RobotDataError(f"unknown robot file format '{fmt}' (urdf or mjcf)")
+        build = pin.buildModelFromMJCF if fmt == "mjcf" else pin.buildModelFromUrdf
+        try:
+            if floating:
+                self.model: pin.Model = build(str(path), pin.JointModelFreeFlyer())
+            else:
+                self.model = build(str(path))
+        except (ValueError, RuntimeError) as exc:
+            raise RobotDataError(f"pinocchio cannot read {fmt.upper()} file {path}: {exc}") from None
         self._joint_names = tuple(n for j, n in zip(self.model.joints, self.model.names) if n != "universe"
                                   and j.nv > 0 and not (floating and n == self.model.names[1]))
         # per actuated joint: where it sits in q and v, and whether pinocchio stores it as (cos, sin)
@@ -120,6 +127,18 @@ class RobotModel:
             if _has_rotor_params(self.srdf_path):
                 # motor rotors reflected through the gears: armature = I_rotor · ratio² on each joint
                 pin.loadRotorParameters(self.model, str(self.srdf_path))
+
+    @property
+    def urdf_path(self) -> Path:
+        """The robot file (URDF or MJCF, see :attr:`format`)."""
+        return self.path
+
+    def collision_geometry(self) -> "pin.GeometryModel":
+        """The robot file's collision geometry as pinocchio reads it (meshes resolved)."""
+        if self.format == "mjcf":
+            return pin.buildGeomFromMJCF(self.model, str(self.path), pin.GeometryType.COLLISION)
+        return pin.buildGeomFromUrdf(self.model, str(self.path), pin.GeometryType.COLLISION,
+                                     package_dirs=package_dirs())
 
     # -- names ------------------------------------------------------------------------
     @property
@@ -231,8 +250,7 @@ class RobotModel:
     def collision_mesh_vertices(self) -> dict[str, np.ndarray]:
         """Resolved mesh file -> its vertices (k×3, mesh frame, unscaled) for every collision mesh
         of the URDF, read by pinocchio's mesh loader (which reads formats MuJoCo does not)."""
-        geoms = pin.buildGeomFromUrdf(self.model, str(self.urdf_path), pin.GeometryType.COLLISION,
-                                      package_dirs=package_dirs())
+        geoms = self.collision_geometry()
         out: dict[str, np.ndarray] = {}
         for go in geoms.geometryObjects:
             path = getattr(go, "meshPath", "")
@@ -258,8 +276,7 @@ class RobotModel:
                            "velocity": float(vmax[i]), "effort": float(effort[i]),
                            "moved_mass": float(self.model.inertias[self.model.getJointId(name)].mass)})
         try:
-            geoms = pin.buildGeomFromUrdf(self.model, str(self.urdf_path), pin.GeometryType.COLLISION,
-                                          package_dirs=package_dirs()).geometryObjects
+            geoms = self.collision_geometry().geometryObjects
         except (ValueError, RuntimeError):
             geoms = []
         collision: dict[str, list[str]] = {}
@@ -307,19 +324,22 @@ def _srdf_states(model: pin.Model, srdf: Path) -> dict[str, np.ndarray]:
 
 
 @lru_cache(maxsize=16)
-def _load_cached(name: str, urdf: str, srdf: str | None, floating: bool) -> RobotModel:
-    return RobotModel(name, Path(urdf), Path(srdf) if srdf else None, floating)
+def _load_cached(name: str, path: str, srdf: str | None, floating: bool, fmt: str = "urdf") -> RobotModel:
+    return RobotModel(name, Path(path), Path(srdf) if srdf else None, floating, fmt)
 
 
 def load_robot(model: str | None = None, urdf: str | Path | None = None, srdf: str | Path | None = None,
-               floating: bool = False) -> RobotModel:
-    """Load a named example-robot-data model, or a URDF / MJCF (``.xml``) file (cached)."""
+               floating: bool = False, mjcf: str | Path | None = None) -> RobotModel:
+    """Load a named example-robot-data model, a URDF file or an MJCF file (cached)."""
     if model is not None:
         if model not in ASSETS:
             raise KeyError(model)
         a = ASSETS[model]
         srdf_path = str(asset_path(a.srdf)) if a.srdf and srdf is None else (str(srdf) if srdf else None)
         return _load_cached(model, str(asset_path(a.urdf)), srdf_path, floating)
+    if mjcf is not None:
+        return _load_cached(Path(mjcf).stem, str(Path(mjcf).resolve()), str(srdf) if srdf else None, floating,
+                            "mjcf")
     if urdf is None:
-        raise ValueError("load_robot needs a model name or a URDF path")
+        raise RobotDataError("load_robot needs a model name, a URDF or an MJCF file")
     return _load_cached(Path(urdf).stem, str(Path(urdf).resolve()), str(srdf) if srdf else None, floating)

@@ -16,7 +16,7 @@ import pinocchio as pin
 from lexstack.dsl import spec as S
 from lexstack.dsl.errors import LexstackError
 
-from .robots import RobotModel, package_dirs
+from .robots import RobotModel
 
 
 @dataclass(frozen=True)
@@ -82,8 +82,7 @@ def list_cells(s: S.CellList) -> list[SkinCell]:
 
 def link_surfaces(robot: RobotModel, links: tuple[str, ...]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Collision-mesh triangles of each link, in the link frame: (vertices (k,3), faces (t,3))."""
-    geom = pin.buildGeomFromUrdf(robot.model, str(robot.urdf_path), pin.GeometryType.COLLISION,
-                                 package_dirs=package_dirs())
+    geom = robot.collision_geometry()
     model = robot.model
     out: dict[str, tuple[list, list]] = {l: ([], []) for l in links}
     for name in links:

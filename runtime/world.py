@@ -122,6 +122,21 @@ def _stable_servos(model: "mujoco.MjModel", data: "mujoco.MjData", dofs: list[in
             model.actuator_biasprm[a, 2] = -2.0 * np.sqrt(kp * inertia)
 
 
+def _robot_spec(robot: RobotModel) -> "mujoco.MjSpec":
+    """The robot alone as an MjSpec: the URDF prepared for MuJoCo, or the MJCF as it is without its
+    actuators and sensors (the world adds its own)."""
+    if robot.format == "urdf":
+        return mujoco.MjSpec.from_string(_urdf_for_mujoco(robot))
+    spec = mujoco.MjSpec.from_file(str(robot.path))
+    dropped = [a.name for a in spec.actuators] + [s.name for s in spec.sensors]
+    for element in list(spec.actuators) + list(spec.sensors):
+        spec.delete(element)
+    if dropped:
+        log.warning("robot '%s': the MJCF's own actuators and sensors (%s) are replaced by lexstack's", robot.name,
+                    ", ".join(n or "unnamed" for n in dropped[:4]) + (", ..." if len(dropped) > 4 else ""))
+    return spec
+
+
 def _quat_z_to(d: np.ndarray) -> list[float]:
     """Quaternion (w, x, y, z) rotating the z axis onto unit vector d."""
     z = np.array([0.0, 0.0, 1.0])
@@ -300,7 +315,7 @@ class World:
 def build_world(robot: RobotModel, compiled: CompiledStack, scenario: SC.Scenario | None,
                 physics_dt: float | None = None) -> World:
     """Assemble the MuJoCo scene for a compiled stack and a scenario."""
-    spec = mujoco.MjSpec.from_string(_urdf_for_mujoco(robot))
+    spec = _robot_spec(robot)
     replaced = _replace_undecodable_meshes(spec, robot)
     if replaced:
         log.warning("robot '%s': %d collision mesh(es) MuJoCo cannot decode (%s) are used as the convex hulls of "

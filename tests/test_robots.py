@@ -97,3 +97,35 @@ def test_lexstack_run_on_other_arms(tmp_path, spec):
     assert proc.returncode == 0, proc.stderr
     s = json.loads(proc.stdout)
     assert s["ticks"] == 600 and s["fallback_ticks"] == 0 and s["final_joint_error_rad"] < 0.1
+
+
+def test_an_mjcf_arm_runs_end_to_end():
+    """specs/arm3_mjcf.stack: pinocchio reads the MJCF for the controller, MuJoCo the same file for
+    the world; both agree on where the tool is, and the arm reaches its posture goal."""
+    import mujoco
+    from conftest import SPECS
+    spec, sc, robot, compiled = prepare(SPECS / "arm3_mjcf.stack")
+    assert robot.format == "mjcf" and robot.joints == ["joint1", "joint2", "joint3"]
+    sim = Simulation(compiled, robot, sc, RunOptions(clearance=False))
+    q = np.array([0.7, -0.4, 1.1])
+    sim.world.set_state(q)
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    tool = sim.world.data.xpos[mujoco.mj_name2id(sim.world.model, mujoco.mjtObj.mjOBJ_BODY, "tool")]
+    np.testing.assert_allclose(data.oMf[robot.frame_id("tool")].translation, tool, atol=1e-9)
+    s = sim.run(6.0).summary
+    assert s["fallback_ticks"] == 0 and s["final_joint_error_rad"] < 0.01
+    assert s["distance_max_violation_mps"] < 1e-9
+
+
+def test_the_robot_keyword_decides_the_format(tmp_path):
+    """An MJCF file named .urdf is still read as MJCF under `robot mjcf`, and rejected under `robot urdf`."""
+    from conftest import SPECS
+    import shutil
+    shutil.copy(SPECS / "robots" / "arm3.xml", tmp_path / "arm.urdf")
+    ok = "robot mjcf \"arm.urdf\"\ncontrol velocity, dt 10 ms\nlevel joint_limits(gain 1 /s)\n"
+    (tmp_path / "ok.stack").write_text(ok)
+    assert lexstack.load(tmp_path / "ok.stack").joints == ("joint1", "joint2", "joint3")
+    (tmp_path / "bad.stack").write_text(ok.replace("robot mjcf", "robot urdf"))
+    with pytest.raises(lexstack.SpecError, match="bad.stack:1"):
+        lexstack.load(tmp_path / "bad.stack")
