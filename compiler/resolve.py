@@ -142,10 +142,7 @@ def resolve(spec: S.Spec, rep: Reporter | None = None) -> RobotModel:
     states = set(robot.postures) | set(S.BUILTIN_REFERENCES)
     for r in spec.references:
         if isinstance(r, S.JointTrajectory):
-            for i, w in enumerate(r.waypoints):
-                if len(w.q) != n:
-                    rep.error(w.loc_of("q"), f"waypoint {i} has {len(w.q)} joint values, robot '{robot.name}' has {n}",
-                              expected=f"{n} values in the order {', '.join(joints)}")
+            check_waypoints(r.waypoints, robot, rep)
         elif isinstance(r, S.JointPosture):
             if r.state is not None and r.state not in states:
                 rep.error(r.loc_of("state"), f"unknown posture '{r.state}'",
@@ -255,6 +252,19 @@ def _check_expression(t: S.Expression, robot: RobotModel, rep: Reporter) -> None
         rep.error(loc, err.message, choices=err.choices, near=err.near, expected=err.expected)
 
 
+def check_waypoints(waypoints, robot: RobotModel, rep: Reporter) -> None:
+    """A waypoint lists every actuated joint, or names some of them."""
+    n = robot.n_actuated
+    for i, w in enumerate(waypoints):
+        if w.q and len(w.q) != n:
+            rep.error(w.loc_of("q"), f"waypoint {i} has {len(w.q)} joint values, robot '{robot.name}' has {n}",
+                      expected=f"{n} values in the order {', '.join(robot.joints)}, or joints by name")
+        for k, (name, _) in enumerate(w.joints):
+            if name not in robot.joints:
+                rep.error(w.loc_of(f"joints[{k}]"), f"unknown joint '{name}' in waypoint {i}",
+                          expected=f"a joint of robot '{robot.name}'", choices=tuple(robot.joints), near=name)
+
+
 def cell_count(sensor) -> int:
     """Number of cells a sensor declaration makes."""
     if isinstance(sensor, S.CellList):
@@ -276,10 +286,7 @@ def check_scenario_against(scenario, spec: S.Spec | None, robot: RobotModel | No
             rep.error(scenario.initial.loc_of("state"), f"unknown posture '{scenario.initial.state}'",
                       choices=sorted(states), near=scenario.initial.state)
     if scenario.trajectory is not None:
-        for i, w in enumerate(scenario.trajectory.waypoints):
-            if len(w.q) != n:
-                rep.error(w.loc_of("q"), f"waypoint {i} has {len(w.q)} joint values, robot '{robot.name}' has {n}",
-                          expected=f"{n} values in the order {', '.join(robot.joints)}")
+        check_waypoints(scenario.trajectory.waypoints, robot, rep)
     links = set(robot.links)
     for p in scenario.perturbations:
         if p.body not in links:

@@ -418,7 +418,8 @@ def _references(spec: S.Spec) -> dict:
     out = {}
     for r in spec.references:
         if isinstance(r, S.JointTrajectory):
-            out[r.name] = {"kind": r.KIND, "waypoints": [{"q": list(w.q), "duration": w.duration} for w in r.waypoints]}
+            out[r.name] = {"kind": r.KIND, "waypoints": [{"q": list(w.q), "joints": [list(j) for j in w.joints],
+                                                          "duration": w.duration} for w in r.waypoints]}
         elif isinstance(r, S.JointPosture):
             out[r.name] = {"kind": r.KIND, "q": list(r.q), "state": r.state}
         elif isinstance(r, S.FrameTarget):

@@ -316,9 +316,8 @@ def validate(spec: S.Spec, rep: Reporter) -> None:
         if isinstance(r, S.JointPosture) and bool(r.q) == (r.state is not None):
             rep.error(r.loc, "a joint_posture needs exactly one of q or state")
         if isinstance(r, S.JointTrajectory):
-            lens = {len(w.q) for w in r.waypoints}
-            if len(lens) > 1:
-                rep.error(r.loc_of("waypoints"), "all waypoints must have the same number of joints")
+            for w, message in S.waypoint_problems(r.waypoints):
+                rep.error(w.loc, message)
     for s in spec.sensors:
         if isinstance(s, S.CellList):
             for i, cell in enumerate(s.cells):

@@ -322,9 +322,9 @@ def _validate(s: Scenario, rep: Reporter) -> None:
     if s.initial is not None and bool(s.initial.q) == (s.initial.state is not None):
         rep.error(s.initial.loc, "initial needs exactly one of q or state")
     if s.trajectory is not None:
-        lens = {len(w.q) for w in s.trajectory.waypoints}
-        if len(lens) > 1:
-            rep.error(s.trajectory.loc_of("waypoints"), "all waypoints must have the same number of joints")
+        from .spec import waypoint_problems
+        for w, message in waypoint_problems(s.trajectory.waypoints):
+            rep.error(w.loc, message)
     syn = s.synthetic_distances
     if syn is not None:
         for prof in (syn.default,) + tuple(c.profile for c in syn.cells):

@@ -25,7 +25,8 @@ class Param:
     """How one field of a spec node is written and checked.
 
     kind: quantity | int | bool | name | names | string | strings | choice | vec | vecs |
-          constraint | nodes
+          constraint | nodes | named (every keyword argument that is not another parameter:
+          ``name value`` pairs of quantities, e.g. joint values by joint name)
     """
 
     kind: str
@@ -135,6 +136,7 @@ def _kind_word(p: Param) -> str:
         "vecs": f"a list of {p.length or ''}-vectors".replace(" -", " "),
         "constraint": "an expression constraint such as 'com[2] >= 0.7 m'",
         "nodes": "a list of " + " or ".join(t.KIND for t in p.node_types),
+        "named": f"name value pairs ({p.dim.description})" if p.dim is not DIMENSIONLESS else "name value pairs",
     }.get(p.kind, p.kind)
 
 
@@ -278,6 +280,8 @@ class Decoder:
         plist = params_of(cls)
         by_name = {f.name: (f, p) for f, p in plist}
         pos_params = [(f, p) for f, p in plist if p.positional]
+        spread = next(((f, p) for f, p in plist if p.kind == "named"), None)
+        named: list[tuple[str, float]] = []
         values: dict[str, Any] = dict(extra or {})
         locs: list[tuple[str, SourceLoc]] = []
         ok = True
@@ -294,6 +298,19 @@ class Decoder:
         for (f, _), s in zip(pos_params, positional):
             assigned[f.name] = (s, s.loc)
         for arg in keywords:
+            if arg.key not in by_name and spread is not None:
+                # a `name value` pair for the class's named field (joint values by joint name)
+                if any(k == arg.key for k, _ in named):
+                    self.rep.error(arg.key_loc, f"'{arg.key}' given twice in {what}")
+                    ok = False
+                    continue
+                locs.append((f"{spread[0].name}[{len(named)}]", arg.key_loc))
+                try:
+                    scalar = dataclasses.replace(spread[1], kind="quantity")
+                    named.append((arg.key, self.number(arg.value, scalar, None, f"'{arg.key}'")))
+                except _Bad:
+                    ok = False
+                continue
             if arg.key not in by_name:
                 self.rep.error(arg.key_loc, f"unknown parameter '{arg.key}' for {cls.KIND or what}",
                                expected="one of the parameters of " + (cls.KIND or what),
@@ -305,6 +322,8 @@ class Decoder:
                 ok = False
                 continue
             assigned[arg.key] = (arg.value, arg.key_loc)
+        if spread is not None and named:
+            values[spread[0].name] = tuple(named)
         for f, p in plist:
             if f.name in values:
                 continue
@@ -466,6 +485,8 @@ class Encoded:
     text: str
     yaml: Any
     positional: bool
+    #: the field is written as its own ``name value`` pairs (kind ``named``), not under its name
+    spread: bool = False
 
 
 def encode_fields(node: Node, skip: Sequence[str] = ()) -> list[Encoded]:
@@ -479,7 +500,7 @@ def encode_fields(node: Node, skip: Sequence[str] = ()) -> list[Encoded]:
         d = field_default(f)
         if d is not MISSING and v == d:
             continue
-        out.append(Encoded(f.name, *_encode_value(v, p), p.positional))
+        out.append(Encoded(f.name, *_encode_value(v, p), p.positional, p.kind == "named"))
     return out
 
 
@@ -521,6 +542,10 @@ def _encode_value(v: Any, p: Param) -> tuple[str, Any]:
     if k == "constraint":
         t = format_constraint(v)
         return t, QuotedStr(t)
+    if k == "named":
+        items = [(name, format_quantity(x, p.dim)) for name, x in v]
+        return ", ".join(f"{name} {t}" for name, t in items), {name: (t if " " in t else _yaml_num(x))
+                                                               for (name, t), (_, x) in zip(items, v)}
     if k == "nodes":
         from .writer import node_text, node_yaml
         return "[" + ", ".join(node_text(n) for n in v) + "]", [node_yaml(n, single_kind=len(p.node_types) == 1) for n in v]

@@ -167,13 +167,27 @@ UNCERTAINTY_KINDS = (Polytope,)
 
 @dataclass(frozen=True)
 class Waypoint(Node):
-    """A joint configuration reached ``duration`` after the previous one (straight line)."""
+    """A joint configuration reached ``duration`` after the previous one (straight line): every
+    actuated joint in model order (``q``), or some joints by name (``elbow_joint 60 deg``), the
+    others keeping their value from the previous waypoint (the first: from the start)."""
 
     KIND = "waypoint"
     q: tuple[float, ...] = param("vec", "joint configuration (actuated joints, model order)", dim=u.ANGLE,
-                                 positional=True)
+                                 positional=True, default=())
+    joints: tuple[tuple[str, float], ...] = param("named", "values of joints by name, e.g. elbow_joint 60 deg",
+                                                  dim=u.ANGLE, default=())
     duration: float = param("quantity", "time to reach it from the previous waypoint", dim=u.TIME, minimum=0.0,
                             default=0.0)
+
+
+def waypoint_problems(waypoints) -> list[tuple[object, str]]:
+    """(waypoint, message) for each waypoint that gives neither or both of q and joint names, and
+    when the positional ones disagree on the number of joints."""
+    out = [(w, "a waypoint needs either every joint's value (a list) or joint values by name, not both")
+           for w in waypoints if bool(w.q) == bool(w.joints)]
+    if len({len(w.q) for w in waypoints if w.q}) > 1:
+        out.append((waypoints[0], "all waypoints must have the same number of joints"))
+    return out
 
 
 @dataclass(frozen=True)

@@ -16,20 +16,25 @@ def node_text(node, kind: str | None = None, skip=("name",)) -> str:
     fields = encode_fields(node, skip=skip)
     parts = []
     for f in fields:
-        parts.append(f.text if f.positional else f"{f.name} {f.text}")
+        parts.append(f.text if f.positional or f.spread else f"{f.name} {f.text}")
     return f"{kind or node.KIND}(" + ", ".join(parts) + ")"
 
 
 def node_yaml(node, single_kind: bool = False, skip=("name",)):
     """``{kind: {key: value}}`` (or the bare mapping when the kind is implied)."""
-    body = {f.name: f.yaml for f in encode_fields(node, skip=skip)}
+    body = {}
+    for f in encode_fields(node, skip=skip):
+        if f.spread:
+            body.update(f.yaml)
+        else:
+            body[f.name] = f.yaml
     return body if single_kind else {node.KIND: body}
 
 
 def _args_text(node) -> str:
     parts = []
     for f in encode_fields(node):
-        parts.append(f.text if f.positional else f"{f.name} {f.text}")
+        parts.append(f.text if f.positional or f.spread else f"{f.name} {f.text}")
     return ", ".join(parts)
 
 

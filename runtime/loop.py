@@ -76,7 +76,9 @@ class Simulation:
                 return robot.posture(sc.initial.state)
             return robot.configuration(np.asarray(sc.initial.q, dtype=float))
         if sc is not None and sc.trajectory is not None:
-            return robot.configuration(np.asarray(sc.trajectory.waypoints[0].q, dtype=float))
+            from .references import waypoint_positions
+            first = waypoint_positions(sc.trajectory.waypoints[:1], robot, robot.joint_positions(robot.neutral()))[0]
+            return robot.configuration(first)
         return robot.neutral()
 
     # -- the run ------------------------------------------------------------------------------

@@ -30,12 +30,14 @@ class JointTrajectorySequencer:
     points: np.ndarray      # (k, n) joint values [rad]
 
     @classmethod
-    def from_waypoints(cls, waypoints) -> "JointTrajectorySequencer":
+    def from_waypoints(cls, waypoints, robot: RobotModel, start: np.ndarray) -> "JointTrajectorySequencer":
+        """From waypoints (``q``: every joint; ``joints``: (name, value) pairs, the others kept from
+        the previous waypoint, the first from ``start``)."""
         times, t = [], 0.0
         for w in waypoints:
             t += w.duration
             times.append(t)
-        return cls(np.array(times), np.array([w.q for w in waypoints], dtype=float))
+        return cls(np.array(times), np.array(waypoint_positions(waypoints, robot, start)))
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         T, P = self.times, self.points
@@ -55,6 +57,21 @@ class JointTrajectorySequencer:
     @property
     def end_time(self) -> float:
         return float(self.times[-1])
+
+
+def waypoint_positions(waypoints, robot: RobotModel, start: np.ndarray) -> list[np.ndarray]:
+    """Every waypoint as all actuated joints' positions [rad or m]."""
+    out, previous = [], np.asarray(start, dtype=float)
+    for w in waypoints:
+        if len(w.q):
+            current = np.asarray(w.q, dtype=float)
+        else:
+            current = previous.copy()
+            for name, value in w.joints:
+                current[robot.joint_index(name)] = value
+        out.append(current)
+        previous = current
+    return out
 
 
 def _rpy_matrix(rpy) -> np.ndarray:
@@ -79,10 +96,11 @@ class References:
             if kind == "joint_trajectory":
                 waypoints = supplied.get(name)
                 if waypoints is None:
-                    waypoints = [_W(np.asarray(w["q"]), w["duration"]) for w in ref["waypoints"]]
+                    waypoints = [_W(np.asarray(w["q"]), tuple(map(tuple, w.get("joints", ()))), w["duration"])
+                                 for w in ref["waypoints"]]
                 if not waypoints:
-                    waypoints = [_W(initial, 0.0)]
-                self.trajectories[name] = JointTrajectorySequencer.from_waypoints(waypoints)
+                    waypoints = [_W(initial, (), 0.0)]
+                self.trajectories[name] = JointTrajectorySequencer.from_waypoints(waypoints, robot, initial)
             elif kind == "joint_posture":
                 if ref["state"] == "initial":
                     self.constants[name] = initial
@@ -138,4 +156,5 @@ class References:
 @dataclass
 class _W:
     q: np.ndarray
+    joints: tuple
     duration: float

@@ -55,7 +55,15 @@ def value_for(p, fieldname: str):
         return constraints()
     if k == "nodes":
         return st.lists(st.one_of([node(t) for t in p.node_types]), min_size=1, max_size=3).map(tuple)
+    if k == "named":
+        # joint-like names (a parameter's name would be read as that parameter)
+        return st.lists(st.tuples(identifiers.map(lambda s: f"j_{s}"), floats()), min_size=1, max_size=3,
+                        unique_by=lambda kv: kv[0]).map(tuple)
     raise ValueError(k)
+
+
+def params_of_field(cls, name: str):
+    return next(p for f, p in params_of(cls) if f.name == name)
 
 
 def node(cls, fixed: dict | None = None, **overrides):
@@ -139,8 +147,10 @@ def specs(draw):
     nq = draw(st.integers(1, 4))
     references = [
         draw(node(S.JointTrajectory, fixed={"name": "t0"},
-                  waypoints=st.lists(node(S.Waypoint, q=st.lists(floats(), min_size=nq, max_size=nq).map(tuple)),
-                                     max_size=3).map(tuple))),
+                  waypoints=st.lists(st.one_of(
+                      node(S.Waypoint, fixed={"joints": ()}, q=st.lists(floats(), min_size=nq, max_size=nq).map(tuple)),
+                      node(S.Waypoint, fixed={"q": ()}, joints=value_for(params_of_field(S.Waypoint, "joints"), "joints"))),
+                      max_size=3).map(tuple))),
         draw(st.one_of(st.builds(lambda s: S.JointPosture(name="p0", state=s), identifiers),
                        st.builds(lambda q: S.JointPosture(name="p0", q=tuple(q)),
                                  st.lists(floats(), min_size=1, max_size=4)))),

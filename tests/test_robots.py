@@ -129,3 +129,48 @@ def test_the_robot_keyword_decides_the_format(tmp_path):
     (tmp_path / "bad.stack").write_text(ok.replace("robot mjcf", "robot urdf"))
     with pytest.raises(lexstack.SpecError, match="bad.stack:1"):
         lexstack.load(tmp_path / "bad.stack")
+
+
+PANDA_NAMED = """\
+robot panda
+control velocity, dt 10 ms
+reference path = joint_trajectory([waypoint(panda_joint4 -2.0, panda_joint6 1.6),
+                                   waypoint(panda_joint1 30 deg, panda_finger_joint1 0.03, duration 2 s)])
+level joint_limits(gain 0.2 /s)
+level posture(path, gain 2 /s)
+"""
+
+
+def test_waypoints_can_name_joints_and_keep_the_others():
+    from lexstack.dsl import parse_spec, to_text, to_yaml
+    from lexstack.dsl.errors import SourceText
+    spec = parse_spec(SourceText("p.stack", PANDA_NAMED), "stack")
+    w0, w1 = spec.references[0].waypoints
+    assert w0.joints == (("panda_joint4", -2.0), ("panda_joint6", 1.6)) and not w0.q
+    # both forms write them back as they were read
+    assert parse_spec(SourceText("p.stack.yaml", to_yaml(spec)), "yaml") == spec
+    assert parse_spec(SourceText("p.stack", to_text(spec)), "stack") == spec
+    c = lexstack.load(PANDA_NAMED)
+    start = np.array([0.1, 0.2, 0.3, -1.0, 0.4, 1.0, 0.5, 0.01, 0.02])
+    c.reset(lexstack.RobotState(c.robot.configuration(start), np.zeros(9)))
+    points = c.references.trajectories["path"].points
+    expected0 = start.copy()
+    expected0[[3, 5]] = -2.0, 1.6
+    expected1 = expected0.copy()
+    expected1[[0, 7]] = np.radians(30), 0.03
+    np.testing.assert_allclose(points, [expected0, expected1])
+
+
+@pytest.mark.parametrize("old,new,line,message", [
+    ("panda_joint1 30 deg", "panda_jiont1 30 deg", 4, "unknown joint 'panda_jiont1' in waypoint 1"),
+    ("waypoint(panda_joint4", "waypoint([0, 0, 0, 0, 0, 0, 0, 0, 0], panda_joint4", 3, "not both"),
+])
+def test_named_waypoint_errors(tmp_path, old, new, line, message):
+    path = tmp_path / "bad.stack"
+    path.write_text(PANDA_NAMED.replace(old, new))
+    with pytest.raises(lexstack.SpecError) as info:
+        lexstack.load(path)
+    d = info.value.first
+    assert message in d.message and d.loc.line == line, info.value.render()
+    if "jiont" in message:
+        assert "panda_joint1" in (d.hint or "")
