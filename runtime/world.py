@@ -314,28 +314,48 @@ class World:
 
 def build_world(robot: RobotModel, compiled: CompiledStack, scenario: SC.Scenario | None,
                 physics_dt: float | None = None) -> World:
-    """Assemble the MuJoCo scene for a compiled stack and a scenario."""
+    """Assemble the MuJoCo scene for a compiled stack and a scenario (see the module docstring)."""
+    torque = compiled.mode == "torque"
     spec = _robot_spec(robot)
     replaced = _replace_undecodable_meshes(spec, robot)
     if replaced:
         log.warning("robot '%s': %d collision mesh(es) MuJoCo cannot decode (%s) are used as the convex hulls of "
-                    "their vertices", robot.name, len(replaced), ", ".join(replaced[:4]) + (", ..." if len(replaced) > 4
-                                                                                          else ""))
-    torque = compiled.mode == "torque"
-    spec.option.timestep = physics_dt or (compiled.dt if torque else 0.002)
+                    "their vertices", robot.name, len(replaced),
+                    ", ".join(replaced[:4]) + (", ..." if len(replaced) > 4 else ""))
+    _set_options(spec, physics_dt or (compiled.dt if torque else 0.002), torque)
+    robot_bodies = _prepare_robot(spec, robot, torque)
+    sole_names = _add_soles(spec, compiled) if torque else []
+    has_floor = robot.floating and _add_floor(spec)
+    sensor_names = _add_skin(spec, compiled)
+    moving_specs = _add_obstacles(spec, scenario)
+    _add_actuators(spec, robot, torque)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    jid = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in robot.joints]
+    if not torque:
+        _stable_servos(model, data, [model.jnt_dofadr[j] for j in jid])
+    return _index(model, data, robot, compiled, jid, robot_bodies, sole_names, has_floor, sensor_names, moving_specs)
+
+
+def _set_options(spec: "mujoco.MjSpec", timestep: float, torque: bool) -> None:
+    spec.option.timestep = timestep
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC if torque else mujoco.mjtCone.mjCONE_PYRAMIDAL
     spec.visual.global_.offwidth = 960
     spec.visual.global_.offheight = 720
 
+
+def _prepare_robot(spec: "mujoco.MjSpec", robot: RobotModel, torque: bool) -> list:
+    """The simulator plays the nominal rigid-body model: no joint damping or dry friction from the
+    robot file (the controller's pinocchio model has none either), the motor rotors' armature as in
+    pinocchio, transparent collision geoms that touch obstacles and the floor, gravity compensation
+    in velocity mode, a free joint for a floating base. Returns the robot's bodies."""
     robot_bodies = [b for b in spec.bodies if b.name not in ("world", "")]
-    # the simulator plays the nominal rigid-body model: no joint damping or dry friction from the URDF
-    # (the controller's pinocchio model has none either)
     armature = dict(zip(robot.joints, robot.armature()))
     for j in spec.joints:
         j.damping = np.zeros(len(np.atleast_1d(j.damping)))
         j.frictionloss = 0.0
-        j.armature = float(armature.get(j.name, 0.0))     # motor rotors, as in the pinocchio model
+        j.armature = float(armature.get(j.name, 0.0))
     for b in robot_bodies:
         for g in b.geoms:
             g.rgba = [0.7, 0.7, 0.75, 0.0]
@@ -346,37 +366,42 @@ def build_world(robot: RobotModel, compiled: CompiledStack, scenario: SC.Scenari
     if robot.floating:
         root = [b for b in spec.worldbody.bodies][0]
         root.add_freejoint(name="root")
+    return robot_bodies
 
-    # box soles for the contacts (torque mode)
-    sole_names = []
-    if torque:
-        for name, c in compiled.contacts.items():
-            body = spec.body(c["frame"])
-            corners = np.asarray(c["corners"])
-            lo, hi = corners.min(0), corners.max(0)
-            for b in (body, body.parent):
-                if b is not None:
-                    for g in b.geoms:
-                        g.contype = 0
-            g = body.add_geom(name=f"sole_{name}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                              size=[(hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2, SOLE_THICKNESS / 2],
-                              pos=[(hi[0] + lo[0]) / 2, (hi[1] + lo[1]) / 2, lo[2] + SOLE_THICKNESS / 2],
-                              rgba=[0.3, 0.3, 0.3, 0.0], contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY,
-                              friction=[1.0, 0.005, 0.0001], mass=0.0)
-            g.group = 3
-            sole_names.append(g.name)
 
-    floor = None
-    if robot.floating:
-        floor = spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[5, 5, 0.1],
-                                        rgba=[0.8, 0.8, 0.8, 1], contype=WORLD_CONTYPE,
-                                        conaffinity=WORLD_CONAFFINITY, friction=[1.0, 0.005, 0.0001],
-                                        solref=list(FLOOR_SOLREF), solimp=list(FLOOR_SOLIMP))
+def _add_soles(spec: "mujoco.MjSpec", compiled: CompiledStack) -> list[str]:
+    """A box sole per contact matching its corner points (the foot meshes stop touching)."""
+    names = []
+    for name, c in compiled.contacts.items():
+        body = spec.body(c["frame"])
+        corners = np.asarray(c["corners"])
+        lo, hi = corners.min(0), corners.max(0)
+        for b in (body, body.parent):
+            if b is not None:
+                for g in b.geoms:
+                    g.contype = 0
+        g = body.add_geom(name=f"sole_{name}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                          size=[(hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2, SOLE_THICKNESS / 2],
+                          pos=[(hi[0] + lo[0]) / 2, (hi[1] + lo[1]) / 2, lo[2] + SOLE_THICKNESS / 2],
+                          rgba=[0.3, 0.3, 0.3, 0.0], contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY,
+                          friction=[1.0, 0.005, 0.0001], mass=0.0)
+        g.group = 3
+        names.append(g.name)
+    return names
 
-    # skin sites and rangefinders
-    sensor_names: dict[str, list[list[str]]] = {}
+
+def _add_floor(spec: "mujoco.MjSpec") -> bool:
+    spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[5, 5, 0.1], rgba=[0.8, 0.8, 0.8, 1],
+                            contype=WORLD_CONTYPE, conaffinity=WORLD_CONAFFINITY, friction=[1.0, 0.005, 0.0001],
+                            solref=list(FLOOR_SOLREF), solimp=list(FLOOR_SOLIMP))
+    return True
+
+
+def _add_skin(spec: "mujoco.MjSpec", compiled: CompiledStack) -> dict[str, list[list[str]]]:
+    """One site and one rangefinder per skin cell and ray; returns their names per group and cell."""
+    names: dict[str, list[list[str]]] = {}
     for group, cells in compiled.cells.items():
-        sensor_names[group] = []
+        names[group] = []
         for cell in cells:
             body = spec.body(cell.link)
             rays = []
@@ -388,11 +413,14 @@ def build_world(robot: RobotModel, compiled: CompiledStack, scenario: SC.Scenari
                                 objtype=mujoco.mjtObj.mjOBJ_SITE, objname=sname, cutoff=cell.range,
                                 intprm=[1, 0, 0])  # data = distance only
                 rays.append(sname)
-            sensor_names[group].append(rays)
+            names[group].append(rays)
+    return names
 
-    # obstacles
-    moving_specs = []
-    for i, ob in enumerate(scenario.obstacles if scenario is not None else ()):
+
+def _add_obstacles(spec: "mujoco.MjSpec", scenario: SC.Scenario | None) -> list:
+    """The scenario's obstacles; those with a path become mocap bodies. Returns (body, obstacle) of those."""
+    moving = []
+    for ob in scenario.obstacles if scenario is not None else ():
         kind = {"box": mujoco.mjtGeom.mjGEOM_BOX, "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
                 "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE}[ob.KIND]
         if isinstance(ob, SC.Box):
@@ -404,14 +432,18 @@ def build_world(robot: RobotModel, compiled: CompiledStack, scenario: SC.Scenari
         if ob.path:
             body = spec.worldbody.add_body(name=f"obstacle_{ob.name}", mocap=True, pos=list(ob.path[0].position),
                                            quat=_rpy_quat(ob.rpy))
-            moving_specs.append((body.name, ob))
+            moving.append((body.name, ob))
             parent, pos, quat = body, [0, 0, 0], [1, 0, 0, 0]
         else:
             parent, pos, quat = spec.worldbody, list(ob.position), _rpy_quat(ob.rpy)
         parent.add_geom(name=f"obstacle_{ob.name}", type=kind, size=size, pos=pos, quat=quat,
                         rgba=[0.85, 0.55, 0.2, 1.0], contype=WORLD_CONTYPE, conaffinity=WORLD_CONAFFINITY)
+    return moving
 
-    # actuators
+
+def _add_actuators(spec: "mujoco.MjSpec", robot: RobotModel, torque: bool) -> None:
+    """Torque mode: a motor per joint within the effort limits. Velocity mode: an integrated-velocity
+    servo per joint (the command is the joint velocity, bounded by the velocity limits)."""
     limits_lo, limits_hi = robot.position_limits()
     vmax = robot.velocity_limits()
     effort = robot.effort_limits()
@@ -428,28 +460,28 @@ def build_world(robot: RobotModel, compiled: CompiledStack, scenario: SC.Scenari
             a.actlimited = mujoco.mjtLimited.mjLIMITED_TRUE
             a.actrange = [limits_lo[i], limits_hi[i]]
 
-    model = spec.compile()
-    data = mujoco.MjData(model)
-    jid = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in robot.joints]
+
+def _index(model, data, robot: RobotModel, compiled: CompiledStack, jid, robot_bodies, sole_names, has_floor,
+           sensor_names, moving_specs) -> World:
+    """The World: the compiled model and every address the loop reads each tick."""
+    name2id = mujoco.mj_name2id
     qpos_adr = np.array([model.jnt_qposadr[j] for j in jid], dtype=int)
-    if not torque:
-        _stable_servos(model, data, [model.jnt_dofadr[j] for j in jid])
     dof_adr = np.array([model.jnt_dofadr[j] for j in jid], dtype=int)
-    actuators = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"act_{j}") for j in robot.joints])
-    robot_body_ids = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b.name) for b in robot_bodies}
+    actuators = np.array([name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"act_{j}") for j in robot.joints])
+    robot_body_ids = {name2id(model, mujoco.mjtObj.mjOBJ_BODY, b.name) for b in robot_bodies}
     robot_geoms = np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] in robot_body_ids
                             and model.geom_contype[g]], dtype=int)
     obstacle_geoms = np.array([g for g in range(model.ngeom) if (model.geom(g).name or "").startswith("obstacle_")],
                               dtype=int)
-    sole_geoms = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, s) for s in sole_names], dtype=int)
-    skin = {g: [[int(model.sensor_adr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, s)]) for s in rays]
+    sole_geoms = np.array([name2id(model, mujoco.mjtObj.mjOBJ_GEOM, s) for s in sole_names], dtype=int)
+    skin = {g: [[int(model.sensor_adr[name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, s)]) for s in rays]
                 for rays in cells] for g, cells in sensor_names.items()}
     moving = []
     for bname, ob in moving_specs:
-        bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, bname)
+        bid = name2id(model, mujoco.mjtObj.mjOBJ_BODY, bname)
         moving.append(MovingObstacle(int(model.body_mocapid[bid]), np.array([p.time for p in ob.path]),
                                      np.array([p.position for p in ob.path])))
     substeps = max(1, int(round(compiled.dt / model.opt.timestep)))
+    floor = name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor") if has_floor else -1
     return World(model, data, robot.floating, qpos_adr, dof_adr, actuators, robot_geoms, obstacle_geoms, sole_geoms,
-                 mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor") if floor is not None else -1, skin,
-                 moving, substeps, compiled.mode, robot if robot.continuous.any() else None)
+                 floor, skin, moving, substeps, compiled.mode, robot if robot.continuous.any() else None)
