@@ -115,7 +115,7 @@ def resolve(spec: S.Spec, rep: Reporter | None = None) -> RobotModel:
             value = getattr(node, f.name)
             if p.refers == "joint pattern":
                 joint_patterns(node, f.name, value)
-            elif p.refers is not None:
+            elif p.refers in checks:
                 for i, v in enumerate(value if isinstance(value, tuple) else (value,)):
                     checks[p.refers](node, f"{f.name}[{i}]" if isinstance(value, tuple) else f.name, v)
             if p.kind == "nodes":

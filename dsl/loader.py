@@ -12,7 +12,7 @@ from typing import Iterable
 
 from . import spec as S
 from .errors import Reporter, SourceLoc, SourceText, SpecError, read_source
-from .schema import decode
+from .schema import SECTION_REFERS, decode, params_of
 from .syntax import Syn, SynArg, SynBool, SynCall, SynList, SynMap, SynName, SynString
 from .text_frontend import parse_text
 from .yaml_frontend import parse_yaml
@@ -357,13 +357,10 @@ def validate(spec: S.Spec, rep: Reporter) -> None:
                           hint="declare the robot with 'base floating'")
             if isinstance(t, S.EquationsOfMotion):
                 has_eom = True
-                if not level.hard:
-                    rep.error(t.loc, "equations_of_motion must be in a hard level",
-                              hint="write 'level hard dynamics { equations_of_motion(...) }' or 'hard: true'")
                 if t.contacts and not floating:
                     rep.error(t.loc, "contacts in equations_of_motion need a floating-base robot")
             _check_gains(rep, t, mode)
-            _check_refs(rep, t, names, spec)
+            t.check(level, _check_refs(rep, t, names), rep)
     if mode == "torque" and spec.levels and not has_eom:
         rep.error(spec.levels[0].loc, "a torque-mode stack needs equations_of_motion in a hard level")
 
@@ -395,48 +392,35 @@ def _check_gains(rep: Reporter, t: S.Task, mode: str | None) -> None:
             rep.error(t.loc, f"task '{t.label}' needs 'kp' in torque mode", expected="kp such as 10 /s^2")
 
 
-def _check_refs(rep: Reporter, t: S.Task, names: dict, spec: S.Spec) -> None:
-    def check(field: str, section: str, allowed: tuple = (), builtins: tuple = ()):
-        value = getattr(t, field)
+def _check_refs(rep: Reporter, t: S.Task, names: dict) -> dict[str, tuple]:
+    """Every field of ``t`` that names declarations of the spec (``refers`` in the schema): each name
+    declared, of an allowed kind, given once. Returns field -> the nodes it names."""
+    declared: dict[str, tuple] = {}
+    for f, p in params_of(type(t)):
+        if p.refers not in SECTION_REFERS:
+            continue
+        section = p.refers
+        value = getattr(t, f.name)
         values = value if isinstance(value, tuple) else (value,)
+        allowed = p.refers_kinds
+        choices = tuple(n for n, d in names[section].items() if not allowed or d.KIND in allowed) + p.builtins
+        found = []
         for i, v in enumerate(values):
-            loc = t.loc_of(f"{field}[{i}]") if isinstance(value, tuple) else t.loc_of(field)
+            loc = t.loc_of(f"{f.name}[{i}]") if isinstance(value, tuple) else t.loc_of(f.name)
             if v in values[:i]:
-                rep.error(loc, f"{section} '{v}' is listed twice in '{field}' of task '{t.label}'",
+                rep.error(loc, f"{section} '{v}' is listed twice in '{f.name}' of task '{t.label}'",
                           hint="name each one once")
                 continue
-            if v in builtins:
+            if v in p.builtins:
                 continue
             node = names[section].get(v)
-            choices = tuple(n for n, d in names[section].items() if not allowed or isinstance(d, allowed)) + builtins
             if node is None:
                 rep.error(loc, f"undeclared {section} '{v}' in task '{t.label}'",
                           expected=f"a {section} declared in this spec", choices=choices, near=v)
-            elif allowed and not isinstance(node, allowed):
-                kinds = " or ".join(a.KIND for a in allowed)
-                rep.error(loc, f"{section} '{v}' is a {node.KIND}, but '{t.KIND}' needs a {kinds}",
+            elif allowed and node.KIND not in allowed:
+                rep.error(loc, f"{section} '{v}' is a {node.KIND}, but '{t.KIND}' needs a {' or '.join(allowed)}",
                           choices=choices)
             else:
-                yield node
-
-    if isinstance(t, S.VelocityDamper):
-        for s in check("sensors", "sensor"):
-            if t.d_min >= s.range:
-                rep.error(t.loc_of("d_min"),
-                          f"d_min ({t.d_min * 1000:g} mm) must be smaller than the range of sensor '{s.name}' "
-                          f"({s.range * 1000:g} mm)")
-    elif isinstance(t, S.Posture):
-        list(check("reference", "reference", (S.JointTrajectory, S.JointPosture), S.BUILTIN_REFERENCES))
-    elif isinstance(t, (S.FramePosition, S.FrameOrientation)):
-        list(check("target", "reference", (S.FrameTarget,)))
-    elif isinstance(t, S.CenterOfMass):
-        list(check("target", "reference", (S.FrameTarget,), S.BUILTIN_REFERENCES))
-    elif isinstance(t, S.CapturePoint):
-        list(check("support", "contact"))
-        if t.robust:
-            list(check("robust", "uncertainty"))
-    elif isinstance(t, (S.FrictionCone, S.ForceRegularization)):
-        list(check("contacts", "contact"))
-    elif isinstance(t, S.EquationsOfMotion):
-        if t.contacts:
-            list(check("contacts", "contact"))
+                found.append(node)
+        declared[f.name] = tuple(found)
+    return declared

@@ -40,9 +40,19 @@ class Param:
     maximum: float | None = None
     node_types: tuple[type, ...] = ()  # nodes: allowed item classes (selected by kind name)
     example: str | None = None
-    #: what a name (or each of a list of names) must be on the robot: "link", "frame", "joint pattern";
-    #: checked against the robot model when the spec is resolved
+    #: what a name (or each of a list of names) refers to: on the robot ("link", "frame", "joint
+    #: pattern"; checked against the robot model when the spec is resolved) or a declaration of the
+    #: spec ("sensor", "contact", "uncertainty", "reference"; checked when the spec is read)
     refers: str | None = None
+    #: for declarations: the kinds of node allowed (default any), and built-in names also accepted
+    refers_kinds: tuple[str, ...] = ()
+    builtins: tuple[str, ...] = ()
+
+
+#: ``refers`` values checked against the robot model
+ROBOT_REFERS = ("link", "frame", "joint pattern")
+#: ``refers`` values checked against the spec's own declarations
+SECTION_REFERS = ("sensor", "contact", "uncertainty", "reference")
 
 
 def param(kind: str, doc: str, *, default: Any = MISSING, **kw) -> Any:

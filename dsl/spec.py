@@ -258,6 +258,10 @@ class Task(Node):
     def label(self) -> str:
         return self.name if self.name is not None else self.KIND
 
+    def check(self, level: "Level", declared: dict[str, tuple], rep) -> None:
+        """Rules of this kind beyond its parameters', reported to ``rep`` (a Reporter); ``declared``
+        maps each declaration-referring field to the nodes it names. Nothing by default."""
+
 
 @dataclass(frozen=True)
 class JointLimits(Task):
@@ -313,11 +317,17 @@ class VelocityDamper(Task):
 
     KIND = "velocity_damper"
     MODES = ("velocity",)
-    sensors: tuple[str, ...] = param("names", "sensor groups", positional=True)
+    sensors: tuple[str, ...] = param("names", "sensor groups", positional=True, refers="sensor")
     d_min: float = param("quantity", "safety distance", dim=u.LENGTH, minimum=0.0, exclusive_minimum=True,
                          example="58 mm")
     gain: float = param("quantity", "damper gain K", dim=u.RATE, minimum=0.0, exclusive_minimum=True,
                         example="0.1 /s")
+
+    def check(self, level, declared, rep) -> None:
+        for sensor in declared.get("sensors", ()):
+            if self.d_min >= sensor.range:
+                rep.error(self.loc_of("d_min"), f"d_min ({self.d_min * 1000:g} mm) must be smaller than the range "
+                          f"of sensor '{sensor.name}' ({sensor.range * 1000:g} mm)")
 
 
 @dataclass(frozen=True)
@@ -365,7 +375,9 @@ class Posture(GainedTask):
     Torque: v̇ = kp (q_ref − q) + kd (v_ref − v)."""
 
     KIND = "posture"
-    reference: str = param("name", "joint reference (trajectory, posture or 'initial')", positional=True)
+    reference: str = param("name", "joint reference (trajectory, posture or 'initial')", positional=True,
+                           refers="reference", refers_kinds=("joint_trajectory", "joint_posture"),
+                           builtins=("initial",))
     feedforward: bool = param("bool", "add the reference velocity", default=False)
     joints: tuple[str, ...] = param("strings", "joint name patterns (default all)", default=("*",),
                                     refers="joint pattern")
@@ -377,7 +389,7 @@ class FramePosition(GainedTask):
 
     KIND = "frame_position"
     frame: str = param("name", "frame to move", positional=True, refers="frame")
-    target: str = param("name", "frame_target reference")
+    target: str = param("name", "frame_target reference", refers="reference", refers_kinds=("frame_target",))
     axes: str = param("choice", "world axes to control", choices=("xyz", "xy", "xz", "yz", "x", "y", "z"),
                       default="xyz")
 
@@ -388,7 +400,7 @@ class FrameOrientation(GainedTask):
 
     KIND = "frame_orientation"
     frame: str = param("name", "frame to orient", positional=True, refers="frame")
-    target: str = param("name", "frame_target reference")
+    target: str = param("name", "frame_target reference", refers="reference", refers_kinds=("frame_target",))
 
 
 @dataclass(frozen=True)
@@ -396,7 +408,8 @@ class CenterOfMass(GainedTask):
     """Drive the centre of mass to a target position (world frame)."""
 
     KIND = "com"
-    target: str = param("name", "frame_target reference, or 'initial'", positional=True)
+    target: str = param("name", "frame_target reference, or 'initial'", positional=True, refers="reference",
+                        refers_kinds=("frame_target",), builtins=("initial",))
     axes: str = param("choice", "world axes to control", choices=("xyz", "xy", "xz", "yz", "x", "y", "z"),
                       default="xyz")
 
@@ -410,8 +423,9 @@ class CapturePoint(Task):
     MODES = ("torque",)
     FLOATING_ONLY = True
     support: tuple[str, ...] = param("names", "contacts whose corner points span the support polygon",
-                                     positional=True)
-    robust: tuple[str, ...] = param("names", "uncertainty polytopes to be robust to", default=())
+                                     positional=True, refers="contact")
+    robust: tuple[str, ...] = param("names", "uncertainty polytopes to be robust to", default=(),
+                                    refers="uncertainty")
     margin: float = param("quantity", "shrink the polygon by this distance", dim=u.LENGTH, minimum=0.0,
                           default=0.0)
     horizon: float | None = param("quantity", "Δt of eq. 3.2 (default: control dt)", dim=u.TIME, minimum=0.0,
@@ -425,7 +439,7 @@ class FrictionCone(Task):
     KIND = "friction_cone"
     MODES = ("torque",)
     FLOATING_ONLY = True
-    contacts: tuple[str, ...] = param("names", "contacts", positional=True)
+    contacts: tuple[str, ...] = param("names", "contacts", positional=True, refers="contact")
     model: str = param("choice", "pyramid (linear) or cone (second-order)", choices=("pyramid", "cone"),
                        default="pyramid")
     faces: int = param("int", "faces of the linearised pyramid", minimum=3, maximum=64, default=4)
@@ -438,7 +452,7 @@ class ForceRegularization(Task):
     KIND = "force_regularization"
     MODES = ("torque",)
     FLOATING_ONLY = True
-    contacts: tuple[str, ...] = param("names", "contacts", positional=True)
+    contacts: tuple[str, ...] = param("names", "contacts", positional=True, refers="contact")
 
 
 @dataclass(frozen=True)
@@ -447,7 +461,13 @@ class EquationsOfMotion(Task):
 
     KIND = "equations_of_motion"
     MODES = ("torque",)
-    contacts: tuple[str, ...] = param("names", "active rigid contacts", positional=True, default=())
+    contacts: tuple[str, ...] = param("names", "active rigid contacts", positional=True, default=(),
+                                      refers="contact")
+
+    def check(self, level, declared, rep) -> None:
+        if not level.hard:
+            rep.error(self.loc, "equations_of_motion must be in a hard level",
+                      hint="write 'level hard dynamics { equations_of_motion(...) }' or 'hard: true'")
 
 
 @dataclass(frozen=True)
