@@ -26,7 +26,6 @@ import sys
 import time
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -68,7 +67,7 @@ def main(argv=None) -> int:
     sensing = SkinSensing(world, {g: len(c) for g, c in compiled.cells.items()}, scenario)
 
     # mink on the same MuJoCo model
-    model, data = world.model, world.data
+    model = world.model
     configuration = mink.Configuration(model)
     posture = mink.PostureTask(model, cost=1.0)
     box = [g for g in world.obstacle_geoms]

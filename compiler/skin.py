@@ -11,7 +11,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from lexstack.dsl import spec as S
 from lexstack.dsl.errors import LexstackError

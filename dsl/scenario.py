@@ -14,11 +14,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import units as u
-from .errors import Reporter, SourceLoc, SourceText, SpecError, read_source
+from .errors import Reporter, SourceLoc, SourceText, read_source
 from .loader import as_call
 from .schema import Node, decode, param
 from .spec import Waypoint
-from .syntax import SynArg, SynList, SynMap, SynName
+from .syntax import SynArg, SynList, SynMap
 from .yaml_frontend import parse_yaml
 
 
@@ -353,7 +353,6 @@ def apply_overrides(spec, scenario: Scenario, source: SourceText | None = None):
     """The spec with the scenario's task parameter overrides applied (checked like the spec)."""
     import dataclasses
 
-    from . import spec as S
     from .loader import validate
     from .schema import _Bad, make_decoder, params_of
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, ClassVar, Sequence
 
 from .errors import Reporter, SourceLoc, UNKNOWN_LOC
-from .syntax import Syn, SynArg, SynBool, SynCall, SynExpr, SynList, SynMap, SynName, SynNumber, SynString
+from .syntax import Syn, SynBool, SynCall, SynExpr, SynList, SynMap, SynName, SynNumber, SynString
 from .units import DIMENSIONLESS, Dimension, UnitError, format_quantity, format_vector, to_si, units_of
 
 MISSING = dataclasses.MISSING
@@ -501,7 +501,6 @@ class Encoded:
 
 def encode_fields(node: Node, skip: Sequence[str] = ()) -> list[Encoded]:
     """The non-default fields of ``node`` in declaration order."""
-    from .units import format_number
     out = []
     for f, p in params_of(type(node)):
         if f.name in skip:
@@ -516,7 +515,6 @@ def encode_fields(node: Node, skip: Sequence[str] = ()) -> list[Encoded]:
 
 def _encode_value(v: Any, p: Param) -> tuple[str, Any]:
     from .expr import format_constraint
-    from .units import format_number
     k = p.kind
     if k == "quantity":
         t = format_quantity(v, p.dim)

@@ -14,7 +14,7 @@ from lark import Lark, Token, Transformer, v_args
 
 from . import expr as ex
 from .errors import Reporter, SourceLoc, SourceText, SpecError
-from .syntax import SynArg, SynBool, SynCall, SynExpr, SynList, SynMap, SynName, SynNumber, SynString
+from .syntax import SynArg, SynBool, SynCall, SynExpr, SynList, SynName, SynNumber, SynString
 
 #: how terminals read in "expected ..." messages
 _TERMINAL_WORDS = {

@@ -11,7 +11,7 @@ import re
 
 import yaml
 
-from .errors import Reporter, SourceLoc, SourceText, SpecError
+from .errors import Reporter, SourceLoc, SourceText
 from .syntax import Syn, SynArg, SynBool, SynList, SynMap, SynName, SynNumber, SynString
 from .units import UNITS
 

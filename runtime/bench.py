@@ -8,7 +8,6 @@ plus the raw QP backend time and the overhead ratio total / raw solver time.
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import numpy as np
 

@@ -129,7 +129,7 @@ def cmd_bench(args) -> int:
 
 
 def cmd_robot(args) -> int:
-    from lexstack.compiler.robots import ASSETS, RobotDataError, load_robot
+    from lexstack.compiler.robots import ASSETS, load_robot
     from lexstack.runtime.cli import UsageError
     floating = args.base == "floating"
     if args.robot in ASSETS:

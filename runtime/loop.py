@@ -10,7 +10,6 @@ two ticks — into NaN, which the controller treats as a sensor fault.
 """
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -188,7 +187,6 @@ class Simulation:
 
     def _fallen(self) -> str | None:
         """Fall test (docs/balance.md): base too low, a sole tilted, or another body on the floor."""
-        import mujoco
         w = self.world
         fall = self.scenario.fall if self.scenario is not None else SC.Fall()
         if w.data.qpos[2] < fall.base_height:

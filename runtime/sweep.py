@@ -315,7 +315,6 @@ def _progress(total: int, enabled: bool, desc: str):
 
 
 def cmd_sweep(args) -> int:
-    import sys
     cfg = SweepConfig(args.spec, args.scenario, args.mass_error, args.com_error, args.codegen, args.solver)
     t0 = time.perf_counter()
     bar, update = _progress(2 * args.trials, not args.no_progress, Path(args.scenario).stem)

@@ -1,7 +1,6 @@
 """Hypothesis strategies that build valid Spec trees straight from the schema metadata."""
 from __future__ import annotations
 
-import dataclasses
 
 from hypothesis import strategies as st
 

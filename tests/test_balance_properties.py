@@ -6,7 +6,6 @@ import dataclasses
 
 import numpy as np
 import pinocchio as pin
-import pytest
 from hypothesis import given, settings, strategies as st
 
 from lexstack.compiler.inputs import TickInputs

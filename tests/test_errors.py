@@ -1,7 +1,6 @@
 """Hand-written bad specs: each must fail with the right line, column and message."""
 from __future__ import annotations
 
-import textwrap
 
 import pytest
 

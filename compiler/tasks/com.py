@@ -5,7 +5,6 @@ The target is a frame_target's position, or ``initial`` (the CoM at start).
 """
 from __future__ import annotations
 
-import casadi as ca
 
 from lexstack.dsl import spec as S
 

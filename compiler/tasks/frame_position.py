@@ -6,7 +6,6 @@ Torque mode:   J_p v̇ = kp (p* − p) − kd J_p v − J̇_p v.
 """
 from __future__ import annotations
 
-import casadi as ca
 
 from lexstack.dsl import spec as S
 
