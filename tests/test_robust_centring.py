@@ -223,3 +223,19 @@ def test_the_robust_stack_takes_any_controller_model():
     c = _setup()
     assert c["robust"][(0.1, 0.01)].inertia_tasks == ()
     TickInputs(c["robust"][(0.1, 0.01)], c["robot"], controller_model(c["robot"], 0, 0.1, 0.01))
+
+
+def test_a_saved_robust_stack_loads_with_the_same_inputs_and_rows(tmp_path):
+    from lexstack.compiler.stack import CompiledStack
+    c = _setup()
+    robot, compiled = c["robot"], c["robust"][(0.1, 0.01)]
+    compiled.save(tmp_path / "robust")
+    loaded = CompiledStack.load(tmp_path / "robust")
+    assert [p.input for p in loaded.params] == [p.input for p in compiled.params]
+    assert (loaded.model_hash, loaded.inertia_tasks) == (compiled.model_hash, compiled.inertia_tasks)
+    model = controller_model(robot, 3, 0.2, 0.04)
+    q, v = flat_state(robot, 3)
+    a = bound_rows(compiled, robot, model, q, v)
+    b = bound_rows(loaded, robot, model, q, v)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
