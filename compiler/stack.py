@@ -30,7 +30,7 @@ from .robots import RobotModel, inertia_hash
 from .skin import SkinCell, SkinError, expand_sensors
 from .tasks import FAMILIES, LOWERINGS
 
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 
 
 class CompiledStackError(LexstackError, ValueError):
@@ -131,12 +131,13 @@ class CompiledStack:
             self.param_offsets[p.name] = (off, off + p.size)
             off += p.size
         self.n_params = off
-        self._out_layout = []
-        off = 0
+        # output layout: every level's rows stacked into one (M × n) column-major A, then all lb,
+        # then all ub (so the rows of consecutive levels are views of one matrix), then τ's map
+        self._row_starts = [0]
         for lv in levels:
-            m = lv.n_rows
-            self._out_layout.append((off, off + m * n, off + m * n + m, off + m * n + 2 * m))
-            off += m * (n + 2)
+            self._row_starts.append(self._row_starts[-1] + lv.n_rows)
+        self.n_rows = M = self._row_starts[-1]
+        off = M * (n + 2)
         self.n_act = n_act
         self._tau_layout = None
         if mode == "torque":
@@ -176,15 +177,25 @@ class CompiledStack:
             buf.set_arg(0, memoryview(self._in))
             buf.set_res(0, memoryview(self._out))
             self._evaluator = (buf, trigger)
-            out, n = self._out, self.n
+            out, n, M = self._out, self.n, self.n_rows
             # views into the output buffer, valid for every evaluation
-            self._views = [LevelRows(out[a0:a1].reshape((lv.n_rows, n), order="F"), out[a1:l1], out[l1:u1], eq,
-                                     lv.hard, lv.name)
-                           for lv, (a0, a1, l1, u1), eq in zip(self.levels, self._out_layout, self._eq)]
-            self._a_slices = [(a0, a1) for a0, a1, _, _ in self._out_layout]
-            if self._tau_layout is not None:
-                self._a_slices.append(self._tau_layout[:2])
+            A, lb, ub = out[:M * n].reshape((M, n), order="F"), out[M * n:M * n + M], out[M * n + M:M * (n + 2)]
+            eq = np.concatenate(self._eq) if self._eq else np.zeros(0, dtype=bool)
+            self._stacked = (A, lb, ub, eq)
+            self._views = [LevelRows(A[r0:r1], lb[r0:r1], ub[r0:r1], e, lv.hard, lv.name)
+                           for lv, r0, r1, e in zip(self.levels, self._row_starts, self._row_starts[1:], self._eq)]
+            self._a_slices = [(0, M * n)] + ([self._tau_layout[:2]] if self._tau_layout is not None else [])
         return self._evaluator
+
+    def stacked_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Every level's rows as one (A (M×n), lb, ub, eq), highest level first — views of the
+        buffer :meth:`evaluate_flat` fills; level k is rows ``row_starts[k]:row_starts[k+1]``."""
+        self._ensure_evaluator()
+        return self._stacked
+
+    @property
+    def row_starts(self) -> list[int]:
+        return list(self._row_starts)
 
     def evaluate_flat(self, p: np.ndarray) -> list[LevelRows]:
         """Rows of every level for a packed parameter vector (see :meth:`pack`).
@@ -202,6 +213,7 @@ class CompiledStack:
         if np.isnan(out).any():
             return False
         for a0, a1 in self._a_slices:
+            # one reduction per block; a non-finite sum is looked at entry by entry (overflow)
             if not np.isfinite(out[a0:a1].sum()) and not np.isfinite(out[a0:a1]).all():
                 return False
         return True
@@ -387,7 +399,7 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
     # expressions may still carry the zero increments of the kinematics: remove them
     outs = [ca.densify(ctx.kin.at_zero(o) if isinstance(o, ca.SX) else ca.SX(o)) for o in outs]
     function = ca.Function("rows", syms, outs, [s.name for s in slots], out_names)
-    flat = _flat_function(syms, outs)
+    flat = _flat_function(syms, outs, len(levels))
     stack = CompiledStack(
         spec_text=to_text(spec), spec_hash=spec_hash(spec, robot, {"disable": sorted(disable)}), robot=robot.name,
         floating=robot.floating, mode=ctx.mode, dt=ctx.dt, damping=spec.control.damping, n=ctx.n,
@@ -401,15 +413,20 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
     return stack
 
 
-def _flat_function(syms: list[ca.SX], outs: list[ca.SX]) -> ca.Function:
-    """One input vector p (all slots, column-major) -> one output vector (all rows)."""
+def _flat_function(syms: list[ca.SX], outs: list[ca.SX], n_levels: int) -> ca.Function:
+    """One input vector p (all slots, column-major) -> one output vector: vec of every level's A
+    stacked (column-major), every lb, every ub, then the torque map's (A, b) if any."""
     sizes = [s.numel() for s in syms]
     p = ca.SX.sym("p", int(sum(sizes)))
     pieces, off = [], 0
     for s, k in zip(syms, sizes):
         pieces.append(ca.reshape(p[off: off + k], s.shape[0], s.shape[1]))
         off += k
-    flat_out = ca.vertcat(*[ca.vec(ca.densify(o)) for o in outs])
+    level_outs, rest = outs[:3 * n_levels], outs[3 * n_levels:]
+    A_all = ca.vertcat(*level_outs[0::3]) if n_levels else ca.SX.zeros(0, 1)
+    pieces_out = [ca.vec(ca.densify(A_all)), *[ca.densify(o) for o in level_outs[1::3]],
+                  *[ca.densify(o) for o in level_outs[2::3]], *[ca.vec(ca.densify(o)) for o in rest]]
+    flat_out = ca.vertcat(*pieces_out)
     expr = ca.densify(ca.substitute([flat_out], syms, pieces)[0])
     return ca.Function("rows_flat", [p], [expr], ["p"], ["rows"])
 

@@ -109,9 +109,11 @@ class DaqpBackend(QPBackend):
                             np.ascontiguousarray(bl))
         diagonal = np.diag_indices(n)
         for rho, extra in attempts:
-            Hk = np.array(H, order="C")
             if rho:
+                Hk = np.array(H, order="C")
                 Hk[diagonal] += rho * max(1.0, float(np.trace(H)) / max(n, 1))
+            else:
+                Hk = np.ascontiguousarray(H)
             x, _, flag, _ = self._daqp.solve(Hk, fc, Ac, buc, blc, sense, primal_tol=1e-9,
                                              iter_limit=5000, **({"eps_prox": 0.0} | extra))
             if flag in (1, 2, -1):
@@ -308,16 +310,20 @@ class HQPSolver:
         self.optimistic = optimistic
         self.backup = make_backend(backup) if backup is not None and backup != self.backend.name else None
         self.backup_solves = 0       # QPs the main backend failed on and the backup solved (counted, logged)
+        self._shape_memo: dict = {}
 
     @property
     def name(self) -> str:
         return self.backend.name
 
-    def solve(self, levels: list[LevelProblem], n: int) -> HQPResult:
+    def solve(self, levels: list[LevelProblem], n: int, stacked=None) -> HQPResult:
+        """The hierarchy's solution. ``stacked`` — optionally (A, lb, ub, eq) of every level's rows
+        one after the other, of which ``levels`` are consecutive row blocks (what a compiled stack
+        evaluates to): the one-QP path then reads the rows above the last level without copying."""
         t0 = time.perf_counter()
         self._solves = 0
         if self.optimistic:
-            fast = self._single_qp(levels, n, t0)
+            fast = self._single_qp(levels, n, t0, stacked)
             if fast is not None:
                 return fast
         try:
@@ -352,7 +358,7 @@ class HQPSolver:
             status = "ok" if all(v <= 1e-10 for v in above) else "relaxed"
         return HQPResult(x, status, viols, self._solves, time.perf_counter() - t0, msg, stalled)
 
-    def _single_qp(self, levels: list[LevelProblem], n: int, t0: float) -> HQPResult | None:
+    def _single_qp(self, levels: list[LevelProblem], n: int, t0: float, stacked=None) -> HQPResult | None:
         """The common case in one QP: the last level holds only equalities, every soft level above
         it only inequalities, and they can all be met — then they (and the hard levels) are
         constraints of the last level's least-squares QP. Returns None (go through the cascade)
@@ -361,9 +367,22 @@ class HQPSolver:
             return None
         last = levels[-1]
         above = levels[:-1]
-        if last.hard or not last.eq.all() or any(not l.hard and l.eq.any() for l in above):
+        # the shape test depends only on the levels' equality flags: the same arrays every tick of a
+        # compiled stack, so it is decided once per set of levels
+        key = tuple(id(l.eq) for l in levels)
+        shape_ok = self._shape_memo.get(key)
+        if shape_ok is None:
+            shape_ok = not (last.hard or not last.eq.all() or any(not l.hard and l.eq.any() for l in above))
+            self._shape_memo = {key: shape_ok}
+        if not shape_ok:
             return None
-        if above:
+        if above and stacked is not None:
+            r = sum(l.A.shape[0] for l in above)
+            A, lb, ub, eq = stacked[0][:r], stacked[1][:r], stacked[2][:r], stacked[3][:r]
+            keep = (lb > -INF) | (ub < INF)
+            if not keep.all():
+                A, lb, ub, eq = A[keep], lb[keep], ub[keep], eq[keep]
+        elif above:
             A = np.vstack([l.A for l in above]) if len(above) > 1 else above[0].A
             lb = np.concatenate([l.lb for l in above]) if len(above) > 1 else above[0].lb
             ub = np.concatenate([l.ub for l in above]) if len(above) > 1 else above[0].ub
@@ -376,7 +395,7 @@ class HQPSolver:
         L, b = last.A, last.lb
         self._solves = 1
         H = L.T @ L
-        H[np.diag_indices(n)] += self.damping
+        H.flat[::n + 1] += self.damping
         f = -(L.T @ b)
         try:
             x, ok = self.backend.solve(H, f, A, lb, ub, eq)

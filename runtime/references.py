@@ -39,12 +39,22 @@ class JointTrajectorySequencer:
             times.append(t)
         return cls(np.array(times), np.array(waypoint_positions(waypoints, robot, start)))
 
+    def __post_init__(self) -> None:
+        still = np.zeros(self.points.shape[1])
+        still.setflags(write=False)
+        self._start = (self.points[0].copy(), still)
+        self._end = (self.points[-1].copy(), still)
+        for a in self._start + self._end:
+            a.setflags(write=False)
+
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(q_ref, v_ref) at time t; before the first and after the last waypoint the same read-only
+        arrays every call."""
         T, P = self.times, self.points
         if len(T) == 1 or t <= T[0]:
-            return P[0].copy(), np.zeros(P.shape[1])
+            return self._start
         if t >= T[-1]:
-            return P[-1].copy(), np.zeros(P.shape[1])
+            return self._end
         k = int(np.searchsorted(T, t, side="right"))
         t0, t1 = T[k - 1], T[k]
         s = (t - t0) / (t1 - t0) if t1 > t0 else 1.0
