@@ -42,10 +42,10 @@ def test_codegen_builds_loads_and_caches_by_content(tmp_path, monkeypatch, capsy
     loaded = CompiledStack.load(out)
     assert loaded.codegen_library == lib
     p = np.random.default_rng(1).normal(size=loaded.n_params)
-    a = loaded.evaluate_flat(p)
+    loaded.evaluate_flat(p)
+    A, lb, ub, _ = loaded.stacked_rows()
     ref = np.asarray(loaded.flat_source(p)).ravel()
-    assert np.allclose(np.concatenate([np.concatenate([r.A.ravel(order="F"), r.lb, r.ub]) for r in a]), ref,
-                       equal_nan=True)
+    assert np.allclose(np.concatenate([A.ravel(order="F"), lb, ub]), ref, equal_nan=True)
     # the same content reuses the library; another spec gets another one
     assert main(["compile", UR5, "-o", str(tmp_path / "again"), "--codegen", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["codegen_library"] == lib
