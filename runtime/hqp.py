@@ -90,7 +90,7 @@ class DaqpBackend(QPBackend):
         n = H.shape[0]
         if A.shape[0] == 0:
             A = np.zeros((0, n))
-        sense = (eq.astype(np.int32) * 5) if eq.any() else np.zeros(eq.shape[0], dtype=np.int32)
+        sense = eq.astype(np.int32) * 5          # DAQP: 5 marks an equality row
         bu = np.minimum(ub, INF)
         bl = np.maximum(lb, -INF)
         # semidefinite H: small problems use DAQP's proximal-point iterations, which converge to an
@@ -105,8 +105,8 @@ class DaqpBackend(QPBackend):
             attempts = prox + tikhonov
         else:
             attempts = tikhonov + prox[:1]
-        fc, Ac, buc, blc = (np.ascontiguousarray(f), np.ascontiguousarray(A), np.ascontiguousarray(bu),
-                            np.ascontiguousarray(bl))
+        fc, Ac = np.ascontiguousarray(f), np.ascontiguousarray(A)     # bu, bl are fresh contiguous arrays
+        buc, blc = bu, bl
         diagonal = np.diag_indices(n)
         for rho, extra in attempts:
             if rho:
@@ -115,7 +115,8 @@ class DaqpBackend(QPBackend):
             else:
                 Hk = np.ascontiguousarray(H)
             x, _, flag, _ = self._daqp.solve(Hk, fc, Ac, buc, blc, sense, primal_tol=1e-9,
-                                             iter_limit=5000, **({"eps_prox": 0.0} | extra))
+                                             iter_limit=5000, eps_prox=extra.get("eps_prox", 0.0),
+                                             **({"eta_prox": extra["eta_prox"]} if "eta_prox" in extra else {}))
             if flag in (1, 2, -1):
                 break
         if flag in (1, 2):
@@ -310,7 +311,7 @@ class HQPSolver:
         self.optimistic = optimistic
         self.backup = make_backend(backup) if backup is not None and backup != self.backend.name else None
         self.backup_solves = 0       # QPs the main backend failed on and the backup solved (counted, logged)
-        self._shape_memo: dict = {}
+        self._shape_memo = None
 
     @property
     def name(self) -> str:
@@ -367,17 +368,16 @@ class HQPSolver:
             return None
         last = levels[-1]
         above = levels[:-1]
-        # the shape test depends only on the levels' equality flags: the same arrays every tick of a
-        # compiled stack, so it is decided once per set of levels
-        key = tuple(id(l.eq) for l in levels)
-        shape_ok = self._shape_memo.get(key)
-        if shape_ok is None:
+        # the shape test and the row count above the last level depend only on the levels' structure:
+        # a compiled stack passes the same list of row views every tick, so they are decided once
+        memo = self._shape_memo
+        if memo is None or memo[0] is not levels:
             shape_ok = not (last.hard or not last.eq.all() or any(not l.hard and l.eq.any() for l in above))
-            self._shape_memo = {key: shape_ok}
-        if not shape_ok:
+            memo = self._shape_memo = (levels, shape_ok, sum(l.A.shape[0] for l in above))
+        if not memo[1]:
             return None
         if above and stacked is not None:
-            r = sum(l.A.shape[0] for l in above)
+            r = memo[2]
             A, lb, ub, eq = stacked[0][:r], stacked[1][:r], stacked[2][:r], stacked[3][:r]
             keep = (lb > -INF) | (ub < INF)
             if not keep.all():
