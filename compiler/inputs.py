@@ -45,7 +45,8 @@ class TickInputs:
         self.initial_pose: dict = {}
         self._buffer = np.zeros(compiled.n_params)
         self._lower_triangle = np.tril_indices(self.model.nv, -1)
-        self._slots = [(*compiled.param_offsets[slot.name], slot.input) for slot in compiled.params]
+        # (start, stop, record, is a column) per parameter: columns are copied without a ravel
+        self._slots = [(*compiled.param_offsets[slot.name], slot.input, slot.cols == 1) for slot in compiled.params]
         self._memo: dict = {}
 
     def set_model(self, model: pin.Model) -> None:
@@ -92,6 +93,7 @@ class TickInputs:
         """The packed parameter vector (column-major matrices), filled slot by slot."""
         t = self._state(q, v, sensors, refs, targets)
         p = self._buffer
-        for a, b, record in self._slots:
-            p[a:b] = np.ravel(record.value(t), order="F")
+        for a, b, record, column in self._slots:
+            value = record.value(t)
+            p[a:b] = value if column and np.ndim(value) == 1 else np.ravel(value, order="F")
         return p
