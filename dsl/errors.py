@@ -179,15 +179,28 @@ class Reporter:
 
 def read_source(path: str | Path) -> SourceText:
     """Read a spec/scenario file, turning I/O problems into a SpecError."""
+    from .limits import MAX_SOURCE_BYTES, line_column
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        size = p.stat().st_size
+        if size > MAX_SOURCE_BYTES:
+            raise SpecError([Diagnostic(SourceLoc(str(path), 1, 1), f"file is {size:,} bytes; specs and scenarios "
+                                        f"are limited to {MAX_SOURCE_BYTES:,}")])
+        data = p.read_bytes()
     except FileNotFoundError:
         raise SpecError([Diagnostic(SourceLoc(str(path), 0, 0), "file not found")]) from None
     except IsADirectoryError:
         raise SpecError([Diagnostic(SourceLoc(str(path), 0, 0), "is a directory, not a spec file")]) from None
-    except UnicodeDecodeError as exc:
-        raise SpecError([Diagnostic(SourceLoc(str(path), 0, 0), f"not UTF-8 text ({exc.reason})")]) from None
     except OSError as exc:
         raise SpecError([Diagnostic(SourceLoc(str(path), 0, 0), f"cannot read file: {exc.strerror}")]) from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        before = data[:exc.start].decode("utf-8", errors="replace")
+        line, column = line_column(before, len(before))
+        shown = data.decode("utf-8", errors="replace").splitlines()
+        raise SpecError([Diagnostic(SourceLoc(str(path), line, column),
+                                    f"not UTF-8 text: byte 0x{data[exc.start]:02x} ({exc.reason})",
+                                    hint="save the file as UTF-8",
+                                    source_line=shown[line - 1] if line <= len(shown) else None)]) from None
     return SourceText(str(path), text)

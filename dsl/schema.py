@@ -221,6 +221,10 @@ class Decoder:
         if not isinstance(syn, SynNumber) or not syn.is_int or syn.unit is not None:
             self.rep.error(syn.loc, f"{what} must be an integer, got {syn.describe()}")
             raise _Bad
+        if not math.isfinite(syn.value) or abs(syn.value) > 2 ** 53:
+            self.rep.error(syn.loc, f"{what} is too large for an integer here", expected=_kind_word(p) +
+                           (f" up to {p.maximum:g}" if p.maximum is not None else " below 2**53"))
+            raise _Bad
         value = int(syn.value)
         self._range(syn.loc, value, p, what, None)
         return value

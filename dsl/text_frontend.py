@@ -14,6 +14,7 @@ from lark import Lark, Token, Transformer, v_args
 
 from . import expr as ex
 from .errors import Reporter, SourceLoc, SourceText, SpecError
+from .limits import check_nesting, too_deep
 from .syntax import SynArg, SynBool, SynCall, SynExpr, SynList, SynName, SynNumber, SynString
 
 #: how terminals read in "expected ..." messages
@@ -411,9 +412,12 @@ def parse_text(source: SourceText) -> list:
     text = source.text
     if not text.endswith("\n"):
         text += "\n"
+    check_nesting(text, source, quotes='"')
     try:
         tree = _parser("start").parse(text)
         return _ToSyntax(source.name).transform(tree)
+    except RecursionError:
+        raise too_deep(source) from None
     except lark.exceptions.VisitError as exc:
         inner = exc.orig_exc
         if isinstance(inner, _ExprUnitError):
@@ -432,9 +436,12 @@ def _unit_error(err: _ExprUnitError, source: SourceText) -> SpecError:
 def parse_constraint_text(text: str, loc: SourceLoc, source: SourceText | None) -> ex.Constraint:
     """Parse a user expression written inside a YAML string that starts at ``loc``."""
     src = source if source is not None else SourceText(loc.file, text)
+    check_nesting(text, src, loc.line - 1, loc.column - 1, quotes="", comment=None)
     try:
         tree = _embedded_parser("constraint").parse(text)
         return _ToSyntax(loc.file, line_offset=loc.line - 1, col_offset=loc.column - 1).transform(tree)
+    except RecursionError:
+        raise too_deep(src, loc.line, loc.column) from None
     except lark.exceptions.VisitError as exc:
         inner = exc.orig_exc
         if isinstance(inner, _ExprUnitError):
@@ -447,8 +454,11 @@ def parse_constraint_text(text: str, loc: SourceLoc, source: SourceText | None) 
 def parse_list_text(text: str, loc: SourceLoc, source: SourceText | None) -> SynList:
     """Parse ``[1, 2, 3] cm`` written inside a YAML string that starts at ``loc``."""
     src = source if source is not None else SourceText(loc.file, text)
+    check_nesting(text, src, loc.line - 1, loc.column - 1, quotes="", comment=None)
     try:
         tree = _embedded_parser("list").parse(text)
         return _ToSyntax(loc.file, line_offset=loc.line - 1, col_offset=loc.column - 1).transform(tree)
+    except RecursionError:
+        raise too_deep(src, loc.line, loc.column) from None
     except lark.exceptions.UnexpectedInput as exc:
         raise _parse_error(exc, text, src, line_offset=loc.line - 1, col_offset=loc.column - 1) from None

@@ -13,6 +13,7 @@ import yaml
 
 from .errors import Reporter, SourceLoc, SourceText
 from .syntax import Syn, SynArg, SynBool, SynList, SynMap, SynName, SynNumber, SynString
+from .limits import MAX_YAML_NODES, check_nesting, too_deep
 from .units import UNITS
 
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*[A-Za-z0-9_]|[A-Za-z_]")
@@ -49,11 +50,26 @@ def _scalar(source: SourceText, node: yaml.ScalarNode, rep: Reporter) -> Syn:
     return SynString(loc, text, quoted=False)
 
 
-def _convert(source: SourceText, node: yaml.Node, rep: Reporter) -> Syn:
+class _Budget:
+    """Counts the nodes a document expands to (aliases expand into copies)."""
+
+    __slots__ = ("left",)
+
+    def __init__(self):
+        self.left = MAX_YAML_NODES
+
+
+def _convert(source: SourceText, node: yaml.Node, rep: Reporter, budget: _Budget | None = None) -> Syn:
+    budget = budget if budget is not None else _Budget()
+    budget.left -= 1
+    if budget.left < 0:
+        raise rep.fail(_loc(source, node), f"the document expands to more than {MAX_YAML_NODES:,} values",
+                       hint="YAML aliases (*name) copy what they point to: a few lines of them can expand to "
+                            "billions of values")
     if isinstance(node, yaml.ScalarNode):
         return _scalar(source, node, rep)
     if isinstance(node, yaml.SequenceNode):
-        return SynList(_loc(source, node), tuple(_convert(source, n, rep) for n in node.value))
+        return SynList(_loc(source, node), tuple(_convert(source, n, rep, budget) for n in node.value))
     if isinstance(node, yaml.MappingNode):
         entries = []
         seen: dict[str, SourceLoc] = {}
@@ -67,7 +83,7 @@ def _convert(source: SourceText, node: yaml.Node, rep: Reporter) -> Syn:
                 rep.error(kloc, f"duplicate key '{key}' (first at line {seen[key].line})")
                 continue
             seen[key] = kloc
-            entries.append(SynArg(key, kloc, _convert(source, vnode, rep)))
+            entries.append(SynArg(key, kloc, _convert(source, vnode, rep, budget)))
         return SynMap(_loc(source, node), tuple(entries))
     raise rep.fail(_loc(source, node), "unsupported YAML node")
 
@@ -75,8 +91,11 @@ def _convert(source: SourceText, node: yaml.Node, rep: Reporter) -> Syn:
 def parse_yaml(source: SourceText) -> Syn | None:
     """Parse YAML text into a syntax tree (None for an empty document)."""
     rep = Reporter(source)
+    check_nesting(source.text, source)
     try:
         node = yaml.compose(source.text, Loader=yaml.SafeLoader)
+    except RecursionError:
+        raise too_deep(source) from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark else 0
@@ -89,6 +108,9 @@ def parse_yaml(source: SourceText) -> Syn | None:
         raise rep.fail(SourceLoc(source.name, 1, 1), f"YAML error: {exc}") from None
     if node is None:
         return None
-    out = _convert(source, node, rep)
+    try:
+        out = _convert(source, node, rep)
+    except RecursionError:
+        raise too_deep(source) from None
     rep.raise_if_any()
     return out
