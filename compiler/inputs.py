@@ -21,10 +21,10 @@ def perturbed_model(robot: RobotModel, mass_error: np.ndarray | None = None,
     offsets (nb, 3, body frame, m). Rotational inertia about the CoM scales with the mass."""
     model = robot.model.copy()
     for j in range(1, model.njoints):
-        I = model.inertias[j]
+        inertia = model.inertias[j]
         scale = 1.0 + (mass_error[j - 1] if mass_error is not None else 0.0)
-        lever = np.asarray(I.lever) + (com_error[j - 1] if com_error is not None else 0.0)
-        model.inertias[j] = pin.Inertia(I.mass * scale, lever, np.asarray(I.inertia) * scale)
+        lever = np.asarray(inertia.lever) + (com_error[j - 1] if com_error is not None else 0.0)
+        model.inertias[j] = pin.Inertia(inertia.mass * scale, lever, np.asarray(inertia.inertia) * scale)
     return model
 
 

@@ -78,7 +78,7 @@ def moving_links(robot: RobotModel) -> dict[str, int]:
 def uncertain_links(spec: S.Spec, robot: RobotModel) -> dict[str, list[str]]:
     """Polytope name -> moving links it covers (patterns resolved)."""
     links = moving_links(robot)
-    return {p.name: [l for l in links if any(fnmatch.fnmatchcase(l, pat) for pat in p.links)]
+    return {p.name: [link for link in links if any(fnmatch.fnmatchcase(link, pat) for pat in p.links)]
             for p in spec.uncertainties}
 
 
@@ -129,7 +129,7 @@ def resolve(spec: S.Spec, rep: Reporter | None = None) -> RobotModel:
     mov = moving_links(robot)
     for p in spec.uncertainties:
         for i, pat in enumerate(p.links):
-            hits = [l for l in mov if fnmatch.fnmatchcase(l, pat)]
+            hits = [link for link in mov if fnmatch.fnmatchcase(link, pat)]
             if not hits:
                 rep.error(p.loc_of(f"links[{i}]"), f"link pattern '{pat}' matches no moving link of '{robot.name}'",
                           expected="a pattern over moving links", choices=sorted(mov), near=pat)
@@ -201,7 +201,8 @@ def expression_shape(e: ex.Expr, robot: RobotModel) -> tuple[int, ...]:
             return ()
         if e.func == "dot":
             if shapes[0] != shapes[1] or len(shapes[0]) != 1:
-                raise _ShapeError(e.loc, f"dot() needs two vectors of equal length, got shapes {shapes[0]} and {shapes[1]}")
+                raise _ShapeError(e.loc, f"dot() needs two vectors of equal length, got shapes {shapes[0]} and "
+                                         f"{shapes[1]}")
             return ()
         if shapes[0] != ():
             raise _ShapeError(e.loc, f"{e.func}() takes a scalar")
@@ -307,7 +308,8 @@ def check_scenario_against(scenario, spec: S.Spec | None, robot: RobotModel | No
         if not isinstance(refs.get(tgt.name), S.FrameTarget):
             rep.error(tgt.loc, f"the spec has no frame_target reference '{tgt.name}'",
                       choices=tuple(k for k, v in refs.items() if isinstance(v, S.FrameTarget)), near=tgt.name)
-    for node, name in ([(syn, syn.sensor)] if syn is not None else []) + [(f, f.sensor) for f in scenario.sensor_faults]:
+    named = ([(syn, syn.sensor)] if syn is not None else []) + [(f, f.sensor) for f in scenario.sensor_faults]
+    for node, name in named:
         if name not in sensors:
             rep.error(node.loc_of("sensor"), f"the spec has no sensor group '{name}'", choices=tuple(sensors),
                       near=name)

@@ -262,7 +262,8 @@ class RobotModel:
 
     def describe(self) -> dict:
         """What a spec author needs without opening pinocchio: joints in order with type, limits and
-        the mass of the body each moves (fixed children merged), links with their collision geometry, every frame, the SRDF states (as joint
+        the mass of the body each moves (fixed children merged), links with their collision
+        geometry, every frame, the SRDF states (as joint
         positions). JSON-able; lengths in m, angles in rad."""
         lo, hi = self.position_limits()
         vmax, effort = self.velocity_limits(), self.effort_limits()

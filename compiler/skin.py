@@ -83,7 +83,7 @@ def link_surfaces(robot: RobotModel, links: tuple[str, ...]) -> dict[str, tuple[
     """Collision-mesh triangles of each link, in the link frame: (vertices (k,3), faces (t,3))."""
     geom = robot.collision_geometry()
     model = robot.model
-    out: dict[str, tuple[list, list]] = {l: ([], []) for l in links}
+    out: dict[str, tuple[list, list]] = {link: ([], []) for link in links}
     for name in links:
         fid = robot.frame_id(name)
         frame = model.frames[fid]

@@ -296,8 +296,8 @@ class CompiledStack:
         if meta.get("format") != FORMAT_VERSION:
             raise CompiledStackError(f"{d} was compiled by an incompatible lexstack (format {meta.get('format')}, "
                                      f"this one reads {FORMAT_VERSION}): compile the spec again")
-        levels = [LevelInfo(l["name"], l["hard"], tuple(TaskRows(**t) for t in l["tasks"]), tuple(l["row_names"]),
-                            tuple(l["eq"])) for l in meta["levels"]]
+        levels = [LevelInfo(lv["name"], lv["hard"], tuple(TaskRows(**t) for t in lv["tasks"]), tuple(lv["row_names"]),
+                            tuple(lv["eq"])) for lv in meta["levels"]]
         flat_source = ca.Function.load(str(d / "rows_flat.casadi"))
         flat = flat_source
         lib = meta.get("codegen_library")

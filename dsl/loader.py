@@ -212,7 +212,8 @@ class _Builder:
                 continue
             if not isinstance(entry.value, SynMap):
                 self.rep.error(entry.value.loc, f"'{section}' must map names to declarations, got "
-                                                f"{entry.value.describe()}", expected=f"{section}: {{name: {{kind: {{...}}}}}}")
+                                                f"{entry.value.describe()}",
+                               expected=f"{section}: {{name: {{kind: {{...}}}}}}")
                 continue
             for d in entry.value.entries:
                 self.declare(single, d.key, d.key_loc, d.value)
@@ -264,7 +265,8 @@ class _Builder:
                            expected="'robot ur5' (text) or 'robot: {model: ur5}' (YAML)")
         if self.control is None and self._control_loc is None:
             self.rep.error(self.first_loc, "missing control declaration",
-                           expected="'control velocity, dt 10 ms' (text) or 'control: {mode: velocity, dt: 10 ms}' (YAML)")
+                           expected="'control velocity, dt 10 ms' (text) or "
+                                    "'control: {mode: velocity, dt: 10 ms}' (YAML)")
         return S.Spec(loc=self.first_loc, robot=self.robot, control=self.control, sensors=tuple(self.sensors),
                       contacts=tuple(self.contacts), uncertainties=tuple(self.uncertainties),
                       references=tuple(self.references), levels=tuple(self.levels))
@@ -381,7 +383,8 @@ def _check_gains(rep: Reporter, t: S.Task, mode: str | None) -> None:
     if mode == "velocity":
         if has_kp and (t.kp is not None or t.kd is not None):
             rep.error(t.loc_of("kp" if t.kp is not None else "kd"),
-                      f"'kp'/'kd' are torque-mode gains; task '{t.label}' runs in velocity mode", hint="use 'gain' (/s)")
+                      f"'kp'/'kd' are torque-mode gains; task '{t.label}' runs in velocity mode",
+                      hint="use 'gain' (/s)")
         if has_gain and getattr(t, "gain") is None and not isinstance(t, S.VelocityDamper):
             rep.error(t.loc, f"task '{t.label}' needs a 'gain' in velocity mode", expected="gain such as 1 /s")
     elif mode == "torque":

@@ -360,7 +360,7 @@ def apply_overrides(spec, scenario: Scenario, source: SourceText | None = None):
         return spec
     rep = Reporter(source) if source is not None else Reporter()
     labels = {t.label: (li, ti, t) for li, lvl in enumerate(spec.levels) for ti, t in enumerate(lvl.tasks)}
-    levels = [list(l.tasks) for l in spec.levels]
+    levels = [list(lv.tasks) for lv in spec.levels]
     dec = make_decoder(rep)
     for ov in scenario.overrides:
         hit = labels.get(ov.task)
@@ -382,8 +382,8 @@ def apply_overrides(spec, scenario: Scenario, source: SourceText | None = None):
                 pass
         levels[li][ti] = dataclasses.replace(task, **changes)
     rep.raise_if_any()
-    out = dataclasses.replace(spec, levels=tuple(dataclasses.replace(l, tasks=tuple(ts))
-                                                 for l, ts in zip(spec.levels, levels)))
+    out = dataclasses.replace(spec, levels=tuple(dataclasses.replace(lv, tasks=tuple(ts))
+                                                 for lv, ts in zip(spec.levels, levels)))
     validate(out, rep)
     rep.raise_if_any()
     return out

@@ -142,7 +142,8 @@ def _kind_word(p: Param) -> str:
         "string": "a string",
         "strings": "a string or a list of strings",
         "choice": "one of " + ", ".join(p.choices),
-        "vec": f"a list of {p.length or 'some'} numbers" + (f" ({p.dim.description})" if p.dim is not DIMENSIONLESS else ""),
+        "vec": f"a list of {p.length or 'some'} numbers"
+               + (f" ({p.dim.description})" if p.dim is not DIMENSIONLESS else ""),
         "vecs": f"a list of {p.length or ''}-vectors".replace(" -", " "),
         "constraint": "an expression constraint such as 'com[2] >= 0.7 m'",
         "nodes": "a list of " + " or ".join(t.KIND for t in p.node_types),
@@ -302,7 +303,8 @@ class Decoder:
         if len(positional) > len(pos_params):
             extra_syn = positional[len(pos_params)]
             if pos_params:
-                expected = f"at most {len(pos_params)} unnamed argument(s) ({', '.join(f.name for f, _ in pos_params)}); name the others"
+                expected = (f"at most {len(pos_params)} unnamed argument(s) "
+                            f"({', '.join(f.name for f, _ in pos_params)}); name the others")
             else:
                 expected = "named arguments: key value"
             self.rep.error(extra_syn.loc, f"unexpected unnamed argument in {what}", expected=expected,
@@ -430,8 +432,8 @@ class Decoder:
                     elif isinstance(item, SynMap) and len(p.node_types) == 1:
                         out.append(self.node(p.node_types[0], item, f"{what}[{i}]"))
                     else:
-                        self.rep.error(item.loc, f"{what}[{i}] must be " + " or ".join(f"{t.KIND}(...)" for t in p.node_types)
-                                       + f", got {item.describe()}")
+                        kinds = " or ".join(f"{t.KIND}(...)" for t in p.node_types)
+                        self.rep.error(item.loc, f"{what}[{i}] must be {kinds}, got {item.describe()}")
                         raise _Bad
                 except _Bad:
                     bad = True
@@ -560,7 +562,8 @@ def _encode_value(v: Any, p: Param) -> tuple[str, Any]:
                                                                for (name, t), (_, x) in zip(items, v)}
     if k == "nodes":
         from .writer import node_text, node_yaml
-        return "[" + ", ".join(node_text(n) for n in v) + "]", [node_yaml(n, single_kind=len(p.node_types) == 1) for n in v]
+        single = len(p.node_types) == 1
+        return "[" + ", ".join(node_text(n) for n in v) + "]", [node_yaml(n, single_kind=single) for n in v]
     raise ValueError(k)
 
 

@@ -35,4 +35,5 @@ for k in range(1400):                                               # 14 s at 10
     closest = min(closest, d.min())
 error = np.abs(data.qpos[qpos] - goal).max()
 print(f"final joint error {error:.2e} rad; closest reading {closest * 1000:.1f} mm; damper rows active "
-      f"on {active} ticks; {controller.counters['relaxed_ticks']} relaxed, {controller.counters['fallback_ticks']} fallback ticks")
+      f"on {active} ticks; {controller.counters['relaxed_ticks']} relaxed, "
+      f"{controller.counters['fallback_ticks']} fallback ticks")

@@ -187,7 +187,8 @@ class ClarabelBackend(QPBackend):
         xp = sol[:n]
         rp = b - A @ xp
         feasible = np.all(np.abs(rp[:n_eq]) <= 1e-9 * (1 + np.abs(b[:n_eq]))) and np.all(rp[n_eq:] >= -1e-9)
-        obj = lambda z: 0.5 * z @ H @ z + f @ z
+        def obj(z):
+            return 0.5 * z @ H @ z + f @ z
         if feasible and obj(xp) <= obj(x) + 1e-9 * (1 + abs(obj(x))):
             return xp
         return x
@@ -328,7 +329,7 @@ class HQPSolver:
             if fast is not None:
                 return fast
         try:
-            x, status, msg = self._cascade([_prune(l) for l in levels], n)
+            x, status, msg = self._cascade([_prune(lv) for lv in levels], n)
         except QPError as exc:
             if self.backup is None:
                 return HQPResult(None, "failed", [], self._solves, time.perf_counter() - t0, str(exc),
@@ -337,7 +338,7 @@ class HQPSolver:
             # iteration limits of the active set); counted so a run reports it
             main, self.backend = self.backend, self.backup
             try:
-                x, status, msg = self._cascade([_prune(l) for l in levels], n)
+                x, status, msg = self._cascade([_prune(lv) for lv in levels], n)
                 self.backup_solves += 1
                 msg = f"{main.name} failed ({exc}); solved with {self.backup.name}"
             except QPError as exc2:
@@ -349,12 +350,12 @@ class HQPSolver:
             return HQPResult(None, "failed", [], self._solves, time.perf_counter() - t0, msg,
                              reason="hard_infeasible")
         viols = []
-        for l in levels:
-            w = violation(l, x)
+        for lv in levels:
+            w = violation(lv, x)
             viols.append(float(w @ w))
         stalled = status == "relaxed"
         if not status:
-            last = max((i for i, l in enumerate(levels) if not l.hard), default=-1)
+            last = max((i for i, lv in enumerate(levels) if not lv.hard), default=-1)
             above = [v for i, v in enumerate(viols) if i != last]
             status = "ok" if all(v <= 1e-10 for v in above) else "relaxed"
         return HQPResult(x, status, viols, self._solves, time.perf_counter() - t0, msg, stalled)
@@ -372,8 +373,8 @@ class HQPSolver:
         # a compiled stack passes the same list of row views every tick, so they are decided once
         memo = self._shape_memo
         if memo is None or memo[0] is not levels:
-            shape_ok = not (last.hard or not last.eq.all() or any(not l.hard and l.eq.any() for l in above))
-            memo = self._shape_memo = (levels, shape_ok, sum(l.A.shape[0] for l in above))
+            shape_ok = not (last.hard or not last.eq.all() or any(not lv.hard and lv.eq.any() for lv in above))
+            memo = self._shape_memo = (levels, shape_ok, sum(lv.A.shape[0] for lv in above))
         if not memo[1]:
             return None
         if above and stacked is not None:
@@ -383,10 +384,10 @@ class HQPSolver:
             if not keep.all():
                 A, lb, ub, eq = A[keep], lb[keep], ub[keep], eq[keep]
         elif above:
-            A = np.vstack([l.A for l in above]) if len(above) > 1 else above[0].A
-            lb = np.concatenate([l.lb for l in above]) if len(above) > 1 else above[0].lb
-            ub = np.concatenate([l.ub for l in above]) if len(above) > 1 else above[0].ub
-            eq = np.concatenate([l.eq for l in above]) if len(above) > 1 else above[0].eq
+            A = np.vstack([lv.A for lv in above]) if len(above) > 1 else above[0].A
+            lb = np.concatenate([lv.lb for lv in above]) if len(above) > 1 else above[0].lb
+            ub = np.concatenate([lv.ub for lv in above]) if len(above) > 1 else above[0].ub
+            eq = np.concatenate([lv.eq for lv in above]) if len(above) > 1 else above[0].eq
             keep = (lb > -INF) | (ub < INF)
             if not keep.all():
                 A, lb, ub, eq = A[keep], lb[keep], ub[keep], eq[keep]
@@ -413,7 +414,7 @@ class HQPSolver:
         feas = _Feasible(n)
         pending: list[LevelProblem] = []
         x = None
-        last_soft = max((i for i, l in enumerate(levels) if not l.hard), default=-1)
+        last_soft = max((i for i, lv in enumerate(levels) if not lv.hard), default=-1)
         for k, level in enumerate(levels):
             if level.hard:
                 eq = level.eq

@@ -381,7 +381,8 @@ def cmd_reproduce(args) -> int:
     text = ["# Balance under inertial uncertainty — measured tables", "",
             f"Produced by `lexstack reproduce balance --trials {args.trials} --seed {args.seed}` in "
             f"{(time.perf_counter() - t_all) / 60:.0f} min"
-            + (f" ({reused} of {2 * len(REPRODUCE_ROWS)} rows reused from an interrupted run, `--resume`)" if reused else "")
+            + (f" ({reused} of {2 * len(REPRODUCE_ROWS)} rows reused from an interrupted run, `--resume`)"
+               if reused else "")
             + f". Each row: {args.trials} trials, the same sampled errors "
             "for both controllers; task time and error are averaged over the trials that did not fall.", ""]
     for test, table, results, walls in sections:

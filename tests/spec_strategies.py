@@ -134,7 +134,8 @@ def specs(draw):
     for i in range(draw(st.integers(0, 2))):
         kind = draw(st.sampled_from(S.SENSOR_KINDS))
         sensors.append(draw(node(kind, fixed={"name": f"s{i}"}, range=floats(0.1, 10.0),
-                                 cells=st.integers(3, 50) if kind is not S.CellList else  # link_cover: ≥ 1 per link (≤ 3)
+                                 # link_cover: ≥ 1 cell per link (≤ 3 links)
+                                 cells=st.integers(3, 50) if kind is not S.CellList else
                                  st.lists(node(S.Cell, normal=st.just((0.0, 0.0, 1.0))), min_size=1,
                                           max_size=3).map(tuple))))
     contacts = [draw(node(S.Sole, fixed={"name": f"c{i}"},
@@ -148,7 +149,8 @@ def specs(draw):
         draw(node(S.JointTrajectory, fixed={"name": "t0"},
                   waypoints=st.lists(st.one_of(
                       node(S.Waypoint, fixed={"joints": ()}, q=st.lists(floats(), min_size=nq, max_size=nq).map(tuple)),
-                      node(S.Waypoint, fixed={"q": ()}, joints=value_for(params_of_field(S.Waypoint, "joints"), "joints"))),
+                      node(S.Waypoint, fixed={"q": ()},
+                           joints=value_for(params_of_field(S.Waypoint, "joints"), "joints"))),
                       max_size=3).map(tuple))),
         draw(st.one_of(st.builds(lambda s: S.JointPosture(name="p0", state=s), identifiers),
                        st.builds(lambda q: S.JointPosture(name="p0", q=tuple(q)),

@@ -42,7 +42,7 @@ def test_garbage_line_is_reported_at_its_line(tmp_path, capsys, path, line_no):
 @pytest.mark.parametrize("name", ["ur5_skin.stack", "ur5_skin.stack.yaml"])
 def test_misspelled_link_gets_the_right_suggestion(tmp_path, capsys, name):
     text = (SPECS / name).read_text(encoding="utf-8")
-    line_no = next(i for i, l in enumerate(text.splitlines(), 1) if "upper_arm_link" in l)
+    line_no = next(i for i, text_line in enumerate(text.splitlines(), 1) if "upper_arm_link" in text_line)
     bad = tmp_path / name
     bad.write_text(text.replace("upper_arm_link", "upper_arm_lnk"), encoding="utf-8")
     assert main(["check", str(bad)]) == 1

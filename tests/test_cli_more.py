@@ -31,7 +31,7 @@ def test_a_scenario_is_checked_against_the_spec_for_its_robot(tmp_path, capsys):
     text = (SPECS / "scenarios" / "ur5-infeasible.yaml").read_text()
     bad = tmp_path / "bad-cell.yaml"
     bad.write_text(text.replace("    - cell: 0", "    - cell: 12"))
-    line = next(i for i, l in enumerate(bad.read_text().splitlines(), 1) if "cell: 12" in l)
+    line = next(i for i, text_line in enumerate(bad.read_text().splitlines(), 1) if "cell: 12" in text_line)
     assert main(["check", str(bad)]) == 0                  # alone it is a valid scenario
     capsys.readouterr()
     assert main(["check", str(SPECS / "ur5_skin.stack"), str(bad)]) == 1
@@ -54,7 +54,8 @@ def test_a_polytope_named_twice_fails_check_at_its_position(tmp_path):
     text = (SPECS / "talos_robust.stack.yaml").read_text()
     bad = tmp_path / "twice.stack.yaml"
     bad.write_text(text.replace("robust: [links]", "robust: [links, links]"))
-    line = next(i for i, l in enumerate(bad.read_text().splitlines(), 1) if "robust: [links, links]" in l)
+    line = next(i for i, text_line in enumerate(bad.read_text().splitlines(), 1)
+                if "robust: [links, links]" in text_line)
     column = bad.read_text().splitlines()[line - 1].index("links]") + 1
     proc = subprocess.run(["lexstack", "check", str(bad)], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 1

@@ -28,9 +28,11 @@ CASES = [
      "unknown statement 'levle'", "did you mean 'level'?"),
     ("syntax: missing comma", "stack", UR5 + "level velocity_damper(skin d_min 58 mm)\n", 5, 34,
      "unexpected '58'", "separate arguments with commas"),
-    ("syntax: unclosed parenthesis", "stack", UR5 + "level joint_limits(gain 0.2 /s\nlevel posture(trajectory, gain 1 /s)\n",
-     6, 1, "unexpected 'level'", "opened at line 5"),
-    ("syntax: stray character", "stack", UR5 + "level joint_limits(gain 0.2 /s) @\n", 5, 33, "unexpected character '@'", None),
+    ("syntax: unclosed parenthesis", "stack",
+     UR5 + "level joint_limits(gain 0.2 /s\nlevel posture(trajectory, gain 1 /s)\n", 6, 1, "unexpected 'level'",
+     "opened at line 5"),
+    ("syntax: stray character", "stack", UR5 + "level joint_limits(gain 0.2 /s) @\n", 5, 33,
+     "unexpected character '@'", None),
     ("unknown task kind", "stack", UR5 + "level joint_limit(gain 0.2 /s)\n", 5, 7, "unknown task kind 'joint_limit'",
      "did you mean 'joint_limits'?"),
     ("unknown parameter", "stack", UR5 + "level joint_limits(gian 0.2 /s)\n", 5, 20, "unknown parameter 'gian'",
@@ -48,7 +50,8 @@ CASES = [
      "d_min (70 mm) must be smaller than the range of sensor 'skin' (60 mm)", None),
     ("misspelled link", "stack", UR5.replace("upper_arm_link", "upper_arm_lnk") + "level joint_limits(gain 1 /s)\n",
      3, 35, "unknown link 'upper_arm_lnk'", "did you mean 'upper_arm_link'"),
-    ("duplicate sensor name", "stack", UR5 + "sensor skin = proximity_ring(link forearm_link, cells 4, radius 5 cm, range 6 cm)\n"
+    ("duplicate sensor name", "stack",
+     UR5 + "sensor skin = proximity_ring(link forearm_link, cells 4, radius 5 cm, range 6 cm)\n"
      "level joint_limits(gain 1 /s)\n", 5, 8, "duplicate sensor name 'skin' (first at line 3)", None),
     ("undeclared sensor", "stack", UR5 + "level velocity_damper(skn, d_min 58 mm, gain 0.1 /s)\n", 5, 23,
      "undeclared sensor 'skn'", "did you mean 'skin'?"),
@@ -74,11 +77,13 @@ CASES = [
      "unknown section 'stak'", "did you mean 'stack'?"),
     ("yaml: syntax error", "yaml", "robot: {model: ur5\ncontrol: {mode: velocity, dt: 10 ms}\n", 2, 8,
      "YAML syntax error", None),
-    ("yaml: wrong unit", "yaml", "robot: {model: ur5}\ncontrol: {mode: velocity, dt: 10 m}\nstack:\n  - joint_limits: {gain: 1 /s}\n",
-     2, 31, "unit 'm' is a length, but this parameter is a duration", None),
+    ("yaml: wrong unit", "yaml",
+     "robot: {model: ur5}\ncontrol: {mode: velocity, dt: 10 m}\nstack:\n  - joint_limits: {gain: 1 /s}\n", 2, 31,
+     "unit 'm' is a length, but this parameter is a duration", None),
     ("yaml: undeclared contact", "yaml", TALOS_YAML + "stack:\n  - level: d\n    hard: true\n    tasks:\n"
      "      - equations_of_motion: {contacts: [lf, rf]}\n", 9, 46, "undeclared contact 'rf'", None),
-    ("yaml: uncertainty pattern", "yaml", TALOS_YAML + "uncertainties:\n  u: {polytope: {links: [\"lag_*\"], mass: 10 %}}\n"
+    ("yaml: uncertainty pattern", "yaml",
+     TALOS_YAML + "uncertainties:\n  u: {polytope: {links: [\"lag_*\"], mass: 10 %}}\n"
      "stack:\n  - level: d\n    hard: true\n    tasks: [{equations_of_motion: {contacts: [lf]}}]\n", 6, 26,
      "link pattern 'lag_*' matches no moving link", None),
     ("yaml: choice", "yaml", "robot: {model: ur5, base: flying}\ncontrol: {mode: velocity, dt: 10 ms}\n"

@@ -31,8 +31,8 @@ CASES = [
     ("yaml flow nesting", "deep.stack.yaml", UR5_YAML + f"stack: {DEEP}\n", 3, 8 + MAX_NESTING, "nested deeper than"),
     ("nesting inside a quoted yaml list", "deepq.stack.yaml", UR5_YAML + "references:\n  p: {joint_posture: {q: '"
      + DEEP + "'}}\nstack:\n  - posture: {reference: p, gain: 1 /s}\n", 4, 27 + MAX_NESTING, "nested deeper than"),
-    ("yaml block nesting", "block.stack.yaml", UR5_YAML + "stack:\n" + "".join(" " * i + "-\n" for i in range(0, 1800, 2)),
-     1, 1, "nested too deeply"),
+    ("yaml block nesting", "block.stack.yaml",
+     UR5_YAML + "stack:\n" + "".join(" " * i + "-\n" for i in range(0, 1800, 2)), 1, 1, "nested too deeply"),
     ("huge integer, text", "big.stack", UR5 + "sensor skin = proximity_ring(link upper_arm_link, cells " + "7" * 400
      + ", radius 6 cm, range 6 cm)\nlevel joint_limits(gain 1 /s)\n", 3, 57, "too large for an integer"),
     ("huge integer, scenario", "big.yaml", "scenario: x\nduration: 1 s\nseed: " + "7" * 400 + "\n", 3, 7,

@@ -105,7 +105,8 @@ def robust_com_bound(ctx: LoweringContext, task: S.CapturePoint, B: ca.SX, c_nom
     def links(what: str) -> R.UncertainLinks:
         return R.UncertainLinks(lab, joints, what)
     P = ctx.param(f"{lab}_links_p", 3, L, links("p"), "positions of the uncertain links' joint frames, world, m")
-    Rot = ctx.param(f"{lab}_links_R", 3, 3 * L, links("R"), "rotations of the uncertain links' joint frames (3×3 blocks)")
+    Rot = ctx.param(f"{lab}_links_R", 3, 3 * L, links("R"),
+                    "rotations of the uncertain links' joint frames (3×3 blocks)")
     m = ctx.param(f"{lab}_links_m", 1, L, links("m"), "masses of the uncertain links in the controller's model [kg]")
     c = ctx.param(f"{lab}_links_c", 3, L, links("c"),
                   "CoMs of the uncertain links in the controller's model, link frame, m")
