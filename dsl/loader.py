@@ -7,6 +7,7 @@ mode and base type compatibility, an empty stack. Checks against the robot model
 """
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Iterable
 
@@ -85,7 +86,7 @@ def as_call(syn: Syn, rep: Reporter, what: str, kinds: Iterable[str]) -> SynCall
                   choices=kinds)
         return None
     if call.kind not in kinds:
-        rep.error(call.loc, f"unknown {what} '{call.kind}'", expected=f"a {what}", choices=kinds, near=call.kind)
+        rep.error(call.loc, f"unknown {what} '{call.kind}'", expected=_a(what), choices=kinds, near=call.kind)
         return None
     return call
 
@@ -152,7 +153,7 @@ class _Builder:
                 if name is not None:
                     self.rep.error(kw.key_loc, "task named twice")
                     return None
-                if not isinstance(kw.value, SynName):
+                if not isinstance(kw.value, (SynName, SynString)):
                     self.rep.error(kw.value.loc, f"a task name must be a plain name, got {kw.value.describe()}")
                     return None
                 name = (kw.value.value, kw.value.loc)
@@ -236,7 +237,7 @@ class _Builder:
             name = None
             if item.get("level") is not None:
                 v = item.get("level").value
-                if isinstance(v, SynName):
+                if isinstance(v, (SynName, SynString)):
                     name = (v.value, v.loc)
                 else:
                     self.rep.error(v.loc, f"a level name must be a plain name, got {v.describe()}")
@@ -302,6 +303,16 @@ def validate(spec: S.Spec, rep: Reporter) -> None:
     _unique(rep, spec.contacts, "contact")
     _unique(rep, spec.uncertainties, "uncertainty")
     _unique(rep, spec.references, "reference")
+    for items, what in ((spec.sensors, "sensor"), (spec.contacts, "contact"), (spec.uncertainties, "uncertainty"),
+                        (spec.references, "reference")):
+        for it in items:
+            _check_name(rep, it.loc_of("name"), it.name, what)
+    for level in spec.levels:
+        if level.name is not None:
+            _check_name(rep, level.loc_of("name"), level.name, "level")
+        for t in level.tasks:
+            if t.name is not None:
+                _check_name(rep, t.loc_of("name"), t.name, "task")
     for r in spec.references:
         if r.name in S.BUILTIN_REFERENCES:
             rep.error(r.loc_of("name"), f"'{r.name}' is a built-in reference and cannot be redeclared")
@@ -367,6 +378,27 @@ def validate(spec: S.Spec, rep: Reporter) -> None:
         rep.error(spec.levels[0].loc, "a torque-mode stack needs equations_of_motion in a hard level")
 
 
+#: words of the text form that cannot name anything (a declaration, task or level)
+RESERVED_WORDS = ("robot", "control", "sensor", "contact", "uncertainty", "reference", "level", "hard", "expr",
+                  "true", "false", "in")
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*[A-Za-z0-9_]|[A-Za-z_]")
+
+
+def _a(word: str) -> str:
+    """'a sensor', 'an uncertainty'."""
+    return ("an " if word[:1].lower() in "aeiou" else "a ") + word
+
+
+def _check_name(rep: Reporter, loc: SourceLoc, name: str, what: str) -> None:
+    """A name both forms can write: the text form's names, and not one of its keywords."""
+    if name in RESERVED_WORDS:
+        rep.error(loc, f"'{name}' is a keyword of the spec language and cannot name a {what}",
+                  hint=f"call it e.g. '{name}_{what.split()[0]}'")
+    elif not _NAME.fullmatch(name):
+        rep.error(loc, f"'{name}' is not a valid {what} name",
+                  expected="letters, digits and _ (also . and - inside), starting with a letter or _")
+
+
 def _unique(rep: Reporter, items, what: str) -> None:
     seen: dict[str, SourceLoc] = {}
     for it in items:
@@ -419,7 +451,7 @@ def _check_refs(rep: Reporter, t: S.Task, names: dict) -> dict[str, tuple]:
             node = names[section].get(v)
             if node is None:
                 rep.error(loc, f"undeclared {section} '{v}' in task '{t.label}'",
-                          expected=f"a {section} declared in this spec", choices=choices, near=v)
+                          expected=f"{_a(section)} declared in this spec", choices=choices, near=v)
             elif allowed and node.KIND not in allowed:
                 rep.error(loc, f"{section} '{v}' is a {node.KIND}, but '{t.KIND}' needs a {' or '.join(allowed)}",
                           choices=choices)

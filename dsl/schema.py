@@ -179,12 +179,13 @@ class Decoder:
 
     # -- scalars --------------------------------------------------------------------------
     def number(self, syn: Syn, p: Param, unit_from_list: str | None, what: str) -> float:
-        if isinstance(syn, SynString) and not syn.quoted:
+        # a quoted quantity ('10 ms') is how YAML users quote: read it like the plain one
+        if isinstance(syn, SynString):
             parsed = _parse_plain_quantity(syn.value)
             if parsed is not None:
                 syn = SynNumber(syn.loc, parsed[0], parsed[1], parsed[2])
         if not isinstance(syn, SynNumber):
-            if isinstance(syn, SynString) and not syn.quoted and _looks_like_quantity(syn.value):
+            if isinstance(syn, SynString) and _looks_like_quantity(syn.value):
                 num, unit = syn.value.split(None, 1)
                 self.rep.error(syn.loc, f"unknown unit '{unit}' in {what}", expected=_kind_word(p),
                                choices=units_of(p.dim) if p.dim is not DIMENSIONLESS else (), near=unit)
@@ -216,7 +217,7 @@ class Decoder:
             raise _Bad
 
     def integer(self, syn: Syn, p: Param, what: str) -> int:
-        if isinstance(syn, SynString) and not syn.quoted and _parse_plain_quantity(syn.value):
+        if isinstance(syn, SynString) and _parse_plain_quantity(syn.value):
             v, unit, is_int = _parse_plain_quantity(syn.value)
             syn = SynNumber(syn.loc, v, unit, is_int)
         if not isinstance(syn, SynNumber) or not syn.is_int or syn.unit is not None:

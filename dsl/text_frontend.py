@@ -398,6 +398,13 @@ def _parse_error(exc: lark.exceptions.LarkError, parsed_text: str, source: Sourc
             return rep.fail(loc, f"unknown statement {shown}", expected="a statement keyword",
                             choices=STATEMENT_KEYWORDS, near=str(tok))
         hint = None
+        before = parsed_text.splitlines()[line - 1][:col - 1].split() if line - 1 < len(parsed_text.splitlines()) \
+            else []
+        if tok.type == "UNIT" and before and before[-1].lower().lstrip("+-") in ("nan", "inf", "infinity"):
+            word = before[-1]
+            return rep.fail(place(line, col - len(word) - 1 if col > len(word) else col),
+                            f"'{word}' is not allowed: quantities must be finite numbers",
+                            expected="a number such as 0.5")
         if tok.type in ("NAME", "NUMBER", "STRING") and "COMMA" in accepts:
             hint = "separate arguments with commas: key value, key value"
         if open_brackets and open_brackets[-1][0] < line:

@@ -97,6 +97,21 @@ CASES = [
      "mass: 10 %}}\nstack:\n  - level: d\n    hard: true\n    tasks: [{equations_of_motion: {contacts: [lf]}}]\n"
      "  - capture_point: {support: [lf], robust: [u, u]}\n", 11, 48, "uncertainty 'u' is listed twice in 'robust'",
      "name each one once"),
+    ("reserved word as a sensor name", "stack", "robot ur5\ncontrol velocity, dt 10 ms\nsensor level = proximity_ring("
+     "link upper_arm_link, cells 8, radius 6 cm, range 6 cm)\nlevel joint_limits(gain 1 /s)\n", 3, 8,
+     "'level' is a keyword of the spec language and cannot name a sensor", "level_sensor"),
+    ("reserved word as a task name", "stack", "robot ur5\ncontrol velocity, dt 10 ms\n"
+     "level robot = posture(initial, gain 1 /s)\n", 3, 7, "'robot' is a keyword", None),
+    ("yaml name the text form cannot write", "yaml", "robot: {model: ur5}\ncontrol: {mode: velocity, dt: 10 ms}\n"
+     "references:\n  \"home posture #1\": {joint_posture: {q: [0, 0, 0, 0, 0, 0]}}\nstack:\n"
+     "  - joint_limits: {gain: 1 /s}\n", 4, 3, "'home posture #1' is not a valid reference name", None),
+    ("yaml name starting with a digit", "yaml", "robot: {model: ur5}\ncontrol: {mode: velocity, dt: 10 ms}\n"
+     "references:\n  4rajectory: {joint_trajectory: {}}\nstack:\n  - joint_limits: {gain: 1 /s}\n", 4, 3,
+     "'4rajectory' is not a valid reference name", None),
+    ("nan quantity", "stack", "robot ur5\ncontrol velocity, dt 10 ms\nlevel joint_limits(gain nan /s)\n", 3, 25,
+     "'nan' is not allowed: quantities must be finite", None),
+    ("inf quantity", "stack", UR5 + "level velocity_damper(skin, d_min inf mm, gain 0.1 /s)\n", 5, 35,
+     "'inf' is not allowed", None),
     ("polytope mass error of 100 %", "yaml", TALOS_YAML + "uncertainties:\n  u: {polytope: {links: [\"*\"], "
      "mass: 100 %}}\nstack:\n  - level: d\n    hard: true\n    tasks: [{equations_of_motion: {contacts: [lf]}}]\n",
      6, 38, "'mass' must be ≤ 99 %", None),
@@ -128,3 +143,21 @@ def test_several_problems_reported_at_once():
     with pytest.raises(SpecError) as info:
         parse_spec(src, "stack")
     assert len(info.value.diagnostics) >= 2
+
+
+def test_quoted_yaml_quantities_are_read_like_plain_ones():
+    src = SourceText("q.stack.yaml", "robot: {model: ur5}\ncontrol: {mode: velocity, dt: '10 ms'}\n"
+                                     "stack:\n  - joint_limits: {gain: \"0.2 /s\"}\n")
+    spec = parse_spec(src, "yaml")
+    assert spec.control.dt == 0.01 and spec.levels[0].tasks[0].gain == 0.2
+
+
+@pytest.mark.parametrize("word", ["no", "off", "on", "yes", "null", "True"])
+def test_yaml_special_words_as_names_survive_fmt_both_ways(word):
+    from lexstack.dsl import to_text, to_yaml
+    text = (f"robot ur5\ncontrol velocity, dt 10 ms\nreference {word} = joint_posture(q [0, 0, 0, 0, 0, 0])\n"
+            f"level {word} = posture({word}, gain 1 /s)\n")
+    spec = parse_spec(SourceText("w.stack", text), "stack")
+    again = parse_spec(SourceText("w.stack.yaml", to_yaml(spec)), "yaml")
+    assert again == spec
+    assert parse_spec(SourceText("w2.stack", to_text(again)), "stack") == spec
