@@ -196,7 +196,8 @@ class Decoder:
         try:
             value = to_si(syn.value, unit, p.dim)
         except UnitError as exc:
-            self.rep.error(syn.loc, f"{exc} (in {what})", expected=exc.expected, choices=exc.choices, near=unit)
+            self.rep.error(syn.loc, f"{exc} (in {what})", expected=exc.expected, choices=exc.choices, near=unit,
+                           hint=exc.hint)
             raise _Bad from None
         if not math.isfinite(value):
             self.rep.error(syn.loc, f"{what} must be finite")

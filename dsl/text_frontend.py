@@ -130,6 +130,9 @@ class _ToSyntax(Transformer):
         self.file = file
         self.line_offset = line_offset
         self.col_offset = col_offset
+        # dimension and unit of each number written with a unit in an expression (by node identity)
+        self._num_dims: dict = {}
+        self._num_units: dict = {}
 
     def _loc(self, item) -> SourceLoc:
         line = getattr(item, "line", None)
@@ -267,13 +270,53 @@ class _ToSyntax(Transformer):
     @v_args(tree=True)
     def compare(self, tree):
         lhs, op, rhs = tree.children
+        self._check_dimensions(lhs, (rhs,))
+        self._check_dimensions(rhs, (lhs,))
         return ex.Constraint(str(op), lhs, rhs, loc=self._loc(tree))
 
     @v_args(tree=True)
     def within(self, tree):
         lhs, interval = tree.children
         lo, hi = interval
+        self._check_dimensions(lhs, (lo, hi))
         return ex.Constraint("in", lhs, None, lo, hi, loc=self._loc(tree))
+
+    def _dimension(self, e):
+        """The dimension of an expression when it is plain to see, else None; numbers without a unit
+        and joint coordinates (radians or metres) are None too."""
+        from . import units as u
+        if isinstance(e, ex.Num):
+            return self._num_dims.get(id(e))
+        if isinstance(e, ex.Index):
+            return self._dimension(e.base)
+        if isinstance(e, ex.Sym):
+            return u.LENGTH if e.name == "com" else None
+        if isinstance(e, ex.Call):
+            if e.func == "position":
+                return u.LENGTH
+            if e.func == "rotation":
+                return u.DIMENSIONLESS
+            if e.func == "norm":
+                return self._dimension(e.args[0])
+            return None
+        if isinstance(e, ex.Neg):
+            return self._dimension(e.arg)
+        if isinstance(e, ex.BinOp) and e.op in "+-":
+            a, b = self._dimension(e.lhs), self._dimension(e.rhs)
+            return a if a is not None and (b is None or b == a) else None
+        return None
+
+    def _check_dimensions(self, quantity, bounds) -> None:
+        """A number written with a unit, compared with a quantity of another dimension, is an error."""
+        want = None if isinstance(quantity, ex.Num) else self._dimension(quantity)
+        if want is None:
+            return
+        for b in bounds:
+            got = self._num_dims.get(id(b)) if isinstance(b, ex.Num) else None
+            if got is not None and got != want:
+                raise _ExprUnitError(b.loc, self._num_units.get(id(b), ""),
+                                     f"unit '{self._num_units.get(id(b), '?')}' is {got.description}, but the "
+                                     f"expression it bounds is {want.description}")
 
     @v_args(tree=True)
     def interval(self, tree):
@@ -303,7 +346,10 @@ class _ToSyntax(Transformer):
     def negate(self, tree):
         (arg,) = tree.children
         if isinstance(arg, ex.Num):
-            return ex.Num(-arg.value, loc=self._loc(tree))
+            num = ex.Num(-arg.value, loc=self._loc(tree))
+            if id(arg) in self._num_dims:
+                self._num_dims[id(num)], self._num_units[id(num)] = self._num_dims[id(arg)], self._num_units[id(arg)]
+            return num
         return ex.Neg(arg, loc=self._loc(tree))
 
     @v_args(tree=True)
@@ -322,7 +368,11 @@ class _ToSyntax(Transformer):
             if entry is None:
                 raise _ExprUnitError(self._loc(unit), str(unit))
             value = value * entry[1]
-        return ex.Num(value, loc=loc)
+        num = ex.Num(value, loc=loc)
+        if unit is not None:
+            self._num_dims[id(num)] = entry[0]
+            self._num_units[id(num)] = str(unit)
+        return num
 
     @v_args(tree=True)
     def e_name(self, tree):
@@ -341,10 +391,13 @@ class _ToSyntax(Transformer):
 
 
 class _ExprUnitError(Exception):
-    def __init__(self, loc: SourceLoc, unit: str):
+    """An unknown unit in an expression (``message`` None), or one of the wrong dimension."""
+
+    def __init__(self, loc: SourceLoc, unit: str, message: str | None = None):
         super().__init__(unit)
         self.loc = loc
         self.unit = unit
+        self.message = message
 
 
 def _expected_words(expected) -> list[str]:
@@ -436,6 +489,9 @@ def parse_text(source: SourceText) -> list:
 
 def _unit_error(err: _ExprUnitError, source: SourceText) -> SpecError:
     from .units import UNITS
+    if err.message is not None:
+        return Reporter(source).fail(err.loc, err.message, hint="a unit must match what it is compared with; "
+                                                              "a bare number is SI")
     return Reporter(source).fail(err.loc, f"unknown unit '{err.unit}'", expected="a unit",
                                  choices=sorted(UNITS), near=err.unit)
 

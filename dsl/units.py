@@ -77,10 +77,12 @@ def units_of(dim: Dimension) -> list[str]:
 class UnitError(LexstackError, ValueError):
     """A unit is unknown or of the wrong dimension. ``choices`` lists the valid symbols."""
 
-    def __init__(self, message: str, choices: list[str], expected: str):
+    def __init__(self, message: str, choices: list[str], expected: str, hint: str | None = None):
         super().__init__(message)
         self.choices = choices
         self.expected = expected
+        #: a better guess than spelling similarity, e.g. 'mm' for '58 ms' given as a length
+        self.hint = hint
 
 
 def to_si(value: float, unit: str | None, dim: Dimension) -> float:
@@ -95,10 +97,12 @@ def to_si(value: float, unit: str | None, dim: Dimension) -> float:
     if udim != dim:
         if dim is DIMENSIONLESS:
             raise UnitError(f"unit '{unit}' ({udim.description}) given for a plain number", [], "a number without unit")
+        same_prefix = unit[:1] + dim.si_unit if len(unit) > 1 and dim.si_unit else None
         raise UnitError(
             f"unit '{unit}' is {udim.description}, but this parameter is {dim.description}",
             units_of(dim),
             f"{dim.description} in one of: {', '.join(units_of(dim))}",
+            hint=f"did you mean '{same_prefix}'?" if same_prefix in units_of(dim) else None,
         )
     return float(value) * factor
 

@@ -112,6 +112,14 @@ CASES = [
      "'nan' is not allowed: quantities must be finite", None),
     ("inf quantity", "stack", UR5 + "level velocity_damper(skin, d_min inf mm, gain 0.1 /s)\n", 5, 35,
      "'inf' is not allowed", None),
+    ("expression unit of another dimension", "stack", UR5 + "level expr(position(tool0)[2] >= 30 s, gain 1 /s)\n",
+     5, 34, "unit 's' is a duration, but the expression it bounds is a length", None),
+    ("expression angle for a length", "stack", UR5 + "level expr(com[0] in [-5 deg, 5 cm], gain 1 /s)\n", 5, 23,
+     "unit 'deg' is an angle, but the expression it bounds is a length", None),
+    ("yaml expression unit", "yaml", "robot: {model: ur5}\ncontrol: {mode: velocity, dt: 10 ms}\nstack:\n"
+     "  - expr: {constraint: \"position(tool0)[2] >= 30 deg\", gain: 1 /s}\n", 4, 47, "is an angle", None),
+    ("length in the wrong unit", "stack", UR5 + "level velocity_damper(skin, d_min 58 ms, gain 0.1 /s)\n", 5, 35,
+     "unit 'ms' is a duration, but this parameter is a length", "did you mean 'mm'"),
     ("polytope mass error of 100 %", "yaml", TALOS_YAML + "uncertainties:\n  u: {polytope: {links: [\"*\"], "
      "mass: 100 %}}\nstack:\n  - level: d\n    hard: true\n    tasks: [{equations_of_motion: {contacts: [lf]}}]\n",
      6, 38, "'mass' must be ≤ 99 %", None),
