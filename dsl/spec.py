@@ -185,8 +185,13 @@ def waypoint_problems(waypoints) -> list[tuple[object, str]]:
     when the positional ones disagree on the number of joints."""
     out = [(w, "a waypoint needs either every joint's value (a list) or joint values by name, not both")
            for w in waypoints if bool(w.q) == bool(w.joints)]
-    if len({len(w.q) for w in waypoints if w.q}) > 1:
-        out.append((waypoints[0], "all waypoints must have the same number of joints"))
+    listed = [(i, w) for i, w in enumerate(waypoints) if w.q]
+    if listed:
+        i0, first = listed[0]
+        for i, w in listed[1:]:
+            if len(w.q) != len(first.q):
+                out.append((w, f"waypoint {i} has {len(w.q)} joint values, waypoint {i0} has {len(first.q)}: "
+                               f"every waypoint lists all joints (or names the ones it moves)"))
     return out
 
 

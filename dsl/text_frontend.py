@@ -68,10 +68,21 @@ class _DropNewlinesInBrackets:
 
     def __init__(self):
         self.open: list[tuple[int, str, int]] = []
+        #: level blocks' braces still open (newlines inside them stay significant)
+        self.braces: list[tuple[int, str, int]] = []
+
+    def unclosed(self) -> list[tuple[int, str, int]]:
+        """(line, bracket, column) of every bracket still open, innermost last."""
+        return sorted(self.braces + self.open)
 
     def process(self, stream):
         self.open = []
+        self.braces = []
         for tok in stream:
+            if tok.type == "LBRACE":
+                self.braces.append((tok.line, str(tok), tok.column))
+            elif tok.type == "RBRACE" and self.braces:
+                self.braces.pop()
             if tok.type in ("LPAR", "LSQB"):
                 self.open.append((tok.line, str(tok), tok.column))
             elif tok.type in ("RPAR", "RSQB"):
@@ -433,8 +444,12 @@ def _parse_error(exc: lark.exceptions.LarkError, parsed_text: str, source: Sourc
         lines = parsed_text.rstrip("\n").splitlines() or [""]
         accepts = getattr(exc, "accepts", None) or getattr(exc, "expected", None) or []
         words = _expected_words(accepts)
+        hint = None
+        if open_brackets:
+            oline, ch, ocol = open_brackets[-1]
+            hint = f"the '{ch}' opened at line {oline + line_offset}, column {ocol} is never closed"
         return rep.fail(place(len(lines), len(lines[-1]) + 1), "unexpected end of input",
-                        expected=" or ".join(words) or None)
+                        expected=" or ".join(words) or None, hint=hint)
     loc = place(line, col)
     if isinstance(exc, lark.exceptions.UnexpectedCharacters):
         ch = exc.char
@@ -484,7 +499,7 @@ def parse_text(source: SourceText) -> list:
             raise _unit_error(inner, source) from None
         raise
     except lark.exceptions.UnexpectedInput as exc:
-        raise _parse_error(exc, text, source, open_brackets=list(_parser("start").options.postlex.open)) from None
+        raise _parse_error(exc, text, source, open_brackets=_parser("start").options.postlex.unclosed()) from None
 
 
 def _unit_error(err: _ExprUnitError, source: SourceText) -> SpecError:

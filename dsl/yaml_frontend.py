@@ -102,8 +102,14 @@ def parse_yaml(source: SourceText) -> Syn | None:
         col = mark.column + 1 if mark else 0
         problem = exc.problem or "invalid YAML"
         context = f" ({exc.context})" if exc.context else ""
+        if "alias" in problem:
+            hint = "an alias *name refers to an anchor &name written before it"
+        elif "tab" in problem:
+            hint = "indent with spaces, not tabs"
+        else:
+            hint = "check indentation and that ':' is followed by a space"
         raise rep.fail(SourceLoc(source.name, line, col), f"YAML syntax error: {problem}{context}",
-                       hint="check indentation and that ':' is followed by a space") from None
+                       hint=hint) from None
     except yaml.YAMLError as exc:
         raise rep.fail(SourceLoc(source.name, 1, 1), f"YAML error: {exc}") from None
     if node is None:

@@ -95,10 +95,36 @@ def _run_with_viewer(sim, args) -> int:
     w = sim.world
     # robot geoms are transparent so that the skin does not see the robot (docs/runtime.md);
     # the viewer shows the obstacles, the skin sites and the joint frames
-    with mujoco.viewer.launch_passive(w.model, w.data) as viewer:
+    display = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY") or ""
+    if not _window_system_available():
+        from lexstack.runtime.cli import UsageError
+        raise UsageError(f"--viewer cannot open a window on display {display!r}: no window system answers there; "
+                         "check that an X server runs on it, or run without --viewer")
+    try:
+        viewer = mujoco.viewer.launch_passive(w.model, w.data)
+    except Exception as exc:        # GLFW / OpenGL errors come as several types, none of ours
+        from lexstack.runtime.cli import UsageError
+        raise UsageError(f"--viewer cannot open a window on DISPLAY={os.environ.get('DISPLAY', '')!r} ({exc}); "
+                         "check that an X server runs there, or run without --viewer") from None
+    with viewer:
         result = sim.run(args.duration, progress=lambda k, n: viewer.sync())
     print(json.dumps(_jsonable(result.summary), indent=2))
     return 0
+
+
+def _window_system_available() -> bool:
+    """Whether GLFW (which MuJoCo's viewer uses) can reach a window system."""
+    import warnings
+    try:
+        import glfw
+    except ImportError:
+        return False
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ok = bool(glfw.init())
+    if ok:
+        glfw.terminate()
+    return ok
 
 
 def _jsonable(obj):

@@ -73,3 +73,12 @@ def test_a_closed_pipe_is_not_a_traceback(monkeypatch):
 
     monkeypatch.setattr(sys, "stdout", ClosedPipe())
     assert main(["robot", "ur5", "--json"]) == 0
+
+
+def test_viewer_with_a_display_that_does_not_answer_is_a_usage_error():
+    import os
+    env = {**os.environ, "DISPLAY": ":97"}
+    proc = subprocess.run(["lexstack", "run", str(SPECS / "ur5_skin.stack"), "--viewer", "--duration", "0.1"],
+                          capture_output=True, text=True, timeout=120, env=env)
+    assert proc.returncode == 2
+    assert "lexstack run: --viewer cannot open a window on display ':97'" in proc.stderr

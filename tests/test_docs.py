@@ -59,3 +59,18 @@ def test_every_error_class_has_the_one_root():
         for name, obj in vars(module).items():
             if inspect.isclass(obj) and issubclass(obj, Exception) and obj.__module__ == module.__name__:
                 assert issubclass(obj, lexstack.LexstackError), f"{module.__name__}.{name}"
+
+
+def test_the_scenario_examples_pass_check_with_their_spec(tmp_path):
+    """Every YAML example of a scenario in the docs is valid, and valid against the spec it runs with."""
+    from lexstack.runtime.cli import check_against, check_file
+    text = (ROOT / "docs" / "spec-language.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"```yaml\n(scenario: .*?)```", text, flags=re.S)
+    assert blocks
+    for i, b in enumerate(blocks):
+        path = tmp_path / f"example{i}.yaml"
+        path.write_text(b, encoding="utf-8")
+        ok, report, _ = check_file(str(path))
+        assert ok, report
+        ok, report, _ = check_against(str(ROOT / "specs" / "ur5_skin.stack"), str(path))
+        assert ok, report
