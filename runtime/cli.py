@@ -188,6 +188,12 @@ def cmd_fmt(args) -> int:
 
 # -------------------------------------------------------------------------------------------
 
+def cmd_schema(args) -> int:
+    from lexstack.dsl.json_schema import json_schema
+    print(json.dumps(json_schema(), indent=1))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="lexstack", description="Declarative prioritized robot control.")
     p.add_argument("--version", action="version", version=f"lexstack {_version()}")
@@ -205,6 +211,10 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--to", choices=("yaml", "stack"), required=True)
     f.add_argument("-o", "--output", metavar="OUT", help="write here instead of stdout")
     f.set_defaults(func=cmd_fmt)
+
+    sc = sub.add_parser("schema", help="print the JSON Schema of the YAML spec and scenario forms (for editors)")
+    sc.add_argument("--format", choices=("json-schema",), default="json-schema")
+    sc.set_defaults(func=cmd_schema)
 
     from lexstack.runtime import commands
     commands.register(sub)
