@@ -307,9 +307,16 @@ def validate(spec: S.Spec, rep: Reporter) -> None:
                         (spec.references, "reference")):
         for it in items:
             _check_name(rep, it.loc_of("name"), it.name, what)
+    level_names: dict[str, SourceLoc] = {}
     for level in spec.levels:
         if level.name is not None:
             _check_name(rep, level.loc_of("name"), level.name, "level")
+            if level.name in level_names:
+                # levels are reported by name (violations per level): two of one name would be one
+                rep.error(level.loc_of("name"), f"duplicate level name '{level.name}' (first at line "
+                          f"{level_names[level.name].line})", hint="give each level its own name")
+            else:
+                level_names[level.name] = level.loc_of("name")
         for t in level.tasks:
             if t.name is not None:
                 _check_name(rep, t.loc_of("name"), t.name, "task")

@@ -120,6 +120,8 @@ CASES = [
      "  - expr: {constraint: \"position(tool0)[2] >= 30 deg\", gain: 1 /s}\n", 4, 47, "is an angle", None),
     ("length in the wrong unit", "stack", UR5 + "level velocity_damper(skin, d_min 58 ms, gain 0.1 /s)\n", 5, 35,
      "unit 'ms' is a duration, but this parameter is a length", "did you mean 'mm'"),
+    ("duplicate level name", "stack", "robot ur5\ncontrol velocity, dt 10 ms\nlevel a {\n  joint_limits(gain 1 /s)\n}\n"
+     "level a {\n  posture(initial, gain 1 /s)\n}\n", 6, 7, "duplicate level name 'a' (first at line 3)", None),
     ("polytope mass error of 100 %", "yaml", TALOS_YAML + "uncertainties:\n  u: {polytope: {links: [\"*\"], "
      "mass: 100 %}}\nstack:\n  - level: d\n    hard: true\n    tasks: [{equations_of_motion: {contacts: [lf]}}]\n",
      6, 38, "'mass' must be ≤ 99 %", None),
