@@ -173,7 +173,10 @@ def specs(draw):
             if cls in (S.CapturePoint, S.FrictionCone, S.ForceRegularization) and not contacts:
                 cls = S.TorqueLimits
             tasks.append(draw(_task(cls, mode, sensors, contacts, uncertainties, next(names))))
-        levels.append(S.Level(name=draw(st.one_of(st.none(), identifiers)) if len(tasks) > 1 else None,
+        level_name = draw(st.one_of(st.none(), identifiers)) if len(tasks) > 1 else None
+        if level_name is not None and level_name in {lv.name for lv in levels}:
+            level_name = None                      # level names are unique
+        levels.append(S.Level(name=level_name,
                               hard=draw(st.booleans()), tasks=tuple(tasks)))
     return S.Spec(robot=robot, control=control, sensors=tuple(sensors), contacts=tuple(contacts),
                   uncertainties=tuple(uncertainties), references=tuple(references), levels=tuple(levels))
