@@ -12,6 +12,7 @@ acceleration of the frame at v̇ = 0.
 """
 from __future__ import annotations
 
+import abc
 import dataclasses
 from dataclasses import dataclass
 
@@ -35,12 +36,13 @@ class TickState:
 
 
 @dataclass(frozen=True)
-class TickInput:
+class TickInput(abc.ABC):
     """Base of the records; ``value`` returns an array of the parameter's shape (or one that
     ravels to it in column-major order)."""
 
-    def value(self, t: TickState) -> np.ndarray:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abc.abstractmethod
+    def value(self, t: TickState) -> np.ndarray:
+        """This tick's value of the parameter."""
 
     def frames_read(self) -> tuple[str, ...]:
         """Frames whose placement this record reads (the runtime resolves their ids once)."""

@@ -98,28 +98,12 @@ def check_file(path: str) -> tuple[bool, str, list[dict]]:
         return False, err.render(), [d.as_json() for d in err.diagnostics]
 
 
-def spec_robot_name(spec) -> str:
-    """The name a scenario's ``robot:`` must give for this spec: the model name, or the robot
-    file's stem."""
-    return spec.robot.model or Path(spec.robot.urdf or spec.robot.mjcf or "").stem
-
-
 def check_against(spec_path: str, scenario_path: str) -> tuple[bool, str, list[dict]]:
     """Check a scenario against a spec it will run with: robot, overrides, waypoint and
     initial sizes, references, targets and sensors."""
-    from lexstack.compiler.resolve import check_scenario_against, resolve
-    from lexstack.dsl import load_spec
-    from lexstack.dsl.errors import Reporter, read_source
-    from lexstack.dsl.scenario import apply_overrides, load_scenario
+    from lexstack.runtime.loading import check_together
     try:
-        spec = load_spec(spec_path)
-        scen = load_scenario(scenario_path)
-        source = read_source(scenario_path)
-        spec = apply_overrides(spec, scen, source)
-        robot = resolve(spec)
-        rep = Reporter(source)
-        check_scenario_against(scen, spec, robot, rep)
-        rep.raise_if_any()
+        check_together(spec_path, scenario_path)
         return True, f"{scenario_path}: ok with {spec_path}", []
     except SpecError as err:
         return False, err.render(), [d.as_json() for d in err.diagnostics]
@@ -130,6 +114,7 @@ def _pairs(files: list[str], valid: set[str]) -> list[tuple[str, str]]:
     the same robot (every spec when the scenario names no robot)."""
     from lexstack.dsl import load_spec
     from lexstack.dsl.scenario import load_scenario
+    from lexstack.runtime.loading import spec_robot_name
     specs = {p: spec_robot_name(load_spec(p)) for p in files if _is_spec_file(p) and p in valid}
     out = []
     for p in files:

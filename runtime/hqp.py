@@ -1,6 +1,6 @@
 """Strict hierarchical QP (lexicographic least violation), solved as a cascade of QPs.
 
-Semantics (DESIGN.md "Hierarchy semantics"): level k minimises the squared
+Semantics (docs/runtime.md, "Hierarchy semantics and solvers"): level k minimises the squared
 violation ‖w_k‖² of its rows lb ≤ A x ≤ ub (w = A x − proj_[lb,ub](A x)) while every
 higher level keeps its optimal violation. Every soft level is relaxed with slacks,
 so the cascade always has a solution: the hard-constrained optimum when the rows

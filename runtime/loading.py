@@ -81,14 +81,19 @@ class Prepared:
         return iter((self.spec, self.scenario, self.robot, self.compiled))
 
 
-def prepare(spec: "str | Path | S.Spec", scenario: "str | Path | SC.Scenario | None" = None, disable=(),
-            codegen: bool = False) -> Prepared:
-    """Load, check (spec against scenario and robot) and compile; unpacks as
-    ``(spec, scenario, robot, compiled)``. Raises SpecError (a LexstackError) on any problem."""
+def spec_robot_name(spec: S.Spec) -> str:
+    """The name a scenario's ``robot:`` must give for this spec: the model name, or the robot
+    file's stem."""
+    return spec.robot.model or Path(spec.robot.urdf or spec.robot.mjcf or "").stem
+
+
+def check_together(spec: "str | Path | S.Spec", scenario: "str | Path | SC.Scenario | None" = None):
+    """Load the spec and scenario and check them against each other and the robot (robot name,
+    overrides, sizes, references, sensors); returns (spec with the overrides, scenario, robot)."""
     spec = load_any_spec(spec)
     scenario, source = load_any_scenario(scenario)
     if scenario is not None:
-        spec_robot = spec.robot.model or Path(spec.robot.urdf or spec.robot.mjcf or "").stem
+        spec_robot = spec_robot_name(spec)
         if scenario.robot is not None and scenario.robot != spec_robot:
             raise Reporter(source).fail(scenario.loc_of("robot"), f"scenario is written for robot "
                                                                   f"'{scenario.robot}', the spec uses '{spec_robot}'")
@@ -98,6 +103,14 @@ def prepare(spec: "str | Path | S.Spec", scenario: "str | Path | SC.Scenario | N
         rep = Reporter(source)
         check_scenario_against(scenario, spec, robot, rep)
         rep.raise_if_any()
+    return spec, scenario, robot
+
+
+def prepare(spec: "str | Path | S.Spec", scenario: "str | Path | SC.Scenario | None" = None, disable=(),
+            codegen: bool = False) -> Prepared:
+    """Load, check (spec against scenario and robot) and compile; unpacks as
+    ``(spec, scenario, robot, compiled)``. Raises SpecError (a LexstackError) on any problem."""
+    spec, scenario, robot = check_together(spec, scenario)
     compiled = compile_spec(spec, robot, disable=tuple(disable))
     if codegen:
         from lexstack.compiler.codegen import codegen_stack

@@ -1,4 +1,4 @@
-"""Hierarchy semantics of the HQP solver (DESIGN.md): strict priorities, slack relaxation."""
+"""Hierarchy semantics of the HQP solver (docs/runtime.md): strict priorities, slack relaxation."""
 from __future__ import annotations
 
 import numpy as np
