@@ -127,7 +127,9 @@ class InitialCom(TickInput):
 @dataclass(frozen=True)
 class ModelTerm(TickInput):
     """A dynamics term of the controller's model: ``M`` (nv×nv), ``h`` = C v + g (nv), ``com`` (3),
-    ``J_com`` (3×nv), ``dJcom_v`` (3), world frame."""
+    ``J_com`` (3×nv), ``dJcom_v`` (3), world frame; ``J_joints`` (6×nv), column k the spatial
+    velocity (at the world origin, world axes) that unit v_k gives every joint it moves, and its
+    time variation ``dJ_joints`` (6×nv)."""
 
     what: str
 
@@ -135,7 +137,12 @@ class ModelTerm(TickInput):
         if self.what == "M":
             return t.M
         d = t.data
-        return {"h": d.nle, "com": d.com[0], "J_com": d.Jcom, "dJcom_v": d.acom[0]}[self.what]
+        if self.what == "dJ_joints":
+            if "dJ_joints" not in t.cache:
+                pin.computeJointJacobiansTimeVariation(t.model, d, t.q, t.v)
+                t.cache["dJ_joints"] = True
+            return d.dJ
+        return {"h": d.nle, "com": d.com[0], "J_com": d.Jcom, "dJcom_v": d.acom[0], "J_joints": d.J}[self.what]
 
 
 @dataclass(frozen=True)

@@ -352,6 +352,11 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
     except SkinError as exc:
         raise rep.fail(spec.sensors[0].loc if spec.sensors else spec.loc, str(exc)) from None
     ctx = LoweringContext(spec, robot, cells)
+    for level in spec.levels:                 # auxiliary variables first: every row spans all of x
+        for t in level.tasks:
+            declare = getattr(FAMILIES[type(t)], "variables", None)
+            if declare is not None:
+                declare(t, ctx)
     level_rows: list[list[tuple[S.Task, Rows]]] = []
     inertia_tasks: list[str] = []
     for level in spec.levels:

@@ -435,6 +435,14 @@ class CapturePoint(Task):
                           default=0.0)
     horizon: float | None = param("quantity", "Δt of eq. 3.2 (default: control dt)", dim=u.TIME, minimum=0.0,
                                   exclusive_minimum=True, default=None)
+    terms: str = param("choice", "what the robust bound covers: the CoM position (eq. 3.6); also its velocity, "
+                       "the CoM drift acceleration and ω; or also the CoM Jacobian acting on v̇",
+                       choices=("position", "velocity", "all"), default="position")
+
+    def check(self, level, declared, rep) -> None:
+        if self.terms != "position" and not self.robust:
+            rep.error(self.loc_of("terms"), f"terms {self.terms} needs robust: without uncertainty polytopes there "
+                      "is nothing to be robust to", hint="name the polytopes, e.g. 'robust [links]', or drop terms")
 
 
 @dataclass(frozen=True)

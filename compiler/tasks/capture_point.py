@@ -72,85 +72,211 @@ def lower(task: S.CapturePoint, ctx: LoweringContext) -> Rows:
     B, b, z = support_polygon(ctx, task)
     c, J, dJv = ctx.com_terms()
     dt = task.horizon if task.horizon is not None else ctx.dt
+    E = B.shape[0]
+    names = [f"{task.label}[edge{i}]" for i in range(E)]
+    if task.robust and task.terms != "position":
+        return robust_capture_point_rows(task, ctx, B, b, z, dt)
     omega = ca.sqrt(GRAVITY / ca.fmax(c[2] - z, 1e-3))
     alpha = dt + 1 / omega
     cdot = J @ ctx.v
     D = (dt / omega) * (B @ J[:2, :])
     beta = (dt / omega) * dJv[:2]
-    E = B.shape[0]
-    names = [f"{task.label}[edge{i}]" for i in range(E)]
     if not task.robust:
         ub = b - B @ (c[:2] + alpha * cdot[:2] + beta)
         return Rows(ctx.on_v(D), -ca.DM.inf(E, 1), ub, False, names)
-    worst = robust_com_bound(ctx, task, B, c)
+    links = UncertainLinkSet(ctx, task, c)
+    worst = ca.vertcat(*[links.bound(ca.vertcat(B[i, 0], B[i, 1], 0)) for i in range(E)])
     ub = b - B @ (alpha * cdot[:2] + beta) - worst
     return Rows(ctx.on_v(D), -ca.DM.inf(E, 1), ub, False, names)
 
 
-def robust_com_bound(ctx: LoweringContext, task: S.CapturePoint, B: ca.SX, c_nominal: ca.SX) -> ca.SX:
-    """Per row i an upper bound of max over the polytopes of B_i c_xy(φ) (E×1), centred on the
-    controller's model.
+def variables(task: S.CapturePoint, ctx: LoweringContext) -> None:
+    """``terms all`` bounds the uncertain CoM Jacobian's effect on v̇ through r ≥ |v̇| (nv, per
+    component, the units of v̇): these auxiliary variables join x."""
+    if task.robust and task.terms == "all":
+        ctx.add_variable(f"{task.label}_abs_dv", ctx.nv,
+                         f"bounds r ≥ |v̇| used by the robust rows of {task.label} [rad/s^2, m/s^2]")
+
+
+def robust_capture_point_rows(task: S.CapturePoint, ctx: LoweringContext, B, b, z, dt: float) -> Rows:
+    """Robust rows over the whole capture point (``terms velocity`` or ``all``), two per edge.
+
+    ω = sqrt(g / (c_z − z)) depends on the uncertain CoM height: with s = 1/ω in [s_lo, s_hi]
+    (from the bounds of c_z over the polytopes) the predicted capture point
+    ξ = c + (Δt + s) ċ + s Δt (J v̇ + J̇v) is affine in s, so its maximum over s is at one of the
+    two ends: each edge gets one row per end. Per row, the v̇-free part
+    B_i (c + k1 ċ + k2 J̇v)(φ), k1 = Δt + s, k2 = s Δt, is a ratio of functions linear in each link's
+    (m_j, m_j c_j) and is bounded like the position (eq. 3.6, :meth:`UncertainLinkSet.bound`).
+    With ``terms all`` the v̇ term k2 B_i J(φ) v̇ is bounded by k2 (B_i Ĵ v̇ + Σ_k γ_k r_k), r ≥ |v̇|,
+    γ_k ≥ max_φ |B_i (J(φ) − Ĵ)_k| (:meth:`UncertainLinkSet.jacobian_spread`); with ``terms
+    velocity`` it uses the controller's Ĵ."""
+    c, J, _ = ctx.com_terms()
+    links = UncertainLinkSet(ctx, task, c, with_motion=True)
+    cz_hi = links.bound(ca.DM([0, 0, 1]))
+    cz_lo = -links.bound(ca.DM([0, 0, -1]))
+    E = B.shape[0]
+    aux = task.terms == "all"
+    gamma = links.jacobian_spread() if aux else None
+    rows, ubs, names = [], [], []
+    for end, cz in (("low", cz_lo), ("high", cz_hi)):
+        s = ca.sqrt(ca.fmax(cz - z, 1e-3) / GRAVITY)
+        k1, k2 = dt + s, s * dt
+        for i in range(E):
+            Bi = ca.vertcat(B[i, 0], B[i, 1], 0)
+            row = ctx.on_v(k2 * (B[i, :] @ J[:2, :]))
+            if aux:
+                start = ctx.variable(f"{task.label}_abs_dv").start
+                row[0, start: start + ctx.nv] = k2 * gamma
+            rows.append(row)
+            ubs.append(b[i] - links.bound(Bi, k1, k2))
+            names.append(f"{task.label}[edge{i}:omega_{end}]")
+    A = ca.vertcat(*rows)
+    lb = -ca.DM.inf(2 * E, 1)
+    ub = ca.vertcat(*ubs)
+    if aux:
+        start = ctx.variable(f"{task.label}_abs_dv").start
+        nv = ctx.nv
+        eye = np.eye(nv)
+        for sign, tag in ((-1.0, "+"), (1.0, "-")):
+            block = np.zeros((nv, ctx.n))
+            block[:, :nv] = sign * eye
+            block[:, start: start + nv] = eye
+            A = ca.vertcat(A, ca.DM(block))
+            names += [f"{task.label}[r{k}{tag}]" for k in range(nv)]
+        lb = ca.vertcat(lb, ca.DM.zeros(2 * nv, 1))
+        ub = ca.vertcat(ub, ca.DM.inf(2 * nv, 1))
+    return Rows(A, lb, ub, False, names)
+
+
+class UncertainLinkSet:
+    """The links a robust capture-point task covers, centred on the controller's model.
 
     Every inertial quantity is a tick parameter filled from the model the controller believes
     (the one that also gives M, h and the CoM): the uncertain links' masses ``m_j`` [kg] and CoMs
-    ``c_j`` (link frame, m), the certain links' mass ``D0`` [kg] and moment ``N0`` (world, kg m).
-    Only the polytopes' shapes — the relative mass bound ``X_j`` and the CoM offsets ``δ_k`` —
-    are compiled in. Link j's vertices are ``(m_j (1 ± X_j), c_j + δ_k)``.
+    ``c_j`` (link frame, m), the certain links' mass ``D0`` [kg]. Only the polytopes' shapes —
+    the relative mass bound ``X_j`` and the CoM offsets ``δ_k`` — are compiled in. Link j's
+    vertices are ``(m_j (1 ± X_j), c_j + δ_k)``. The links' placements are forward kinematics of
+    q inside the compiled function; with ``with_motion`` their velocities and drift accelerations
+    come from the joint Jacobians and their time variation (world, tick parameters).
     """
-    uncertain = uncertain_joints(ctx, task)
-    L = len(uncertain)
-    lab = task.label
-    joints = tuple(j for j, _ in uncertain)
 
-    def links(what: str) -> R.UncertainLinks:
-        return R.UncertainLinks(lab, joints, what)
-    # the links' placements are forward kinematics of q inside the compiled function (no
-    # per-link call at run time); the inertias are parameters of the controller's model
-    poses = [ctx.kin.joint_pose(j) for j in joints]
-    P = ctx.kin.at_zero(ca.horzcat(*[pose.p for pose in poses]))                   # 3×L, world, m
-    Rot = ctx.kin.at_zero(ca.horzcat(*[pose.R for pose in poses]))                 # 3×3L, world from link
-    m = ctx.param(f"{lab}_links_m", 1, L, links("m"), "masses of the uncertain links in the controller's model [kg]")
-    c = ctx.param(f"{lab}_links_c", 3, L, links("c"),
-                  "CoMs of the uncertain links in the controller's model, link frame, m")
-    D0 = ctx.param(f"{lab}_certain_m", 1, 1, links("certain_m"),
-                   "total mass of the links without uncertainty, controller's model [kg]")
-    # Σ m_j c_j (world) over the links without uncertainty = M c − Σ_uncertain m_j (p_j + R_j c_j)
-    uncertain_moment = P @ m.T
-    for li in range(L):
-        uncertain_moment += m[0, li] * (Rot[:, 3 * li: 3 * li + 3] @ c[:, li])
-    N0 = (D0 + ca.sum2(m)) * c_nominal - uncertain_moment
-    X = ca.DM([[poly.mass for _, poly in uncertain]])                     # 1×L
-    # per polytope, the links it covers and its CoM offsets
-    groups: dict[str, tuple[list[int], np.ndarray]] = {}
-    for li, (_, poly) in enumerate(uncertain):
-        groups.setdefault(poly.name, ([], com_offsets(poly)))[0].append(li)
-    D_min = D0 + ca.sum2(m * (1 - X))
-    D_max = D0 + ca.sum2(m * (1 + X))
-    E = B.shape[0]
-    out = []
-    for i in range(E):
-        Bi = ca.vertcat(B[i, 0], B[i, 1], 0)                                # 3×1, world
-        # column l: Bi expressed in link l's frame, R_lᵀ Bi
-        BR = ca.reshape(Bi.T @ Rot, 3, L)
-        # link l's term at vertex (m (1 + x), c + δ), |x| ≤ X, is m (1 + x) (a_l + BR_l·δ − t) with
-        # a_l = Bi·(p_l + R_l c_l); its maximum is m (s + X |s|) where s = a_l + max_δ BR_l·δ − t
-        a = Bi.T @ P + ca.sum1(BR * c)                                      # 1×L
-        reach = ca.SX.zeros(1, L)
-        for links, offsets in groups.values():
-            for li in links:
-                reach[0, li] = ca.mmax(ca.DM(offsets) @ BR[:, li])
-        a = a + reach
-        n0 = ca.dot(Bi, N0)
-        t = ca.dot(Bi, c_nominal)
+    def __init__(self, ctx: LoweringContext, task: S.CapturePoint, c_nominal: ca.SX, with_motion: bool = False):
+        uncertain = uncertain_joints(ctx, task)
+        self.L = L = len(uncertain)
+        lab = task.label
+        joints = tuple(j for j, _ in uncertain)
+
+        def links(what: str) -> R.UncertainLinks:
+            return R.UncertainLinks(lab, joints, what)
+        poses = [ctx.kin.joint_pose(j) for j in joints]
+        self.P = ctx.kin.at_zero(ca.horzcat(*[pose.p for pose in poses]))             # 3×L, world, m
+        self.Rot = ctx.kin.at_zero(ca.horzcat(*[pose.R for pose in poses]))           # 3×3L, world from link
+        self.m = ctx.param(f"{lab}_links_m", 1, L, links("m"),
+                           "masses of the uncertain links in the controller's model [kg]")
+        self.c = ctx.param(f"{lab}_links_c", 3, L, links("c"),
+                           "CoMs of the uncertain links in the controller's model, link frame, m")
+        self.D0 = ctx.param(f"{lab}_certain_m", 1, 1, links("certain_m"),
+                            "total mass of the links without uncertainty, controller's model [kg]")
+        self.X = ca.DM([[poly.mass for _, poly in uncertain]])                         # 1×L
+        self.offsets = [com_offsets(poly) for _, poly in uncertain]                     # per link (k, 3)
+        self.D_total = self.D0 + ca.sum2(self.m)
+        self.D_min = self.D0 + ca.sum2(self.m * (1 - self.X))
+        self.D_max = self.D0 + ca.sum2(self.m * (1 + self.X))
+        self.ctx = ctx
+        self.c_nominal = c_nominal
+        if with_motion:
+            self._motion(ctx, joints)
+
+    def _motion(self, ctx: LoweringContext, joints: tuple[int, ...]) -> None:
+        model = ctx.robot.model
+        nv = ctx.nv
+        mask = np.zeros((nv, self.L))           # dof k moves link l
+        for li, j in enumerate(joints):
+            for s in model.supports[j]:
+                if s > 0:
+                    iv, n = model.joints[s].idx_v, model.joints[s].nv
+                    mask[iv: iv + n, li] = 1.0
+        self.mask = mask
+        Jw = ctx.param("J_joints", 6, nv, R.ModelTerm("J_joints"),
+                       "joint Jacobian columns, world (spatial velocity at the world origin per unit v_k)")
+        dJw = ctx.param("dJ_joints", 6, nv, R.ModelTerm("dJ_joints"), "time variation of J_joints, world")
+        self.Jw = Jw
+        vm = ca.DM(mask) * ca.repmat(ctx.v, 1, self.L)                                  # nv×L
+        Vs, As = Jw @ vm, dJw @ vm                                                       # 6×L spatial, world
+        self.omega = Vs[3:, :]
+        self.alpha = As[3:, :]
+        self.vel = ca.horzcat(*[Vs[:3, li] + ca.cross(Vs[3:, li], self.P[:, li]) for li in range(self.L)])
+        self.acc = ca.horzcat(*[As[:3, li] + ca.cross(As[3:, li], self.P[:, li])
+                                + ca.cross(Vs[3:, li], self.vel[:, li]) for li in range(self.L)])
+        _, Jc, dJc = ctx.com_terms()
+        self.cdot = Jc @ ctx.v
+        self.cddot = dJc
+
+    def bound(self, Bi, k1=None, k2=None) -> ca.SX:
+        """An upper bound of max over the polytopes of Biᵀ (c + k1 ċ + k2 c̈₀)(φ) (Bi a 3-vector,
+        world; c̈₀ the CoM acceleration at v̇ = 0; k1 [s], k2 [s²] ≥ 0; None for the position alone).
+
+        Link j contributes m_j Biᵀ(p_j + k1 v_j + k2 a_j) + (m_j c_j)ᵀ R_jᵀ w_j with v_j, a_j the
+        velocity and drift acceleration of its origin and w_j = Bi + k1 Bi×ω_j + k2 (Bi×α_j +
+        (Bi·ω_j) ω_j − |ω_j|² Bi) (rigid-body point kinematics), so the quantity is N(φ)/D(φ)
+        with N, D linear in each link's (m_j, m_j c_j). For a fixed ratio t, max (N − t D) is a
+        sum of per-link maxima: link j's term at (m_j (1 + x), c_j + δ), |x| ≤ X_j, is
+        m_j (1 + x)(a_j − t + w'_j·δ) with a_j = Biᵀ(...) + w'_j·c_j, w'_j = R_jᵀ w_j; its maximum is
+        m_j (s_j + X_j |s_j|) with s_j = a_j + max_δ w'_j·δ − t. From the nominal t, lower-bound
+        steps t ← t + g(t)/D_max, then t + g(t)/D_min: an upper bound after any number of steps.
+        """
+        L = self.L
+        Rot, P, m, c, X = self.Rot, self.P, self.m, self.c, self.X
+        point = Bi.T @ P                                                                 # 1×L
+        if k1 is not None:
+            point = point + k1 * (Bi.T @ self.vel) + k2 * (Bi.T @ self.acc)
+            W = []
+            for li in range(L):
+                w, a = self.omega[:, li], self.alpha[:, li]
+                wv = Bi + k1 * ca.cross(Bi, w) + k2 * (ca.cross(Bi, a) + ca.dot(Bi, w) * w - ca.dot(w, w) * Bi)
+                W.append(Rot[:, 3 * li: 3 * li + 3].T @ wv)
+            W = ca.horzcat(*W)                                                           # 3×L, link frames
+            t = ca.dot(Bi, self.c_nominal + k1 * self.cdot + k2 * self.cddot)
+        else:
+            W = ca.reshape(Bi.T @ Rot, 3, L)                                             # column l: R_lᵀ Bi
+            t = ca.dot(Bi, self.c_nominal)
+        a_nominal = point + ca.sum1(W * c)                                               # 1×L
+        # the links without uncertainty: Bi·(their ξ-moment) = D t_nominal − Σ_uncertain m_j a_j
+        n0 = self.D_total * t - ca.sum2(m * a_nominal)
+        reach = ca.horzcat(*[ca.mmax(ca.DM(self.offsets[li]) @ W[:, li]) for li in range(L)])
+        a = a_nominal + reach
 
         def g(tv):
             s = a - tv
-            return n0 - tv * D0 + ca.sum2(m * (s + X * ca.fabs(s)))
+            return n0 - tv * self.D0 + ca.sum2(m * (s + X * ca.fabs(s)))
 
         for _ in range(REFINEMENT_STEPS):
-            t = t + ca.fmax(g(t), 0) / D_max
-        out.append(t + ca.fmax(g(t), 0) / D_min)
-    return ca.vertcat(*out)
+            t = t + ca.fmax(g(t), 0) / self.D_max
+        return t + ca.fmax(g(t), 0) / self.D_min
+
+    def jacobian_spread(self) -> ca.SX:
+        """γ (1×nv): for every φ in the polytopes and every horizontal unit Bi,
+        |Biᵀ (J_com(φ) − Ĵ_com)_k| ≤ γ_k (column k of the CoM Jacobian, world xy).
+
+        J_com(φ)_k − Ĵ_k = Σ_j Δu_jk / D(φ) with Δu_jk = m_j x (g_jk − Ĵ_k) + m_j (1 + x) J^ω_k × R_j δ,
+        g_jk the velocity of link j's CoM point per unit v_k (0 unless dof k moves the link); so
+        γ_k = Σ_j m_j (X_j ‖(g_jk − Ĵ_k)_xy‖ + (1 + X_j) ρ_j ‖J^ω_k‖) / D_min, ρ_j the largest ‖δ‖."""
+        Jlin, Jang = self.Jw[:3, :], self.Jw[3:, :]
+        _, Jc, _ = self.ctx.com_terms()
+        nang = ca.sqrt(ca.sum1(Jang * Jang))                                              # 1×nv
+        total = ca.SX.zeros(1, self.ctx.nv)
+        from ..kinematics import skew
+        for li in range(self.L):
+            Rl = self.Rot[:, 3 * li: 3 * li + 3]
+            pc = self.P[:, li] + Rl @ self.c[:, li]
+            mrow = ca.DM(self.mask[:, li].reshape(1, -1))
+            G = (Jlin - skew(pc) @ Jang) * ca.repmat(mrow, 3, 1)
+            d = G[:2, :] - Jc[:2, :]
+            spread = ca.sqrt(ca.sum1(d * d))
+            rho = float(np.linalg.norm(self.offsets[li], axis=1).max())
+            X = float(self.X[0, li])
+            total += self.m[0, li] * (X * spread + (1 + X) * rho * nang * mrow)
+        return total / self.D_min
 
 
 def uncertain_joints(ctx: LoweringContext, task: S.CapturePoint) -> list[tuple[int, S.Polytope]]:
