@@ -69,10 +69,15 @@ class ParamSlot:
 
 @dataclass(frozen=True)
 class Variable:
+    """A block of decision variables x[start:start + size]. ``damping``: its own weight of the
+    last level's regulariser ε‖x‖² (None: the spec's ``control.damping``) — auxiliary variables
+    that no task weighs need more than the tiny default to keep that QP well conditioned."""
+
     name: str
     start: int
     size: int
     doc: str
+    damping: float | None = None
 
 
 class LoweringError(LexstackError, ValueError):
@@ -132,11 +137,12 @@ class LoweringContext:
             self.n = start
 
     # -- decision variables -------------------------------------------------------------
-    def add_variable(self, name: str, size: int, doc: str) -> Variable:
-        """Append ``size`` auxiliary decision variables to x (before any task is lowered)."""
+    def add_variable(self, name: str, size: int, doc: str, damping: float | None = None) -> Variable:
+        """Append ``size`` auxiliary decision variables to x (before any task is lowered), with
+        their own regularisation weight ``damping`` if given (see :class:`Variable`)."""
         if any(v.name == name for v in self.variables):
             raise LoweringError(self.spec.loc, f"decision variable {name} declared twice")
-        var = Variable(name, self.n, size, doc)
+        var = Variable(name, self.n, size, doc, damping)
         self.variables.append(var)
         self.n += size
         return var

@@ -156,6 +156,15 @@ class CompiledStack:
                 out.setdefault(slot.input.target, slot.input.frame)
         return out
 
+    def damping_vector(self) -> np.ndarray:
+        """The last level's regularisation weight per decision variable (n,): ``damping`` except
+        for the variables that carry their own (:class:`~lexstack.compiler.lowering.Variable`)."""
+        d = np.full(self.n, float(self.damping))
+        for var in self.variables:
+            if var.damping is not None:
+                d[var.start: var.start + var.size] = var.damping
+        return d
+
     def check_controller_model(self, model) -> None:
         """Refuse a controller model (``pinocchio.Model``) other than the one whose inertias the
         rows baked in at compile time; any model is fine when none did."""

@@ -438,11 +438,25 @@ class CapturePoint(Task):
     terms: str = param("choice", "what the robust bound covers: the CoM position (eq. 3.6); also its velocity, "
                        "the CoM drift acceleration and ω; or also the CoM Jacobian acting on v̇",
                        choices=("position", "velocity", "all"), default="position")
+    chance: tuple[str, ...] = param("names", "uncertainty polytopes whose parameters are random (independent per "
+                                    "link, mean at the controller's model): the CoM position bound holds with "
+                                    "probability ≥ 1 − risk per row", default=(), refers="uncertainty")
+    risk: float | None = param("quantity", "allowed probability that the true CoM passes a chance row", dim=u.FRACTION,
+                               minimum=0.0, exclusive_minimum=True, maximum=0.5, default=None, example="1 %")
 
     def check(self, level, declared, rep) -> None:
         if self.terms != "position" and not self.robust:
             rep.error(self.loc_of("terms"), f"terms {self.terms} needs robust: without uncertainty polytopes there "
                       "is nothing to be robust to", hint="name the polytopes, e.g. 'robust [links]', or drop terms")
+        if self.chance and self.robust:
+            rep.error(self.loc_of("chance"), "chance and robust exclude each other: a row is either a worst case "
+                      "or a probabilistic bound", hint="keep one of them")
+        if self.chance and self.risk is None:
+            rep.error(self.loc_of("chance"), "chance needs risk: the allowed probability of a violated row",
+                      hint="add e.g. 'risk 1 %'")
+        if self.risk is not None and not self.chance:
+            rep.error(self.loc_of("risk"), "risk applies to chance rows only",
+                      hint="name the polytopes with 'chance [links]', or drop risk")
 
 
 @dataclass(frozen=True)

@@ -41,6 +41,12 @@ TASK = S.CapturePoint
 
 GRAVITY = 9.81
 REFINEMENT_STEPS = 3
+#: the last level's regularisation weight on the auxiliary r ≥ |v̇| of ``terms all``: no task
+#: weighs r, and with the default 1e-8 alone the QP is too ill-conditioned for DAQP; at the
+#: optimum r = |v̇|, so this adds 1e-6 |v̇|² to the last level's objective
+AUX_DAMPING = 1e-6
+#: fixed-point steps of the chance bound (it contracts by ~0.1 per step on a humanoid)
+CHANCE_ITERATIONS = 4
 
 
 def com_offsets(poly: S.Polytope) -> np.ndarray:
@@ -81,6 +87,11 @@ def lower(task: S.CapturePoint, ctx: LoweringContext) -> Rows:
     cdot = J @ ctx.v
     D = (dt / omega) * (B @ J[:2, :])
     beta = (dt / omega) * dJv[:2]
+    if task.chance:
+        links = UncertainLinkSet(ctx, task, c, polytopes=task.chance)
+        likely = ca.vertcat(*[links.chance_bound(ca.vertcat(B[i, 0], B[i, 1], 0), task.risk) for i in range(E)])
+        ub = b - B @ (alpha * cdot[:2] + beta) - likely
+        return Rows(ctx.on_v(D), -ca.DM.inf(E, 1), ub, False, names)
     if not task.robust:
         ub = b - B @ (c[:2] + alpha * cdot[:2] + beta)
         return Rows(ctx.on_v(D), -ca.DM.inf(E, 1), ub, False, names)
@@ -95,7 +106,8 @@ def variables(task: S.CapturePoint, ctx: LoweringContext) -> None:
     component, the units of v̇): these auxiliary variables join x."""
     if task.robust and task.terms == "all":
         ctx.add_variable(f"{task.label}_abs_dv", ctx.nv,
-                         f"bounds r ≥ |v̇| used by the robust rows of {task.label} [rad/s^2, m/s^2]")
+                         f"bounds r ≥ |v̇| used by the robust rows of {task.label} [rad/s^2, m/s^2]",
+                         damping=AUX_DAMPING)
 
 
 def robust_capture_point_rows(task: S.CapturePoint, ctx: LoweringContext, B, b, z, dt: float) -> Rows:
@@ -160,8 +172,10 @@ class UncertainLinkSet:
     come from the joint Jacobians and their time variation (world, tick parameters).
     """
 
-    def __init__(self, ctx: LoweringContext, task: S.CapturePoint, c_nominal: ca.SX, with_motion: bool = False):
-        uncertain = uncertain_joints(ctx, task)
+    def __init__(self, ctx: LoweringContext, task: S.CapturePoint, c_nominal: ca.SX, with_motion: bool = False,
+                 polytopes: tuple[str, ...] | None = None):
+        uncertain = uncertain_joints(ctx, task, polytopes if polytopes is not None else task.robust,
+                                     "chance" if polytopes is not None else "robust")
         self.L = L = len(uncertain)
         lab = task.label
         joints = tuple(j for j, _ in uncertain)
@@ -179,6 +193,8 @@ class UncertainLinkSet:
                             "total mass of the links without uncertainty, controller's model [kg]")
         self.X = ca.DM([[poly.mass for _, poly in uncertain]])                         # 1×L
         self.offsets = [com_offsets(poly) for _, poly in uncertain]                     # per link (k, 3)
+        #: per link, the half-width of its CoM box [m], or None for a polytope given by vertices
+        self.boxes = [None if poly.vertices else float(poly.com) for _, poly in uncertain]
         self.D_total = self.D0 + ca.sum2(self.m)
         self.D_min = self.D0 + ca.sum2(self.m * (1 - self.X))
         self.D_max = self.D0 + ca.sum2(self.m * (1 + self.X))
@@ -254,6 +270,58 @@ class UncertainLinkSet:
             t = t + ca.fmax(g(t), 0) / self.D_max
         return t + ca.fmax(g(t), 0) / self.D_min
 
+    def chance_bound(self, Bi, risk: float) -> ca.SX:
+        """u with P(Biᵀ c_xy(φ) > u) ≤ ``risk``, for random parameters: per link, the mass factor
+        (1 + x) and the CoM offset δ independent of each other and of the other links', x uniform
+        in ±X_j, δ uniform in the ±com box (any zero-mean distribution inside the polytope for
+        polytopes given by vertices); the means are the controller's model.
+
+        With Y(u) = N(φ)ᵀBi − u D(φ) = Σ_j Y_j(u) + (certain links), Biᵀ c > u ⇔ Y(u) > 0, and
+        Y_j = m_j (1 + x)(s_j + w_j·δ), s_j = a_j − u (as in :meth:`bound`, w_j = R_jᵀ Bi), has mean
+        m_j s_j, so E[Y(u)] = D̂ (Biᵀĉ − u). Each Y_j deviates from its mean by at most
+        b_j = max(hi_j − m_j s_j, m_j s_j − lo_j) (hi, lo: its extremes over the vertices) and has
+        variance m_j² ((X_j²/3) s_j² + (1 + X_j²/3) Var(w_j·δ)), Var(w_j·δ) = ‖w_j‖² com²/3 for the
+        box (((max − min)/2)² for vertices: Popoviciu). Bernstein's inequality gives
+        P(Y(u) > 0) ≤ risk once D̂ (Biᵀĉ − u) + λ(u) ≤ 0 with λ = β + sqrt(β² + 2 σ² ℓ),
+        β = b ℓ / 3, ℓ = ln(1/risk), b = max_j b_j, σ² = Σ_j Var Y_j. The fixed point
+        u = Biᵀĉ + λ(u)/D̂ is found by iteration; λ/D̂ is Lipschitz in u with constant
+        κ = ((4ℓ/3) max_j m_j X_j + sqrt(2ℓ) ‖m X‖₂/√3) / D̂, so u_K + κ/(1 − κ) |u_K − u_{K−1}|
+        is above it (every u above it qualifies). The row uses the smaller of that and the
+        worst-case :meth:`bound` (which holds with probability 1), and the worst case alone
+        when κ ≥ 0.9."""
+        L = self.L
+        W = ca.reshape(Bi.T @ self.Rot, 3, L)
+        a_nominal = Bi.T @ self.P + ca.sum1(W * self.c)
+        hi = ca.horzcat(*[ca.mmax(ca.DM(self.offsets[li]) @ W[:, li]) for li in range(L)])
+        lo = ca.horzcat(*[ca.mmin(ca.DM(self.offsets[li]) @ W[:, li]) for li in range(L)])
+        # Var(w·δ) per link: uniform on a box of half-width com, or Popoviciu for vertex sets
+        var_offset = []
+        for li in range(L):
+            box = self.boxes[li]
+            var_offset.append(ca.sumsqr(W[:, li]) * box ** 2 / 3.0 if box is not None
+                              else ((hi[0, li] - lo[0, li]) / 2) ** 2)
+        var_offset = ca.horzcat(*var_offset)
+        t = ca.dot(Bi, self.c_nominal)
+        m, X = self.m, self.X
+        ell = float(np.log(1.0 / risk))
+
+        def step(u):
+            s = a_nominal - u
+            top = m * (s + hi + X * ca.fabs(s + hi))            # hi_j: the largest Y_j
+            bottom = m * (s + lo - X * ca.fabs(s + lo))         # lo_j: the smallest
+            b = ca.mmax(ca.fmax(top - m * s, m * s - bottom))
+            var = ca.sum2(m ** 2 * ((X ** 2 / 3) * s ** 2 + (1 + X ** 2 / 3) * var_offset))
+            beta = b * ell / 3
+            return t + (beta + ca.sqrt(beta ** 2 + 2 * var * ell)) / self.D_total
+
+        u_prev, u = t, step(t)
+        for _ in range(CHANCE_ITERATIONS - 1):
+            u_prev, u = u, step(u)
+        kappa = ((4 * ell / 3) * ca.mmax(m * X) + np.sqrt(2 * ell) * ca.norm_2((m * X).T) / np.sqrt(3)) / self.D_total
+        safe = u + kappa / (1 - ca.fmin(kappa, 0.9)) * ca.fabs(u - u_prev)
+        worst = self.bound(Bi)
+        return ca.if_else(kappa < 0.9, ca.fmin(safe, worst), worst)
+
     def jacobian_spread(self) -> ca.SX:
         """γ (1×nv): for every φ in the polytopes and every horizontal unit Bi,
         |Biᵀ (J_com(φ) − Ĵ_com)_k| ≤ γ_k (column k of the CoM Jacobian, world xy).
@@ -279,15 +347,17 @@ class UncertainLinkSet:
         return total / self.D_min
 
 
-def uncertain_joints(ctx: LoweringContext, task: S.CapturePoint) -> list[tuple[int, S.Polytope]]:
-    """(pinocchio joint id, polytope) of every link the task is robust to, each link once."""
+def uncertain_joints(ctx: LoweringContext, task: S.CapturePoint, names: tuple[str, ...],
+                     field: str = "robust") -> list[tuple[int, S.Polytope]]:
+    """(pinocchio joint id, polytope) of every link the polytopes ``names`` cover (the task's
+    ``field``), each link once."""
     from ..resolve import moving_links
     covered = uncertain_links(ctx.spec, ctx.robot)
     link_joint = moving_links(ctx.robot)
     polys = {p.name: p for p in ctx.spec.uncertainties}
     out: list[tuple[int, S.Polytope]] = []
     seen: dict[int, str] = {}
-    for pname in task.robust:
+    for pname in names:
         poly = polys[pname]
         if not poly.mass < 1.0:
             raise LoweringError(poly.loc_of("mass"), f"uncertainty '{pname}': a mass error of "
@@ -295,7 +365,7 @@ def uncertain_joints(ctx: LoweringContext, task: S.CapturePoint) -> list[tuple[i
         for link in covered[pname]:
             j = link_joint[link]
             if j in seen:
-                raise LoweringError(task.loc_of("robust"), f"link '{link}' is covered twice, by '{seen[j]}' and "
+                raise LoweringError(task.loc_of(field), f"link '{link}' is covered twice, by '{seen[j]}' and "
                                     f"'{pname}': its uncertainty would be counted twice")
             seen[j] = pname
             out.append((j, poly))
