@@ -1,18 +1,22 @@
-"""Monte Carlo sweeps over inertial-parameter errors: classic vs robust balance (thesis §3.5).
+"""Monte Carlo sweeps over inertial errors: classic vs robust balance controllers (thesis §3.5).
 
 Each trial samples the errors of the controller's model — per body, mass uniform
 within ±X % of the true value and CoM uniform within ±Y per axis (§3.5.1); the
-simulator keeps the true (nominal) model — and runs the *same* errors with both
-controllers:
+simulator keeps the true (nominal) model — and runs the *same* errors with every
+controller of the sweep (``controllers``, from :data:`CONTROLLERS`):
 
 * **robust** — the spec as written, its uncertainty polytopes set to cover the
   trial's errors: the true mass is est / (1 + u), |u| ≤ X, so the polytope's mass
   bound is X / (1 − X) around the estimate; the CoM bound is Y;
+* **robust-velocity**, **robust-all** — the same with ``terms velocity`` / ``terms all``
+  (the bound also covers the CoM velocity, drift and ω; and the CoM Jacobian on v̇);
+* **chance** — the same polytopes as random parameters, ``chance`` rows at risk
+  :data:`CHANCE_RISK` per row instead of the worst case;
 * **classic** — the same spec with the ``robust`` part of every capture-point task
   removed (eq. 3.2 instead of eqs. 3.3–3.6).
 
 Trials run in local worker processes (``workers``) or on a Dask distributed
-cluster (``scheduler``); every worker compiles the two stacks once.
+cluster (``scheduler``); every worker compiles the stacks once.
 """
 from __future__ import annotations
 
@@ -28,7 +32,11 @@ import numpy as np
 
 from lexstack.dsl.errors import LexstackError
 
-CONTROLLERS = ("classic", "robust")
+#: the controllers a sweep can compare, in table order
+CONTROLLERS = ("classic", "robust", "robust-velocity", "robust-all", "chance")
+DEFAULT_CONTROLLERS = ("classic", "robust")
+#: the risk per row of the ``chance`` controller
+CHANCE_RISK = 0.01
 CSV_FIELDS = ("trial", "seed", "controller", "mass_error", "com_error", "fell", "fall_time_s", "fall_reason",
               "task_time_s", "task_error_mm", "solver_failures", "fallback_ticks", "relaxed_ticks", "ticks",
               "wall_s")
@@ -43,6 +51,7 @@ class SweepConfig:
     codegen: bool = False
     backend: str = "daqp"
     physics_dt: float | None = None
+    controllers: tuple[str, ...] = DEFAULT_CONTROLLERS
 
 
 class SweepError(LexstackError, ValueError):
@@ -66,8 +75,22 @@ def polytope_mass_bound(mass_error: float) -> float:
     return mass_error / (1.0 - mass_error)
 
 
-def controller_specs(spec, mass_error: float, com_error: float):
-    """(classic, robust) specs for a sweep row (see the module docstring)."""
+def parse_controllers(text: str) -> tuple[str, ...]:
+    """``classic,robust,...`` as a tuple in :data:`CONTROLLERS` order; :class:`SweepError` for an
+    unknown or repeated name."""
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    unknown = [n for n in names if n not in CONTROLLERS]
+    if unknown or not names:
+        raise SweepError(f"unknown controller {', '.join(repr(n) for n in unknown) or '(none given)'}; "
+                         f"valid: {', '.join(CONTROLLERS)}")
+    if len(set(names)) != len(names):
+        raise SweepError(f"controller listed twice in '{text}'")
+    return tuple(c for c in CONTROLLERS if c in names)
+
+
+def controller_specs(spec, mass_error: float, com_error: float,
+                     controllers: tuple[str, ...] = DEFAULT_CONTROLLERS) -> dict:
+    """{controller: spec} for a sweep row (see the module docstring)."""
     from lexstack.dsl import spec as S
     robust_tasks = [t for _, t in spec.tasks() if isinstance(t, S.CapturePoint) and t.robust]
     if not robust_tasks:
@@ -77,13 +100,23 @@ def controller_specs(spec, mass_error: float, com_error: float):
     mass_bound = polytope_mass_bound(mass_error)
     polys = tuple(dataclasses.replace(p, mass=mass_bound, com=com_error if not p.vertices else 0.0)
                   for p in spec.uncertainties)
-    robust = dataclasses.replace(spec, uncertainties=polys)
-    levels = []
-    for lv in spec.levels:
-        tasks = tuple(dataclasses.replace(t, robust=()) if isinstance(t, S.CapturePoint) else t for t in lv.tasks)
-        levels.append(dataclasses.replace(lv, tasks=tasks))
-    classic = dataclasses.replace(spec, levels=tuple(levels), uncertainties=())
-    return classic, robust
+
+    def with_capture_point(uncertainties, changes):
+        levels = []
+        for lv in spec.levels:
+            tasks = tuple(dataclasses.replace(t, **changes(t)) if isinstance(t, S.CapturePoint) and t.robust else t
+                          for t in lv.tasks)
+            levels.append(dataclasses.replace(lv, tasks=tasks))
+        return dataclasses.replace(spec, levels=tuple(levels), uncertainties=uncertainties)
+    variants = {
+        "classic": lambda: with_capture_point((), changes=lambda t: {"robust": (), "terms": "position"}),
+        "robust": lambda: dataclasses.replace(spec, uncertainties=polys),
+        "robust-velocity": lambda: with_capture_point(polys, changes=lambda t: {"terms": "velocity"}),
+        "robust-all": lambda: with_capture_point(polys, changes=lambda t: {"terms": "all"}),
+        "chance": lambda: with_capture_point(polys, changes=lambda t: {"chance": t.robust, "robust": (),
+                                                                        "terms": "position", "risk": CHANCE_RISK}),
+    }
+    return {name: variants[name]() for name in controllers}
 
 
 # -- worker side -------------------------------------------------------------------------------
@@ -101,10 +134,9 @@ def _prepared(cfg: SweepConfig):
         scenario_path = find_file(cfg.scenario)
         scenario = load_scenario(scenario_path)
         spec = apply_overrides(spec, scenario, read_source(scenario_path))
-        classic, robust = controller_specs(spec, cfg.mass_error, cfg.com_error)
         compiled = {}
         robot = None
-        for name, s in (("classic", classic), ("robust", robust)):
+        for name, s in controller_specs(spec, cfg.mass_error, cfg.com_error, cfg.controllers).items():
             _, _, robot, comp = prepare(s, None, (), cfg.codegen)
             compiled[name] = comp
         _WORKER_CACHE[key] = (scenario, robot, compiled)
@@ -151,8 +183,8 @@ def _run_trial_packed(packed):
 # -- driver side ---------------------------------------------------------------------------------
 def sweep(cfg: SweepConfig, trials: int, seed: int = 0, workers: int | None = None, scheduler: str | None = None,
           progress=None, first_trial: int = 0) -> list[dict]:
-    """All trials of both controllers; rows ordered by (trial, controller)."""
-    jobs = [(cfg, first_trial + i, seed, c) for i in range(trials) for c in CONTROLLERS]
+    """All trials of every controller of ``cfg``; rows ordered by (trial, controller)."""
+    jobs = [(cfg, first_trial + i, seed, c) for i in range(trials) for c in cfg.controllers]
     rows: list[dict] = []
     if scheduler is not None:
         from distributed import Client, as_completed
@@ -178,14 +210,14 @@ def sweep(cfg: SweepConfig, trials: int, seed: int = 0, workers: int | None = No
                     rows.append(row)
                     if progress:
                         progress(len(rows), len(jobs))
-    rows.sort(key=lambda r: (r["trial"], CONTROLLERS.index(r["controller"])))
+    rows.sort(key=lambda r: (r["trial"], cfg.controllers.index(r["controller"])))
     return rows
 
 
 def summarize(rows: list[dict]) -> dict:
     """Per controller: falls [%], mean task time [s] and task error [mm] of the trials that did not fall."""
     out = {}
-    for c in CONTROLLERS:
+    for c in dict.fromkeys(r["controller"] for r in rows):
         rs = [r for r in rows if r["controller"] == c]
         if not rs:
             continue
@@ -201,19 +233,29 @@ def summarize(rows: list[dict]) -> dict:
     return out
 
 
-def table_rows(results: list[tuple[float, float, dict]]) -> str:
-    """Markdown in the layout of Tables 3.3 / 3.4."""
-    head = ("| Max Mass Error [%] | Max CoM Error [mm] | Classic Falls [%] | Classic Task Time [s] | "
-            "Classic Task Error [mm] | Robust Falls [%] | Robust Task Time [s] | Robust Task Error [mm] |")
-    lines = [head, "|" + "---|" * 8]
+def table_rows(results: list[tuple], controllers: tuple[str, ...] = DEFAULT_CONTROLLERS) -> str:
+    """Markdown in the layout of Tables 3.3 / 3.4, one row per (test, mass error, CoM error) and
+    three columns per controller: ``results`` items are (test, mass, com, summary, wall) with
+    test and wall optional (None leaves the column out)."""
+    with_test = any(r[0] is not None for r in results)
+    with_wall = any(r[4] is not None for r in results)
+    head = (["test"] if with_test else []) + ["max mass error", "max CoM error"]
+    for c in controllers:
+        head += [f"{c} falls", f"{c} time s", f"{c} err mm"]
+    head += ["wall"] if with_wall else []
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
 
     def f(v, nd=2):
         return "—" if v is None else (f"{v:.{nd}f}" if isinstance(v, float) else str(v))
-    for mass, com, s in results:
-        c, r = s.get("classic", {}), s.get("robust", {})
-        lines.append(f"| {mass * 100:g} | {com * 1000:g} | {f(c.get('falls_pct'), 0)} | {f(c.get('task_time_s'))} | "
-                     f"{f(c.get('task_error_mm'), 0)} | {f(r.get('falls_pct'), 0)} | {f(r.get('task_time_s'))} | "
-                     f"{f(r.get('task_error_mm'), 0)} |")
+    for test, mass, com, s, wall in results:
+        cells = ([str(test)] if with_test else []) + [f"{mass * 100:g} %", f"{com * 1000:g} mm"]
+        for c in controllers:
+            r = s.get(c, {})
+            falls = r.get("falls_pct")
+            cells += [f"{falls:.0f} %" if falls is not None else "—", f(r.get("task_time_s")),
+                      f(r.get("task_error_mm"), 0)]
+        cells += [wall or "—"] if with_wall else []
+        lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -251,7 +293,8 @@ def read_csv(path: str | Path) -> list[dict]:
     return rows
 
 
-def finished_row(path: Path, trials: int, seed: int, mass_error: float, com_error: float) -> list[dict] | None:
+def finished_row(path: Path, trials: int, seed: int, mass_error: float, com_error: float,
+                 controllers: tuple[str, ...] = DEFAULT_CONTROLLERS) -> list[dict] | None:
     """The rows of a previous run of this sweep row if ``path`` holds all of them, else None.
 
     "All of them" means one row per (trial, controller) for trials 0..trials-1 with the
@@ -263,7 +306,7 @@ def finished_row(path: Path, trials: int, seed: int, mass_error: float, com_erro
         rows = read_csv(path)
     except (OSError, ValueError, csv.Error):
         return None
-    expected = {(i, trial_seed(seed, i), c) for i in range(trials) for c in CONTROLLERS}
+    expected = {(i, trial_seed(seed, i), c) for i in range(trials) for c in controllers}
     got = {(r["trial"], r["seed"], r["controller"]) for r in rows}
     if len(rows) != len(expected) or got != expected:
         return None
@@ -319,10 +362,20 @@ def _progress(total: int, enabled: bool, desc: str):
     return bar, update
 
 
+def _controllers(args) -> tuple[str, ...]:
+    try:
+        return parse_controllers(args.controllers)
+    except SweepError as exc:
+        from lexstack.runtime.cli import UsageError
+        raise UsageError(str(exc)) from None
+
+
 def cmd_sweep(args) -> int:
-    cfg = SweepConfig(args.spec, args.scenario, args.mass_error, args.com_error, args.codegen, args.solver)
+    controllers = _controllers(args)
+    cfg = SweepConfig(args.spec, args.scenario, args.mass_error, args.com_error, args.codegen, args.solver,
+                      controllers=controllers)
     t0 = time.perf_counter()
-    bar, update = _progress(2 * args.trials, not args.no_progress, Path(args.scenario).stem)
+    bar, update = _progress(len(controllers) * args.trials, not args.no_progress, Path(args.scenario).stem)
     try:
         rows = sweep(cfg, args.trials, args.seed, args.workers, args.scheduler, update)
     except SweepError as exc:
@@ -337,39 +390,44 @@ def cmd_sweep(args) -> int:
     s = summarize(rows)
     if args.json:
         print(json.dumps({**s, "mass_error": args.mass_error, "com_error": args.com_error, "seed": args.seed,
-                          "wall_s": round(wall, 2), "workers": args.workers, "scheduler": args.scheduler}, indent=2))
+                          "wall_s": round(wall, 2), "workers": args.workers, "scheduler": args.scheduler,
+                          "controllers": list(controllers)}, indent=2))
     else:
-        print(f"{args.trials} trials of {Path(args.scenario).stem}, both controllers, in {wall:.1f} s")
-        print(table_rows([(args.mass_error, args.com_error, s)]))
+        print(f"{args.trials} trials of {Path(args.scenario).stem}, controllers {', '.join(controllers)}, "
+              f"in {wall:.1f} s")
+        print(table_rows([(None, args.mass_error, args.com_error, s, None)], controllers))
     return 0
 
 
 REPRODUCE_ROWS = ((0.10, 0.010), (0.10, 0.020), (0.10, 0.040), (0.20, 0.010), (0.20, 0.020), (0.20, 0.040))
+REPRODUCE_TESTS = (("balance-test1", 1, "3.3"), ("balance-test2", 2, "3.4"))
 
 
 def cmd_reproduce(args) -> int:
     from lexstack.runtime.loading import bundled_specs_dir
+    controllers = _controllers(args)
     root = bundled_specs_dir()
     spec = str(root / "talos_robust.stack.yaml")
     out_dir = Path(args.output)
     trials_dir = out_dir / "balance-trials"
     trials_dir.mkdir(parents=True, exist_ok=True)
-    sections = []
+    results = []
     reused = 0
     t_all = time.perf_counter()
-    for test, table in (("balance-test1", "3.3"), ("balance-test2", "3.4")):
+    for test, number, _ in REPRODUCE_TESTS:
         scenario = str(root / "scenarios" / f"{test}.yaml")
-        results, walls = [], []
         for mass, com in REPRODUCE_ROWS:
-            cfg = SweepConfig(spec, scenario, mass, com, args.codegen)
+            cfg = SweepConfig(spec, scenario, mass, com, args.codegen, controllers=controllers)
             t0 = time.perf_counter()
             csv_path = trials_dir / f"{test}_m{int(mass * 100)}_c{int(round(com * 1000))}.csv"
-            rows = finished_row(csv_path, args.trials, args.seed, mass, com) if args.resume else None
+            rows = (finished_row(csv_path, args.trials, args.seed, mass, com, controllers)
+                    if args.resume else None)
             if rows is not None:
                 reused += 1
-                how = f"reused {csv_path.name}"
+                how = "reused"
             else:
-                bar, update = _progress(2 * args.trials, not args.no_progress, f"{test} {mass:.0%} {com * 1000:g} mm")
+                bar, update = _progress(len(controllers) * args.trials, not args.no_progress,
+                                        f"{test} {mass:.0%} {com * 1000:g} mm")
                 try:
                     rows = sweep(cfg, args.trials, args.seed, args.workers, args.scheduler, update)
                 finally:
@@ -378,23 +436,18 @@ def cmd_reproduce(args) -> int:
                 write_csv(csv_path, rows)
                 how = f"{time.perf_counter() - t0:.0f} s"
             s = summarize(rows)
-            walls.append(how)
-            results.append((mass, com, s))
-            print(f"{test} mass {mass:.0%} CoM {com * 1000:g} mm: classic falls {s['classic']['falls_pct']:.0f} %, "
-                  f"robust falls {s['robust']['falls_pct']:.0f} % ({how})", flush=True)
-        sections.append((test, table, results, walls))
+            results.append((number, mass, com, s, how))
+            falls = ", ".join(f"{c} {s[c]['falls_pct']:.0f} %" for c in controllers)
+            print(f"{test} mass {mass:.0%} CoM {com * 1000:g} mm: falls {falls} ({how})", flush=True)
+    tables = ", ".join(f"test {n} = {name} (thesis Table {t})" for name, n, t in REPRODUCE_TESTS)
     text = ["# Balance under inertial uncertainty — measured tables", "",
-            f"Produced by `lexstack reproduce balance --trials {args.trials} --seed {args.seed}` in "
-            f"{(time.perf_counter() - t_all) / 60:.0f} min"
-            + (f" ({reused} of {2 * len(REPRODUCE_ROWS)} rows reused from an interrupted run, `--resume`)"
-               if reused else "")
-            + f". Each row: {args.trials} trials, the same sampled errors "
-            "for both controllers; task time and error are averaged over the trials that did not fall.", ""]
-    for test, table, results, walls in sections:
-        text += [f"## {test} (thesis Table {table})", "", table_rows(results), "",
-                 "Wall time per row (both controllers, "
-                 f"{args.workers or os.cpu_count()} worker(s)): "
-                 + ", ".join(f"{m * 100:g} %/{c * 1000:g} mm {w}" for (m, c, _), w in zip(results, walls)) + ".", ""]
+            f"Produced by `lexstack reproduce balance --controllers {','.join(controllers)} --trials {args.trials} "
+            f"--seed {args.seed}` in {(time.perf_counter() - t_all) / 60:.0f} min"
+            + (f" ({reused} of {len(results)} rows reused from an interrupted run, `--resume`)" if reused else "")
+            + f". {tables}. Each row: {args.trials} trials, the same sampled errors for every controller; "
+            "falls in % of the trials, task time [s] and task error [mm] averaged over the trials that did not "
+            f"fall; wall: the row's time with {args.workers or os.cpu_count()} worker(s), all controllers.", "",
+            table_rows(results, controllers), ""]
     md = out_dir / "balance-tables.md"
     md.write_text("\n".join(text), encoding="utf-8")
     print(f"tables written to {md}")
@@ -402,7 +455,8 @@ def cmd_reproduce(args) -> int:
 
 
 def register(sub) -> None:
-    s = sub.add_parser("sweep", help="Monte Carlo over inertial errors: classic vs robust capture-point balance")
+    s = sub.add_parser("sweep", help="Monte Carlo over inertial errors: classic vs robust capture-point balance "
+                       "(and the robust-velocity, robust-all and chance variants)")
     s.add_argument("spec", metavar="SPEC", help="a spec with a robust capture_point task")
     s.add_argument("--scenario", required=True, metavar="FILE")
     s.add_argument("--trials", type=int, default=100)
@@ -414,6 +468,8 @@ def register(sub) -> None:
     s.add_argument("--csv", metavar="OUT.csv", help="one row per trial and controller")
     s.add_argument("--solver", default="daqp", choices=("daqp", "clarabel"))
     s.add_argument("--codegen", action="store_true")
+    s.add_argument("--controllers", default=",".join(DEFAULT_CONTROLLERS), metavar="LIST",
+                   help=f"comma-separated, from {', '.join(CONTROLLERS)} (default: classic,robust)")
     s.add_argument("--json", action="store_true")
     s.add_argument("--no-progress", action="store_true")
     s.set_defaults(func=cmd_sweep)
@@ -426,6 +482,8 @@ def register(sub) -> None:
     r.add_argument("--scheduler", metavar="ADDRESS")
     r.add_argument("--output", default="docs", metavar="DIR")
     r.add_argument("--codegen", action="store_true")
+    r.add_argument("--controllers", default=",".join(DEFAULT_CONTROLLERS), metavar="LIST",
+                   help=f"comma-separated, from {', '.join(CONTROLLERS)} (default: classic,robust)")
     r.add_argument("--resume", action="store_true",
                    help="reuse a row's CSV in DIR when it already holds every trial of that row (same seed)")
     r.add_argument("--no-progress", action="store_true")

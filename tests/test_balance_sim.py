@@ -35,7 +35,8 @@ def test_run_json_reports_balance_fields(capsys):
 def test_classic_and_robust_specs_differ_only_in_the_capture_point_bound():
     from lexstack.dsl import load_spec
     spec = load_spec(ROBUST)
-    classic, robust = controller_specs(spec, 0.2, 0.04)
+    specs = controller_specs(spec, 0.2, 0.04)
+    classic, robust = specs["classic"], specs["robust"]
     cp = [t for _, t in classic.tasks() if t.KIND == "capture_point"]
     assert cp and all(not t.robust for t in cp)
     assert robust.uncertainties[0].mass == pytest.approx(0.2 / 0.8) and robust.uncertainties[0].com == 0.04
@@ -91,3 +92,21 @@ def test_sweep_on_a_local_dask_cluster():
     local = sweep(SweepConfig(ROBUST, TEST2, 0.1, 0.01), trials=1, seed=5, workers=1)
     assert [(r["controller"], r["seed"], r["fell"]) for r in rows] == \
         [(r["controller"], r["seed"], r["fell"]) for r in local]
+
+
+@pytest.mark.parametrize("controller, bundled", [("robust-all", "talos_robust_all.stack.yaml"),
+                                                 ("chance", "talos_chance.stack.yaml")])
+def test_the_bundled_variants_are_the_sweeps_controllers(controller, bundled):
+    """What `run` and `bench` show for the bundled variant is what the sweep runs as that controller."""
+    from lexstack.dsl import load_spec
+    spec = load_spec(ROBUST)
+    swept = controller_specs(spec, 0.1, 0.01, ("robust", controller))
+    shipped = load_spec(SPECS / bundled)
+    assert [t for _, t in swept[controller].tasks()] == [t for _, t in shipped.tasks()]
+    assert [t for _, t in swept[controller].tasks()] != [t for _, t in swept["robust"].tasks()]
+
+
+def test_sweep_rejects_an_unknown_controller(capsys):
+    assert main(["sweep", ROBUST, "--scenario", TEST2, "--controllers", "classic,robust-al"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown controller 'robust-al'" in err and "robust-all" in err

@@ -272,52 +272,49 @@ class UncertainLinkSet:
 
     def chance_bound(self, Bi, risk: float) -> ca.SX:
         """u with P(Biᵀ c_xy(φ) > u) ≤ ``risk``, for random parameters: per link, the mass factor
-        (1 + x) and the CoM offset δ independent of each other and of the other links', x uniform
-        in ±X_j, δ uniform in the ±com box (any zero-mean distribution inside the polytope for
-        polytopes given by vertices); the means are the controller's model.
+        1 + x and the CoM offset δ independent of each other and of the other links', x uniform in
+        ±X_j and δ uniform in the ±com box (for a polytope given by vertices: δ any zero-mean
+        distribution on them); the means are the controller's model.
 
-        With Y(u) = N(φ)ᵀBi − u D(φ) = Σ_j Y_j(u) + (certain links), Biᵀ c > u ⇔ Y(u) > 0, and
-        Y_j = m_j (1 + x)(s_j + w_j·δ), s_j = a_j − u (as in :meth:`bound`, w_j = R_jᵀ Bi), has mean
-        m_j s_j, so E[Y(u)] = D̂ (Biᵀĉ − u). Each Y_j deviates from its mean by at most
-        b_j = max(hi_j − m_j s_j, m_j s_j − lo_j) (hi, lo: its extremes over the vertices) and has
-        variance m_j² ((X_j²/3) s_j² + (1 + X_j²/3) Var(w_j·δ)), Var(w_j·δ) = ‖w_j‖² com²/3 for the
-        box (((max − min)/2)² for vertices: Popoviciu). Bernstein's inequality gives
-        P(Y(u) > 0) ≤ risk once D̂ (Biᵀĉ − u) + λ(u) ≤ 0 with λ = β + sqrt(β² + 2 σ² ℓ),
-        β = b ℓ / 3, ℓ = ln(1/risk), b = max_j b_j, σ² = Σ_j Var Y_j. The fixed point
-        u = Biᵀĉ + λ(u)/D̂ is found by iteration; λ/D̂ is Lipschitz in u with constant
-        κ = ((4ℓ/3) max_j m_j X_j + sqrt(2ℓ) ‖m X‖₂/√3) / D̂, so u_K + κ/(1 − κ) |u_K − u_{K−1}|
-        is above it (every u above it qualifies). The row uses the smaller of that and the
-        worst-case :meth:`bound` (which holds with probability 1), and the worst case alone
-        when κ ≥ 0.9."""
+        With Y(u) = N(φ)ᵀBi − u D(φ) = Σ_j Y_j(u) + (certain links), Biᵀ c > u ⇔ Y(u) > 0.
+        Y_j = m_j (1 + x)(s_j + w_j·δ), s_j = a_j − u and w_j = R_jᵀ Bi as in :meth:`bound`, has
+        mean m_j s_j, so E[Y(u)] = D̂ (Biᵀĉ − u). A uniform variable on ±a is sub-Gaussian with
+        variance proxy a²/3 (E e^{λU} = sinh(λa)/(λa) ≤ e^{λ²a²/6}), a zero-mean one on [lo, hi]
+        with ((hi − lo)/2)² (Hoeffding's lemma); conditioning on x, Y_j − m_j s_j = m_j s_j x +
+        m_j (1 + x) w_j·δ is sub-Gaussian with proxy σ_j² = m_j² (X_j² s_j²/3 + (1 + X_j)² v_j),
+        v_j = ‖w_j‖² com²/3 for the box (((max − min)/2)² of w_j·δ over the vertices otherwise).
+        The links being independent, P(Y(u) > 0) ≤ risk once D̂ (Biᵀĉ − u) + sqrt(2 ℓ Σ_j σ_j²) ≤ 0,
+        ℓ = ln(1/risk). The fixed point u = Biᵀĉ + sqrt(2 ℓ Σ σ_j²)/D̂ is found by iteration; the
+        right side is Lipschitz in u with constant κ = sqrt(2ℓ/3) ‖m X‖₂ / D̂, so
+        u_K + κ/(1 − κ) |u_K − u_{K−1}| is above it (and every u above it qualifies). The row uses
+        the smaller of that and the worst-case :meth:`bound` (which holds with probability 1),
+        and the worst case alone when κ ≥ 0.9."""
         L = self.L
         W = ca.reshape(Bi.T @ self.Rot, 3, L)
         a_nominal = Bi.T @ self.P + ca.sum1(W * self.c)
-        hi = ca.horzcat(*[ca.mmax(ca.DM(self.offsets[li]) @ W[:, li]) for li in range(L)])
-        lo = ca.horzcat(*[ca.mmin(ca.DM(self.offsets[li]) @ W[:, li]) for li in range(L)])
-        # Var(w·δ) per link: uniform on a box of half-width com, or Popoviciu for vertex sets
         var_offset = []
         for li in range(L):
             box = self.boxes[li]
-            var_offset.append(ca.sumsqr(W[:, li]) * box ** 2 / 3.0 if box is not None
-                              else ((hi[0, li] - lo[0, li]) / 2) ** 2)
+            if box is not None:
+                var_offset.append(ca.sumsqr(W[:, li]) * box ** 2 / 3.0)
+            else:
+                reach = ca.DM(self.offsets[li]) @ W[:, li]
+                var_offset.append(((ca.mmax(reach) - ca.mmin(reach)) / 2) ** 2)
         var_offset = ca.horzcat(*var_offset)
         t = ca.dot(Bi, self.c_nominal)
         m, X = self.m, self.X
         ell = float(np.log(1.0 / risk))
+        offset_part = ca.sum2(m ** 2 * (1 + X) ** 2 * var_offset)
 
         def step(u):
             s = a_nominal - u
-            top = m * (s + hi + X * ca.fabs(s + hi))            # hi_j: the largest Y_j
-            bottom = m * (s + lo - X * ca.fabs(s + lo))         # lo_j: the smallest
-            b = ca.mmax(ca.fmax(top - m * s, m * s - bottom))
-            var = ca.sum2(m ** 2 * ((X ** 2 / 3) * s ** 2 + (1 + X ** 2 / 3) * var_offset))
-            beta = b * ell / 3
-            return t + (beta + ca.sqrt(beta ** 2 + 2 * var * ell)) / self.D_total
+            proxy = ca.sum2(m ** 2 * X ** 2 * s ** 2) / 3 + offset_part
+            return t + ca.sqrt(2 * ell * proxy) / self.D_total
 
         u_prev, u = t, step(t)
         for _ in range(CHANCE_ITERATIONS - 1):
             u_prev, u = u, step(u)
-        kappa = ((4 * ell / 3) * ca.mmax(m * X) + np.sqrt(2 * ell) * ca.norm_2((m * X).T) / np.sqrt(3)) / self.D_total
+        kappa = np.sqrt(2 * ell / 3) * ca.norm_2((m * X).T) / self.D_total
         safe = u + kappa / (1 - ca.fmin(kappa, 0.9)) * ca.fabs(u - u_prev)
         worst = self.bound(Bi)
         return ca.if_else(kappa < 0.9, ca.fmin(safe, worst), worst)
