@@ -50,6 +50,8 @@ class Param:
     #: for declarations: the kinds of node allowed (default any), and built-in names also accepted
     refers_kinds: tuple[str, ...] = ()
     builtins: tuple[str, ...] = ()
+    #: choice: values recognised but not offered, each with (why, what to write instead)
+    rejected: tuple[tuple[str, str, str], ...] = ()
 
 
 #: ``refers`` values checked against the robot model
@@ -282,6 +284,11 @@ class Decoder:
         if isinstance(syn, (SynName, SynString)):
             if syn.value in p.choices:
                 return syn.value
+            for value, why, instead in p.rejected:
+                if syn.value == value:
+                    self.rep.error(syn.loc, f"{what} '{value}' is not available: {why}", hint=instead,
+                                   choices=p.choices)
+                    raise _Bad
             self.rep.error(syn.loc, f"unknown {what} '{syn.value}'", expected=_kind_word(p),
                            choices=p.choices, near=syn.value)
             raise _Bad

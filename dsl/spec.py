@@ -461,15 +461,22 @@ class CapturePoint(Task):
 
 @dataclass(frozen=True)
 class FrictionCone(Task):
-    """Contact forces inside the friction cone (linearised pyramid, or exact on cone-capable solvers)."""
+    """Contact forces inside the friction cone, as a pyramid of ``faces`` faces inscribed in it (it
+    never admits a force outside the cone; 8 faces reach cos(π/8) = 92 % of μ in every
+    direction, 16 faces 98 %)."""
 
     KIND = "friction_cone"
     MODES = ("torque",)
     FLOATING_ONLY = True
     contacts: tuple[str, ...] = param("names", "contacts", positional=True, refers="contact")
-    model: str = param("choice", "pyramid (linear) or cone (second-order)", choices=("pyramid", "cone"),
-                       default="pyramid")
-    faces: int = param("int", "faces of the linearised pyramid", minimum=3, maximum=64, default=4)
+    model: str = param("choice", "how the cone is written: pyramid (linear rows; the exact second-order cone "
+                       "is not offered)", choices=("pyramid",), default="pyramid",
+                       rejected=(("cone", "an exact second-order cone needs a conic solver (Clarabel) for this "
+                                  "level and every level below it — 2.0 ms per solve on the bundled humanoid "
+                                  "against DAQP's 0.19 ms, more than its 2 ms control period",
+                                  "write 'model pyramid' with more faces, e.g. 'faces 8' (92 % of μ in every "
+                                  "direction) or 'faces 16' (98 %)"),))
+    faces: int = param("int", "faces of the inscribed pyramid", minimum=3, maximum=64, default=4)
 
 
 @dataclass(frozen=True)

@@ -1927,3 +1927,18 @@ limits-many-lines.stack.yaml:
   column: 5
   message: "unknown task kind"
   generate: many_levels
+spec-friction-model-cone.stack:
+  desc: "the exact second-order cone is rejected, never lowered as a pyramid"
+  line: 16
+  column: 48
+  message: "not available"
+spec-capture-terms-without-robust.stack:
+  desc: "terms all on a classic capture point"
+  line: 17
+  column: 48
+  message: "terms all needs robust"
+spec-capture-chance-without-risk.stack:
+  desc: "chance rows without a risk"
+  line: 17
+  column: 49
+  message: "chance needs risk"
