@@ -318,6 +318,9 @@ def test_terms_all_adds_one_bound_per_velocity_component():
     compiled, robot = c["stacks"][("all", 0.1, 0.01)], c["robot"]
     var = next(v for v in compiled.variables if v.name.endswith("_abs_dv"))
     assert var.size == robot.nv and compiled.n == var.start + robot.nv
+    d = compiled.damping_vector()                                     # the r block has its own weight
+    assert np.all(d[var.start:] == var.damping) and np.all(d[:var.start] == compiled.damping)
+    assert var.damping > compiled.damping
     assert c["stacks"][("velocity", 0.1, 0.01)].n == var.start        # velocity terms need none
 
 
