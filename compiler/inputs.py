@@ -54,6 +54,9 @@ class TickInputs:
             vector = slot.rows == 1 or slot.cols == 1
             self._slots.append((slot.input, flat if vector else flat.reshape((slot.rows, slot.cols), order="F"), flat))
         self._memo: dict = {}
+        #: the decision vector x of the last solved tick (the controller sets it; None after a reset
+        #: or a tick that solved nothing) — what :class:`~lexstack.compiler.records.PreviousSolution` reads
+        self.previous: np.ndarray | None = None
 
     def set_model(self, model: pin.Model) -> None:
         """Use another controller model (e.g. one with inertial errors for a trial).
@@ -67,7 +70,9 @@ class TickInputs:
         self._memo = {}
 
     def reset(self, q: np.ndarray) -> None:
-        """Things fixed at the start of a run: the initial CoM and frame poses."""
+        """Things fixed at the start of a run: the initial CoM and frame poses (and no previous
+        solution)."""
+        self.previous = None
         self.com_initial = np.array(pin.centerOfMass(self.model, self.data, q))
         pin.framesForwardKinematics(self.model, self.data, q)
         self.initial_pose = {f: (self.data.oMf[fid].translation.copy(), self.data.oMf[fid].rotation.copy())
@@ -86,7 +91,7 @@ class TickInputs:
             lower = self._lower_triangle
             M[lower] = M.T[lower]
         return TickState(q, v, sensors, refs, targets, M, model, data, self._frame_ids, self.initial_pose,
-                         self.com_initial, self._memo)
+                         self.com_initial, self._memo, self.previous)
 
     def values(self, q: np.ndarray, v: np.ndarray, sensors: dict[str, np.ndarray],
                refs: dict[str, tuple[np.ndarray, np.ndarray]],

@@ -25,14 +25,16 @@ class TickState:
     and data (kinematics and dynamics already computed), and what is fixed at reset."""
 
     __slots__ = ("q", "v", "sensors", "refs", "targets", "M", "model", "data", "frame_ids", "initial_pose",
-                 "com_initial", "cache", "memo")
+                 "com_initial", "cache", "memo", "previous")
 
-    def __init__(self, q, v, sensors, refs, targets, M, model, data, frame_ids, initial_pose, com_initial, memo):
+    def __init__(self, q, v, sensors, refs, targets, M, model, data, frame_ids, initial_pose, com_initial, memo,
+                 previous=None):
         self.q, self.v, self.sensors, self.refs, self.targets, self.M = q, v, sensors, refs, targets, M
         self.model, self.data, self.frame_ids = model, data, frame_ids
         self.initial_pose, self.com_initial = initial_pose, com_initial
         self.cache: dict = {}           # shared by the records of this tick
         self.memo = memo                # kept across ticks (reset with the controller model)
+        self.previous = previous        # the decision vector x of the last solved tick, or None
 
 
 @dataclass(frozen=True)
@@ -142,7 +144,14 @@ class ModelTerm(TickInput):
                 pin.computeJointJacobiansTimeVariation(t.model, d, t.q, t.v)
                 t.cache["dJ_joints"] = True
             return d.dJ
-        return {"h": d.nle, "com": d.com[0], "J_com": d.Jcom, "dJcom_v": d.acom[0], "J_joints": d.J}[self.what]
+        if self.what == "dJcom_v":
+            # computeAllTerms leaves the joints' accelerations at v̇ = 0 in data but not the CoM's
+            # (acom stays 0): the CoM's is computed from them (under a µs, no new kinematics pass)
+            if "dJcom_v" not in t.cache:
+                pin.centerOfMass(t.model, d, pin.KinematicLevel.ACCELERATION, False)
+                t.cache["dJcom_v"] = d.acom[0].copy()
+            return t.cache["dJcom_v"]
+        return {"h": d.nle, "com": d.com[0], "J_com": d.Jcom, "J_joints": d.J}[self.what]
 
 
 @dataclass(frozen=True)
@@ -239,8 +248,23 @@ class UncertainLinks(TickInput):
         return memo[self.what]
 
 
+@dataclass(frozen=True)
+class PreviousSolution(TickInput):
+    """``size`` entries of the last solved tick's decision vector x from ``start`` (e.g. its v̇);
+    zeros on the first tick after a reset and after a tick that solved nothing."""
+
+    start: int
+    size: int
+
+    def value(self, t):
+        if t.previous is None:
+            return np.zeros(self.size)
+        return t.previous[self.start: self.start + self.size]
+
+
 RECORDS = {cls.__name__: cls for cls in (StateInput, SensorReadings, JointReference, TargetPose, InitialCom,
-                                         ModelTerm, FrameQuantity, SupportPolygon, UncertainLinks)}
+                                         ModelTerm, FrameQuantity, SupportPolygon, UncertainLinks,
+                                         PreviousSolution)}
 
 
 def record_from_json(data: dict) -> TickInput:

@@ -438,6 +438,10 @@ class CapturePoint(Task):
     terms: str = param("choice", "what the robust bound covers: the CoM position (eq. 3.6); also its velocity, "
                        "the CoM drift acceleration and ω; or also the CoM Jacobian acting on v̇",
                        choices=("position", "velocity", "all"), default="position")
+    accel_step: float | None = param("quantity", "terms all: the most each component of v̇ may change from one tick "
+                                     "to the next (default 5 rad/s^2; m/s^2 for a base's linear part); the rows keep "
+                                     "the CoM Jacobian's worst error over that change", dim=u.ANGULAR_ACCEL,
+                                     minimum=0.0, exclusive_minimum=True, default=None, example="5 rad/s^2")
     chance: tuple[str, ...] = param("names", "uncertainty polytopes whose parameters are random (independent per "
                                     "link, mean at the controller's model): the CoM position bound holds with "
                                     "probability ≥ 1 − risk per row", default=(), refers="uncertainty")
@@ -448,6 +452,9 @@ class CapturePoint(Task):
         if self.terms != "position" and not self.robust:
             rep.error(self.loc_of("terms"), f"terms {self.terms} needs robust: without uncertainty polytopes there "
                       "is nothing to be robust to", hint="name the polytopes, e.g. 'robust [links]', or drop terms")
+        if self.accel_step is not None and self.terms != "all":
+            rep.error(self.loc_of("accel_step"), "accel_step applies to terms all only",
+                      hint="add 'terms all' or drop accel_step")
         if self.chance and self.robust:
             rep.error(self.loc_of("chance"), "chance and robust exclude each other: a row is either a worst case "
                       "or a probabilistic bound", hint="keep one of them")

@@ -289,6 +289,7 @@ class Controller:
             return self._fallback(q, t, StepStatus.FAILED, f"solver: {result.message}", tick0, rows=rows,
                                   stamps=(t_pack, t_eval, t_solve), problem=problem, qp_solves=result.qp_solves)
         x = result.x
+        self.tick_inputs.previous = x
         if result.stalled:
             self.counters["stalls"] += 1
         status = StepStatus.OK
@@ -387,6 +388,7 @@ class Controller:
     def _fallback(self, q, t, status: StepStatus, reason: str, tick0: float, *, faults=(), rows=None, stamps=None,
                   problem=None, qp_solves: int = 0) -> Step:
         self.counters["fallback_ticks"] += 1
+        self.tick_inputs.previous = None             # nothing solved: no previous solution next tick
         if self._logged < LOGGED_FAULTS:
             log.warning("t=%.3f s: fallback command (%s)", t, reason)
         self._logged += 1

@@ -165,3 +165,24 @@ def test_equations_of_motion_hold_at_the_solution(seed):
             generalized += Jp.T @ fk
         del pf
     np.testing.assert_allclose(M @ dv + h, generalized, atol=1e-6 * (1 + np.abs(h).max()))
+
+
+@settings(max_examples=10)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_the_com_drift_acceleration_is_pinocchios(seed):
+    """CoM J̇v (the capture-point rows' β) is the CoM acceleration at v̇ = 0, read in either order
+    with the joints' J̇ (pinocchio's computeAllTerms alone leaves it at 0)."""
+    from lexstack.compiler.records import ModelTerm
+    c = stacks()
+    robot = c["robot"]
+    q, v = random_state(robot, seed)
+    data = robot.model.createData()
+    pin.centerOfMass(robot.model, data, q, v, np.zeros(robot.nv))
+    truth = data.acom[0].copy()
+    assert np.abs(truth).max() > 1e-3
+    for order in (("dJcom_v", "dJ_joints"), ("dJ_joints", "dJcom_v")):
+        ti = TickInputs(c["robust"], robot)
+        ti.reset(q)
+        state = ti._state(q, v, {}, {}, {})
+        got = {what: np.array(ModelTerm(what).value(state)) for what in order}
+        np.testing.assert_allclose(got["dJcom_v"], truth, atol=1e-10)

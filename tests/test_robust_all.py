@@ -12,8 +12,9 @@ the commanded v̇, and ω = sqrt(g / (c_z − z)). Two oracles, neither sharing 
   solved as an LP (Charnes–Cooper) with every vertex's point kinematics computed from
   pinocchio's local joint velocities and accelerations: the bound is above it, and not far.
 
-The bound the rows put on B_i ξ: row ``A x ≤ ub`` at x = (v̇, f, r = |v̇|) means
-B_i ξ ≤ A x + b_i − ub; the larger of the edge's two rows (the two ends of ω) bounds it.
+The bound the rows put on B_i ξ: row ``A x ≤ ub`` at x = (v̇, f) means B_i ξ ≤ A x + b_i − ub;
+the larger of the edge's two rows (the two ends of ω) bounds it, wherever the task's step rows
+(|v̇ − v̇ of the last tick| ≤ accel_step, ``terms all``) hold.
 """
 from __future__ import annotations
 
@@ -90,28 +91,32 @@ def moving_state(robot, seed: int, speed: float):
     return q, v, dv
 
 
-def row_bounds(compiled, robot, model, q, v, dv):
-    """(B (E×2), z, bound per finite edge: the larger of its two rows' bounds on B_i ξ)."""
+STEP = 5.0       # the default accel_step [rad/s²]
+
+
+def row_bounds(compiled, robot, model, q, v, dv, last_dv=None):
+    """(B (E×2), z, bound per finite edge: the larger of its two rows' bounds on B_i ξ, rows) with
+    ``last_dv`` as the v̇ of the last solved tick (None: a first tick). The bound holds where the
+    task's other rows (|v̇ − last v̇| ≤ accel_step, ``terms all``) do: checked here."""
     ti = TickInputs(compiled, robot, model)
     ti.reset(q)
+    if last_dv is not None:
+        ti.previous = np.concatenate([last_dv, np.zeros(compiled.n - robot.nv)])
     values = ti.values(q, v, {}, {"initial": (q[7:], np.zeros(robot.n_actuated))},
                        {"target": (np.zeros(3), np.eye(3))})
     rows = compiled.evaluate(values)
     li, task = next((li, t) for li, lv in enumerate(compiled.levels) for t in lv.tasks if t.kind == "capture_point")
-    A, ub = rows[li].A[task.start:task.stop], rows[li].ub[task.start:task.stop]
+    A, lb, ub = (r[task.start:task.stop] for r in (rows[li].A, rows[li].lb, rows[li].ub))
     x = np.zeros(compiled.n)
     x[:robot.nv] = dv
-    aux = [var for var in compiled.variables if var.name.endswith("_abs_dv")]
-    for var in aux:
-        x[var.start: var.start + var.size] = np.abs(dv)
     B, b = values[f"{task.label}_B"], values[f"{task.label}_b"]
     z = float(np.ravel(values[f"{task.label}_z"])[0])
     E = B.shape[0]
     finite = np.isfinite(b)
     with np.errstate(invalid="ignore"):
         ends = [A[k * E:(k + 1) * E] @ x + b - ub[k * E:(k + 1) * E] for k in ((0, 1) if A.shape[0] > E else (0, 0))]
-    if aux:                                        # the r ≥ |v̇| rows hold at r = |v̇|
-        assert np.all(A[2 * E:] @ x >= -1e-12)
+    y = A[2 * E:] @ x
+    assert np.all(y >= lb[2 * E:] - 1e-9) and np.all(y <= ub[2 * E:] + 1e-9)
     return B[finite], z, np.maximum(*ends)[finite], (A, ub, E)
 
 
@@ -159,9 +164,14 @@ def test_no_parameter_set_in_the_polytopes_puts_the_capture_point_past_the_bound
     compiled = c["stacks"][(terms, mass, com)]
     ctrl = controller_model(robot, seed, 0.2, 0.03)
     q, v, dv = moving_state(robot, seed, speed)
-    B, z, bound, _ = row_bounds(compiled, robot, ctrl, q, v, dv)
-    links = sorted(set(moving_links(robot).values()))
     rng = np.random.default_rng(seed)
+    # the last tick's v̇ anywhere within one accel_step of this one — at a corner of that box
+    # too — or none (a first tick: then |v̇| ≤ accel_step)
+    last_dv = (dv + rng.uniform(-STEP, STEP, dv.shape), dv + STEP * rng.choice([-1.0, 1.0], dv.shape), None)[seed % 3]
+    if last_dv is None:
+        dv = np.clip(dv, -STEP, STEP)
+    B, z, bound, _ = row_bounds(compiled, robot, ctrl, q, v, dv, last_dv if terms == "all" else None)
+    links = sorted(set(moving_links(robot).values()))
     dt = compiled.dt
     for _ in range(40):
         truth = sample_truth(ctrl, links, rng, mass, com, vertex_share)
@@ -185,7 +195,8 @@ def test_terms_all_covers_the_jacobian_error_that_terms_velocity_leaves_out():
         q, v, dv = moving_state(robot, seed, 0.05)
         dv = dv * 400                       # v̇ of ~200 rad/s² scale, v small: the Jacobian term dominates
         compiled = c["stacks"][("all", mass, com)]
-        B, z, all_bound, _ = row_bounds(compiled, robot, ctrl, q, v, dv)
+        last = dv + np.random.default_rng(seed).uniform(-STEP, STEP, dv.shape)
+        B, z, all_bound, _ = row_bounds(compiled, robot, ctrl, q, v, dv, last)
         _, _, vel_bound, _ = row_bounds(c["stacks"][("velocity", mass, com)], robot, ctrl, q, v, dv)
         kin = [vertex_kinematics(ctrl, q, v, dv, {j: np.asarray(ctrl.inertias[j].lever) + d
                                                   for j in range(1, ctrl.njoints)}) for d in corners]
@@ -276,7 +287,8 @@ def test_the_bound_is_above_the_exact_maximum_and_close_to_it(errors, seed):
     dt = compiled.dt
     ctrl = controller_model(robot, 50 + seed, 0.2, 0.03)
     q, v, dv = moving_state(robot, seed, 0.3)
-    B, z, bound, _ = row_bounds(compiled, robot, ctrl, q, v, dv)
+    last_dv = dv + np.random.default_rng(seed).normal(scale=0.3, size=dv.shape)
+    B, z, bound, _ = row_bounds(compiled, robot, ctrl, q, v, dv, last_dv)
     # the CoM height range, then each end of s = 1/ω
     ez = np.array([0.0, 0.0, 1.0])
     cz_hi = exact_maximum(ctrl, robot, q, v, dv, ez, 0.0, 0.0, mass, com)
@@ -289,9 +301,10 @@ def test_the_bound_is_above_the_exact_maximum_and_close_to_it(errors, seed):
         exact.append(max(ends))
     exact = np.array(exact)
     assert np.all(bound >= exact - 1e-9)
-    # the bound's slack: the Jacobian term's triangle inequality and the ω range; measured at
-    # 0.1–2.5 mm on these states (10 %/10 mm: under 0.7 mm)
-    assert np.all(bound - exact <= 3e-3), (bound - exact).max()
+    # the bound's slack: the ω range, the ratio bound, and the accel_step reserve k2 Σ γ_k ρ
+    # (0.18 mm per rad/s² of step at 10 %/10 mm, 0.69 at 25 %/40 mm; ρ = 5 rad/s²): measured
+    # 0.9–1.0 mm and 3.5–4.2 mm on these states
+    assert np.all(bound - exact <= (1.5e-3 if mass < 0.2 else 5e-3)), (bound - exact).max()
 
 
 @settings(max_examples=10, deadline=None)
@@ -304,24 +317,22 @@ def test_zero_uncertainty_gives_the_classic_rows(seed, terms):
     q, v, dv = moving_state(robot, seed, 0.3)
     zero = c["stacks"][(terms, 0.0, 0.0)]
     classic = c["stacks"][("classic", 0, 0)]
-    _, _, _, (A0, ub0, E) = row_bounds(zero, robot, robot.model, q, v, dv)
+    last = dv + np.random.default_rng(seed).uniform(-STEP, STEP, dv.shape) if terms == "all" else None
+    _, _, _, (A0, ub0, E) = row_bounds(zero, robot, robot.model, q, v, dv, last)
     _, _, _, (A1, ub1, _) = row_bounds(classic, robot, robot.model, q, v, dv)
     finite = np.isfinite(ub1)
     for k in (0, 1):
-        np.testing.assert_allclose(A0[k * E:(k + 1) * E, :classic.n], A1, atol=1e-12)
-        np.testing.assert_allclose(A0[k * E:(k + 1) * E, classic.n:], 0.0, atol=1e-15)
+        np.testing.assert_allclose(A0[k * E:(k + 1) * E], A1, atol=1e-12)
         np.testing.assert_allclose(ub0[k * E:(k + 1) * E][finite], ub1[finite], atol=1e-9)
 
 
-def test_terms_all_adds_one_bound_per_velocity_component():
+def test_terms_all_adds_one_step_row_per_velocity_component_and_no_variables():
     c = setup()
-    compiled, robot = c["stacks"][("all", 0.1, 0.01)], c["robot"]
-    var = next(v for v in compiled.variables if v.name.endswith("_abs_dv"))
-    assert var.size == robot.nv and compiled.n == var.start + robot.nv
-    d = compiled.damping_vector()                                     # the r block has its own weight
-    assert np.all(d[var.start:] == var.damping) and np.all(d[:var.start] == compiled.damping)
-    assert var.damping > compiled.damping
-    assert c["stacks"][("velocity", 0.1, 0.01)].n == var.start        # velocity terms need none
+    robot = c["robot"]
+    full, velocity = c["stacks"][("all", 0.1, 0.01)], c["stacks"][("velocity", 0.1, 0.01)]
+    assert full.n == velocity.n == c["stacks"][("classic", 0, 0)].n
+    rows = {lv.name: lv.n_rows for lv in full.levels}["balance"]
+    assert rows == {lv.name: lv.n_rows for lv in velocity.levels}["balance"] + robot.nv
 
 
 def test_terms_without_robust_is_an_error_at_terms():

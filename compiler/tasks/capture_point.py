@@ -41,10 +41,8 @@ TASK = S.CapturePoint
 
 GRAVITY = 9.81
 REFINEMENT_STEPS = 3
-#: the last level's regularisation weight on the auxiliary r ≥ |v̇| of ``terms all``: no task
-#: weighs r, and with the default 1e-8 alone the QP is too ill-conditioned for DAQP; at the
-#: optimum r = |v̇|, so this adds 1e-6 |v̇|² to the last level's objective
-AUX_DAMPING = 1e-6
+#: ``terms all``: how much each component of v̇ may change per tick unless the spec says [rad/s², m/s²]
+DEFAULT_ACCEL_STEP = 5.0
 #: fixed-point steps of the chance bound (it contracts by ~0.1 per step on a humanoid)
 CHANCE_ITERATIONS = 4
 
@@ -101,62 +99,54 @@ def lower(task: S.CapturePoint, ctx: LoweringContext) -> Rows:
     return Rows(ctx.on_v(D), -ca.DM.inf(E, 1), ub, False, names)
 
 
-def variables(task: S.CapturePoint, ctx: LoweringContext) -> None:
-    """``terms all`` bounds the uncertain CoM Jacobian's effect on v̇ through r ≥ |v̇| (nv, per
-    component, the units of v̇): these auxiliary variables join x."""
-    if task.robust and task.terms == "all":
-        ctx.add_variable(f"{task.label}_abs_dv", ctx.nv,
-                         f"bounds r ≥ |v̇| used by the robust rows of {task.label} [rad/s^2, m/s^2]",
-                         damping=AUX_DAMPING)
-
-
 def robust_capture_point_rows(task: S.CapturePoint, ctx: LoweringContext, B, b, z, dt: float) -> Rows:
     """Robust rows over the whole capture point (``terms velocity`` or ``all``), two per edge.
 
     ω = sqrt(g / (c_z − z)) depends on the uncertain CoM height: with s = 1/ω in [s_lo, s_hi]
     (from the bounds of c_z over the polytopes) the predicted capture point
     ξ = c + (Δt + s) ċ + s Δt (J v̇ + J̇v) is affine in s, so its maximum over s is at one of the
-    two ends: each edge gets one row per end. Per row, the v̇-free part
-    B_i (c + k1 ċ + k2 J̇v)(φ), k1 = Δt + s, k2 = s Δt, is a ratio of functions linear in each link's
-    (m_j, m_j c_j) and is bounded like the position (eq. 3.6, :meth:`UncertainLinkSet.bound`).
-    With ``terms all`` the v̇ term k2 B_i J(φ) v̇ is bounded by k2 (B_i Ĵ v̇ + Σ_k γ_k r_k), r ≥ |v̇|,
-    γ_k ≥ max_φ |B_i (J(φ) − Ĵ)_k| (:meth:`UncertainLinkSet.jacobian_spread`); with ``terms
-    velocity`` it uses the controller's Ĵ."""
+    two ends: each edge gets one row per end. With ``terms all``, J(φ) v̇ = J(φ) w + J(φ)(v̇ − w)
+    for w the v̇ of the last solved tick (a tick parameter, 0 after a reset). Per row, the
+    v̇-free part B_i (c + k1 ċ + k2 (J̇v + J w))(φ), k1 = Δt + s, k2 = s Δt, is a ratio of functions
+    linear in each link's (m_j, m_j c_j) and is bounded like the position (eq. 3.6,
+    :meth:`UncertainLinkSet.bound`). The rest, k2 B_i J(φ)(v̇ − w), is at most
+    k2 (B_i Ĵ (v̇ − w) + Σ_k γ_k ρ) with γ_k ≥ max_φ |B_i (J(φ) − Ĵ)_k|
+    (:meth:`UncertainLinkSet.jacobian_spread`) while |v̇_k − w_k| ≤ ρ (``accel_step``): rows of
+    this task too. With ``terms velocity`` (w = 0, no step rows) the v̇ term uses the
+    controller's Ĵ."""
     c, J, _ = ctx.com_terms()
-    links = UncertainLinkSet(ctx, task, c, with_motion=True)
+    full = task.terms == "all"
+    nv = ctx.nv
+    w = (ctx.param(f"{task.label}_dv_last", nv, 1, R.PreviousSolution(0, nv),
+                   "v̇ of the last solved tick (0 after a reset) [rad/s^2, m/s^2]") if full else None)
+    step = task.accel_step if task.accel_step is not None else DEFAULT_ACCEL_STEP
+    links = UncertainLinkSet(ctx, task, c, with_motion=True, dv_reference=w)
     cz_hi = links.bound(ca.DM([0, 0, 1]))
     cz_lo = -links.bound(ca.DM([0, 0, -1]))
     E = B.shape[0]
-    aux = task.terms == "all"
-    gamma = links.jacobian_spread() if aux else None
+    reserve = step * ca.sum2(links.jacobian_spread()) if full else 0.0
     rows, ubs, names = [], [], []
     for end, cz in (("low", cz_lo), ("high", cz_hi)):
         s = ca.sqrt(ca.fmax(cz - z, 1e-3) / GRAVITY)
         k1, k2 = dt + s, s * dt
         for i in range(E):
             Bi = ca.vertcat(B[i, 0], B[i, 1], 0)
-            row = ctx.on_v(k2 * (B[i, :] @ J[:2, :]))
-            if aux:
-                start = ctx.variable(f"{task.label}_abs_dv").start
-                row[0, start: start + ctx.nv] = k2 * gamma
-            rows.append(row)
-            ubs.append(b[i] - links.bound(Bi, k1, k2))
+            BJ = B[i, :] @ J[:2, :]
+            rows.append(ctx.on_v(k2 * BJ))
+            bound = links.bound(Bi, k1, k2)
+            if full:
+                # the row holds k2 B_i Ĵ v̇; the bound has J(φ) w in it, and the step's worst case
+                bound = bound - k2 * (BJ @ w) + k2 * reserve
+            ubs.append(b[i] - bound)
             names.append(f"{task.label}[edge{i}:omega_{end}]")
     A = ca.vertcat(*rows)
     lb = -ca.DM.inf(2 * E, 1)
     ub = ca.vertcat(*ubs)
-    if aux:
-        start = ctx.variable(f"{task.label}_abs_dv").start
-        nv = ctx.nv
-        eye = np.eye(nv)
-        for sign, tag in ((-1.0, "+"), (1.0, "-")):
-            block = np.zeros((nv, ctx.n))
-            block[:, :nv] = sign * eye
-            block[:, start: start + nv] = eye
-            A = ca.vertcat(A, ca.DM(block))
-            names += [f"{task.label}[r{k}{tag}]" for k in range(nv)]
-        lb = ca.vertcat(lb, ca.DM.zeros(2 * nv, 1))
-        ub = ca.vertcat(ub, ca.DM.inf(2 * nv, 1))
+    if full:
+        A = ca.vertcat(A, ctx.on_v(ca.DM.eye(nv)))
+        lb = ca.vertcat(lb, w - step)
+        ub = ca.vertcat(ub, w + step)
+        names += [f"{task.label}[step dv{k}]" for k in range(nv)]
     return Rows(A, lb, ub, False, names)
 
 
@@ -168,12 +158,12 @@ class UncertainLinkSet:
     ``c_j`` (link frame, m), the certain links' mass ``D0`` [kg]. Only the polytopes' shapes —
     the relative mass bound ``X_j`` and the CoM offsets ``δ_k`` — are compiled in. Link j's
     vertices are ``(m_j (1 ± X_j), c_j + δ_k)``. The links' placements are forward kinematics of
-    q inside the compiled function; with ``with_motion`` their velocities and drift accelerations
+    q inside the compiled function; with ``with_motion`` their velocities and accelerations (at v̇ = 0 or a reference v̇)
     come from the joint Jacobians and their time variation (world, tick parameters).
     """
 
     def __init__(self, ctx: LoweringContext, task: S.CapturePoint, c_nominal: ca.SX, with_motion: bool = False,
-                 polytopes: tuple[str, ...] | None = None):
+                 polytopes: tuple[str, ...] | None = None, dv_reference: ca.SX | None = None):
         uncertain = uncertain_joints(ctx, task, polytopes if polytopes is not None else task.robust,
                                      "chance" if polytopes is not None else "robust")
         self.L = L = len(uncertain)
@@ -201,9 +191,10 @@ class UncertainLinkSet:
         self.ctx = ctx
         self.c_nominal = c_nominal
         if with_motion:
-            self._motion(ctx, joints)
+            self._motion(ctx, joints, dv_reference)
 
-    def _motion(self, ctx: LoweringContext, joints: tuple[int, ...]) -> None:
+    def _motion(self, ctx: LoweringContext, joints: tuple[int, ...], dv_reference: ca.SX | None) -> None:
+        """Link velocities, and accelerations at v̇ = ``dv_reference`` (None: 0), world."""
         model = ctx.robot.model
         nv = ctx.nv
         mask = np.zeros((nv, self.L))           # dof k moves link l
@@ -219,6 +210,8 @@ class UncertainLinkSet:
         self.Jw = Jw
         vm = ca.DM(mask) * ca.repmat(ctx.v, 1, self.L)                                  # nv×L
         Vs, As = Jw @ vm, dJw @ vm                                                       # 6×L spatial, world
+        if dv_reference is not None:
+            As = As + Jw @ (ca.DM(mask) * ca.repmat(dv_reference, 1, self.L))
         self.omega = Vs[3:, :]
         self.alpha = As[3:, :]
         self.vel = ca.horzcat(*[Vs[:3, li] + ca.cross(Vs[3:, li], self.P[:, li]) for li in range(self.L)])
@@ -226,11 +219,12 @@ class UncertainLinkSet:
                                 + ca.cross(Vs[3:, li], self.vel[:, li]) for li in range(self.L)])
         _, Jc, dJc = ctx.com_terms()
         self.cdot = Jc @ ctx.v
-        self.cddot = dJc
+        self.cddot = dJc if dv_reference is None else dJc + Jc @ dv_reference
 
     def bound(self, Bi, k1=None, k2=None) -> ca.SX:
         """An upper bound of max over the polytopes of Biᵀ (c + k1 ċ + k2 c̈₀)(φ) (Bi a 3-vector,
-        world; c̈₀ the CoM acceleration at v̇ = 0; k1 [s], k2 [s²] ≥ 0; None for the position alone).
+        world; c̈₀ the CoM acceleration at the reference v̇ — 0 unless :meth:`_motion` got one;
+        k1 [s], k2 [s²] ≥ 0; None for the position alone).
 
         Link j contributes m_j Biᵀ(p_j + k1 v_j + k2 a_j) + (m_j c_j)ᵀ R_jᵀ w_j with v_j, a_j the
         velocity and drift acceleration of its origin and w_j = Bi + k1 Bi×ω_j + k2 (Bi×α_j +
