@@ -26,7 +26,6 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from hypothesis import given, settings, strategies as st
-from scipy.optimize import linprog
 
 from lexstack.compiler.inputs import TickInputs
 from lexstack.compiler.resolve import moving_links, resolve
@@ -35,6 +34,7 @@ from lexstack.dsl import load_spec, parse_spec
 from lexstack.dsl.errors import SourceText, SpecError
 
 from conftest import SPECS
+from inertia_oracle import max_ratio, sample_truth
 
 GRAVITY = 9.81
 _cache: dict = {}
@@ -136,21 +136,6 @@ def true_capture_point(model, q, v, dv, z, dt, jacobian_model=None):
     return c + (dt + s) * vc + s * dt * ac
 
 
-def sample_truth(ctrl, links, rng, mass, com, vertex_share):
-    truth = ctrl.copy()
-    for j in links:
-        inertia = ctrl.inertias[j]
-        if rng.uniform() < vertex_share:
-            scale = 1.0 + mass * rng.choice([-1.0, 1.0])
-            delta = com * rng.choice([-1.0, 1.0], 3)
-        else:
-            scale = 1.0 + rng.uniform(-mass, mass)
-            delta = rng.uniform(-com, com, 3)
-        truth.inertias[j] = pin.Inertia(inertia.mass * scale, np.asarray(inertia.lever) + delta,
-                                        np.asarray(inertia.inertia))
-    return truth
-
-
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), terms=st.sampled_from(["velocity", "all"]),
        errors=st.sampled_from([(0.1, 0.01), (0.25, 0.04)]), speed=st.sampled_from([0.05, 0.3, 1.0]),
@@ -239,7 +224,7 @@ def exact_maximum(model, robot, q, v, dv, Bi3, k1, k2, mass, com):
     """max over the polytopes around ``model`` of Bi·(c + k1 ċ + k2 c̈) (Charnes–Cooper LP)."""
     uncertain = set(moving_links(robot).values())
     corners = com * np.array(list(itertools.product((-1.0, 1.0), repeat=3))) if com > 0 else np.zeros((1, 3))
-    cost, masses, blocks = [], [], []
+    cost, masses = [], []
     N0, D0 = 0.0, 0.0
     nominal = vertex_kinematics(model, q, v, dv, {j: model.inertias[j].lever for j in range(1, model.njoints)})
     per_corner = [vertex_kinematics(model, q, v, dv, {j: np.asarray(model.inertias[j].lever) + d
@@ -259,22 +244,7 @@ def exact_maximum(model, robot, q, v, dv, Bi3, k1, k2, mass, com):
                 ms.append(mk)
         cost.append(np.array(values))
         masses.append(np.array(ms))
-        blocks.append(len(ms))
-    cost = np.concatenate(cost + [[N0]])
-    n = len(cost)
-    A_eq = np.zeros((1 + len(blocks), n))
-    A_eq[0, :-1] = np.concatenate(masses)
-    A_eq[0, -1] = D0
-    off = 0
-    for r, k in enumerate(blocks, start=1):
-        A_eq[r, off:off + k] = 1.0
-        A_eq[r, -1] = -1.0
-        off += k
-    b_eq = np.zeros(1 + len(blocks))
-    b_eq[0] = 1.0
-    res = linprog(-cost, A_eq=A_eq, b_eq=b_eq, bounds=(0, None), method="highs")
-    assert res.status == 0, res.message
-    return float(-res.fun)
+    return max_ratio(cost, masses, N0, D0)
 
 
 @pytest.mark.parametrize("errors", [(0.1, 0.01), (0.25, 0.04)])

@@ -17,7 +17,6 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from hypothesis import given, settings, strategies as st
-from scipy.optimize import linprog
 
 from lexstack.compiler.inputs import TickInputs
 from lexstack.compiler.resolve import moving_links, resolve
@@ -26,6 +25,7 @@ from lexstack.dsl import load_spec, parse_spec
 from lexstack.dsl.errors import SourceText
 
 from conftest import SPECS
+from inertia_oracle import max_ratio, sample_truth
 
 _cache: dict = {}
 
@@ -125,26 +125,7 @@ def link_vertices(robot, model, q, mass: float, com: float):
 def exact_max(Bi: np.ndarray, verts, N0, D0) -> float:
     """max over the hull of the vertices of Bi·N/D (Charnes–Cooper LP)."""
     b3 = np.array([Bi[0], Bi[1], 0.0])
-    cost, mass_row, blocks = [], [], []
-    for pts, ms in verts:
-        cost.append(ms * (pts @ b3))
-        mass_row.append(ms)
-        blocks.append(len(ms))
-    cost = np.concatenate(cost + [[b3 @ N0]])
-    n = len(cost)
-    A_eq = np.zeros((1 + len(verts), n))
-    A_eq[0, :-1] = np.concatenate(mass_row)
-    A_eq[0, -1] = D0
-    off = 0
-    for r, k in enumerate(blocks, start=1):
-        A_eq[r, off:off + k] = 1.0
-        A_eq[r, -1] = -1.0
-        off += k
-    b_eq = np.zeros(1 + len(verts))
-    b_eq[0] = 1.0
-    res = linprog(-cost, A_eq=A_eq, b_eq=b_eq, bounds=(0, None), method="highs")
-    assert res.status == 0, res.message
-    return float(-res.fun)
+    return max_ratio([ms * (pts @ b3) for pts, ms in verts], [ms for _, ms in verts], float(b3 @ N0), D0)
 
 
 @pytest.mark.parametrize("errors", [(0.1, 0.01), (0.25, 0.04)])
@@ -193,17 +174,7 @@ def test_no_parameter_set_in_the_polytope_exceeds_the_bound(seed, vertex_share):
     uncertain = set(moving_links(robot).values())
     rng = np.random.default_rng(seed)
     for _ in range(25):
-        truth = ctrl.copy()
-        for j in uncertain:
-            inertia = ctrl.inertias[j]
-            if rng.uniform() < vertex_share:
-                scale = 1.0 + mass * rng.choice([-1.0, 1.0])
-                delta = com * rng.choice([-1.0, 1.0], 3)
-            else:
-                scale = 1.0 + rng.uniform(-mass, mass)
-                delta = rng.uniform(-com, com, 3)
-            truth.inertias[j] = pin.Inertia(inertia.mass * scale, np.asarray(inertia.lever) + delta,
-                                            np.asarray(inertia.inertia))
+        truth = sample_truth(ctrl, sorted(uncertain), rng, mass, com, vertex_share)
         c_true = pin.centerOfMass(truth, truth.createData(), q)
         assert np.all(B @ c_true[:2] <= bound + 1e-9)
 
