@@ -468,9 +468,9 @@ class CapturePoint(Task):
 
 @dataclass(frozen=True)
 class FrictionCone(Task):
-    """Contact forces inside the friction cone, as a pyramid of ``faces`` faces inscribed in it (it
-    never admits a force outside the cone; 8 faces reach cos(π/8) = 92 % of μ in every
-    direction, 16 faces 98 %)."""
+    """Contact forces inside the friction cone, linearised as a pyramid of ``faces`` faces tangent
+    to it: along its edges it admits a tangential force up to μ/cos(π/faces) (41 % beyond μ at
+    4 faces, 8 % at 8, 2 % at 16); a contact's ``mu`` times cos(π/faces) makes it inscribed."""
 
     KIND = "friction_cone"
     MODES = ("torque",)
@@ -481,9 +481,9 @@ class FrictionCone(Task):
                        rejected=(("cone", "an exact second-order cone needs a conic solver (Clarabel) for this "
                                   "level and every level below it — 2.0 ms per solve on the bundled humanoid "
                                   "against DAQP's 0.19 ms, more than its 2 ms control period",
-                                  "write 'model pyramid' with more faces, e.g. 'faces 8' (92 % of μ in every "
-                                  "direction) or 'faces 16' (98 %)"),))
-    faces: int = param("int", "faces of the inscribed pyramid", minimum=3, maximum=64, default=4)
+                                  "write 'model pyramid' with more faces: 'faces 8' admits at most 8 % more "
+                                  "tangential force than μ, 'faces 16' 2 %"),))
+    faces: int = param("int", "faces of the pyramid", minimum=3, maximum=64, default=4)
 
 
 @dataclass(frozen=True)
