@@ -1,6 +1,8 @@
 """Hypothesis strategies that build valid Spec trees straight from the schema metadata."""
 from __future__ import annotations
 
+import dataclasses
+
 
 from hypothesis import strategies as st
 
@@ -176,7 +178,8 @@ def specs(draw):
                 cls = S.JointLimits
             if cls in (S.CapturePoint, S.FrictionCone, S.ForceRegularization) and not contacts:
                 cls = S.TorqueLimits
-            tasks.append(draw(_task(cls, mode, sensors, contacts, uncertainties, next(names))))
+            t = draw(_task(cls, mode, sensors, contacts, uncertainties, next(names)))
+            tasks.append(draw(_capture_point_variant(t)) if isinstance(t, S.CapturePoint) else t)
         level_name = draw(st.one_of(st.none(), identifiers)) if len(tasks) > 1 else None
         if level_name is not None and (level_name in {lv.label for lv in levels} or level_name.startswith("task")):
             level_name = None                      # level labels are unique (tasks are named task<i>)
@@ -214,7 +217,30 @@ def _task(cls, mode, sensors, contacts, uncertainties, name):
         o["target"] = st.sampled_from(["f0", "initial"])
     if cls is S.CapturePoint:
         fixed["support"] = tuple(cnames)
-        fixed["robust"] = tuple(u.name for u in uncertainties)
+        names = tuple(u.name for u in uncertainties)
+        # one consistent reading of the polytopes: worst case (with its terms, and accel_step
+        # only for terms all), chance (with a risk), or none at all
+        fixed.update(robust=names, chance=(), risk=None, accel_step=None)
+        if names:
+            o["terms"] = st.sampled_from(["position", "velocity"])
+        else:
+            fixed["terms"] = "position"
     if cls in (S.FrictionCone, S.ForceRegularization):
         fixed["contacts"] = tuple(cnames)
     return node(cls, fixed=fixed, **o)
+
+
+@st.composite
+def _capture_point_variant(draw, task):
+    """``task`` (robust over its polytopes) as written, or as terms all / chance."""
+    if not task.robust:
+        return task
+    how = draw(st.sampled_from(["as is", "all", "chance"]))
+    if how == "all":
+        step = draw(st.one_of(st.none(), st.floats(0.01, 100.0, allow_nan=False)))
+        return dataclasses.replace(task, terms="all", accel_step=step)
+    if how == "chance":
+        risk = draw(st.floats(1e-4, 0.5, allow_nan=False))
+        return dataclasses.replace(task, robust=(), terms="position", chance=task.robust, risk=risk)
+    return task
+
