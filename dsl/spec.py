@@ -439,7 +439,7 @@ class CapturePoint(Task):
                        "the CoM drift acceleration and ω; or also the CoM Jacobian acting on v̇",
                        choices=("position", "velocity", "all"), default="position")
     accel_step: float | None = param("quantity", "terms all: the most each component of v̇ may change from one tick "
-                                     "to the next (default 5 rad/s^2; m/s^2 for a base's linear part); the rows keep "
+                                     "to the next (default 30 rad/s^2; m/s^2 for a base's linear part); the rows keep "
                                      "the CoM Jacobian's worst error over that change", dim=u.ANGULAR_ACCEL,
                                      minimum=0.0, exclusive_minimum=True, default=None, example="5 rad/s^2")
     chance: tuple[str, ...] = param("names", "uncertainty polytopes whose parameters are random (independent per "

@@ -91,7 +91,7 @@ def moving_state(robot, seed: int, speed: float):
     return q, v, dv
 
 
-STEP = 5.0       # the default accel_step [rad/s²]
+STEP = 30.0      # the default accel_step [rad/s²]
 
 
 def row_bounds(compiled, robot, model, q, v, dv, last_dv=None):
@@ -272,9 +272,9 @@ def test_the_bound_is_above_the_exact_maximum_and_close_to_it(errors, seed):
     exact = np.array(exact)
     assert np.all(bound >= exact - 1e-9)
     # the bound's slack: the ω range, the ratio bound, and the accel_step reserve k2 Σ γ_k ρ
-    # (0.18 mm per rad/s² of step at 10 %/10 mm, 0.69 at 25 %/40 mm; ρ = 5 rad/s²): measured
-    # 0.9–1.0 mm and 3.5–4.2 mm on these states
-    assert np.all(bound - exact <= (1.5e-3 if mass < 0.2 else 5e-3)), (bound - exact).max()
+    # (0.18 mm per rad/s² of step at 10 %/10 mm, 0.69 at 25 %/40 mm; ρ = 30 rad/s²): measured
+    # 5.4–5.8 mm and 20–24 mm on these states
+    assert np.all(bound - exact <= (7e-3 if mass < 0.2 else 2.7e-2)), (bound - exact).max()
 
 
 @settings(max_examples=10, deadline=None)

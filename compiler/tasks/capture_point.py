@@ -42,7 +42,7 @@ TASK = S.CapturePoint
 GRAVITY = 9.81
 REFINEMENT_STEPS = 3
 #: ``terms all``: how much each component of v̇ may change per tick unless the spec says [rad/s², m/s²]
-DEFAULT_ACCEL_STEP = 5.0
+DEFAULT_ACCEL_STEP = 30.0
 #: fixed-point steps of the chance bound (it contracts by ~0.1 per step on a humanoid)
 CHANCE_ITERATIONS = 4
 
