@@ -441,7 +441,7 @@ class CapturePoint(Task):
     accel_step: float | None = param("quantity", "terms all: the most each component of v̇ may change from one tick "
                                      "to the next (default 30 rad/s^2; m/s^2 for a base's linear part); the rows keep "
                                      "the CoM Jacobian's worst error over that change", dim=u.ANGULAR_ACCEL,
-                                     minimum=0.0, exclusive_minimum=True, default=None, example="5 rad/s^2")
+                                     minimum=0.0, exclusive_minimum=True, default=None, example="30 rad/s^2")
     chance: tuple[str, ...] = param("names", "uncertainty polytopes whose parameters are random (independent per "
                                     "link, mean at the controller's model): the CoM position bound holds with "
                                     "probability ≥ 1 − risk per row", default=(), refers="uncertainty")

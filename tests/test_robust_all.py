@@ -273,7 +273,7 @@ def test_the_bound_is_above_the_exact_maximum_and_close_to_it(errors, seed):
     assert np.all(bound >= exact - 1e-9)
     # the bound's slack: the ω range, the ratio bound, and the accel_step reserve k2 Σ γ_k ρ
     # (0.18 mm per rad/s² of step at 10 %/10 mm, 0.69 at 25 %/40 mm; ρ = 30 rad/s²): measured
-    # 5.4–5.8 mm and 20–24 mm on these states
+    # up to 5.8 mm and 24 mm on these states
     assert np.all(bound - exact <= (7e-3 if mass < 0.2 else 2.7e-2)), (bound - exact).max()
 
 
