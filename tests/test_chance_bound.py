@@ -81,7 +81,7 @@ def bound_of(compiled, robot, model, q, v):
     alpha, dt = compiled.dt + 1 / omega, compiled.dt
     rest = B @ (alpha * (J @ v)[:2] + (dt / omega) * dJv[:2])
     finite = np.isfinite(b)
-    return B[finite], (b - rest - ub)[finite]
+    return B[finite], b[finite] - rest[finite] - ub[finite]
 
 
 def sampled_coms(model, robot, q, mass, com, n, rng):
