@@ -442,7 +442,8 @@ def cmd_reproduce(args) -> int:
     tables = ", ".join(f"test {n} = {name} (thesis Table {t})" for name, n, t in REPRODUCE_TESTS)
     text = ["# Balance under inertial uncertainty — measured tables", "",
             f"Produced by `lexstack reproduce balance --controllers {','.join(controllers)} --trials {args.trials} "
-            f"--seed {args.seed}` in {(time.perf_counter() - t_all) / 60:.0f} min"
+            f"--seed {args.seed}" + (f" --workers {args.workers}" if args.workers else "")
+            + (" --codegen" if args.codegen else "") + f"` in {(time.perf_counter() - t_all) / 60:.0f} min"
             + (f" ({reused} of {len(results)} rows reused from an interrupted run, `--resume`)" if reused else "")
             + f". {tables}. Each row: {args.trials} trials, the same sampled errors for every controller; "
             "falls in % of the trials, task time [s] and task error [mm] averaged over the trials that did not "
