@@ -10,10 +10,7 @@ expressions of the tick's parameters. Equality rows have ``lb == ub``.
 Decision variables ``x``:
   * velocity mode: joint velocities v (nv; q̇ for a fixed base), rad/s or m/s;
   * torque mode: (v̇ [nv], f [3 per contact corner]) — accelerations and world-frame
-    corner forces [N]; torques are eliminated: τ = M_a v̇ + h_a − J_aᵀ f;
-  * then any auxiliary variables a family declares with an optional
-    ``variables(task, ctx)`` hook (:meth:`LoweringContext.add_variable`), called for every
-    task before any is lowered.
+    corner forces [N]; torques are eliminated: τ = M_a v̇ + h_a − J_aᵀ f.
 
 Parameters are registered with :meth:`LoweringContext.param` with the typed input
 record (:mod:`lexstack.compiler.records`) that tells the runtime how to fill them.
@@ -69,15 +66,10 @@ class ParamSlot:
 
 @dataclass(frozen=True)
 class Variable:
-    """A block of decision variables x[start:start + size]. ``damping``: its own weight of the
-    last level's regulariser ε‖x‖² (None: the spec's ``control.damping``) — auxiliary variables
-    that no task weighs need more than the tiny default to keep that QP well conditioned."""
-
     name: str
     start: int
     size: int
     doc: str
-    damping: float | None = None
 
 
 class LoweringError(LexstackError, ValueError):
@@ -135,21 +127,6 @@ class LoweringContext:
                                                f"world-frame forces at the {len(corners)} corners of {name} [N]"))
                 start += 3 * len(corners)
             self.n = start
-
-    # -- decision variables -------------------------------------------------------------
-    def add_variable(self, name: str, size: int, doc: str, damping: float | None = None) -> Variable:
-        """Append ``size`` auxiliary decision variables to x (before any task is lowered), with
-        their own regularisation weight ``damping`` if given (see :class:`Variable`)."""
-        if any(v.name == name for v in self.variables):
-            raise LoweringError(self.spec.loc, f"decision variable {name} declared twice")
-        var = Variable(name, self.n, size, doc, damping)
-        self.variables.append(var)
-        self.n += size
-        return var
-
-    def variable(self, name: str) -> Variable:
-        """A declared block of decision variables by name."""
-        return next(v for v in self.variables if v.name == name)
 
     # -- parameters -------------------------------------------------------------------
     def param(self, name: str, rows: int, cols: int, record: TickInput, doc: str) -> ca.SX:

@@ -156,15 +156,6 @@ class CompiledStack:
                 out.setdefault(slot.input.target, slot.input.frame)
         return out
 
-    def damping_vector(self) -> np.ndarray:
-        """The last level's regularisation weight per decision variable (n,): ``damping`` except
-        for the variables that carry their own (:class:`~lexstack.compiler.lowering.Variable`)."""
-        d = np.full(self.n, float(self.damping))
-        for var in self.variables:
-            if var.damping is not None:
-                d[var.start: var.start + var.size] = var.damping
-        return d
-
     def check_controller_model(self, model) -> None:
         """Refuse a controller model (``pinocchio.Model``) other than the one whose inertias the
         rows baked in at compile time; any model is fine when none did."""
@@ -361,11 +352,6 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
     except SkinError as exc:
         raise rep.fail(spec.sensors[0].loc if spec.sensors else spec.loc, str(exc)) from None
     ctx = LoweringContext(spec, robot, cells)
-    for level in spec.levels:                 # auxiliary variables first: every row spans all of x
-        for t in level.tasks:
-            declare = getattr(FAMILIES[type(t)], "variables", None)
-            if declare is not None:
-                declare(t, ctx)
     level_rows: list[list[tuple[S.Task, Rows]]] = []
     inertia_tasks: list[str] = []
     for level in spec.levels:

@@ -157,7 +157,7 @@ class Controller:
         #: the model the controller believes (dynamics terms, robust polytopes' centres)
         self.model = model if model is not None else robot.model
         self.tick_inputs = TickInputs(compiled, robot, self.model)
-        self.solver = HQPSolver(solver, damping=compiled.damping_vector())
+        self.solver = HQPSolver(solver, damping=compiled.damping)
         self._sensor_cells = {g: len(cells) for g, cells in compiled.cells.items()}
         self._joints = tuple(robot.joints)
         self._n_act = robot.n_actuated

@@ -334,9 +334,8 @@ class _Feasible:
 class HQPSolver:
     """Cascade solver over a QP backend (see the module docstring for the algorithm)."""
 
-    def __init__(self, backend: str | QPBackend = "daqp", damping: float | np.ndarray = 1e-8, optimistic: bool = True,
+    def __init__(self, backend: str | QPBackend = "daqp", damping: float = 1e-8, optimistic: bool = True,
                  backup: str | None = "clarabel", screening: bool = True):
-        """``damping`` — the last level's ε of ε‖x‖²: one weight, or one per variable (n,)."""
         self.backend = make_backend(backend) if isinstance(backend, str) else backend
         self.damping = damping
         self.optimistic = optimistic
@@ -351,14 +350,6 @@ class HQPSolver:
     def name(self) -> str:
         return self.backend.name
 
-    def _damping(self, n: int) -> np.ndarray | float:
-        """ε per variable (n,) or one ε for all."""
-        d = self.damping
-        if np.ndim(d) == 0:
-            return float(d)
-        if len(d) != n:
-            raise QPError(f"damping has {len(d)} weights for {n} variables")
-        return d
 
     def solve(self, levels: list[LevelProblem], n: int, stacked=None) -> HQPResult:
         """The hierarchy's solution. ``stacked`` — optionally (A, lb, ub, eq) of every level's rows
@@ -436,7 +427,7 @@ class HQPSolver:
         L, b = last.A, last.lb
         self._solves = 0
         H = L.T @ L
-        H.flat[::n + 1] += self._damping(n)
+        H.flat[::n + 1] += self.damping
         f = -(L.T @ b)
         try:
             x = self._screened(H, f, A, lb, ub, eq) if memo[3] else self._one(H, f, A, lb, ub, eq)
@@ -579,16 +570,13 @@ class HQPSolver:
                 return None
             return x, violation(level, x)
         AZ = level.A if feas.identity else level.A @ Z
-        eps = np.zeros(feas.n) + (self._damping(feas.n) if last else 0.0)
-        # ε‖x‖² in y (x = x0 + Z y): yᵀ Zᵀ diag(ε) Z y + 2 (Zᵀ (ε ∘ x0))ᵀ y + const
-        Heps = np.diag(eps) if feas.identity else (Z.T * eps) @ Z
-        feps = Z.T @ (eps * x0)
+        eps = self.damping if last else 0.0
         if m == 0 or level.eq.all():
             b = level.lb if feas.identity else level.lb - level.A @ x0
-            H = AZ.T @ AZ + Heps
-            f = -AZ.T @ b if feas.identity else -AZ.T @ b + feps
+            H = AZ.T @ AZ + eps * np.eye(r)
+            f = -AZ.T @ b if feas.identity else -AZ.T @ b + eps * (Z.T @ x0)
             # the unconstrained least-squares point first: exact, and usually inside the inequalities
-            if last:
+            if eps > 0:
                 y = np.linalg.solve(H, -f)
             else:
                 y = np.linalg.lstsq(AZ, b, rcond=None)[0] if m else np.zeros(r)
@@ -610,10 +598,8 @@ class HQPSolver:
             return x, None
         # slack form: z = (y, w), min ½‖w‖² + ½ε‖x‖², lb ≤ A x − w ≤ ub
         off = level.A @ x0
-        H = np.zeros((r + m, r + m))
-        H[:r, :r] = Heps
-        H.flat[r * (r + m + 1)::r + m + 1] = 1.0
-        f = np.concatenate([feps, np.zeros(m)])
+        H = np.diag(np.concatenate([np.full(r, eps), np.ones(m)]))
+        f = np.concatenate([eps * (Z.T @ x0), np.zeros(m)])
         Az = np.block([[Ai, np.zeros((Ai.shape[0], m))], [AZ, -np.eye(m)]])
         lz = np.concatenate([li, level.lb - off])
         uz = np.concatenate([ui, level.ub - off])

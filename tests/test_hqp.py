@@ -181,32 +181,3 @@ def test_an_unlisted_positive_daqp_flag_is_taken_only_when_its_answer_meets_the_
     else:
         with pytest.raises(QPError, match="exit flag 4"):
             backend.solve(np.eye(2), np.zeros(2), A, lb, ub, eq)
-
-
-@settings(max_examples=40)
-@given(data=stacks(), optimistic=st.booleans())
-def test_a_per_variable_damping_weighs_each_variable_of_the_last_level(data, optimistic):
-    """With one weight per variable the last level minimises Σ ε_k x_k² among its optima: the
-    same answer as the scalar weight when all are equal, and a heavier weight on a free
-    direction pulls that variable to zero."""
-    n, levels = data
-    scalar = HQPSolver("daqp", damping=1e-3, optimistic=optimistic, backup=None).solve(levels, n)
-    vector = HQPSolver("daqp", damping=np.full(n, 1e-3), optimistic=optimistic, backup=None).solve(levels, n)
-    assert (scalar.x is None) == (vector.x is None)
-    if scalar.x is not None:
-        np.testing.assert_allclose(vector.x, scalar.x, atol=1e-7)
-    # a variable no level touches: the weight alone decides it, at zero
-    free = [LevelProblem(np.hstack([lv.A, np.zeros((lv.A.shape[0], 1))]), lv.lb, lv.ub, lv.eq, lv.hard, lv.name)
-            for lv in levels]
-    d = np.full(n + 1, 1e-8)
-    d[-1] = 1e-2
-    res = HQPSolver("daqp", damping=d, optimistic=optimistic, backup=None).solve(free, n + 1)
-    if res.x is not None:
-        assert abs(res.x[-1]) <= 1e-9
-
-
-def test_damping_of_the_wrong_length_is_an_error():
-    from lexstack.runtime.hqp import QPError
-    level = LevelProblem(np.eye(2), np.zeros(2), np.zeros(2), np.ones(2, bool), False, "L")
-    with pytest.raises(QPError, match="damping has 3 weights for 2 variables"):
-        HQPSolver("daqp", damping=np.ones(3), backup=None).solve([level], 2)
