@@ -97,7 +97,7 @@ def link_surfaces(robot: RobotModel, links: tuple[str, ...]) -> dict[str, tuple[
             g = obj.geometry
             if not hasattr(g, "num_tris") or g.num_tris == 0:
                 continue
-            verts = _vertices(g)
+            verts = mesh_vertices(g)
             tris = _triangles(g)
             fMg = jMf.inverse() * obj.placement
             vl = (fMg.rotation @ verts.T).T + fMg.translation
@@ -112,7 +112,8 @@ def link_surfaces(robot: RobotModel, links: tuple[str, ...]) -> dict[str, tuple[
     return result
 
 
-def _vertices(g) -> np.ndarray:
+def mesh_vertices(g) -> np.ndarray:
+    """A coal mesh's vertices (k, 3) in its own frame [m]."""
     import warnings
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)

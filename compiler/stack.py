@@ -53,6 +53,9 @@ class TaskRows:
     eq: bool
     #: the family's MONITOR key: the runtime logs these rows' rates and bounds under it
     monitor: str | None = None
+    #: the family declares DAMPER: its rows hold the robot back from an obstacle (a planned
+    #: reference's stall monitor watches whether one of them is active)
+    damper: bool = False
 
 
 @dataclass(frozen=True)
@@ -351,6 +354,7 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
         cells = expand_sensors(spec, robot)
     except SkinError as exc:
         raise rep.fail(spec.sensors[0].loc if spec.sensors else spec.loc, str(exc)) from None
+    _check_planned(spec, rep)
     ctx = LoweringContext(spec, robot, cells)
     level_rows: list[list[tuple[S.Task, Rows]]] = []
     inertia_tasks: list[str] = []
@@ -372,8 +376,9 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
         tasks, names, eqs, As, lbs, ubs = [], [], [], [], [], []
         start = 0
         for t, r in rows:
+            family = FAMILIES[type(t)]
             tasks.append(TaskRows(t.label, t.KIND, start, start + r.m, t.weight, r.eq,
-                                  getattr(FAMILIES[type(t)], "MONITOR", None)))
+                                  getattr(family, "MONITOR", None), bool(getattr(family, "DAMPER", False))))
             start += r.m
             names += r.names
             eqs += [r.eq] * r.m
@@ -413,6 +418,20 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
     return stack
 
 
+def _check_planned(spec: S.Spec, rep: Reporter) -> None:
+    """A planned reference replans when the tracking stalls at an active damper row: a stack without
+    a damper family would carry an option that never acts."""
+    planned = [r for r in spec.references if isinstance(r, S.PlannedTrajectory)]
+    if not planned:
+        return
+    dampers = [t for _, t in spec.tasks() if getattr(FAMILIES[type(t)], "DAMPER", False)]
+    if not dampers:
+        kinds = sorted(m.TASK.KIND for m in FAMILIES.values() if getattr(m, "DAMPER", False))
+        raise rep.fail(planned[0].loc, f"planned reference '{planned[0].name}' replans when the tracking stalls "
+                                       f"at an active damper row, and this stack has no damper task",
+                       hint=f"add a level with one of {', '.join(kinds)}, or use joint_trajectory(...)")
+
+
 def _flat_function(syms: list[ca.SX], outs: list[ca.SX], n_levels: int) -> ca.Function:
     """One input vector p (all slots, column-major) -> one output vector: vec of every level's A
     stacked (column-major), every lb, every ub, then the torque map's (A, b) if any."""
@@ -437,6 +456,9 @@ def _references(spec: S.Spec) -> dict:
         if isinstance(r, S.JointTrajectory):
             out[r.name] = {"kind": r.KIND, "waypoints": [{"q": list(w.q), "joints": [list(j) for j in w.joints],
                                                           "duration": w.duration} for w in r.waypoints]}
+            if isinstance(r, S.PlannedTrajectory):
+                out[r.name].update(goal=list(r.goal), planner=r.planner, stall=r.stall, progress=r.progress,
+                                   clearance=r.clearance, speed=r.speed, lead=r.lead, budget=r.budget, seed=r.seed)
         elif isinstance(r, S.JointPosture):
             out[r.name] = {"kind": r.KIND, "q": list(r.q), "state": r.state}
         elif isinstance(r, S.FrameTarget):

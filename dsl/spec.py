@@ -205,6 +205,40 @@ class JointTrajectory(Node):
                                             default=())
 
 
+#: OMPL geometric planners a planned reference may use (spec word -> what it is)
+PLANNERS = {"rrt_connect": "bidirectional RRT (RRT-Connect)", "rrt": "RRT", "rrt_star": "asymptotically optimal RRT*"}
+
+
+@dataclass(frozen=True)
+class PlannedTrajectory(JointTrajectory):
+    """A joint trajectory that replans itself out of local minima. It starts as the straight
+    waypoints (given here or by the scenario); when the tracking stalls — the joint distance to the
+    goal has not shrunk by ``progress`` for ``stall`` seconds while a velocity-damper row is active —
+    a global planner (OMPL) searches a joint-space path to the goal that keeps ``clearance`` from every
+    point the skin has sensed so far, and that path becomes the reference. The levels above the
+    tracking (joint limits, dampers) stay in force along it."""
+
+    KIND = "planned"
+    goal: tuple[float, ...] = param("vec", "joint goal (actuated joints, model order); default: the last waypoint",
+                                    dim=u.ANGLE, default=())
+    planner: str = param("choice", "OMPL planner", choices=tuple(PLANNERS), default="rrt_connect")
+    stall: float = param("quantity", "replan after this long without progress while a damper row is active",
+                         dim=u.TIME, minimum=0.0, exclusive_minimum=True, default=1.0, example="1 s")
+    progress: float = param("quantity", "decrease of the joint distance to the goal (Euclidean) that counts as "
+                            "progress", dim=u.ANGLE, minimum=0.0, exclusive_minimum=True, default=0.01,
+                            example="0.5 deg")
+    clearance: float = param("quantity", "distance the planned path keeps from every sensed point",
+                             dim=u.LENGTH, minimum=0.0, default=0.03, example="3 cm")
+    speed: float = param("quantity", "speed of the fastest joint along the planned path", dim=u.ANGULAR_SPEED,
+                         minimum=0.0, exclusive_minimum=True, default=0.3, example="0.3 rad/s")
+    lead: float = param("quantity", "how far (largest joint) the reference may run ahead of the robot on the "
+                        "planned path", dim=u.ANGLE, minimum=0.0, exclusive_minimum=True, default=0.05,
+                        example="3 deg")
+    budget: float = param("quantity", "wall-clock time limit of one planning query", dim=u.TIME, minimum=0.0,
+                          exclusive_minimum=True, default=1.0, example="1 s")
+    seed: int = param("int", "planner random seed (runs are repeatable)", minimum=0, default=1)
+
+
 @dataclass(frozen=True)
 class JointPosture(Node):
     """A fixed joint posture: explicit ``q``, or a named SRDF state (``half_sitting``), or ``initial``."""
@@ -229,7 +263,7 @@ class FrameTarget(Node):
     relative: bool = param("bool", "target is an offset from the frame's pose at start", default=False)
 
 
-REFERENCE_KINDS = (JointTrajectory, JointPosture, FrameTarget)
+REFERENCE_KINDS = (JointTrajectory, PlannedTrajectory, JointPosture, FrameTarget)
 
 #: reference names every spec may use without declaring them
 BUILTIN_REFERENCES = ("initial",)
@@ -381,7 +415,7 @@ class Posture(GainedTask):
 
     KIND = "posture"
     reference: str = param("name", "joint reference (trajectory, posture or 'initial')", positional=True,
-                           refers="reference", refers_kinds=("joint_trajectory", "joint_posture"),
+                           refers="reference", refers_kinds=("joint_trajectory", "planned", "joint_posture"),
                            builtins=("initial",))
     feedforward: bool = param("bool", "add the reference velocity", default=False)
     joints: tuple[str, ...] = param("strings", "joint name patterns (default all)", default=("*",),
@@ -551,7 +585,7 @@ class Spec(Node):
     sensors: tuple[SensorGroup, ...] = ()
     contacts: tuple[Sole, ...] = ()
     uncertainties: tuple[Polytope, ...] = ()
-    references: tuple[JointTrajectory | JointPosture | FrameTarget, ...] = ()
+    references: tuple[JointTrajectory | PlannedTrajectory | JointPosture | FrameTarget, ...] = ()
     levels: tuple[Level, ...] = ()
 
     # -- lookups -----------------------------------------------------------------------

@@ -46,6 +46,7 @@ from lexstack.dsl import scenario as SC
 from lexstack.dsl.errors import LexstackError
 
 from .hqp import HQPSolver
+from .planning import damper_active
 from .references import References
 
 log = logging.getLogger("lexstack.runtime")
@@ -290,6 +291,8 @@ class Controller:
                                   stamps=(t_pack, t_eval, t_solve), problem=problem, qp_solves=result.qp_solves)
         x = result.x
         self.tick_inputs.previous = x
+        if refs.planned:
+            refs.observe(t, q, distances, damper_active(c.levels, rows, x))
         if result.stalled:
             self.counters["stalls"] += 1
         status = StepStatus.OK

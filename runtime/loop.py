@@ -237,6 +237,13 @@ class Simulation:
                     "hard_infeasible", "nonfinite_rows"):
             s[key] = int(counters[key])
         s["backup_solves"] = int(self.controller.solver.backup_solves)
+        planned = refs.planned
+        if planned:
+            s["replans"] = sum(r.replans for r in planned.values())
+            s["plan_failures"] = sum(r.plan_failures for r in planned.values())
+            s["planning_s"] = round(sum(r.planning_s for r in planned.values()), 4)
+            s["sensed_points"] = sum(len(r.sensed) for r in planned.values())
+            s["plan_events"] = [dict(e.as_dict(), reference=name) for name, r in planned.items() for e in r.events]
         for key in L.rate:
             if L.rate[key].shape[1] and n:
                 viol = np.maximum(L.rate[key][:n] - L.bound[key][:n], 0)

@@ -103,6 +103,8 @@ class References:
     def __init__(self, compiled: CompiledStack, robot: RobotModel, scenario: SC.Scenario | None, q0: np.ndarray):
         self.compiled = compiled
         self.trajectories: dict[str, JointTrajectorySequencer] = {}
+        #: the planned references among them (they also watch the tick: :meth:`observe`)
+        self.planned: dict = {}
         self.constants: dict[str, np.ndarray] = {}
         self.targets: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._still = None          # cached (q, 0) pairs of the constant references
@@ -112,14 +114,26 @@ class References:
             supplied[scenario.trajectory.reference] = scenario.trajectory.waypoints
         for name, ref in compiled.references.items():
             kind = ref["kind"]
-            if kind == "joint_trajectory":
+            if kind in ("joint_trajectory", "planned"):
                 waypoints = supplied.get(name)
                 if waypoints is None:
                     waypoints = [_W(np.asarray(w["q"]), tuple(map(tuple, w.get("joints", ()))), w["duration"])
                                  for w in ref["waypoints"]]
+                if kind == "planned" and not waypoints and not ref["goal"]:
+                    raise ReferenceSetupError(f"planned reference '{name}' has no goal: give goal [...] or "
+                                              f"waypoints (in the spec or the scenario's trajectory)")
                 if not waypoints:
                     waypoints = [_W(initial, (), 0.0)]
-                self.trajectories[name] = JointTrajectorySequencer.from_waypoints(waypoints, robot, initial)
+                sequencer = JointTrajectorySequencer.from_waypoints(waypoints, robot, initial)
+                if kind == "planned":
+                    from .planning import PlannedReference
+                    goal = np.asarray(ref["goal"], dtype=float) if ref["goal"] else sequencer.goal
+                    sequencer = PlannedReference(
+                        name, sequencer, goal, robot, compiled.cells, compiled.dt, planner=ref["planner"],
+                        stall=ref["stall"], progress=ref["progress"], clearance=ref["clearance"], speed=ref["speed"],
+                        lead=ref["lead"], budget=ref["budget"], seed=ref["seed"])
+                    self.planned[name] = sequencer
+                self.trajectories[name] = sequencer
             elif kind == "joint_posture":
                 if ref["state"] == "initial":
                     self.constants[name] = initial
@@ -160,6 +174,11 @@ class References:
         out = {name: seq(t) for name, seq in self.trajectories.items()}
         out.update(self._still[1])
         return out
+
+    def observe(self, t: float, q: np.ndarray, distances: dict[str, np.ndarray], damper_active: bool) -> None:
+        """After a solved tick: the planned references see the state and the readings (and may replan)."""
+        for ref in self.planned.values():
+            ref.observe(t, q, distances, damper_active)
 
     def goal(self) -> np.ndarray | None:
         """The joint goal for the final joint error: the first trajectory's last waypoint, else the

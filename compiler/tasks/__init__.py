@@ -4,6 +4,8 @@ A family module declares ``TASK`` (the spec node class it lowers) and ``lower(ta
 Rows``; see :mod:`lexstack.compiler.lowering` for the decision variables and parameters.
 Optionally ``MONITOR`` names a per-run summary key: the runtime then logs the task's row
 rates A x and bounds ub every tick and reports their largest violation under that key.
+``DAMPER = True`` marks rows that hold the robot back from an obstacle: a planned reference
+replans when the tracking stalls while one of them is active.
 Every module in this package is discovered: adding a kind needs no edit here.
 """
 from __future__ import annotations

@@ -22,6 +22,8 @@ from ..lowering import LoweringContext, Rows
 TASK = S.DistanceDamper
 #: logged per tick as distance_rate (−ḋ) and distance_bound, summarised as distance_max_violation_mps
 MONITOR = "distance"
+#: its rows hold the robot back from an obstacle (watched by a planned reference's stall monitor)
+DAMPER = True
 
 
 def lower(task: S.DistanceDamper, ctx: LoweringContext) -> Rows:

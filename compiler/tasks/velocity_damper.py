@@ -23,6 +23,8 @@ from ..lowering import LoweringContext, Rows
 TASK = S.VelocityDamper
 #: logged per tick as damper_rate (nᵀJq̇) and damper_bound, summarised as damper_max_violation_mps
 MONITOR = "damper"
+#: its rows hold the robot back from an obstacle (watched by a planned reference's stall monitor)
+DAMPER = True
 
 
 def cell_point_and_normal(ctx: LoweringContext, cell):

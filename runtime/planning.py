@@ -1,0 +1,551 @@
+"""Replanning out of local minima: the runtime side of a ``planned(...)`` reference.
+
+A reactive stack (joint limits > velocity dampers > tracking) can stall in front of an
+obstacle: the damper rows hold the arm back and the tracking has no other way to the
+goal. A planned reference watches for that and asks a global planner for a way around.
+
+* **Sensed obstacles.** Every tick, each skin cell reading a distance d below its range
+  marks the points at distance d along each of the cell's rays (the reading is the
+  nearest hit among the rays, and which ray saw it is not known, so every ray's point is
+  marked), world frame, merged on a 1 cm grid. The map only grows: obstacles are
+  assumed to stand still while they are remembered.
+* **Stall monitor.** The joint distance to the goal ‖q − q_goal‖ (Euclidean, rad) must
+  shrink by ``progress`` within ``stall`` seconds whenever a damper row is active (tight
+  at the solution); otherwise the tracking has stalled.
+* **Planning.** On a stall, OMPL (``rrt_connect``, ``rrt`` or ``rrt_star``) searches joint
+  space from the current configuration to the goal. A configuration is valid when every
+  sensed point is at least ``clearance`` from the robot, the robot being one convex hull
+  per link (the hull of the link's collision meshes, which is also what MuJoCo collides).
+  The distance test is conservative: the largest signed distance of the point to the
+  hull's facet planes, a lower bound of the Euclidean distance. Motions are checked every
+  0.01 rad (largest joint); the path is shortcut and smoothed by OMPL's simplifier and
+  then checked again, densely, before it is used. The search box is the joint limits cut
+  to π/2 beyond the start and the goal on each joint.
+* **Following.** The path becomes the reference: a point moving along it at ``speed``
+  (fastest joint), which waits whenever the robot is more than ``lead`` (largest joint)
+  behind it — the levels above the tracking stay in force, so a damper that holds the
+  arm also holds the reference. A query that finds no path (the goal itself too close to
+  a sensed point, or nothing within ``budget``) keeps the current reference and is tried
+  again after the next stall window; every query is counted and logged.
+
+Planning runs inside the tick that detects the stall (up to ``budget`` of wall-clock
+time); in simulation the physics waits for it. Each query reseeds OMPL with the
+reference's ``seed`` plus the query's number, so runs repeat.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from lexstack.compiler.robots import RobotModel
+from lexstack.compiler.skin import SkinCell, mesh_vertices
+from lexstack.dsl.errors import LexstackError
+
+log = logging.getLogger("lexstack.runtime")
+
+#: grid on which sensed points are merged [m]
+SENSED_VOXEL = 0.01
+#: an obstacle seen along a ray is assumed to fill the ray this far behind the hit [m]
+SHADOW_DEPTH = 0.05
+#: a robot already closer than the clearance (held by a damper) may plan away from its start: within
+#: ESCAPE_RADIUS of it (largest joint, rad) the path keeps the present distance less ESCAPE_SLACK [m]
+ESCAPE_SLACK = 0.005
+ESCAPE_RADIUS = 0.2
+#: largest joint step between two configurations OMPL checks along a motion [rad]
+MOTION_STEP = 0.01
+#: the search box reaches this far beyond the start and the goal on each joint [rad]
+SEARCH_MARGIN = math.pi / 2
+#: the goal counts as reached within this joint distance [rad]
+GOAL_TOLERANCE = 1e-3
+#: a damper row counts as active when its rate is within this of its bound [row units]
+ACTIVE_TOL = 1e-6
+
+
+class PlanningError(LexstackError, RuntimeError):
+    """The planning library is missing or the robot has no geometry to plan with."""
+
+
+# --------------------------------------------------------------------------------------------
+# what the skin has seen
+# --------------------------------------------------------------------------------------------
+class SensedObstacles:
+    """Points the skin has sensed, world frame [m], one per occupied cell of a ``voxel`` grid."""
+
+    def __init__(self, voxel: float = SENSED_VOXEL):
+        self.voxel = voxel
+        self._cells: dict[tuple[int, int, int], np.ndarray] = {}
+        self._array: np.ndarray | None = None
+
+    def add(self, points: np.ndarray) -> int:
+        """Add world points (k, 3) [m]; returns how many grid cells were new."""
+        P = np.asarray(points, dtype=float).reshape(-1, 3)
+        keys = np.floor(P / self.voxel).astype(np.int64).tolist()
+        new = 0
+        for key, p in zip(map(tuple, keys), P):
+            if key not in self._cells:
+                self._cells[key] = p.copy()
+                new += 1
+        if new:
+            self._array = None
+        return new
+
+    @property
+    def points(self) -> np.ndarray:
+        """(N, 3) world points [m]."""
+        if self._array is None:
+            self._array = np.array(list(self._cells.values())).reshape(-1, 3)
+        return self._array
+
+    def __len__(self) -> int:
+        return len(self._cells)
+
+
+class SkinHits:
+    """World points of skin readings: cell origin + d · ray direction, for every ray of a cell
+    whose reading d is below its range."""
+
+    def __init__(self, robot: RobotModel, cells: dict[str, list[SkinCell]]):
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self._groups = {}
+        for group, cs in cells.items():
+            frames = np.array([robot.frame_id(c.link) for c in cs], dtype=int)
+            origins = np.array([c.position for c in cs], dtype=float).reshape(-1, 3)
+            rays = [np.array(c.ray_directions(), dtype=float) for c in cs]
+            ranges = np.array([c.range for c in cs], dtype=float)
+            self._groups[group] = (frames, origins, rays, ranges)
+
+    def points(self, q: np.ndarray, distances: dict[str, np.ndarray]) -> np.ndarray:
+        """(k, 3) world points [m] seen at configuration q (pinocchio order)."""
+        out, updated = [], False
+        for group, d in distances.items():
+            if group not in self._groups:
+                continue
+            frames, origins, rays, ranges = self._groups[group]
+            seen = np.nonzero(np.isfinite(d) & (d < ranges))[0]
+            if not seen.size:
+                continue
+            if not updated:
+                pin.framesForwardKinematics(self.model, self.data, q)
+                updated = True
+            for i in seen:
+                M = self.data.oMf[int(frames[i])]
+                # the hit at d and the obstacle assumed behind it, every SENSED_VOXEL up to SHADOW_DEPTH
+                for extra in np.arange(0.0, SHADOW_DEPTH + 1e-9, SENSED_VOXEL):
+                    local = origins[i] + (d[i] + extra) * rays[i]
+                    out.append(local @ M.rotation.T + M.translation)
+        return np.vstack(out) if out else np.zeros((0, 3))
+
+
+# --------------------------------------------------------------------------------------------
+# the robot's geometry for planning
+# --------------------------------------------------------------------------------------------
+def shape_points(g, name: str = "") -> np.ndarray:
+    """Points (k, 3) in the shape's frame whose convex hull contains the collision shape: a mesh's
+    vertices, a box's corners, polyhedra circumscribing spheres, capsules and cylinders."""
+    import coal
+
+    if hasattr(g, "num_vertices") and g.num_vertices:
+        return mesh_vertices(g)
+    if isinstance(g, coal.Box):
+        h = np.asarray(g.halfSide, dtype=float)
+        return np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
+    # round shapes: rings of 16 points every 22.5° of latitude, pushed out by 1/cos²(π/16) so that
+    # the polyhedron they span contains the round surface
+    az = np.arange(16) * 2 * math.pi / 16
+    grow = 1.0 / math.cos(math.pi / 16) ** 2
+    if isinstance(g, (coal.Sphere, coal.Capsule)):
+        r = float(g.radius) * grow
+        h = float(getattr(g, "halfLength", 0.0))
+        pts = [[r * math.cos(e) * math.cos(a), r * math.cos(e) * math.sin(a), math.copysign(h, e) + r * math.sin(e)]
+               for e in np.linspace(-math.pi / 2, math.pi / 2, 9) for a in az]
+        if h:
+            pts += [[x, y, -z] for x, y, z in pts if abs(z) > h - 1e-12 and abs(z - h) < 1e-12]
+        return np.array(pts)
+    if isinstance(g, coal.Cylinder):
+        r, h = float(g.radius) / math.cos(math.pi / 16), float(g.halfLength)
+        return np.array([[r * math.cos(a), r * math.sin(a), z] for z in (-h, h) for a in az])
+    raise PlanningError(f"collision shape '{name}' ({type(g).__name__}) is not supported by the planner: meshes, "
+                        f"boxes, spheres, capsules and cylinders are")
+
+
+def bounding_directions(count: int = 64) -> np.ndarray:
+    """Unit facet normals (count + 6, 3): a Fibonacci sphere plus the six axis directions."""
+    k = np.arange(count) + 0.5
+    z = 1.0 - 2.0 * k / count
+    r = np.sqrt(1.0 - z * z)
+    phi = k * math.pi * (3.0 - math.sqrt(5.0))
+    fib = np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
+    return np.vstack([fib, np.eye(3), -np.eye(3)])
+
+
+@dataclass
+class _Hull:
+    joint: int                  # pinocchio joint the hull moves with
+    name: str
+    planes: np.ndarray          # (k, 4): unit outward normal (joint frame) and offset, n·x + b ≤ 0 inside
+    centre: np.ndarray          # (3,) bounding sphere centre, joint frame [m]
+    radius: float               # bounding sphere radius [m]
+
+
+class LinkHulls:
+    """One convex hull per moving body of the robot, in its joint's frame, from the collision meshes."""
+
+    def __init__(self, robot: RobotModel):
+        from scipy.spatial import ConvexHull
+
+        self.robot = robot
+        self.model = robot.model
+        self.data = robot.model.createData()
+        geom = robot.collision_geometry()
+        by_joint: dict[int, list[np.ndarray]] = {}
+        names: dict[int, str] = {}
+        for obj in geom.geometryObjects:
+            if obj.parentJoint == 0:
+                continue            # the fixed base cannot move into anything
+            verts = shape_points(obj.geometry, obj.name)
+            M = obj.placement
+            by_joint.setdefault(obj.parentJoint, []).append(verts @ M.rotation.T + M.translation)
+            names.setdefault(obj.parentJoint, self.model.names[obj.parentJoint])
+        self.hulls: list[_Hull] = []
+        directions = bounding_directions()
+        for joint, parts in sorted(by_joint.items()):
+            V = np.vstack(parts)
+            P = V[ConvexHull(V).vertices]
+            # an outer polytope of the hull with fixed facet normals (a k-DOP): it contains the hull, so
+            # distances to it are lower bounds, at a fifth of the hull's facets
+            planes = np.hstack([directions, -(P @ directions.T).max(axis=0)[:, None]])
+            centre = 0.5 * (P.min(axis=0) + P.max(axis=0))
+            self.hulls.append(_Hull(joint, names[joint], planes, centre,
+                                    float(np.linalg.norm(P - centre, axis=1).max())))
+        self._centres = np.array([h.centre for h in self.hulls]).reshape(-1, 3)
+        self._squared: tuple | None = None
+        self._radii = np.array([h.radius for h in self.hulls])
+        if not self.hulls:
+            raise PlanningError(f"robot '{robot.name}' has no collision meshes on its moving links: nothing to "
+                                f"plan with")
+
+    def _placements(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rotations (h, 3, 3) and translations (h, 3) of the hulls' joint frames in the world at q."""
+        pin.forwardKinematics(self.model, self.data, q)
+        Ms = [self.data.oMi[h.joint] for h in self.hulls]
+        return np.array([M.rotation for M in Ms]), np.array([M.translation for M in Ms])
+
+    def distance_bound(self, q: np.ndarray, points: np.ndarray, cutoff: float = math.inf) -> float:
+        """A lower bound of the distance from the robot at q to the nearest point (N, 3) [m]: per
+        hull the largest signed distance to its facet planes (negative inside); ``cutoff`` when no
+        point is within it of a hull's bounding sphere."""
+        if not len(points):
+            return cutoff
+        R, T = self._placements(q)
+        centres = np.einsum("hij,hj->hi", R, self._centres) + T                    # world
+        reach = self._radii + min(cutoff, 1e3)
+        if self._squared is None or self._squared[0] is not points:
+            self._squared = (points, np.einsum("nk,nk->n", points, points))      # a query reuses one point set
+        gap2 = self._squared[1][:, None] - 2.0 * (points @ centres.T) + np.einsum("hk,hk->h", centres, centres)
+        near = gap2 < reach * reach                                                 # (N, h)
+        best = cutoff
+        for k in np.nonzero(near.any(axis=0))[0]:
+            h = self.hulls[k]
+            local = (points[near[:, k]] - T[k]) @ R[k]                              # world -> joint frame
+            signed = (local @ h.planes[:, :3].T + h.planes[:, 3]).max(axis=1)
+            best = min(best, float(signed.min()))
+        return best
+
+    def clear(self, q: np.ndarray, points: np.ndarray, clearance: float) -> bool:
+        """Every point is at least ``clearance`` from the robot at q (conservative)."""
+        return self.distance_bound(q, points, cutoff=clearance) >= clearance
+
+
+# --------------------------------------------------------------------------------------------
+# OMPL
+# --------------------------------------------------------------------------------------------
+@dataclass
+class PlanResult:
+    path: np.ndarray | None     # (k, n) joint waypoints [rad], start first, goal last; None: no path
+    reason: str                 # "ok", "start_blocked", "goal_blocked", "no_path", "path_invalid"
+    wall_s: float
+    states_checked: int = 0
+
+
+class JointPlanner:
+    """Joint-space planning with OMPL around sensed points (see the module docstring)."""
+
+    def __init__(self, robot: RobotModel, hulls: LinkHulls, planner: str = "rrt_connect"):
+        try:
+            from ompl import base as ob, geometric as og, util as ou
+        except ImportError as exc:           # pragma: no cover - ompl is a dependency
+            raise PlanningError(f"a planned reference needs OMPL's Python bindings (pip install ompl): {exc}") from None
+        self._ob, self._og, self._ou = ob, og, ou
+        self.robot = robot
+        self.hulls = hulls
+        self.planner = planner
+        self.lower = robot.model.lowerPositionLimit[robot.base_nq:].copy()
+        self.upper = robot.model.upperPositionLimit[robot.base_nq:].copy()
+        self._factories = {"rrt_connect": og.RRTConnect, "rrt": og.RRT, "rrt_star": og.RRTstar}
+
+    def plan(self, start: np.ndarray, goal: np.ndarray, points: np.ndarray, clearance: float, budget: float,
+             seed: int) -> PlanResult:
+        """A path from ``start`` to ``goal`` (actuated joints [rad]) keeping ``clearance`` [m] from ``points``."""
+        ob, og, ou = self._ob, self._og, self._ou
+        t0 = time.perf_counter()
+        robot, hulls = self.robot, self.hulls
+        checked = [0]
+
+        start = np.asarray(start, dtype=float)
+        escape = [clearance]          # the clearance allowed near the start (see ESCAPE_RADIUS)
+
+        def valid_q(joints) -> bool:
+            checked[0] += 1
+            joints = np.asarray(joints, dtype=float)
+            near_start = escape[0] < clearance and np.abs(joints - start).max() <= ESCAPE_RADIUS
+            return hulls.clear(robot.configuration(joints), points, escape[0] if near_start else clearance)
+
+        if not valid_q(goal):
+            return PlanResult(None, "goal_blocked", time.perf_counter() - t0, checked[0])
+        if not valid_q(start):
+            # the dampers hold the robot nearer than the clearance: near the start, the path keeps the
+            # distance the robot has now (less ESCAPE_SLACK); everywhere else, the clearance
+            escape[0] = hulls.distance_bound(robot.configuration(start), points) - ESCAPE_SLACK
+            if escape[0] <= 0 or not valid_q(start):
+                return PlanResult(None, "start_blocked", time.perf_counter() - t0, checked[0])
+        n = len(start)
+        lo = np.maximum(self.lower, np.minimum(start, goal) - SEARCH_MARGIN)
+        hi = np.minimum(self.upper, np.maximum(start, goal) + SEARCH_MARGIN)
+        level = ou.getLogLevel()
+        ou.setLogLevel(ou.LOG_NONE)          # reseeding after the first query logs an OMPL error
+        try:
+            ou.RNG.setSeed(int(seed) + 1)
+            space = ob.RealVectorStateSpace(n)
+            bounds = ob.RealVectorBounds(n)
+            for i in range(n):
+                bounds.setLow(i, float(lo[i]))
+                bounds.setHigh(i, float(hi[i]))
+            space.setBounds(bounds)
+            setup = og.SimpleSetup(space)
+
+            def valid_state(s) -> bool:
+                return valid_q([s[i] for i in range(n)])
+
+            setup.setStateValidityChecker(valid_state)
+            info = setup.getSpaceInformation()
+            # OMPL's resolution is a fraction of the space's extent (Euclidean); MOTION_STEP in it
+            # is at most MOTION_STEP on the largest joint
+            info.setStateValidityCheckingResolution(MOTION_STEP / space.getMaximumExtent())
+            a, b = space.allocState(), space.allocState()
+            for i in range(n):
+                a[i], b[i] = float(start[i]), float(goal[i])
+            setup.setStartAndGoalStates(a, b)
+            setup.setPlanner(self._factories[self.planner](info))
+            solved = setup.solve(float(budget))
+            if not (solved and setup.haveExactSolutionPath()):
+                return PlanResult(None, "no_path", time.perf_counter() - t0, checked[0])
+            setup.simplifySolution()
+            path = setup.getSolutionPath()
+            waypoints = np.array([[path.getState(k)[i] for i in range(n)] for k in range(path.getStateCount())])
+            setup.clear()
+        finally:
+            ou.setLogLevel(level)
+        waypoints[0], waypoints[-1] = start, goal
+        if not self.path_clear(waypoints, valid_q):
+            return PlanResult(None, "path_invalid", time.perf_counter() - t0, checked[0])
+        return PlanResult(waypoints, "ok", time.perf_counter() - t0, checked[0])
+
+    @staticmethod
+    def path_clear(waypoints: np.ndarray, valid) -> bool:
+        """``valid`` holds at every configuration along the polyline, every MOTION_STEP (largest joint)."""
+        for a, b in zip(waypoints[:-1], waypoints[1:]):
+            steps = max(1, int(math.ceil(np.abs(b - a).max() / MOTION_STEP)))
+            for s in np.linspace(0.0, 1.0, steps + 1):
+                if not valid(a + s * (b - a)):
+                    return False
+        return True
+
+
+# --------------------------------------------------------------------------------------------
+# the reference
+# --------------------------------------------------------------------------------------------
+class PathFollower:
+    """A point moving along a joint polyline at ``speed`` (largest joint, rad/s), held back when
+    the robot trails it by more than ``lead`` (largest joint, rad)."""
+
+    def __init__(self, waypoints: np.ndarray, speed: float, lead: float):
+        self.waypoints = np.asarray(waypoints, dtype=float)
+        seg = np.abs(np.diff(self.waypoints, axis=0)).max(axis=1)
+        self._cum = np.concatenate([[0.0], np.cumsum(seg)])
+        self.speed, self.lead = speed, lead
+        self.s = 0.0
+        self.moving = True          # False while the point waits for the robot: its velocity is then 0
+        self._still = np.zeros(self.waypoints.shape[1])
+
+    @property
+    def length(self) -> float:
+        return float(self._cum[-1])
+
+    def _segment(self) -> tuple[int, float] | None:
+        """(segment index, fraction along it) of the current position; None at the path's end."""
+        c = self._cum
+        if self.s >= c[-1]:
+            return None
+        k = int(np.searchsorted(c, self.s, side="right")) - 1
+        span = c[k + 1] - c[k]
+        return k, ((self.s - c[k]) / span if span > 0 else 0.0)
+
+    def point(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q_ref [rad], v_ref [rad/s]) at the current path position; v_ref is 0 while the point waits."""
+        W, seg = self.waypoints, self._segment()
+        if seg is None:
+            return W[-1].copy(), self._still
+        k, f = seg
+        span = self._cum[k + 1] - self._cum[k]
+        moving = self.moving and span > 0
+        velocity = (W[k + 1] - W[k]) / span * self.speed if moving else self._still
+        return W[k] + f * (W[k + 1] - W[k]), velocity
+
+    def advance(self, q_joints: np.ndarray, dt: float) -> None:
+        """Move the point on by speed·dt when the robot is within ``lead`` of it, else hold it still."""
+        self.moving = bool(np.abs(q_joints - self.point()[0]).max() <= self.lead)
+        if self.moving:
+            self.s = min(self.s + self.speed * dt, self.length)
+
+
+@dataclass
+class PlanEvent:
+    """One stall and what the planner made of it."""
+
+    time: float            # s, reference time
+    reason: str            # PlanResult.reason
+    wall_s: float
+    sensed_points: int
+    waypoints: int
+    states_checked: int
+
+    def as_dict(self) -> dict:
+        return {"time_s": round(self.time, 6), "result": self.reason, "wall_s": round(self.wall_s, 4),
+                "sensed_points": self.sensed_points, "waypoints": self.waypoints,
+                "states_checked": self.states_checked}
+
+
+@dataclass
+class StallMonitor:
+    """No decrease of the goal distance by ``progress`` [rad] for ``window`` [s] while a damper is active."""
+
+    window: float
+    progress: float
+    _since: float | None = None
+    _best: float = math.inf
+
+    def restart(self, t: float, distance: float) -> None:
+        self._since, self._best = t, distance
+
+    def stalled(self, t: float, distance: float, damper_active: bool) -> bool:
+        if self._since is None or not damper_active or distance < self._best - self.progress:
+            self.restart(t, distance)
+            return False
+        return t - self._since >= self.window
+
+
+@dataclass
+class PlannedReference:
+    """A joint reference that starts as straight waypoints and replans on a stall (module docstring).
+
+    Called like a trajectory sequencer: ``ref(t) -> (q_ref, v_ref)``; :meth:`observe` after each
+    solved tick feeds it the state, the readings and whether a damper row was active."""
+
+    name: str
+    initial: object                     # JointTrajectorySequencer: the straight waypoints
+    goal_q: np.ndarray                  # (n,) actuated joints [rad]
+    robot: RobotModel
+    cells: dict
+    dt: float
+    planner: str = "rrt_connect"
+    stall: float = 1.0
+    progress: float = 0.01
+    clearance: float = 0.03
+    speed: float = 0.3
+    lead: float = 0.05
+    budget: float = 1.0
+    seed: int = 1
+    events: list[PlanEvent] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.sensed = SensedObstacles()
+        self.hits = SkinHits(self.robot, self.cells)
+        self.monitor = StallMonitor(self.stall, self.progress)
+        self.follower: PathFollower | None = None
+        self._planner: JointPlanner | None = None
+        self.planning_s = 0.0
+
+    # the sequencer interface
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        if self.follower is not None:
+            return self.follower.point()
+        return self.initial(t)
+
+    @property
+    def goal(self) -> np.ndarray:
+        return self.goal_q.copy()
+
+    @property
+    def end_time(self) -> float:
+        return self.initial.end_time
+
+    @property
+    def replans(self) -> int:
+        return sum(e.reason == "ok" for e in self.events)
+
+    @property
+    def plan_failures(self) -> int:
+        return sum(e.reason != "ok" for e in self.events)
+
+    def _get_planner(self) -> JointPlanner:
+        if self._planner is None:
+            self._planner = JointPlanner(self.robot, LinkHulls(self.robot), self.planner)
+        return self._planner
+
+    def observe(self, t: float, q: np.ndarray, distances: dict[str, np.ndarray], damper_active: bool) -> None:
+        """After a solved tick at reference time t [s]: remember what the skin saw, move the path point,
+        and replan when the tracking has stalled."""
+        seen = self.hits.points(q, distances)
+        if len(seen):
+            self.sensed.add(seen)
+        joints = self.robot.joint_positions(q)
+        if self.follower is not None:
+            self.follower.advance(joints, self.dt)
+        distance = float(np.linalg.norm(joints - self.goal_q))
+        if distance <= GOAL_TOLERANCE or not self.monitor.stalled(t, distance, damper_active):
+            return
+        result = self._get_planner().plan(joints, self.goal_q, self.sensed.points, self.clearance, self.budget,
+                                          self.seed + len(self.events))
+        self.planning_s += result.wall_s
+        self.events.append(PlanEvent(t, result.reason, result.wall_s, len(self.sensed),
+                                     0 if result.path is None else len(result.path), result.states_checked))
+        if result.path is not None:
+            self.follower = PathFollower(result.path, self.speed, self.lead)
+            log.info("t=%.3f s: reference '%s' stalled; planned a path of %d waypoints around %d sensed points "
+                     "in %.3f s", t, self.name, len(result.path), len(self.sensed), result.wall_s)
+        else:
+            log.warning("t=%.3f s: reference '%s' stalled; no path (%s) around %d sensed points after %.3f s: "
+                        "keeping the current reference", t, self.name, result.reason, len(self.sensed),
+                        result.wall_s)
+        self.monitor.restart(t, distance)
+
+
+def damper_active(levels, rows, x: np.ndarray) -> bool:
+    """Whether any damper row (a task whose family declares DAMPER) is tight at the solution x."""
+    for info, r in zip(levels, rows):
+        for task in info.tasks:
+            if not task.damper or task.stop <= task.start:
+                continue
+            ub = r.ub[task.start:task.stop]
+            finite = ub < 1e20
+            if finite.any():
+                ax = r.A[task.start:task.stop][finite] @ x
+                if np.any(ax >= ub[finite] - ACTIVE_TOL * (1.0 + np.abs(ub[finite]))):
+                    return True
+    return False
