@@ -1,0 +1,300 @@
+"""Planned references: the language, the planner's geometry against MuJoCo, the stall monitor, the
+path follower, OMPL's paths against an independent distance oracle, and the replanning runs."""
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+from scipy.spatial import ConvexHull
+
+from lexstack.compiler.resolve import resolve
+from lexstack.compiler.stack import LevelInfo, LevelRows, TaskRows, compile_spec
+from lexstack.dsl import SpecError, parse_spec
+from lexstack.dsl.errors import Reporter, SourceText
+from lexstack.dsl.scenario import parse_scenario
+from lexstack.runtime.loading import prepare
+from lexstack.runtime.loop import RunOptions, Simulation
+from lexstack.runtime.planning import (JointPlanner, LinkHulls, PathFollower, SensedObstacles, StallMonitor,
+                                       damper_active, shape_points)
+from lexstack.runtime.world import build_world
+
+from conftest import SPECS
+
+SCEN = SPECS / "scenarios"
+
+HEAD = """\
+robot ur5
+control velocity, dt 10 ms
+sensor skin = proximity_ring(link upper_arm_link, cells 8, radius 6 cm, at 20 cm, range 6 cm)
+"""
+LEVELS = """\
+level joint_limits(gain 0.2 /s)
+level velocity_damper(skin, d_min 58 mm, gain 0.1 /s)
+level posture(trajectory, gain 1 /s, feedforward true)
+"""
+GOAL = "[0, -40, 60, -110, -90, 0] deg"
+
+
+def _compile(text: str, fmt: str = "stack"):
+    src = SourceText("p.stack" if fmt == "stack" else "p.stack.yaml", text)
+    spec = parse_spec(src, fmt)
+    robot = resolve(spec, Reporter(src))
+    return compile_spec(spec, robot, rep=Reporter(src))
+
+
+# -- the language -----------------------------------------------------------------------------
+def test_text_and_yaml_give_the_same_planned_reference():
+    text = HEAD + f"reference trajectory = planned(goal {GOAL}, planner rrt_star, stall 2 s, clearance 5 cm, " \
+                  f"speed 0.2 rad/s, lead 2 deg, budget 0.5 s, seed 7, progress 1 deg)\n" + LEVELS
+    yaml = f"""\
+robot: {{model: ur5}}
+control: {{mode: velocity, dt: 10 ms}}
+sensors:
+  skin: {{proximity_ring: {{link: upper_arm_link, cells: 8, radius: 6 cm, at: 20 cm, range: 6 cm}}}}
+references:
+  trajectory: {{planned: {{goal: "{GOAL}", planner: rrt_star, stall: 2 s, clearance: 5 cm, speed: 0.2 rad/s,
+                          lead: 2 deg, budget: 0.5 s, seed: 7, progress: 1 deg}}}}
+stack:
+  - joint_limits: {{gain: 0.2 /s}}
+  - velocity_damper: {{sensors: [skin], d_min: 58 mm, gain: 0.1 /s}}
+  - posture: {{reference: trajectory, gain: 1 /s, feedforward: true}}
+"""
+    a = _compile(text).references["trajectory"]
+    b = _compile(yaml, "yaml").references["trajectory"]
+    assert a == b
+    assert a["kind"] == "planned" and a["planner"] == "rrt_star" and a["seed"] == 7
+    assert a["stall"] == 2.0 and a["clearance"] == pytest.approx(0.05) and a["budget"] == 0.5
+    assert a["lead"] == pytest.approx(math.radians(2)) and a["progress"] == pytest.approx(math.radians(1))
+    assert a["goal"] == pytest.approx(np.radians([0, -40, 60, -110, -90, 0]).tolist())
+
+
+@pytest.mark.parametrize("reference,at,message", [
+    ("planned(planner prm)", "prm", "valid choices: rrt_connect, rrt, rrt_star"),
+    ("planned(stall 0 s)", "0 s", "'stall' must be > 0"),
+    ("planned(goal [0, 1] rad)", "[0, 1]", "goal has 2 joint values, robot 'ur5' has 6"),
+    ("planned(clearance 3 rad)", "3 rad", "an angle, but this parameter is a length"),
+])
+def test_bad_planned_references_point_at_the_value(reference, at, message):
+    line = f"reference trajectory = {reference}"
+    src = SourceText("p.stack", HEAD + line + "\n" + LEVELS)
+    with pytest.raises(SpecError) as info:
+        spec = parse_spec(src, "stack")
+        resolve(spec, Reporter(src))
+    d = info.value.first
+    assert (d.loc.line, d.loc.column) == (4, line.index(at) + 1), info.value.render()
+    assert message in info.value.render()
+    assert "Traceback" not in info.value.render()
+
+
+def test_a_planned_reference_without_a_damper_is_refused():
+    text = HEAD + f"reference trajectory = planned(goal {GOAL})\n" \
+                  "level joint_limits(gain 0.2 /s)\nlevel posture(trajectory, gain 1 /s)\n"
+    with pytest.raises(SpecError) as info:
+        _compile(text)
+    rendered = info.value.render()
+    assert "replans when the tracking stalls" in rendered and "velocity_damper" in rendered
+    assert info.value.first.loc.line == 4
+
+
+def test_a_planned_reference_needs_a_goal():
+    from lexstack.runtime.references import ReferenceSetupError
+    from lexstack.runtime.controller import Controller
+    compiled = _compile(HEAD + "reference trajectory = planned()\n" + LEVELS)
+    _, _, robot, _ = prepare(str(SPECS / "ur5_skin.stack"), None)
+    with pytest.raises(ReferenceSetupError, match="has no goal"):
+        Controller(compiled, robot).reset(__import__("lexstack").RobotState(np.zeros(6), np.zeros(6)))
+
+
+# -- geometry ------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def ur5():
+    _, _, robot, compiled = prepare(str(SPECS / "ur5_skin.stack"), None)
+    return robot, compiled
+
+
+@pytest.fixture(scope="module")
+def probe_world(ur5):
+    """A MuJoCo scene of the UR5 with one 1 mm sphere to move around: the distance oracle."""
+    robot, compiled = ur5
+    sc = parse_scenario(SourceText("probe.yaml", "scenario: probe\nrobot: ur5\nduration: 1 s\nobstacles:\n"
+                                                 "  - sphere: {name: probe, position: '[1, 1, 1] m', radius: 1 mm}\n"))
+    w = build_world(robot, compiled, sc)
+    moving = [int(g) for g in w.robot_geoms if w.model.body_weldid[w.model.geom_bodyid[g]] != 0]
+    return w, int(w.obstacle_geoms[0]), moving
+
+
+def _true_distance(w, probe, moving, point) -> float:
+    w.model.geom_pos[probe] = point
+    mujoco.mj_forward(w.model, w.data)
+    return min(mujoco.mj_geomDistance(w.model, w.data, g, probe, 1.0, None) for g in moving) + 0.001
+
+
+def test_the_hull_distance_is_a_lower_bound_of_mujocos_and_close_to_it(ur5, probe_world):
+    robot, _ = ur5
+    w, probe, moving = probe_world
+    hulls = LinkHulls(robot)
+    rng = np.random.default_rng(3)
+    gaps = []
+    for _ in range(40):
+        joints = rng.uniform(-math.pi, math.pi, 6)
+        q = robot.configuration(joints)
+        w.set_state(q)
+        centres = w.data.geom_xpos[moving]
+        for _ in range(6):
+            # around a link: inside it, on it and up to 15 cm off, every direction
+            p = centres[rng.integers(len(centres))] + rng.normal(size=3) * rng.uniform(0.0, 0.15)
+            truth = _true_distance(w, probe, moving, p)
+            bound = hulls.distance_bound(q, p[None, :])
+            assert bound <= truth + 1e-6, (joints, p, bound, truth)
+            if 0.0 < truth < 0.15:
+                gaps.append(truth - bound)
+    # conservative, not useless: a few millimetres below the truth near the robot (the facet-plane
+    # distance is loosest off a hull's corners: up to ~2 cm)
+    assert len(gaps) > 40 and np.median(gaps) < 0.005 and max(gaps) < 0.03
+
+
+@pytest.mark.parametrize("shape", ["box", "sphere", "capsule", "cylinder"])
+def test_primitive_shapes_are_inside_the_hull_of_their_points(shape):
+    import coal
+    g = {"box": coal.Box(0.2, 0.1, 0.4), "sphere": coal.Sphere(0.07), "capsule": coal.Capsule(0.05, 0.3),
+         "cylinder": coal.Cylinder(0.04, 0.2)}[shape]
+    hull = ConvexHull(shape_points(g, shape))
+    rng = np.random.default_rng(0)
+    u = rng.normal(size=(4000, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    if shape == "box":
+        surface = u / np.abs(u / np.array([0.1, 0.05, 0.2])).max(axis=1, keepdims=True)
+    elif shape == "sphere":
+        surface = 0.07 * u
+    elif shape == "capsule":          # coal: halfLength is half the cylinder part, along z
+        surface = 0.05 * u + np.sign(u[:, 2:3]) * np.array([0, 0, 0.15])
+    else:
+        ring = u[:, :2] / np.linalg.norm(u[:, :2], axis=1, keepdims=True)
+        surface = np.column_stack([0.04 * ring, rng.uniform(-0.1, 0.1, len(u))])
+        surface = np.vstack([surface, np.column_stack([0.04 * ring, np.full(len(u), 0.1)])])
+    inside = surface @ hull.equations[:, :3].T + hull.equations[:, 3]
+    assert inside.max() <= 1e-9
+
+
+def test_sensed_points_merge_on_the_grid():
+    s = SensedObstacles(voxel=0.01)
+    assert s.add(np.array([[0.001, 0.001, 0.001], [0.002, 0.003, 0.004], [0.5, 0.5, 0.5]])) == 2
+    assert s.add(np.array([[0.5, 0.5, 0.501]])) == 0 and len(s) == 2
+    assert s.points.shape == (2, 3)
+
+
+# -- the stall monitor and the path follower ----------------------------------------------------
+def test_the_stall_monitor_fires_only_without_progress_while_a_damper_is_active():
+    m = StallMonitor(window=1.0, progress=0.01)
+    t = np.arange(0.0, 3.0, 0.01)
+    fired = [m.stalled(ti, 1.0, True) for ti in t]
+    assert not any(fired[:100]) and fired[100]          # 1 s with the distance stuck at 1 rad
+    m = StallMonitor(window=1.0, progress=0.01)
+    assert not any(m.stalled(ti, 1.0 - 0.02 * ti, True) for ti in t)      # progress: 20 mrad/s
+    m = StallMonitor(window=1.0, progress=0.01)
+    assert not any(m.stalled(ti, 1.0, (k % 50) != 0) for k, ti in enumerate(t))   # damper released twice a second
+
+
+def test_the_path_follower_moves_at_its_speed_and_waits_for_the_robot():
+    W = np.array([[0.0, 0.0], [1.0, 0.5], [1.0, 1.5]])
+    f = PathFollower(W, speed=0.5, lead=0.05)
+    assert f.length == pytest.approx(2.0)
+    q = W[0].copy()
+    for _ in range(100):                         # a robot that sits exactly on the reference
+        f.advance(q, 0.01)
+        q, v = f.point()
+    assert f.s == pytest.approx(0.5) and np.abs(v).max() == pytest.approx(0.5)
+    f.advance(q + 0.2, 0.01)                     # the robot is held back: the point waits, v_ref is 0
+    q_wait, v_wait = f.point()
+    assert f.s == pytest.approx(0.5) and not v_wait.any()
+    for _ in range(1000):
+        f.advance(f.point()[0], 0.01)
+    q_end, v_end = f.point()
+    assert np.allclose(q_end, W[-1]) and not v_end.any()
+
+
+def test_damper_activity_is_read_from_the_rows_at_the_solution():
+    info = [LevelInfo("damper", False, (TaskRows("d", "velocity_damper", 0, 2, 1.0, False, "damper", True),),
+                      ("d[0]", "d[1]"), (False, False))]
+    rows = [LevelRows(np.array([[1.0, 0.0], [0.0, 1.0]]), np.full(2, -1e30), np.array([0.1, 1e30]),
+                      np.zeros(2, bool))]
+    assert damper_active(info, rows, np.array([0.1, 5.0]))           # first row at its bound
+    assert not damper_active(info, rows, np.array([0.05, 5.0]))      # below it; the second row bounds nothing
+
+
+# -- OMPL against the oracle ----------------------------------------------------------------------
+def _wall(robot):
+    """Points on a plate across the straight path of ur5-detour's arm, at the skin ring's height."""
+    ys, zs = np.meshgrid(np.linspace(0.11, 0.19, 9), np.linspace(0.075, 0.235, 9))
+    return np.column_stack([np.full(ys.size, 0.285), ys.ravel(), zs.ravel()])
+
+
+def test_the_planned_path_keeps_the_clearance_by_mujocos_distances(ur5, probe_world):
+    robot, _ = ur5
+    w, probe, moving = probe_world
+    start, goal = np.radians([-45, -20, 40, -110, -90, 0]), np.radians([45, -20, 40, -110, -90, 0])
+    points = _wall(robot)
+    planner = JointPlanner(robot, LinkHulls(robot), "rrt_connect")
+    # the straight line runs through the plate
+    straight = [robot.configuration(start + s * (goal - start)) for s in np.linspace(0, 1, 41)]
+    assert min(LinkHulls(robot).distance_bound(q, points) for q in straight) < 0.0
+    result = planner.plan(start, goal, points, 0.04, 5.0, seed=3)
+    assert result.reason == "ok", result
+    P = result.path
+    assert np.allclose(P[0], start) and np.allclose(P[-1], goal)
+    again = planner.plan(start, goal, points, 0.04, 5.0, seed=3)
+    assert np.array_equal(again.path, P)                      # seeded: the same path
+    worst = math.inf
+    for a, b in zip(P[:-1], P[1:]):
+        for s in np.linspace(0, 1, max(2, int(np.abs(b - a).max() / 0.02) + 1)):
+            w.set_state(robot.configuration(a + s * (b - a)))
+            for p in points[::3]:
+                worst = min(worst, _true_distance(w, probe, moving, p))
+    assert worst >= 0.04 - 1e-6, worst
+
+
+def test_a_goal_next_to_sensed_points_is_reported_blocked(ur5, probe_world):
+    robot, _ = ur5
+    w, probe, moving = probe_world
+    goal = np.radians([45, -20, 40, -110, -90, 0])
+    w.set_state(robot.configuration(goal))
+    near = w.data.geom_xpos[moving][2] + np.array([0.0, 0.0, 0.0])      # inside a link at the goal
+    result = JointPlanner(robot, LinkHulls(robot)).plan(np.zeros(6), goal, near[None, :], 0.03, 1.0, seed=1)
+    assert result.reason == "goal_blocked" and result.path is None
+
+
+# -- replanning runs ------------------------------------------------------------------------------
+_runs = {}
+
+
+def run(spec: str, scenario: str, disable=()):
+    key = (spec, scenario, tuple(disable))
+    if key not in _runs:
+        _, sc, robot, compiled = prepare(str(SPECS / spec), str(SCEN / scenario), disable)
+        _runs[key] = Simulation(compiled, robot, sc, RunOptions()).run().summary
+    return _runs[key]
+
+
+def test_replanning_gets_around_the_post_that_stalls_the_reactive_stack():
+    reactive = run("ur5_skin.stack", "ur5-detour.yaml")
+    assert reactive["contacts"] == 0 and reactive["final_joint_error_rad"] > 0.5      # stuck in front of it
+    blind = run("ur5_skin.stack", "ur5-detour.yaml", ("velocity_damper",))
+    assert blind["contacts"] > 0                                                       # the straight path hits it
+    s = run("ur5_skin_replan.stack", "ur5-detour.yaml")
+    assert s["final_joint_error_rad"] < 0.01
+    assert s["contacts"] == 0 and s["min_clearance_m"] >= 0.01
+    assert s["replans"] >= 1 and s["sensed_points"] > 0
+    assert s["solver_failures"] == 0 and s["fallback_ticks"] == 0
+    assert all(e["result"] in ("ok", "no_path", "path_invalid", "goal_blocked", "start_blocked")
+               for e in s["plan_events"])
+
+
+def test_replanning_in_test1_finds_the_goal_blocked_and_stays_clear():
+    # the thesis' pick pose puts the upper arm inside the box: no path can reach it
+    s = run("ur5_skin_replan.stack", "ur5-test1.yaml")
+    assert s["contacts"] == 0 and s["min_clearance_m"] > 0.0
+    assert s["replans"] == 0 and s["plan_failures"] >= 1
+    assert {e["result"] for e in s["plan_events"]} == {"goal_blocked"}
+    assert s["final_joint_error_rad"] > 0.1
