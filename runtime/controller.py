@@ -46,7 +46,7 @@ from lexstack.dsl import scenario as SC
 from lexstack.dsl.errors import LexstackError
 
 from .hqp import HQPSolver
-from .planning import damper_active
+from .planning import damper_active, damper_rows
 from .references import References
 
 log = logging.getLogger("lexstack.runtime")
@@ -165,6 +165,7 @@ class Controller:
         self._base_nv = robot.base_nv
         self._nq, self._nv = robot.nq, robot.nv
         self._last_level = max((i for i, lv in enumerate(compiled.levels) if not lv.hard), default=-1)
+        self._damper_rows = damper_rows(compiled.levels)
         self.counters: dict[str, int] = dict.fromkeys(COUNTERS, 0)
         self.references: References | None = None
         self._last_torque: np.ndarray | None = None
@@ -292,7 +293,7 @@ class Controller:
         x = result.x
         self.tick_inputs.previous = x
         if refs.planned:
-            refs.observe(t, q, distances, damper_active(c.levels, rows, x))
+            refs.observe(t, q, distances, damper_active(self._damper_rows, rows, x))
         if result.stalled:
             self.counters["stalls"] += 1
         status = StepStatus.OK

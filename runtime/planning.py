@@ -119,6 +119,7 @@ class SkinHits:
             rays = [np.array(c.ray_directions(), dtype=float) for c in cs]
             ranges = np.array([c.range for c in cs], dtype=float)
             self._groups[group] = (frames, origins, rays, ranges)
+        self._depths = np.arange(0.0, SHADOW_DEPTH + 1e-9, SENSED_VOXEL)
 
     def points(self, q: np.ndarray, distances: dict[str, np.ndarray]) -> np.ndarray:
         """(k, 3) world points [m] seen at configuration q (pinocchio order)."""
@@ -135,10 +136,9 @@ class SkinHits:
                 updated = True
             for i in seen:
                 M = self.data.oMf[int(frames[i])]
-                # the hit at d and the obstacle assumed behind it, every SENSED_VOXEL up to SHADOW_DEPTH
-                for extra in np.arange(0.0, SHADOW_DEPTH + 1e-9, SENSED_VOXEL):
-                    local = origins[i] + (d[i] + extra) * rays[i]
-                    out.append(local @ M.rotation.T + M.translation)
+                # the hit at d on every ray, and the obstacle assumed behind it up to SHADOW_DEPTH
+                local = origins[i] + (d[i] + self._depths)[:, None, None] * rays[i][None, :, :]
+                out.append(local.reshape(-1, 3) @ M.rotation.T + M.translation)
         return np.vstack(out) if out else np.zeros((0, 3))
 
 
@@ -536,16 +536,20 @@ class PlannedReference:
         self.monitor.restart(t, distance)
 
 
-def damper_active(levels, rows, x: np.ndarray) -> bool:
-    """Whether any damper row (a task whose family declares DAMPER) is tight at the solution x."""
-    for info, r in zip(levels, rows):
-        for task in info.tasks:
-            if not task.damper or task.stop <= task.start:
-                continue
-            ub = r.ub[task.start:task.stop]
-            finite = ub < 1e20
-            if finite.any():
-                ax = r.A[task.start:task.stop][finite] @ x
-                if np.any(ax >= ub[finite] - ACTIVE_TOL * (1.0 + np.abs(ub[finite]))):
-                    return True
+def damper_rows(levels) -> list[tuple[int, int, int]]:
+    """(level index, first row, end row) of every damper task (a family that declares DAMPER)."""
+    return [(li, task.start, task.stop) for li, info in enumerate(levels) for task in info.tasks
+            if task.damper and task.stop > task.start]
+
+
+def damper_active(blocks: list[tuple[int, int, int]], rows, x: np.ndarray) -> bool:
+    """Whether any damper row of ``blocks`` (see :func:`damper_rows`) is tight at the solution x."""
+    for li, start, stop in blocks:
+        r = rows[li]
+        ub = r.ub[start:stop]
+        finite = ub < 1e20
+        if finite.any():
+            ax = r.A[start:stop][finite] @ x
+            if np.any(ax >= ub[finite] - ACTIVE_TOL * (1.0 + np.abs(ub[finite]))):
+                return True
     return False

@@ -17,7 +17,7 @@ from lexstack.dsl.scenario import parse_scenario
 from lexstack.runtime.loading import prepare
 from lexstack.runtime.loop import RunOptions, Simulation
 from lexstack.runtime.planning import (JointPlanner, LinkHulls, PathFollower, SensedObstacles, StallMonitor,
-                                       damper_active, shape_points)
+                                       damper_active, damper_rows, shape_points)
 from lexstack.runtime.world import build_world
 
 from conftest import SPECS
@@ -220,8 +220,10 @@ def test_damper_activity_is_read_from_the_rows_at_the_solution():
                       ("d[0]", "d[1]"), (False, False))]
     rows = [LevelRows(np.array([[1.0, 0.0], [0.0, 1.0]]), np.full(2, -1e30), np.array([0.1, 1e30]),
                       np.zeros(2, bool))]
-    assert damper_active(info, rows, np.array([0.1, 5.0]))           # first row at its bound
-    assert not damper_active(info, rows, np.array([0.05, 5.0]))      # below it; the second row bounds nothing
+    blocks = damper_rows(info)
+    assert blocks == [(0, 0, 2)]
+    assert damper_active(blocks, rows, np.array([0.1, 5.0]))           # first row at its bound
+    assert not damper_active(blocks, rows, np.array([0.05, 5.0]))      # below it; the second row bounds nothing
 
 
 # -- OMPL against the oracle ----------------------------------------------------------------------
