@@ -57,6 +57,8 @@ class TickInputs:
         #: the decision vector x of the last solved tick (the controller sets it; None after a reset
         #: or a tick that solved nothing) — what :class:`~lexstack.compiler.records.PreviousSolution` reads
         self.previous: np.ndarray | None = None
+        #: what records keep from tick to tick within a run (e.g. the last skin readings); cleared at reset
+        self._run: dict = {}
 
     def set_model(self, model: pin.Model) -> None:
         """Use another controller model (e.g. one with inertial errors for a trial).
@@ -73,6 +75,7 @@ class TickInputs:
         """Things fixed at the start of a run: the initial CoM and frame poses (and no previous
         solution)."""
         self.previous = None
+        self._run = {}
         self.com_initial = np.array(pin.centerOfMass(self.model, self.data, q))
         pin.framesForwardKinematics(self.model, self.data, q)
         self.initial_pose = {f: (self.data.oMf[fid].translation.copy(), self.data.oMf[fid].rotation.copy())
@@ -91,7 +94,7 @@ class TickInputs:
             lower = self._lower_triangle
             M[lower] = M.T[lower]
         return TickState(q, v, sensors, refs, targets, M, model, data, self._frame_ids, self.initial_pose,
-                         self.com_initial, self._memo, self.previous)
+                         self.com_initial, self._memo, self.previous, self._run)
 
     def values(self, q: np.ndarray, v: np.ndarray, sensors: dict[str, np.ndarray],
                refs: dict[str, tuple[np.ndarray, np.ndarray]],

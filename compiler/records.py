@@ -25,16 +25,17 @@ class TickState:
     and data (kinematics and dynamics already computed), and what is fixed at reset."""
 
     __slots__ = ("q", "v", "sensors", "refs", "targets", "M", "model", "data", "frame_ids", "initial_pose",
-                 "com_initial", "cache", "memo", "previous")
+                 "com_initial", "cache", "memo", "previous", "run")
 
     def __init__(self, q, v, sensors, refs, targets, M, model, data, frame_ids, initial_pose, com_initial, memo,
-                 previous=None):
+                 previous=None, run=None):
         self.q, self.v, self.sensors, self.refs, self.targets, self.M = q, v, sensors, refs, targets, M
         self.model, self.data, self.frame_ids = model, data, frame_ids
         self.initial_pose, self.com_initial = initial_pose, com_initial
         self.cache: dict = {}           # shared by the records of this tick
         self.memo = memo                # kept across ticks (reset with the controller model)
         self.previous = previous        # the decision vector x of the last solved tick, or None
+        self.run = run if run is not None else {}   # kept across the ticks of one run (cleared at reset)
 
 
 @dataclass(frozen=True)
@@ -262,9 +263,54 @@ class PreviousSolution(TickInput):
         return t.previous[self.start: self.start + self.size]
 
 
+@dataclass(frozen=True)
+class ObstacleApproach(TickInput):
+    """Per cell of a skin group, the rate [m/s] at which the obstacle it sees approaches by its own
+    motion (≤ 0; 0 when it recedes or nothing is seen): the change of the reading since the last
+    tick that the robot's motion does not explain, (d_k − d_(k−1))/dt + nᵀ v_cell, with n the cell's
+    outward normal and v_cell its velocity (world frame) now. A cell that starts seeing something
+    has no previous reading: its obstacle is assumed to approach at ``assumed_speed``.
+
+    ``cells``: (link, position in the link frame [m], unit normal in the link frame, range [m]) per
+    cell; ``dt``: the control period [s]."""
+
+    group: str
+    cells: tuple
+    assumed_speed: float
+    dt: float
+
+    def frames_read(self):
+        return tuple(sorted({c[0] for c in self.cells}))
+
+    def value(self, t):
+        d = np.asarray(t.sensors[self.group], dtype=float)
+        key = ("obstacle_readings", self.group)
+        previous = t.run.get(key)
+        t.run[key] = d.copy()
+        rates = np.zeros(len(self.cells))
+        seen = [i for i, c in enumerate(self.cells) if d[i] < c[3]]
+        if not seen:
+            return rates
+        if "kinematics_qv" not in t.cache:
+            pin.forwardKinematics(t.model, t.data, t.q, t.v)
+            pin.updateFramePlacements(t.model, t.data)
+            t.cache["kinematics_qv"] = True
+        for i in seen:
+            link, position, normal, reach = self.cells[i]
+            if previous is None or not previous[i] < reach:
+                rates[i] = -self.assumed_speed
+                continue
+            fid = t.frame_ids[link]
+            R = t.data.oMf[fid].rotation
+            twist = pin.getFrameVelocity(t.model, t.data, fid, pin.LOCAL_WORLD_ALIGNED)
+            v_cell = twist.linear + np.cross(twist.angular, R @ np.asarray(position))
+            rates[i] = min(0.0, (d[i] - previous[i]) / self.dt + float((R @ np.asarray(normal)) @ v_cell))
+        return rates
+
+
 RECORDS = {cls.__name__: cls for cls in (StateInput, SensorReadings, JointReference, TargetPose, InitialCom,
                                          ModelTerm, FrameQuantity, SupportPolygon, UncertainLinks,
-                                         PreviousSolution)}
+                                         PreviousSolution, ObstacleApproach)}
 
 
 def record_from_json(data: dict) -> TickInput:

@@ -361,6 +361,10 @@ class VelocityDamper(Task):
                          example="58 mm")
     gain: float = param("quantity", "damper gain K", dim=u.RATE, minimum=0.0, exclusive_minimum=True,
                         example="0.1 /s")
+    obstacle_speed: float = param("quantity", "compensate the obstacles' own motion, estimated from successive "
+                                  "readings, and assume an obstacle just seen approaches this fast (0: obstacles "
+                                  "stand still, thesis eq. 2.10)", dim=u.SPEED, minimum=0.0, default=0.0,
+                                  example="0.5 m/s")
 
     def check(self, level, declared, rep) -> None:
         for sensor in declared.get("sensors", ()):

@@ -9,6 +9,16 @@ that makes d_i − d_min decay like e^{−K t}. In the thesis' notation the dist
 gradient is ∂d_i/∂q = −n_iᵀ J_i (n there points from the obstacle to the cell),
 so this is −∂d_i/∂q q̇ ≤ K (d_i − d_min). A cell that sees nothing (distance +inf,
 or not less than its range) gives an inactive row (ub = +inf).
+
+Moving obstacles (``obstacle_speed`` > 0): the reading changes by the robot's motion,
+−n_iᵀ J_i q̇, and by the obstacle's own, ḋ_obs,i. Asking the total rate to obey the
+damper, −n_iᵀ J_i q̇ + ḋ_obs,i ≥ −K (d_i − d_min), gives
+
+    n_iᵀ J_i q̇ ≤ K (d_i − d_min) + ḋ_obs,i
+
+with ḋ_obs,i ≤ 0 estimated each tick from successive readings (records.ObstacleApproach):
+an obstacle that approaches makes the bound negative, and the cell backs away at its
+speed. A receding obstacle does not loosen the row (the estimate is clipped at 0).
 """
 from __future__ import annotations
 
@@ -41,13 +51,23 @@ def lower(task: S.VelocityDamper, ctx: LoweringContext) -> Rows:
         cells = ctx.cells[group]
         d = ctx.param(f"d_{group}", len(cells), 1, R.SensorReadings(group),
                       f"distances read by the {len(cells)} cells of {group} [m], +inf when nothing is seen")
+        approach = None
+        if task.obstacle_speed > 0:
+            record = R.ObstacleApproach(group, tuple((c.link, tuple(c.position), tuple(c.normal), c.range)
+                                                     for c in cells), task.obstacle_speed, ctx.dt)
+            approach = ctx.param(f"approach_{group}", len(cells), 1, record,
+                                 f"rate at which the obstacle each cell of {group} sees approaches by its own "
+                                 f"motion [m/s], <= 0")
         for cell in cells:
             p, n = cell_point_and_normal(ctx, cell)
             J = ctx.kin.jacobian(p)                      # 3 × nv
             n0 = ctx.kin.at_zero(n)
             rows_A.append(n0.T @ J)
             di = d[cell.index]
-            ub.append(ca.if_else(di < cell.range, task.gain * (di - task.d_min), ca.inf))
+            bound = task.gain * (di - task.d_min)
+            if approach is not None:
+                bound = bound + approach[cell.index]
+            ub.append(ca.if_else(di < cell.range, bound, ca.inf))
             names.append(f"{task.label}[{group}:{cell.index}]")
     A = ca.vertcat(*rows_A)
     m = A.shape[0]
