@@ -64,7 +64,60 @@ class Capsule(Obstacle):
                           minimum=0.0, exclusive_minimum=True)
 
 
-OBSTACLE_KINDS = (Box, Sphere, Capsule)
+@dataclass(frozen=True)
+class Crossings(Capsule):
+    """A person's forearm and hand (a capsule) that crosses into the workspace again and again at random,
+    seeded: it waits at a point of the entry box, moves in a straight line to a point of the reach box at
+    a speed drawn in [speed_min, speed_max], stays there ``dwell``, goes back out at the same speed, and
+    starts the next crossing about ``every`` seconds after the last one started (uniformly between half
+    and one and a half times that, never before the last one is out)."""
+
+    KIND = "crossings"
+    name: str = param("name", "obstacle name", default="hand")
+    radius: float = param("quantity", "radius", dim=u.LENGTH, minimum=0.0, exclusive_minimum=True, default=0.04)
+    length: float = param("quantity", "length of the cylinder part (along the local z axis)", dim=u.LENGTH,
+                          minimum=0.0, exclusive_minimum=True, default=0.2)
+    every: float = param("quantity", "mean time between the starts of two crossings", dim=u.TIME, minimum=0.0,
+                         exclusive_minimum=True, default=6.0, example="6 s")
+    speed_min: float = param("quantity", "slowest hand speed", dim=u.SPEED, minimum=0.0, exclusive_minimum=True,
+                             default=0.1)
+    speed_max: float = param("quantity", "fastest hand speed", dim=u.SPEED, minimum=0.0, exclusive_minimum=True,
+                             default=0.5)
+    entry_min: tuple[float, ...] = param("vec", "corner of the box the hand comes from, world frame", dim=u.LENGTH,
+                                         length=3)
+    entry_max: tuple[float, ...] = param("vec", "opposite corner of that box", dim=u.LENGTH, length=3)
+    reach_min: tuple[float, ...] = param("vec", "corner of the box the hand reaches into, world frame", dim=u.LENGTH,
+                                         length=3)
+    reach_max: tuple[float, ...] = param("vec", "opposite corner of that box", dim=u.LENGTH, length=3)
+    dwell: float = param("quantity", "time the hand stays at the point it reached", dim=u.TIME, minimum=0.0,
+                         default=1.0)
+    first: float = param("quantity", "start of the first crossing", dim=u.TIME, minimum=0.0, default=1.0)
+    seed: int | None = param("int", "seed of the crossings (default: the scenario's)", minimum=0, default=None)
+
+    def schedule(self, duration: float, seed: int) -> tuple[tuple[PathPoint, ...], int]:
+        """(timed positions over [0, duration], number of crossings that start before the end)."""
+        import numpy as np
+
+        rng = np.random.default_rng(seed)
+        lo_e, hi_e = np.array(self.entry_min), np.array(self.entry_max)
+        lo_r, hi_r = np.array(self.reach_min), np.array(self.reach_max)
+        here = rng.uniform(lo_e, hi_e)
+        points, count, t = [(0.0, here)], 0, self.first
+        while t < duration:
+            entry, reach = rng.uniform(lo_e, hi_e), rng.uniform(lo_r, hi_r)
+            speed = rng.uniform(self.speed_min, self.speed_max)
+            travel = max(float(np.linalg.norm(reach - entry)) / speed, 1e-3)
+            if t > points[-1][0]:
+                points.append((t, entry))
+            points += [(t + travel, reach), (t + travel + max(self.dwell, 1e-3), reach),
+                       (t + 2 * travel + max(self.dwell, 1e-3), entry)]
+            count += 1
+            out = points[-1][0]
+            t = max(t + self.every * rng.uniform(0.5, 1.5), out + 1e-3)
+        return tuple(PathPoint(time=float(tt), position=tuple(float(x) for x in p)) for tt, p in points), count
+
+
+OBSTACLE_KINDS = (Box, Sphere, Capsule, Crossings)
 
 
 @dataclass(frozen=True)
@@ -310,7 +363,20 @@ def parse_scenario(source: SourceText) -> Scenario:
     rep.raise_if_any()
     _validate(scen, rep)
     rep.raise_if_any()
-    return scen
+    return _with_crossings(scen)
+
+
+def _with_crossings(s: Scenario) -> Scenario:
+    """Each ``crossings`` obstacle with its path drawn over the scenario's duration."""
+    if not any(isinstance(ob, Crossings) for ob in s.obstacles):
+        return s
+    obstacles = []
+    for ob in s.obstacles:
+        if isinstance(ob, Crossings) and not ob.path:
+            path, _ = ob.schedule(s.duration, ob.seed if ob.seed is not None else s.seed)
+            ob = dataclasses.replace(ob, path=path, position=path[0].position)
+        obstacles.append(ob)
+    return dataclasses.replace(s, obstacles=tuple(obstacles))
 
 
 def _validate(s: Scenario, rep: Reporter) -> None:
@@ -323,6 +389,13 @@ def _validate(s: Scenario, rep: Reporter) -> None:
         times = [p.time for p in ob.path]
         if any(b <= a for a, b in zip(times, times[1:])):
             rep.error(ob.loc_of("path"), "path times must increase")
+        if isinstance(ob, Crossings):
+            if ob.speed_max < ob.speed_min:
+                rep.error(ob.loc_of("speed_max"), f"speed_max {ob.speed_max:g} m/s is below speed_min "
+                                                  f"{ob.speed_min:g} m/s")
+            for a, b in (("entry_min", "entry_max"), ("reach_min", "reach_max")):
+                if any(hi < lo for lo, hi in zip(getattr(ob, a), getattr(ob, b))):
+                    rep.error(ob.loc_of(b), f"'{b}' must not be below '{a}' on any axis")
     if s.initial is not None and bool(s.initial.q) == (s.initial.state is not None):
         rep.error(s.initial.loc, "initial needs exactly one of q or state")
     if s.trajectory is not None:

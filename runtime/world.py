@@ -424,8 +424,8 @@ def _add_obstacles(spec: "mujoco.MjSpec", scenario: SC.Scenario | None) -> list:
     """The scenario's obstacles; those with a path become mocap bodies. Returns (body, obstacle) of those."""
     moving = []
     for ob in scenario.obstacles if scenario is not None else ():
-        kind = {"box": mujoco.mjtGeom.mjGEOM_BOX, "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
-                "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE}[ob.KIND]
+        kind = (mujoco.mjtGeom.mjGEOM_BOX if isinstance(ob, SC.Box) else
+                mujoco.mjtGeom.mjGEOM_SPHERE if isinstance(ob, SC.Sphere) else mujoco.mjtGeom.mjGEOM_CAPSULE)
         if isinstance(ob, SC.Box):
             size = [s / 2 for s in ob.size]
         elif isinstance(ob, SC.Sphere):
