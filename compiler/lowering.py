@@ -141,6 +141,18 @@ class LoweringContext:
         self.params[name] = (ParamSlot(name, rows, cols, record, doc), sym)
         return sym
 
+    # -- skin ------------------------------------------------------------------------
+    def separation(self, groups) -> ca.SX:
+        """The smallest reading of the sensor groups [m], each cell's range when it sees nothing
+        (beyond its range a cell knows nothing, so the range is the most it can vouch for)."""
+        values = []
+        for group in groups:
+            cells = self.cells[group]
+            d = self.param(f"d_{group}", len(cells), 1, R.SensorReadings(group),
+                           f"distances read by the {len(cells)} cells of {group} [m], +inf when nothing is seen")
+            values += [ca.fmin(d[c.index], c.range) for c in cells]
+        return ca.mmin(ca.vertcat(*values))
+
     # -- joints -----------------------------------------------------------------------
     def joint_indices(self, patterns) -> list[int]:
         """Indices (among actuated joints) matching any of the fnmatch patterns."""

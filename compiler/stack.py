@@ -456,9 +456,11 @@ def _references(spec: S.Spec) -> dict:
         if isinstance(r, S.JointTrajectory):
             out[r.name] = {"kind": r.KIND, "waypoints": [{"q": list(w.q), "joints": [list(j) for j in w.joints],
                                                           "duration": w.duration} for w in r.waypoints]}
+            if isinstance(r, S.JointCycle):
+                out[r.name].update(speed=r.speed, lead=r.lead, tolerance=r.tolerance)
             if isinstance(r, S.PlannedTrajectory):
                 out[r.name].update(goal=list(r.goal), planner=r.planner, stall=r.stall, progress=r.progress,
-                                   clearance=r.clearance, speed=r.speed, lead=r.lead, budget=r.budget, seed=r.seed)
+                                   clearance=r.clearance, budget=r.budget, seed=r.seed, cycle=r.cycle)
         elif isinstance(r, S.JointPosture):
             out[r.name] = {"kind": r.KIND, "q": list(r.q), "state": r.state}
         elif isinstance(r, S.FrameTarget):

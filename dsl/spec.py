@@ -210,7 +210,23 @@ PLANNERS = {"rrt_connect": "bidirectional RRT (RRT-Connect)", "rrt": "RRT", "rrt
 
 
 @dataclass(frozen=True)
-class PlannedTrajectory(JointTrajectory):
+class JointCycle(JointTrajectory):
+    """Waypoints visited in a loop, for ever (a pick-and-place cycle): a reference point moves from
+    each waypoint to the next at ``speed`` and waits whenever the robot trails it by more than
+    ``lead``; the next leg starts once the robot is within ``tolerance`` of the waypoint. Each return to
+    the first waypoint counts as a cycle. A scenario may supply the waypoints."""
+
+    KIND = "cycle"
+    speed: float = param("quantity", "speed of the fastest joint along a leg", dim=u.ANGULAR_SPEED,
+                         minimum=0.0, exclusive_minimum=True, default=0.3, example="0.3 rad/s")
+    lead: float = param("quantity", "how far (largest joint) the reference may run ahead of the robot",
+                        dim=u.ANGLE, minimum=0.0, exclusive_minimum=True, default=0.05, example="3 deg")
+    tolerance: float = param("quantity", "a waypoint counts as reached within this (largest joint)", dim=u.ANGLE,
+                             minimum=0.0, exclusive_minimum=True, default=0.01, example="0.5 deg")
+
+
+@dataclass(frozen=True)
+class PlannedTrajectory(JointCycle):
     """A joint trajectory that replans itself out of local minima. It starts as the straight
     waypoints (given here or by the scenario); when the tracking stalls — the joint distance to the
     goal has not shrunk by ``progress`` for ``stall`` seconds while a velocity-damper row is active —
@@ -229,14 +245,11 @@ class PlannedTrajectory(JointTrajectory):
                             example="0.5 deg")
     clearance: float = param("quantity", "distance the planned path keeps from every sensed point",
                              dim=u.LENGTH, minimum=0.0, default=0.03, example="3 cm")
-    speed: float = param("quantity", "speed of the fastest joint along the planned path", dim=u.ANGULAR_SPEED,
-                         minimum=0.0, exclusive_minimum=True, default=0.3, example="0.3 rad/s")
-    lead: float = param("quantity", "how far (largest joint) the reference may run ahead of the robot on the "
-                        "planned path", dim=u.ANGLE, minimum=0.0, exclusive_minimum=True, default=0.05,
-                        example="3 deg")
     budget: float = param("quantity", "wall-clock time limit of one planning query", dim=u.TIME, minimum=0.0,
                           exclusive_minimum=True, default=1.0, example="1 s")
     seed: int = param("int", "planner random seed (runs are repeatable)", minimum=0, default=1)
+    cycle: bool = param("bool", "visit the waypoints in a loop for ever (as cycle(...) does), replanning the leg "
+                        "to the next waypoint on a stall", default=False)
 
 
 @dataclass(frozen=True)
@@ -263,7 +276,7 @@ class FrameTarget(Node):
     relative: bool = param("bool", "target is an offset from the frame's pose at start", default=False)
 
 
-REFERENCE_KINDS = (JointTrajectory, PlannedTrajectory, JointPosture, FrameTarget)
+REFERENCE_KINDS = (JointTrajectory, JointCycle, PlannedTrajectory, JointPosture, FrameTarget)
 
 #: reference names every spec may use without declaring them
 BUILTIN_REFERENCES = ("initial",)
@@ -374,6 +387,53 @@ class VelocityDamper(Task):
 
 
 @dataclass(frozen=True)
+class ProtectiveStop(Task):
+    """Stop-and-wait: every joint velocity is 0 while any reading of the sensors is below ``distance``,
+    and within the joint speed limits otherwise (the robot resumes as soon as the readings clear)."""
+
+    KIND = "protective_stop"
+    MODES = ("velocity",)
+    sensors: tuple[str, ...] = param("names", "sensor groups", positional=True, refers="sensor")
+    distance: float = param("quantity", "stop while something is nearer than this", dim=u.LENGTH, minimum=0.0,
+                            exclusive_minimum=True, example="15 cm")
+    joint_speed: float | None = param("quantity", "joint speed limit while clear (default: the model's)",
+                                      dim=u.ANGULAR_SPEED, minimum=0.0, exclusive_minimum=True, default=None)
+
+    def check(self, level, declared, rep) -> None:
+        for sensor in declared.get("sensors", ()):
+            if self.distance > sensor.range:
+                rep.error(self.loc_of("distance"), f"distance ({self.distance * 1000:g} mm) is beyond the range of "
+                          f"sensor '{sensor.name}' ({sensor.range * 1000:g} mm): nothing that far is ever seen")
+
+
+@dataclass(frozen=True)
+class SpeedSeparation(Task):
+    """Speed and separation monitoring in the spirit of ISO/TS 15066: the joint speeds are scaled by
+    s = clip(v_allowed / robot_speed, 0, 1), where v_allowed is the largest robot speed v_r for which the
+    separation S (the smallest reading; the range when nothing is seen) is at least the protective
+    separation distance S_p = v_h (T_r + T_s) + v_r T_r + v_r T_s / 2 + C + Z (human motion during the
+    reaction and stopping times, robot motion during the reaction, its stopping distance at constant
+    deceleration, intrusion distance, position uncertainties)."""
+
+    KIND = "speed_separation"
+    MODES = ("velocity",)
+    sensors: tuple[str, ...] = param("names", "sensor groups", positional=True, refers="sensor")
+    human_speed: float = param("quantity", "speed of the approaching person, v_h", dim=u.SPEED, minimum=0.0,
+                               default=1.6, example="1.6 m/s")
+    reaction: float = param("quantity", "robot reaction time T_r (sensing and control)", dim=u.TIME, minimum=0.0,
+                            default=0.1, example="0.1 s")
+    stopping: float = param("quantity", "robot stopping time T_s", dim=u.TIME, minimum=0.0, default=0.3,
+                            example="0.3 s")
+    intrusion: float = param("quantity", "intrusion distance C", dim=u.LENGTH, minimum=0.0, default=0.0)
+    uncertainty: float = param("quantity", "position uncertainty of person and robot, Z_d + Z_r", dim=u.LENGTH,
+                               minimum=0.0, default=0.0)
+    robot_speed: float = param("quantity", "robot speed at full joint speed (the nominal v_r)", dim=u.SPEED,
+                               minimum=0.0, exclusive_minimum=True, default=1.0, example="1 m/s")
+    joint_speed: float | None = param("quantity", "joint speed limit at full speed (default: the model's)",
+                                      dim=u.ANGULAR_SPEED, minimum=0.0, exclusive_minimum=True, default=None)
+
+
+@dataclass(frozen=True)
 class DistanceDamper(Task):
     """Keep a sphere on one link away from a sphere on another link (self-collision) or on a link
     fixed in the world such as ``world`` (a scene object): with d the distance between the
@@ -419,7 +479,7 @@ class Posture(GainedTask):
 
     KIND = "posture"
     reference: str = param("name", "joint reference (trajectory, posture or 'initial')", positional=True,
-                           refers="reference", refers_kinds=("joint_trajectory", "planned", "joint_posture"),
+                           refers="reference", refers_kinds=("joint_trajectory", "cycle", "planned", "joint_posture"),
                            builtins=("initial",))
     feedforward: bool = param("bool", "add the reference velocity", default=False)
     joints: tuple[str, ...] = param("strings", "joint name patterns (default all)", default=("*",),
@@ -589,7 +649,7 @@ class Spec(Node):
     sensors: tuple[SensorGroup, ...] = ()
     contacts: tuple[Sole, ...] = ()
     uncertainties: tuple[Polytope, ...] = ()
-    references: tuple[JointTrajectory | PlannedTrajectory | JointPosture | FrameTarget, ...] = ()
+    references: tuple[JointTrajectory | JointCycle | PlannedTrajectory | JointPosture | FrameTarget, ...] = ()
     levels: tuple[Level, ...] = ()
 
     # -- lookups -----------------------------------------------------------------------

@@ -237,13 +237,17 @@ class Simulation:
                     "hard_infeasible", "nonfinite_rows"):
             s[key] = int(counters[key])
         s["backup_solves"] = int(self.controller.solver.backup_solves)
-        planned = refs.planned
-        if planned:
-            s["replans"] = sum(r.replans for r in planned.values())
-            s["plan_failures"] = sum(r.plan_failures for r in planned.values())
-            s["planning_s"] = round(sum(r.planning_s for r in planned.values()), 4)
-            s["sensed_points"] = sum(len(r.sensed) for r in planned.values())
-            s["plan_events"] = [dict(e.as_dict(), reference=name) for name, r in planned.items() for e in r.events]
+        cycling = [r for r in refs.planned.values() if hasattr(r, "cycles")]
+        if cycling:
+            s["cycles"] = sum(r.cycles for r in cycling)
+            s["held_s"] = round(sum(r.held_s for r in cycling), 3)
+        planners = {name: r.replanner for name, r in refs.planned.items() if r.replanner is not None}
+        if planners:
+            s["replans"] = sum(p.replans for p in planners.values())
+            s["plan_failures"] = sum(p.plan_failures for p in planners.values())
+            s["planning_s"] = round(sum(p.planning_s for p in planners.values()), 4)
+            s["sensed_points"] = sum(len(p.sensed) for p in planners.values())
+            s["plan_events"] = [dict(e.as_dict(), reference=name) for name, p in planners.items() for e in p.events]
         for key in L.rate:
             if L.rate[key].shape[1] and n:
                 viol = np.maximum(L.rate[key][:n] - L.bound[key][:n], 0)

@@ -451,6 +451,71 @@ class StallMonitor:
 
 
 @dataclass
+class PlanSettings:
+    """How a reference replans (the planned reference's parameters)."""
+
+    planner: str = "rrt_connect"
+    stall: float = 1.0
+    progress: float = 0.01
+    clearance: float = 0.03
+    budget: float = 1.0
+    seed: int = 1
+
+
+class Replanner:
+    """What the skin saw, the stall monitor and the planner of one reference (module docstring)."""
+
+    def __init__(self, name: str, robot: RobotModel, cells: dict, settings: PlanSettings):
+        self.name, self.robot, self.settings = name, robot, settings
+        self.sensed = SensedObstacles()
+        self.hits = SkinHits(robot, cells)
+        self.monitor = StallMonitor(settings.stall, settings.progress)
+        self.events: list[PlanEvent] = []
+        self.planning_s = 0.0
+        self._planner: JointPlanner | None = None
+
+    @property
+    def replans(self) -> int:
+        return sum(e.reason == "ok" for e in self.events)
+
+    @property
+    def plan_failures(self) -> int:
+        return sum(e.reason != "ok" for e in self.events)
+
+    def see(self, q: np.ndarray, distances: dict[str, np.ndarray]) -> None:
+        seen = self.hits.points(q, distances)
+        if len(seen):
+            self.sensed.add(seen)
+
+    def restart(self, t: float, joints: np.ndarray, target: np.ndarray) -> None:
+        """A new target (or path): the stall window starts again."""
+        self.monitor.restart(t, float(np.linalg.norm(joints - target)))
+
+    def replan(self, t: float, joints: np.ndarray, target: np.ndarray, damper_active: bool) -> np.ndarray | None:
+        """A path (k, n) from ``joints`` to ``target`` when the tracking has stalled and one is found."""
+        distance = float(np.linalg.norm(joints - target))
+        if distance <= GOAL_TOLERANCE or not self.monitor.stalled(t, distance, damper_active):
+            return None
+        cfg = self.settings
+        if self._planner is None:
+            self._planner = JointPlanner(self.robot, LinkHulls(self.robot), cfg.planner)
+        result = self._planner.plan(joints, target, self.sensed.points, cfg.clearance, cfg.budget,
+                                    cfg.seed + len(self.events))
+        self.planning_s += result.wall_s
+        self.events.append(PlanEvent(t, result.reason, result.wall_s, len(self.sensed),
+                                     0 if result.path is None else len(result.path), result.states_checked))
+        if result.path is not None:
+            log.info("t=%.3f s: reference '%s' stalled; planned a path of %d waypoints around %d sensed points "
+                     "in %.3f s", t, self.name, len(result.path), len(self.sensed), result.wall_s)
+        else:
+            log.warning("t=%.3f s: reference '%s' stalled; no path (%s) around %d sensed points after %.3f s: "
+                        "keeping the current reference", t, self.name, result.reason, len(self.sensed),
+                        result.wall_s)
+        self.monitor.restart(t, distance)
+        return result.path
+
+
+@dataclass
 class PlannedReference:
     """A joint reference that starts as straight waypoints and replans on a stall (module docstring).
 
@@ -463,23 +528,13 @@ class PlannedReference:
     robot: RobotModel
     cells: dict
     dt: float
-    planner: str = "rrt_connect"
-    stall: float = 1.0
-    progress: float = 0.01
-    clearance: float = 0.03
+    settings: PlanSettings = field(default_factory=PlanSettings)
     speed: float = 0.3
     lead: float = 0.05
-    budget: float = 1.0
-    seed: int = 1
-    events: list[PlanEvent] = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        self.sensed = SensedObstacles()
-        self.hits = SkinHits(self.robot, self.cells)
-        self.monitor = StallMonitor(self.stall, self.progress)
+        self.replanner = Replanner(self.name, self.robot, self.cells, self.settings)
         self.follower: PathFollower | None = None
-        self._planner: JointPlanner | None = None
-        self.planning_s = 0.0
 
     # the sequencer interface
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
@@ -495,45 +550,80 @@ class PlannedReference:
     def end_time(self) -> float:
         return self.initial.end_time
 
-    @property
-    def replans(self) -> int:
-        return sum(e.reason == "ok" for e in self.events)
-
-    @property
-    def plan_failures(self) -> int:
-        return sum(e.reason != "ok" for e in self.events)
-
-    def _get_planner(self) -> JointPlanner:
-        if self._planner is None:
-            self._planner = JointPlanner(self.robot, LinkHulls(self.robot), self.planner)
-        return self._planner
-
     def observe(self, t: float, q: np.ndarray, distances: dict[str, np.ndarray], damper_active: bool) -> None:
         """After a solved tick at reference time t [s]: remember what the skin saw, move the path point,
         and replan when the tracking has stalled."""
-        seen = self.hits.points(q, distances)
-        if len(seen):
-            self.sensed.add(seen)
+        self.replanner.see(q, distances)
         joints = self.robot.joint_positions(q)
         if self.follower is not None:
             self.follower.advance(joints, self.dt)
-        distance = float(np.linalg.norm(joints - self.goal_q))
-        if distance <= GOAL_TOLERANCE or not self.monitor.stalled(t, distance, damper_active):
+        path = self.replanner.replan(t, joints, self.goal_q, damper_active)
+        if path is not None:
+            self.follower = PathFollower(path, self.speed, self.lead)
+
+
+@dataclass
+class CycleReference:
+    """Waypoints visited in a loop, for ever: a point moves from each waypoint to the next at ``speed``
+    and waits whenever the robot trails it by more than ``lead``; the next leg starts once the robot is
+    within ``tolerance`` (largest joint) of the waypoint. Each return to the first waypoint completes a
+    cycle. With ``settings`` it also replans a leg on a stall, as a planned reference does.
+
+    ``held_s``: the time the point spent waiting for the robot (stopped, slowed or held back)."""
+
+    name: str
+    waypoints: np.ndarray               # (m, n) actuated joints [rad], m ≥ 2
+    robot: RobotModel
+    cells: dict
+    dt: float
+    speed: float = 0.3
+    lead: float = 0.05
+    tolerance: float = 0.01
+    settings: PlanSettings | None = None
+
+    def __post_init__(self) -> None:
+        self.leg = 0                    # heading for waypoint leg + 1
+        self.cycles = 0
+        self.held_s = 0.0
+        self.replanner = (Replanner(self.name, self.robot, self.cells, self.settings)
+                          if self.settings is not None else None)
+        self.follower = PathFollower(self.waypoints[:2], self.speed, self.lead)
+
+    @property
+    def target(self) -> np.ndarray:
+        return self.waypoints[(self.leg + 1) % len(self.waypoints)]
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        return self.follower.point()
+
+    @property
+    def goal(self) -> None:
+        return None                     # no final pose: the loop goes on
+
+    @property
+    def end_time(self) -> float:
+        return math.inf
+
+    def observe(self, t: float, q: np.ndarray, distances: dict[str, np.ndarray], damper_active: bool) -> None:
+        joints = self.robot.joint_positions(q)
+        if self.replanner is not None:
+            self.replanner.see(q, distances)
+        self.follower.advance(joints, self.dt)
+        if not self.follower.moving:
+            self.held_s += self.dt
+        arrived = self.follower.s >= self.follower.length and np.abs(joints - self.target).max() <= self.tolerance
+        if arrived:
+            self.leg = (self.leg + 1) % len(self.waypoints)
+            if self.leg == 0:
+                self.cycles += 1
+            self.follower = PathFollower(np.array([joints, self.target]), self.speed, self.lead)
+            if self.replanner is not None:
+                self.replanner.restart(t, joints, self.target)
             return
-        result = self._get_planner().plan(joints, self.goal_q, self.sensed.points, self.clearance, self.budget,
-                                          self.seed + len(self.events))
-        self.planning_s += result.wall_s
-        self.events.append(PlanEvent(t, result.reason, result.wall_s, len(self.sensed),
-                                     0 if result.path is None else len(result.path), result.states_checked))
-        if result.path is not None:
-            self.follower = PathFollower(result.path, self.speed, self.lead)
-            log.info("t=%.3f s: reference '%s' stalled; planned a path of %d waypoints around %d sensed points "
-                     "in %.3f s", t, self.name, len(result.path), len(self.sensed), result.wall_s)
-        else:
-            log.warning("t=%.3f s: reference '%s' stalled; no path (%s) around %d sensed points after %.3f s: "
-                        "keeping the current reference", t, self.name, result.reason, len(self.sensed),
-                        result.wall_s)
-        self.monitor.restart(t, distance)
+        if self.replanner is not None:
+            path = self.replanner.replan(t, joints, self.target, damper_active)
+            if path is not None:
+                self.follower = PathFollower(path, self.speed, self.lead)
 
 
 def damper_rows(levels) -> list[tuple[int, int, int]]:

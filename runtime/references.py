@@ -103,7 +103,7 @@ class References:
     def __init__(self, compiled: CompiledStack, robot: RobotModel, scenario: SC.Scenario | None, q0: np.ndarray):
         self.compiled = compiled
         self.trajectories: dict[str, JointTrajectorySequencer] = {}
-        #: the planned references among them (they also watch the tick: :meth:`observe`)
+        #: the cycle and planned references among them (they also watch the tick: :meth:`observe`)
         self.planned: dict = {}
         self.constants: dict[str, np.ndarray] = {}
         self.targets: dict[str, tuple[np.ndarray, np.ndarray]] = {}
@@ -114,7 +114,7 @@ class References:
             supplied[scenario.trajectory.reference] = scenario.trajectory.waypoints
         for name, ref in compiled.references.items():
             kind = ref["kind"]
-            if kind in ("joint_trajectory", "planned"):
+            if kind in ("joint_trajectory", "cycle", "planned"):
                 waypoints = supplied.get(name)
                 if waypoints is None:
                     waypoints = [_W(np.asarray(w["q"]), tuple(map(tuple, w.get("joints", ()))), w["duration"])
@@ -122,16 +122,15 @@ class References:
                 if kind == "planned" and not waypoints and not ref["goal"]:
                     raise ReferenceSetupError(f"planned reference '{name}' has no goal: give goal [...] or "
                                               f"waypoints (in the spec or the scenario's trajectory)")
+                cycling = kind == "cycle" or (kind == "planned" and ref["cycle"])
+                if cycling and len(waypoints) < 2:
+                    raise ReferenceSetupError(f"reference '{name}' visits its waypoints in a loop and needs at "
+                                              f"least 2, got {len(waypoints)}")
                 if not waypoints:
                     waypoints = [_W(initial, (), 0.0)]
                 sequencer = JointTrajectorySequencer.from_waypoints(waypoints, robot, initial)
-                if kind == "planned":
-                    from .planning import PlannedReference
-                    goal = np.asarray(ref["goal"], dtype=float) if ref["goal"] else sequencer.goal
-                    sequencer = PlannedReference(
-                        name, sequencer, goal, robot, compiled.cells, compiled.dt, planner=ref["planner"],
-                        stall=ref["stall"], progress=ref["progress"], clearance=ref["clearance"], speed=ref["speed"],
-                        lead=ref["lead"], budget=ref["budget"], seed=ref["seed"])
+                if kind in ("cycle", "planned"):
+                    sequencer = _follower(name, kind, ref, sequencer, robot, compiled, cycling)
                     self.planned[name] = sequencer
                 self.trajectories[name] = sequencer
             elif kind == "joint_posture":
@@ -189,6 +188,22 @@ class References:
             if name != "initial":
                 return q.copy()
         return None
+
+
+def _follower(name: str, kind: str, ref: dict, sequencer: JointTrajectorySequencer, robot: RobotModel,
+              compiled: CompiledStack, cycling: bool):
+    """The runtime object of a cycle or planned reference."""
+    from .planning import CycleReference, PlannedReference, PlanSettings
+    settings = None
+    if kind == "planned":
+        settings = PlanSettings(planner=ref["planner"], stall=ref["stall"], progress=ref["progress"],
+                                clearance=ref["clearance"], budget=ref["budget"], seed=ref["seed"])
+    if cycling:
+        return CycleReference(name, sequencer.points.copy(), robot, compiled.cells, compiled.dt, speed=ref["speed"],
+                              lead=ref["lead"], tolerance=ref["tolerance"], settings=settings)
+    goal = np.asarray(ref["goal"], dtype=float) if ref["goal"] else sequencer.goal
+    return PlannedReference(name, sequencer, goal, robot, compiled.cells, compiled.dt, settings=settings,
+                            speed=ref["speed"], lead=ref["lead"])
 
 
 @dataclass
