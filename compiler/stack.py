@@ -460,7 +460,8 @@ def _references(spec: S.Spec) -> dict:
                 out[r.name].update(speed=r.speed, lead=r.lead, tolerance=r.tolerance)
             if isinstance(r, S.PlannedTrajectory):
                 out[r.name].update(goal=list(r.goal), planner=r.planner, stall=r.stall, progress=r.progress,
-                                   clearance=r.clearance, budget=r.budget, seed=r.seed, cycle=r.cycle)
+                                   clearance=r.clearance, budget=r.budget, seed=r.seed, cycle=r.cycle,
+                                   memory=r.memory)
         elif isinstance(r, S.JointPosture):
             out[r.name] = {"kind": r.KIND, "q": list(r.q), "state": r.state}
         elif isinstance(r, S.FrameTarget):

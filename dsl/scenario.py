@@ -92,6 +92,9 @@ class Crossings(Capsule):
     dwell: float = param("quantity", "time the hand stays at the point it reached", dim=u.TIME, minimum=0.0,
                          default=1.0)
     first: float = param("quantity", "start of the first crossing", dim=u.TIME, minimum=0.0, default=1.0)
+    halt: float = param("quantity", "the hand waits rather than come nearer than this to the robot (a person does "
+                        "not push into a robot; 0: it keeps to its schedule whatever is in the way)", dim=u.LENGTH,
+                        minimum=0.0, default=0.02, example="2 cm")
     seed: int | None = param("int", "seed of the crossings (default: the scenario's)", minimum=0, default=None)
 
     def schedule(self, duration: float, seed: int) -> tuple[tuple[PathPoint, ...], int]:

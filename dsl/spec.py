@@ -248,6 +248,9 @@ class PlannedTrajectory(JointCycle):
     budget: float = param("quantity", "wall-clock time limit of one planning query", dim=u.TIME, minimum=0.0,
                           exclusive_minimum=True, default=1.0, example="1 s")
     seed: int = param("int", "planner random seed (runs are repeatable)", minimum=0, default=1)
+    memory: float | None = param("quantity", "forget a sensed point not seen for this long (default: never; "
+                                 "for obstacles that move away)", dim=u.TIME, minimum=0.0, exclusive_minimum=True,
+                                 default=None, example="5 s")
     cycle: bool = param("bool", "visit the waypoints in a loop for ever (as cycle(...) does), replanning the leg "
                         "to the next waypoint on a stall", default=False)
 

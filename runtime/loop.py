@@ -30,6 +30,16 @@ STATUS_CODES = {StepStatus.OK: 0, StepStatus.RELAXED: 1, StepStatus.FALLBACK: 2,
 STATUS_OK, STATUS_RELAXED, STATUS_FALLBACK = 0, 1, 2
 
 
+#: a long run reports the process's peak resident memory every this many simulated seconds
+RSS_EVERY_S = 300.0
+
+
+def _peak_rss_mb() -> float:
+    """Peak resident set size of this process so far [MB] (Linux reports ru_maxrss in KB)."""
+    import resource
+    return round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1)
+
+
 @dataclass
 class RunOptions:
     backend: str = "daqp"
@@ -111,6 +121,8 @@ class Simulation:
         watch = _Watch(self, reach)
         pushes = self._pushes()
         n_done = 0
+        rss_every = int(round(RSS_EVERY_S / c.dt))
+        self._peak_rss = {}
         for k in range(ticks):
             t = k * c.dt
             q, v = w.state()
@@ -124,6 +136,8 @@ class Simulation:
                 break
             if progress is not None:
                 progress(k + 1, ticks)
+            if (k + 1) % rss_every == 0:
+                self._peak_rss[f"{(k + 1) * c.dt:g} s"] = _peak_rss_mb()
         L.trim(n_done)
         if self.torque and w.floating:
             L.support_polygon = self._support_points(q0)
@@ -237,6 +251,8 @@ class Simulation:
                     "hard_infeasible", "nonfinite_rows"):
             s[key] = int(counters[key])
         s["backup_solves"] = int(self.controller.solver.backup_solves)
+        if self._peak_rss:
+            s["peak_rss_mb"] = dict(self._peak_rss)      # the process's peak so far, every RSS_EVERY_S of sim time
         cycling = [r for r in refs.planned.values() if hasattr(r, "cycles")]
         if cycling:
             s["cycles"] = sum(r.cycles for r in cycling)

@@ -7,8 +7,8 @@ goal. A planned reference watches for that and asks a global planner for a way a
 * **Sensed obstacles.** Every tick, each skin cell reading a distance d below its range
   marks the points at distance d along each of the cell's rays (the reading is the
   nearest hit among the rays, and which ray saw it is not known, so every ray's point is
-  marked), world frame, merged on a 1 cm grid. The map only grows: obstacles are
-  assumed to stand still while they are remembered.
+  marked), world frame, merged on a 1 cm grid. Obstacles are assumed to stand still
+  while they are remembered: for ever, or for ``memory`` seconds after a point was last seen.
 * **Stall monitor.** The joint distance to the goal ‖q − q_goal‖ (Euclidean, rad) must
   shrink by ``progress`` within ``stall`` seconds whenever a damper row is active (tight
   at the solution); otherwise the tracking has stalled.
@@ -74,31 +74,47 @@ class PlanningError(LexstackError, RuntimeError):
 # what the skin has seen
 # --------------------------------------------------------------------------------------------
 class SensedObstacles:
-    """Points the skin has sensed, world frame [m], one per occupied cell of a ``voxel`` grid."""
+    """Points the skin has sensed, world frame [m], one per occupied cell of a ``voxel`` grid, each with
+    the last time it was seen; points not seen for ``memory`` seconds are forgotten (inf: never)."""
 
-    def __init__(self, voxel: float = SENSED_VOXEL):
+    def __init__(self, voxel: float = SENSED_VOXEL, memory: float = math.inf):
         self.voxel = voxel
-        self._cells: dict[tuple[int, int, int], np.ndarray] = {}
+        self.memory = memory
+        self._cells: dict[tuple[int, int, int], list] = {}
         self._array: np.ndarray | None = None
 
-    def add(self, points: np.ndarray) -> int:
-        """Add world points (k, 3) [m]; returns how many grid cells were new."""
+    def add(self, points: np.ndarray, t: float = 0.0) -> int:
+        """Add world points (k, 3) [m] seen at time t [s]; returns how many grid cells were new."""
         P = np.asarray(points, dtype=float).reshape(-1, 3)
         keys = np.floor(P / self.voxel).astype(np.int64).tolist()
         new = 0
         for key, p in zip(map(tuple, keys), P):
-            if key not in self._cells:
-                self._cells[key] = p.copy()
+            entry = self._cells.get(key)
+            if entry is None:
+                self._cells[key] = [p.copy(), t]
                 new += 1
+            else:
+                entry[1] = t
         if new:
             self._array = None
         return new
+
+    def forget(self, t: float) -> int:
+        """Drop the points last seen more than ``memory`` before t; returns how many."""
+        if not math.isfinite(self.memory):
+            return 0
+        old = [k for k, (_, seen) in self._cells.items() if t - seen > self.memory]
+        for k in old:
+            del self._cells[k]
+        if old:
+            self._array = None
+        return len(old)
 
     @property
     def points(self) -> np.ndarray:
         """(N, 3) world points [m]."""
         if self._array is None:
-            self._array = np.array(list(self._cells.values())).reshape(-1, 3)
+            self._array = np.array([p for p, _ in self._cells.values()]).reshape(-1, 3)
         return self._array
 
     def __len__(self) -> int:
@@ -460,6 +476,7 @@ class PlanSettings:
     clearance: float = 0.03
     budget: float = 1.0
     seed: int = 1
+    memory: float = math.inf
 
 
 class Replanner:
@@ -467,7 +484,7 @@ class Replanner:
 
     def __init__(self, name: str, robot: RobotModel, cells: dict, settings: PlanSettings):
         self.name, self.robot, self.settings = name, robot, settings
-        self.sensed = SensedObstacles()
+        self.sensed = SensedObstacles(memory=settings.memory)
         self.hits = SkinHits(robot, cells)
         self.monitor = StallMonitor(settings.stall, settings.progress)
         self.events: list[PlanEvent] = []
@@ -482,10 +499,10 @@ class Replanner:
     def plan_failures(self) -> int:
         return sum(e.reason != "ok" for e in self.events)
 
-    def see(self, q: np.ndarray, distances: dict[str, np.ndarray]) -> None:
+    def see(self, t: float, q: np.ndarray, distances: dict[str, np.ndarray]) -> None:
         seen = self.hits.points(q, distances)
         if len(seen):
-            self.sensed.add(seen)
+            self.sensed.add(seen, t)
 
     def restart(self, t: float, joints: np.ndarray, target: np.ndarray) -> None:
         """A new target (or path): the stall window starts again."""
@@ -497,6 +514,7 @@ class Replanner:
         if distance <= GOAL_TOLERANCE or not self.monitor.stalled(t, distance, damper_active):
             return None
         cfg = self.settings
+        self.sensed.forget(t)
         if self._planner is None:
             self._planner = JointPlanner(self.robot, LinkHulls(self.robot), cfg.planner)
         result = self._planner.plan(joints, target, self.sensed.points, cfg.clearance, cfg.budget,
@@ -553,7 +571,7 @@ class PlannedReference:
     def observe(self, t: float, q: np.ndarray, distances: dict[str, np.ndarray], damper_active: bool) -> None:
         """After a solved tick at reference time t [s]: remember what the skin saw, move the path point,
         and replan when the tracking has stalled."""
-        self.replanner.see(q, distances)
+        self.replanner.see(t, q, distances)
         joints = self.robot.joint_positions(q)
         if self.follower is not None:
             self.follower.advance(joints, self.dt)
@@ -607,7 +625,7 @@ class CycleReference:
     def observe(self, t: float, q: np.ndarray, distances: dict[str, np.ndarray], damper_active: bool) -> None:
         joints = self.robot.joint_positions(q)
         if self.replanner is not None:
-            self.replanner.see(q, distances)
+            self.replanner.see(t, q, distances)
         self.follower.advance(joints, self.dt)
         if not self.follower.moving:
             self.held_s += self.dt

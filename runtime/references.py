@@ -8,6 +8,7 @@ the last one the reference holds still.
 from __future__ import annotations
 
 import bisect
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -197,7 +198,8 @@ def _follower(name: str, kind: str, ref: dict, sequencer: JointTrajectorySequenc
     settings = None
     if kind == "planned":
         settings = PlanSettings(planner=ref["planner"], stall=ref["stall"], progress=ref["progress"],
-                                clearance=ref["clearance"], budget=ref["budget"], seed=ref["seed"])
+                                clearance=ref["clearance"], budget=ref["budget"], seed=ref["seed"],
+                                memory=ref["memory"] if ref.get("memory") is not None else math.inf)
     if cycling:
         return CycleReference(name, sequencer.points.copy(), robot, compiled.cells, compiled.dt, speed=ref["speed"],
                               lead=ref["lead"], tolerance=ref["tolerance"], settings=settings)

@@ -20,7 +20,9 @@
   joint for a floating base; box soles matching each contact's corner points (the
   foot meshes do not touch the floor); a floor plane.
 * Obstacles: boxes, spheres and capsules; those with a path are mocap bodies moved
-  by linear interpolation every physics step.
+  by linear interpolation every physics step. A ``crossings`` hand with ``halt`` > 0 is
+  cautious: it follows its schedule at most at its fastest speed and waits rather than
+  come nearer than ``halt`` to the robot (a person does not push into a robot).
 * Lights (rendering only: ``--viewer``, ``--video``): a brighter headlight and two
   directional lights from above, no shadows; no light changes the physics or the rangefinders.
 
@@ -164,9 +166,16 @@ def _rpy_quat(rpy) -> list[float]:
 
 @dataclass
 class MovingObstacle:
+    """A mocap obstacle on a timed path. A cautious one (``halt`` > 0, a person's hand) moves towards
+    its scheduled position at most at ``max_speed`` [m/s] and never nearer than ``halt`` [m] to the
+    robot: it waits where it is rather than push into the robot, and catches up once it may."""
+
     mocap: int
     times: np.ndarray
     points: np.ndarray
+    geom: int = -1
+    halt: float = 0.0
+    max_speed: float = math.inf
 
     def position(self, t: float) -> np.ndarray:
         return np.array([np.interp(t, self.times, self.points[:, k]) for k in range(3)])
@@ -293,6 +302,31 @@ class World:
                 best = min(best, dist)
         return best
 
+    def _move_cautiously(self, mo: MovingObstacle, t: float, dt: float) -> None:
+        """One physics step of a cautious obstacle (see :class:`MovingObstacle`)."""
+        m, d = self.model, self.data
+        here = d.mocap_pos[mo.mocap].copy()
+        step = mo.position(t) - here
+        length = float(np.linalg.norm(step))
+        if length < 1e-12:
+            return
+        if length > mo.max_speed * dt:
+            step *= mo.max_speed * dt / length
+        before = self._gap(mo.geom, mo.halt + 0.05)
+        d.mocap_pos[mo.mocap] = here + step
+        mujoco.mj_kinematics(m, d)
+        after = self._gap(mo.geom, mo.halt + 0.05)
+        if after < mo.halt and after < before:
+            d.mocap_pos[mo.mocap] = here          # it would come nearer than halt: wait
+            mujoco.mj_kinematics(m, d)
+
+    def _gap(self, geom: int, cutoff: float) -> float:
+        """Distance from one geom to the robot [m] (≤ cutoff)."""
+        best = cutoff
+        for g in self.robot_geoms:
+            best = min(best, mujoco.mj_geomDistance(self.model, self.data, int(g), geom, cutoff, None))
+        return best
+
     # -- acting ----------------------------------------------------------------------------
     def apply(self, command: np.ndarray) -> None:
         """Velocity mode: joint velocity command [rad/s]; torque mode: joint torques [N m]."""
@@ -305,7 +339,10 @@ class World:
         for k in range(self.control_substeps):
             tk = t + k * dt
             for mo in self.moving:
-                d.mocap_pos[mo.mocap] = mo.position(tk)
+                if mo.halt > 0:
+                    self._move_cautiously(mo, tk, dt)
+                else:
+                    d.mocap_pos[mo.mocap] = mo.position(tk)
             if pushes:
                 d.xfrc_applied[:] = 0.0
                 for body, force, start, duration in pushes:
@@ -493,8 +530,12 @@ def _index(model, data, robot: RobotModel, compiled: CompiledStack, jid, robot_b
     moving = []
     for bname, ob in moving_specs:
         bid = name2id(model, mujoco.mjtObj.mjOBJ_BODY, bname)
+        cautious = isinstance(ob, SC.Crossings) and ob.halt > 0
         moving.append(MovingObstacle(int(model.body_mocapid[bid]), np.array([p.time for p in ob.path]),
-                                     np.array([p.position for p in ob.path])))
+                                     np.array([p.position for p in ob.path]),
+                                     geom=name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"obstacle_{ob.name}"),
+                                     halt=ob.halt if cautious else 0.0,
+                                     max_speed=ob.speed_max if cautious else math.inf))
     substeps = max(1, int(round(compiled.dt / model.opt.timestep)))
     floor = name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor") if has_floor else -1
     return World(model, data, robot.floating, qpos_adr, dof_adr, actuators, robot_geoms, obstacle_geoms, sole_geoms,
