@@ -44,11 +44,13 @@ def test_yaml_form_specs_parse_and_resolve(where, body):
     resolve(parse_spec(SourceText(where + ".stack.yaml", body), "yaml"))
 
 
-# what the level snippets of the guide name: the UR5's skin, its trajectory and a target
+# what the level snippets of the guide name: the UR5's skin (a ring, and a longer-range cover), its
+# trajectory and a target
 UR5_PRELUDE = """\
 robot ur5
 control velocity, dt 10 ms
 sensor skin = proximity_ring(link upper_arm_link, cells 8, radius 6 cm, at 20 cm, range 6 cm)
+sensor cover = link_cover(links [upper_arm_link, forearm_link], cells 32, range 20 cm)
 reference trajectory = joint_trajectory()
 reference goal = frame_target(position [0.1, 0, 0] m, relative true)
 """
