@@ -295,15 +295,18 @@ class ObstacleApproach(TickInput):
             pin.forwardKinematics(t.model, t.data, t.q, t.v)
             pin.updateFramePlacements(t.model, t.data)
             t.cache["kinematics_qv"] = True
+        links: dict[str, tuple] = {}          # per link: rotation, linear and angular velocity (world)
         for i in seen:
             link, position, normal, reach = self.cells[i]
             if previous is None or not previous[i] < reach:
                 rates[i] = -self.assumed_speed
                 continue
-            fid = t.frame_ids[link]
-            R = t.data.oMf[fid].rotation
-            twist = pin.getFrameVelocity(t.model, t.data, fid, pin.LOCAL_WORLD_ALIGNED)
-            v_cell = twist.linear + np.cross(twist.angular, R @ np.asarray(position))
+            if link not in links:
+                fid = t.frame_ids[link]
+                twist = pin.getFrameVelocity(t.model, t.data, fid, pin.LOCAL_WORLD_ALIGNED)
+                links[link] = (t.data.oMf[fid].rotation, twist.linear, twist.angular)
+            R, linear, angular = links[link]
+            v_cell = linear + np.cross(angular, R @ np.asarray(position))
             rates[i] = min(0.0, (d[i] - previous[i]) / self.dt + float((R @ np.asarray(normal)) @ v_cell))
         return rates
 

@@ -7,17 +7,22 @@ goal. A planned reference watches for that and asks a global planner for a way a
 * **Sensed obstacles.** Every tick, each skin cell reading a distance d below its range
   marks the points at distance d along each of the cell's rays (the reading is the
   nearest hit among the rays, and which ray saw it is not known, so every ray's point is
-  marked), world frame, merged on a 1 cm grid. Obstacles are assumed to stand still
-  while they are remembered: for ever, or for ``memory`` seconds after a point was last seen.
+  marked), and the points behind it on each ray up to SHADOW_DEPTH (an obstacle seen from
+  one side has some depth), world frame, merged on a 1 cm grid. Obstacles are assumed to
+  stand still while they are remembered: for ever, or for ``memory`` seconds after a point
+  was last seen.
 * **Stall monitor.** The joint distance to the goal ‖q − q_goal‖ (Euclidean, rad) must
   shrink by ``progress`` within ``stall`` seconds whenever a damper row is active (tight
   at the solution); otherwise the tracking has stalled.
 * **Planning.** On a stall, OMPL (``rrt_connect``, ``rrt`` or ``rrt_star``) searches joint
   space from the current configuration to the goal. A configuration is valid when every
-  sensed point is at least ``clearance`` from the robot, the robot being one convex hull
-  per link (the hull of the link's collision meshes, which is also what MuJoCo collides).
-  The distance test is conservative: the largest signed distance of the point to the
-  hull's facet planes, a lower bound of the Euclidean distance. Motions are checked every
+  sensed point is at least ``clearance`` from the robot, the robot being one convex polytope
+  per link: a 70-facet outer approximation (k-DOP) of the convex hull of the link's collision
+  meshes (MuJoCo collides with those hulls). The distance test is conservative: the largest
+  signed distance of the point to the polytope's facet planes, a lower bound of the
+  Euclidean distance. A robot already nearer than the clearance (a damper holds it) may
+  leave: within ESCAPE_RADIUS of the start the path keeps the distance it has, less
+  ESCAPE_SLACK. Motions are checked every
   0.01 rad (largest joint); the path is shortcut and smoothed by OMPL's simplifier and
   then checked again, densely, before it is used. The search box is the joint limits cut
   to π/2 beyond the start and the goal on each joint.
@@ -28,9 +33,11 @@ goal. A planned reference watches for that and asks a global planner for a way a
   a sensed point, or nothing within ``budget``) keeps the current reference and is tried
   again after the next stall window; every query is counted and logged.
 
-Planning runs inside the tick that detects the stall (up to ``budget`` of wall-clock
-time); in simulation the physics waits for it. Each query reseeds OMPL with the
-reference's ``seed`` plus the query's number, so runs repeat.
+Planning runs inside the tick that detects the stall (up to ``budget`` of wall-clock time
+for the search, plus the simplification and the checks); in simulation the physics waits
+for it. Each query reseeds OMPL with the reference's ``seed`` plus the query's number, so
+runs repeat. A ``cycle`` reference (:class:`CycleReference`) visits waypoints in a loop
+with the same path follower, and replans each leg the same way when it is planned.
 """
 from __future__ import annotations
 
@@ -327,8 +334,10 @@ class JointPlanner:
         if not valid_q(start):
             # the dampers hold the robot nearer than the clearance: near the start, the path keeps the
             # distance the robot has now (less ESCAPE_SLACK); everywhere else, the clearance
+            # (the bound is conservative, so it may read below zero where the robot is a little off a
+            # point: the path near the start then keeps at least that, never less)
             escape[0] = hulls.distance_bound(robot.configuration(start), points) - ESCAPE_SLACK
-            if escape[0] <= 0 or not valid_q(start):
+            if not valid_q(start):
                 return PlanResult(None, "start_blocked", time.perf_counter() - t0, checked[0])
         n = len(start)
         lo = np.maximum(self.lower, np.minimum(start, goal) - SEARCH_MARGIN)
