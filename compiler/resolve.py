@@ -329,7 +329,8 @@ def check_scenario_against(scenario, spec: S.Spec | None, robot: RobotModel | No
         r = refs.get(scenario.trajectory.reference)
         if not isinstance(r, S.JointTrajectory):
             rep.error(scenario.trajectory.loc_of("reference"),
-                      f"the spec has no joint_trajectory reference '{scenario.trajectory.reference}'",
+                      f"the spec has no joint_trajectory, cycle or planned reference "
+                      f"'{scenario.trajectory.reference}'",
                       choices=tuple(k for k, v in refs.items() if isinstance(v, S.JointTrajectory)),
                       near=scenario.trajectory.reference)
     for tgt in scenario.targets:

@@ -11,7 +11,7 @@ duration: 1200 s
 seed: 7
 initial: {q: "[-60, -60, 90, -120, -90, 0] deg"}
 trajectory:
-  reference: cycle
+  reference: trajectory
   waypoints:
     - {q: "[-60, -60, 90, -120, -90, 0] deg"}
     - {q: "[60, -60, 90, -120, -90, 0] deg"}
