@@ -30,14 +30,15 @@ goal. A planned reference watches for that and asks a global planner for a way a
   (fastest joint), which waits whenever the robot is more than ``lead`` (largest joint)
   behind it — the levels above the tracking stay in force, so a damper that holds the
   arm also holds the reference. A query that finds no path (the goal itself too close to
-  a sensed point, or nothing within ``budget``) keeps the current reference and is tried
+  a sensed point, or nothing within the ``budget``) keeps the current reference and is tried
   again after the next stall window; every query is counted and logged.
 
-Planning runs inside the tick that detects the stall (up to ``budget`` of wall-clock time
-for the search, plus the simplification and the checks); in simulation the physics waits
-for it. Each query reseeds OMPL with the reference's ``seed`` plus the query's number, so
-runs repeat. A ``cycle`` reference (:class:`CycleReference`) visits waypoints in a loop
-with the same path follower, and replans each leg the same way when it is planned.
+Planning runs inside the tick that detects the stall; in simulation the physics waits for
+it. The search's ``budget`` is counted in state checks (STATES_PER_SECOND per second of
+budget), not in wall-clock time, and each query reseeds OMPL with the reference's ``seed``
+plus the query's number, so runs repeat whatever the machine's load. A ``cycle`` reference
+(:class:`CycleReference`) visits waypoints in a loop with the same path follower, and
+replans each leg the same way when it is planned.
 """
 from __future__ import annotations
 
@@ -55,6 +56,8 @@ from lexstack.dsl.errors import LexstackError
 
 log = logging.getLogger("lexstack.runtime")
 
+#: a query's ``budget`` of one second buys this many state checks (one takes ~100 µs on the UR5)
+STATES_PER_SECOND = 10_000
 #: grid on which sensed points are merged [m]
 SENSED_VOXEL = 0.01
 #: an obstacle seen along a ray is assumed to fill the ray this far behind the hit [m]
@@ -367,7 +370,10 @@ class JointPlanner:
                 a[i], b[i] = float(start[i]), float(goal[i])
             setup.setStartAndGoalStates(a, b)
             setup.setPlanner(self._factories[self.planner](info))
-            solved = setup.solve(float(budget))
+            # the budget is counted in state checks, not seconds, so a query's outcome does not depend
+            # on how fast (or how loaded) the machine is
+            limit = checked[0] + int(budget * STATES_PER_SECOND)
+            solved = setup.solve(ob.PlannerTerminationCondition(lambda: checked[0] >= limit))
             if not (solved and setup.haveExactSolutionPath()):
                 return PlanResult(None, "no_path", time.perf_counter() - t0, checked[0])
             setup.simplifySolution()
