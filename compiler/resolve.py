@@ -144,6 +144,9 @@ def resolve(spec: S.Spec, rep: Reporter | None = None) -> RobotModel:
     for r in spec.references:
         if isinstance(r, S.JointTrajectory):
             check_waypoints(r.waypoints, robot, rep)
+        if _loops(r) and len(r.waypoints) == 1:
+            rep.error(r.loc_of("waypoints"), f"reference '{r.name}' visits its waypoints in a loop and needs at "
+                                             f"least 2, got 1")
         if isinstance(r, S.PlannedTrajectory) and r.goal and len(r.goal) != n:
             rep.error(r.loc_of("goal"), f"goal has {len(r.goal)} joint values, robot '{robot.name}' has {n}",
                       expected=f"{n} values in the order {', '.join(robot.joints)}")
@@ -281,6 +284,11 @@ def _check_expression(t: S.Expression, robot: RobotModel, rep: Reporter) -> None
                                                      "and lengths (m) for prismatic ones; a bare number is SI")
 
 
+def _loops(r) -> bool:
+    """The reference visits its waypoints in a loop (cycle, or planned with cycle true)."""
+    return isinstance(r, S.JointCycle) and (not isinstance(r, S.PlannedTrajectory) or r.cycle)
+
+
 def check_waypoints(waypoints, robot: RobotModel, rep: Reporter) -> None:
     """A waypoint lists every actuated joint, or names some of them."""
     n = robot.n_actuated
@@ -333,6 +341,10 @@ def check_scenario_against(scenario, spec: S.Spec | None, robot: RobotModel | No
                       f"'{scenario.trajectory.reference}'",
                       choices=tuple(k for k, v in refs.items() if isinstance(v, S.JointTrajectory)),
                       near=scenario.trajectory.reference)
+        elif _loops(r) and len(scenario.trajectory.waypoints) < 2:
+            rep.error(scenario.trajectory.loc_of("waypoints"),
+                      f"reference '{r.name}' visits its waypoints in a loop and needs at least 2, "
+                      f"got {len(scenario.trajectory.waypoints)}")
     for tgt in scenario.targets:
         if not isinstance(refs.get(tgt.name), S.FrameTarget):
             rep.error(tgt.loc, f"the spec has no frame_target reference '{tgt.name}'",

@@ -98,6 +98,21 @@ def test_a_planned_reference_without_a_damper_is_refused():
     assert info.value.first.loc.line == 4
 
 
+@pytest.mark.parametrize("reference", ["cycle()", "planned(cycle true)"])
+def test_a_loop_needs_two_waypoints_and_check_says_where(reference):
+    from lexstack.compiler.resolve import check_scenario_against
+    src = SourceText("loop.stack", HEAD + f"reference trajectory = {reference}\n" + LEVELS)
+    spec = parse_spec(src, "stack")
+    robot = resolve(spec, Reporter(src))
+    text = ("scenario: one\nrobot: ur5\nduration: 1 s\ntrajectory:\n  reference: trajectory\n  waypoints:\n"
+            "    - {q: \"[0, -90, 0, -90, 0, 0] deg\"}\n")
+    sc_src = SourceText("one.yaml", text)
+    rep = Reporter(sc_src)
+    check_scenario_against(parse_scenario(sc_src), spec, robot, rep)
+    d = rep.diagnostics[0]
+    assert (d.loc.line, d.loc.column) == (7, 5) and "needs at least 2, got 1" in d.message
+
+
 def test_a_planned_reference_needs_a_goal():
     from lexstack.runtime.references import ReferenceSetupError
     from lexstack.runtime.controller import Controller
