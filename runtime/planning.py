@@ -87,48 +87,55 @@ class SensedObstacles:
     """Points the skin has sensed, world frame [m], one per occupied cell of a ``voxel`` grid, each with
     the last time it was seen; points not seen for ``memory`` seconds are forgotten (inf: never)."""
 
+    _OFFSET = 1 << 20            # voxel indices within ±2^20 (±10 km at 1 cm) pack into one int64 key
+
     def __init__(self, voxel: float = SENSED_VOXEL, memory: float = math.inf):
         self.voxel = voxel
         self.memory = memory
-        self._cells: dict[tuple[int, int, int], list] = {}
-        self._array: np.ndarray | None = None
+        self._keys = np.zeros(0, dtype=np.int64)      # sorted
+        self._points = np.zeros((0, 3))
+        self._seen = np.zeros(0)
+
+    def _key(self, P: np.ndarray) -> np.ndarray:
+        ijk = np.floor(P / self.voxel).astype(np.int64) + self._OFFSET
+        return (ijk[:, 0] << 42) | (ijk[:, 1] << 21) | ijk[:, 2]
 
     def add(self, points: np.ndarray, t: float = 0.0) -> int:
         """Add world points (k, 3) [m] seen at time t [s]; returns how many grid cells were new."""
         P = np.asarray(points, dtype=float).reshape(-1, 3)
-        keys = np.floor(P / self.voxel).astype(np.int64).tolist()
-        new = 0
-        for key, p in zip(map(tuple, keys), P):
-            entry = self._cells.get(key)
-            if entry is None:
-                self._cells[key] = [p.copy(), t]
-                new += 1
-            else:
-                entry[1] = t
-        if new:
-            self._array = None
-        return new
+        if not len(P):
+            return 0
+        keys, first = np.unique(self._key(P), return_index=True)
+        at = np.searchsorted(self._keys, keys)
+        known = (at < len(self._keys)) & (self._keys[np.minimum(at, len(self._keys) - 1)] == keys) \
+            if len(self._keys) else np.zeros(len(keys), bool)
+        self._seen[at[known]] = t
+        fresh = ~known
+        if fresh.any():
+            keys_all = np.concatenate([self._keys, keys[fresh]])
+            order = np.argsort(keys_all, kind="stable")
+            self._keys = keys_all[order]
+            self._points = np.vstack([self._points, P[first[fresh]]])[order]
+            self._seen = np.concatenate([self._seen, np.full(int(fresh.sum()), t)])[order]
+        return int(fresh.sum())
 
     def forget(self, t: float) -> int:
         """Drop the points last seen more than ``memory`` before t; returns how many."""
         if not math.isfinite(self.memory):
             return 0
-        old = [k for k, (_, seen) in self._cells.items() if t - seen > self.memory]
-        for k in old:
-            del self._cells[k]
-        if old:
-            self._array = None
-        return len(old)
+        keep = t - self._seen <= self.memory
+        dropped = int((~keep).sum())
+        if dropped:
+            self._keys, self._points, self._seen = self._keys[keep], self._points[keep], self._seen[keep]
+        return dropped
 
     @property
     def points(self) -> np.ndarray:
         """(N, 3) world points [m]."""
-        if self._array is None:
-            self._array = np.array([p for p, _ in self._cells.values()]).reshape(-1, 3)
-        return self._array
+        return self._points
 
     def __len__(self) -> int:
-        return len(self._cells)
+        return len(self._keys)
 
 
 class SkinHits:

@@ -198,6 +198,11 @@ def test_sensed_points_merge_on_the_grid():
     assert s.add(np.array([[0.001, 0.001, 0.001], [0.002, 0.003, 0.004], [0.5, 0.5, 0.5]])) == 2
     assert s.add(np.array([[0.5, 0.5, 0.501]])) == 0 and len(s) == 2
     assert s.points.shape == (2, 3)
+    assert s.add(np.array([[-0.001, 0.0, 0.0]])) == 1             # the other side of a grid line
+    m = SensedObstacles(voxel=0.01, memory=1.0)
+    m.add(np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]), t=0.0)
+    m.add(np.array([[1.0, 0.0, 0.0]]), t=0.8)                     # seen again: remembered longer
+    assert m.forget(1.5) == 1 and np.allclose(m.points, [[1.0, 0.0, 0.0]])
 
 
 # -- the stall monitor and the path follower ----------------------------------------------------
