@@ -111,7 +111,8 @@ def plot_run(path: str | Path, log: dict, joint_names: list[str], summary: dict,
 def format_summary(summary: dict) -> str:
     """A short human-readable summary."""
     keys = ["ticks", "sim_time_s", "min_distance_m", "min_clearance_m", "contacts", "final_joint_error_rad",
-            "fell", "fall_time_s", "task_time_s", "task_error_mm", "solver_failures", "fallback_ticks",
+            "fell", "fall_time_s", "task_time_s", "task_error_mm", "cycles", "held_s", "replans", "plan_failures",
+            "planning_s", "solver_failures", "fallback_ticks",
             "relaxed_ticks", "sensor_faults", "evaluate_median_us", "solve_median_us", "total_median_us",
             "total_p99_us"]
     lines = []
