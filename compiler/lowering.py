@@ -142,15 +142,19 @@ class LoweringContext:
         return sym
 
     # -- skin ------------------------------------------------------------------------
+    def readings(self, group: str) -> ca.SX:
+        """The distances read by a sensor group's cells [m] (n_cells × 1), +inf when nothing is seen."""
+        cells = self.cells[group]
+        return self.param(f"d_{group}", len(cells), 1, R.SensorReadings(group),
+                          f"distances read by the {len(cells)} cells of {group} [m], +inf when nothing is seen")
+
     def separation(self, groups) -> ca.SX:
         """The smallest reading of the sensor groups [m], each cell's range when it sees nothing
         (beyond its range a cell knows nothing, so the range is the most it can vouch for)."""
         values = []
         for group in groups:
-            cells = self.cells[group]
-            d = self.param(f"d_{group}", len(cells), 1, R.SensorReadings(group),
-                           f"distances read by the {len(cells)} cells of {group} [m], +inf when nothing is seen")
-            values += [ca.fmin(d[c.index], c.range) for c in cells]
+            d = self.readings(group)
+            values += [ca.fmin(d[c.index], c.range) for c in self.cells[group]]
         return ca.mmin(ca.vertcat(*values))
 
     # -- joints -----------------------------------------------------------------------

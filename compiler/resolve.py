@@ -144,12 +144,12 @@ def resolve(spec: S.Spec, rep: Reporter | None = None) -> RobotModel:
     for r in spec.references:
         if isinstance(r, S.JointTrajectory):
             check_waypoints(r.waypoints, robot, rep)
-        if _loops(r) and len(r.waypoints) == 1:
-            rep.error(r.loc_of("waypoints"), f"reference '{r.name}' visits its waypoints in a loop and needs at "
-                                             f"least 2, got 1")
-        if isinstance(r, S.PlannedTrajectory) and r.goal and len(r.goal) != n:
-            rep.error(r.loc_of("goal"), f"goal has {len(r.goal)} joint values, robot '{robot.name}' has {n}",
-                      expected=f"{n} values in the order {', '.join(robot.joints)}")
+            if _loops(r) and len(r.waypoints) == 1:
+                rep.error(r.loc_of("waypoints"), f"reference '{r.name}' visits its waypoints in a loop and needs "
+                                                 f"at least 2, got 1")
+            if isinstance(r, S.PlannedTrajectory) and r.goal and len(r.goal) != n:
+                rep.error(r.loc_of("goal"), f"goal has {len(r.goal)} joint values, robot '{robot.name}' has {n}",
+                          expected=f"{n} values in the order {', '.join(robot.joints)}")
         elif isinstance(r, S.JointPosture):
             if r.state is not None and r.state not in states:
                 rep.error(r.loc_of("state"), f"unknown posture '{r.state}'",

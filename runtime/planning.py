@@ -195,10 +195,12 @@ def shape_points(g, name: str = "") -> np.ndarray:
     if isinstance(g, (coal.Sphere, coal.Capsule)):
         r = float(g.radius) * grow
         h = float(getattr(g, "halfLength", 0.0))
-        pts = [[r * math.cos(e) * math.cos(a), r * math.cos(e) * math.sin(a), math.copysign(h, e) + r * math.sin(e)]
-               for e in np.linspace(-math.pi / 2, math.pi / 2, 9) for a in az]
-        if h:
-            pts += [[x, y, -z] for x, y, z in pts if abs(z) > h - 1e-12 and abs(z - h) < 1e-12]
+        pts = []
+        for e in np.linspace(-math.pi / 2, math.pi / 2, 9):
+            # a capsule's upper half-sphere sits on +h, its lower one on −h; the equator ring is on both
+            for centre in ((-h, h) if e == 0 and h else (math.copysign(h, e),)):
+                pts += [[r * math.cos(e) * math.cos(a), r * math.cos(e) * math.sin(a), centre + r * math.sin(e)]
+                        for a in az]
         return np.array(pts)
     if isinstance(g, coal.Cylinder):
         r, h = float(g.radius) / math.cos(math.pi / 16), float(g.halfLength)

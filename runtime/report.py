@@ -88,14 +88,18 @@ def plot_run(path: str | Path, log: dict, joint_names: list[str], summary: dict,
         ax.set_ylabel("rate [mm/s]")
         ax.legend(loc="lower left", fontsize=7, ncol=2)
         axes[0].set_ylim(0, 10)
-    # a planned reference's stalls: green where a path was planned, red where none was found
-    for i, event in enumerate(summary.get("plan_events", ())):
+    # a planned reference's stalls: green where a path was planned, red where none was found (the
+    # legend names the first of each)
+    labelled = set()
+    for event in summary.get("plan_events", ()):
         planned = event["result"] == "ok"
+        label = None
+        if planned not in labelled:
+            labelled.add(planned)
+            label = "stall: replanned" if planned else f"stall: no path ({event['result']})"
         for k, ax in enumerate(axes):
             ax.axvline(event["time_s"], color="tab:green" if planned else "tab:red", ls=":", lw=1.0,
-                       label=("stall: replanned" if planned else f"stall: no path ({event['result']})")
-                       if k == 0 and i == next(j for j, e in enumerate(summary["plan_events"])
-                                               if (e["result"] == "ok") == planned) else None)
+                       label=label if k == 0 else None)
     if summary.get("plan_events"):
         axes[0].legend(loc="lower left", fontsize=8)
     fallback = log["status"] == 2

@@ -295,12 +295,7 @@ class World:
 
     def clearance(self, cutoff: float = 0.2) -> float:
         """True minimum distance between the robot and the obstacles [m] (≤ cutoff)."""
-        best = cutoff
-        for g in self.robot_geoms:
-            for o in self.obstacle_geoms:
-                dist = mujoco.mj_geomDistance(self.model, self.data, int(g), int(o), cutoff, None)
-                best = min(best, dist)
-        return best
+        return min((self._gap(int(o), cutoff) for o in self.obstacle_geoms), default=cutoff)
 
     def _move_cautiously(self, mo: MovingObstacle, t: float, dt: float) -> None:
         """One physics step of a cautious obstacle (see :class:`MovingObstacle`)."""

@@ -49,8 +49,7 @@ def lower(task: S.VelocityDamper, ctx: LoweringContext) -> Rows:
     rows_A, ub, names = [], [], []
     for group in task.sensors:
         cells = ctx.cells[group]
-        d = ctx.param(f"d_{group}", len(cells), 1, R.SensorReadings(group),
-                      f"distances read by the {len(cells)} cells of {group} [m], +inf when nothing is seen")
+        d = ctx.readings(group)
         approach = None
         if task.obstacle_speed > 0:
             record = R.ObstacleApproach(group, tuple((c.link, tuple(c.position), tuple(c.normal), c.range)
