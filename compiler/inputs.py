@@ -44,7 +44,6 @@ class TickInputs:
         self.com_initial: np.ndarray | None = None
         self.initial_pose: dict = {}
         self._buffer = np.zeros(compiled.n_params)
-        self._lower_triangle = np.tril_indices(self.model.nv, -1)
         # (record, target) per parameter: the target is a view of the buffer shaped like the value
         # (1-D for vectors, column-major rows × cols for matrices), so a tick copies each value once
         self._slots = []
@@ -68,7 +67,6 @@ class TickInputs:
         self.compiled.check_controller_model(model)
         self.model = model
         self.data = model.createData()
-        self._lower_triangle = np.tril_indices(model.nv, -1)
         self._memo = {}
 
     def reset(self, q: np.ndarray) -> None:
@@ -87,12 +85,10 @@ class TickInputs:
         if self.torque:
             # computeAllTerms leaves the joint placements, the Jacobians, the CoM and its velocity,
             # and the accelerations of v̇ = 0 (what J̇v is read from) in data; frames need updating.
-            # It fills only the upper triangle of M.
+            # It fills only the upper triangle of M, which is all the compiled rows read.
             pin.computeAllTerms(model, data, q, v)
             pin.updateFramePlacements(model, data)
-            M = data.M.copy()
-            lower = self._lower_triangle
-            M[lower] = M.T[lower]
+            M = data.M
         return TickState(q, v, sensors, refs, targets, M, model, data, self._frame_ids, self.initial_pose,
                          self.com_initial, self._memo, self.previous, self._run)
 

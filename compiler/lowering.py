@@ -204,7 +204,10 @@ class LoweringContext:
 
     # -- dynamics terms (torque mode; filled by the runtime from pinocchio) ------------
     def model_M(self) -> ca.SX:
-        return self.param("M", self.nv, self.nv, R.ModelTerm("M"), "joint-space mass matrix M(q)")
+        """M(q), symmetric, from the parameter's upper triangle (what pinocchio's CRBA fills): the
+        runtime passes pinocchio's matrix as it is, without mirroring it every tick."""
+        P = self.param("M", self.nv, self.nv, R.ModelTerm("M"), "joint-space mass matrix M(q), upper triangle read")
+        return ca.triu(P) + ca.triu(P, False).T
 
     def model_h(self) -> ca.SX:
         return self.param("h", self.nv, 1, R.ModelTerm("h"), "bias forces h(q, v) = C v + g")

@@ -38,6 +38,17 @@ class TickState:
         self.run = run if run is not None else {}   # kept across the ticks of one run (cleared at reset)
 
 
+def frame_pose(t: TickState, fid: int) -> tuple[np.ndarray, np.ndarray]:
+    """A frame's world position [m] and rotation this tick, read from pinocchio once per tick
+    (each read converts to numpy) and shared by the records that use them."""
+    key = ("pose", fid)
+    pose = t.cache.get(key)
+    if pose is None:
+        M = t.data.oMf[fid]
+        pose = t.cache[key] = (M.translation, M.rotation)
+    return pose
+
+
 @dataclass(frozen=True)
 class TickInput(abc.ABC):
     """Base of the records; ``value`` returns an array of the parameter's shape (or one that
@@ -129,7 +140,8 @@ class InitialCom(TickInput):
 
 @dataclass(frozen=True)
 class ModelTerm(TickInput):
-    """A dynamics term of the controller's model: ``M`` (nv×nv), ``h`` = C v + g (nv), ``com`` (3),
+    """A dynamics term of the controller's model: ``M`` (nv×nv, only its upper triangle is filled),
+    ``h`` = C v + g (nv), ``com`` (3),
     ``J_com`` (3×nv), ``dJcom_v`` (3), world frame; ``J_joints`` (6×nv), column k the spatial
     velocity (at the world origin, world axes) that unit v_k gives every joint it moves, and its
     time variation ``dJ_joints`` (6×nv)."""
@@ -152,7 +164,15 @@ class ModelTerm(TickInput):
                 pin.centerOfMass(t.model, d, pin.KinematicLevel.ACCELERATION, False)
                 t.cache["dJcom_v"] = d.acom[0].copy()
             return t.cache["dJcom_v"]
-        return {"h": d.nle, "com": d.com[0], "J_com": d.Jcom, "J_joints": d.J}[self.what]
+        if self.what == "h":
+            return d.nle
+        if self.what == "com":
+            return d.com[0]
+        if self.what == "J_com":
+            return d.Jcom
+        if self.what == "J_joints":
+            return d.J
+        raise ValueError(f"unknown model term '{self.what}'")
 
 
 @dataclass(frozen=True)
@@ -174,9 +194,9 @@ class FrameQuantity(TickInput):
             return t.initial_pose[self.frame][1]
         fid = t.frame_ids[self.frame]
         if what == "p":
-            return t.data.oMf[fid].translation
+            return frame_pose(t, fid)[0]
         if what == "R":
-            return t.data.oMf[fid].rotation
+            return frame_pose(t, fid)[1]
         if what == "J":
             return pin.getFrameJacobian(t.model, t.data, fid, pin.LOCAL_WORLD_ALIGNED)
         a = pin.getFrameClassicalAcceleration(t.model, t.data, fid, pin.LOCAL_WORLD_ALIGNED)
@@ -214,8 +234,8 @@ class SupportPolygon(TickInput):
             memo = (t.frame_ids, [(t.frame_ids[f], np.asarray(c, dtype=float)) for f, c in zip(self.frames,
                                                                                              self.corners)], None)
             t.memo[key] = memo
-        oMf = t.data.oMf
-        pts = np.vstack([c @ oMf[fid].rotation.T + oMf[fid].translation for fid, c in memo[1]])
+        poses = [frame_pose(t, fid) for fid, _ in memo[1]]
+        pts = np.vstack([c @ R.T + p for (p, R), (_, c) in zip(poses, memo[1])])
         # the feet rarely move: reuse the polygon while every corner stays within 0.1 mm of where
         # it was computed (far below the polygon margin)
         last = memo[2]

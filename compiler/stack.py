@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -30,7 +31,7 @@ from .robots import RobotModel, inertia_hash
 from .skin import SkinCell, SkinError, expand_sensors
 from .tasks import FAMILIES, LOWERINGS
 
-FORMAT_VERSION = 4
+FORMAT_VERSION = 5      # 5: M(q) is read from the upper triangle of its parameter
 
 
 class CompiledStackError(LexstackError, ValueError):
@@ -184,6 +185,7 @@ class CompiledStack:
             # views into the output buffer, valid for every evaluation
             A, lb, ub = out[:M * n].reshape((M, n), order="F"), out[M * n:M * n + M], out[M * n + M:M * (n + 2)]
             eq = np.concatenate(self._eq) if self._eq else np.zeros(0, dtype=bool)
+            eq.flags.writeable = False      # fixed at compile time (a solver may key its setup on it)
             self._stacked = (A, lb, ub, eq)
             self._views = [LevelRows(A[r0:r1], lb[r0:r1], ub[r0:r1], e, lv.hard, lv.name)
                            for lv, r0, r1, e in zip(self.levels, self._row_starts, self._row_starts[1:], self._eq)]
@@ -213,7 +215,7 @@ class CompiledStack:
     def rows_finite(self) -> bool:
         """After an evaluation: every A entry finite, and no bound NaN (bounds may be ±inf)."""
         out = self._out
-        if np.isnan(out).any():
+        if out.size and math.isnan(out.max()):       # a maximum is NaN exactly when an entry is
             return False
         for a0, a1 in self._a_slices:
             # one reduction per block; a non-finite sum is looked at entry by entry (overflow)

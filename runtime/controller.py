@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import enum
 import logging
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -269,7 +270,8 @@ class Controller:
             self.counters["sensor_faults"] += 1
             return self._fallback(q, t, StepStatus.FALLBACK, "sensor fault: " + ", ".join(
                 f"{f.sensor}[{f.cell}] {f.kind}" for f in faults[:3]), tick0, faults=tuple(faults))
-        if not (np.isfinite(q).all() and np.isfinite(v).all()):
+        # one dot product says "finite" for any usual state; a non-finite or overflowing one is checked entry by entry
+        if not math.isfinite(q.dot(q) + v.dot(v)) and not (np.isfinite(q).all() and np.isfinite(v).all()):
             self.counters["state_faults"] += 1
             return self._fallback(q, t, StepStatus.FALLBACK, "non-finite state", tick0)
         c = self.compiled
@@ -337,7 +339,7 @@ class Controller:
             if d.shape != (n,):
                 faults.append(SensorFault(name, -1, "shape"))
                 continue
-            if not (d >= 0).all():                    # False for NaN and for negative readings
+            if d.size and not d.min() >= 0:         # False for NaN (the minimum of NaN is NaN) and negatives
                 for i in np.nonzero(~(d >= 0))[0]:
                     faults.append(SensorFault(name, int(i), "nan" if np.isnan(d[i]) else "negative"))
             out[name] = d

@@ -99,10 +99,6 @@ class QPBackend(abc.ABC):
 class DaqpBackend(QPBackend):
     name = "daqp"
 
-    def __init__(self):
-        import daqp
-        self._daqp = daqp
-
     # semidefinite H: small problems use DAQP's proximal-point iterations, which converge to an
     # exact minimiser; large ones (the humanoid's: ~100 ms that way) a relative Tikhonov term
     # ρ·tr(H)/n, ~0.3 ms and the same optimum to ~1e-12. Each falls back on the other.
@@ -111,42 +107,64 @@ class DaqpBackend(QPBackend):
     _TIKHONOV = ((1e-9, {}), (1e-7, {}))
     _DEFINITE = ((0.0, {}), (1e-7, {}))
 
+    def __init__(self):
+        import daqp
+        self._daqp = daqp
+        self._structure = None      # (eq, sense, settings) of the last read-only eq array seen
+
+    def _settings(self, eq: np.ndarray) -> tuple[np.ndarray, dict]:
+        """DAQP's sense flags and settings for these equality marks. A compiled stack passes the
+        same read-only array every tick, so that case is worked out once."""
+        memo = self._structure
+        if memo is not None and memo[0] is eq:
+            return memo[1], memo[2]
+        sense = eq.astype(np.intc) * 5           # DAQP: 5 marks an equality row
+        settings = {"primal_tol": 1e-9, "iter_limit": 5000, "eps_prox": 0.0}
+        if np.count_nonzero(eq) >= EQ_REDUCTION_MIN_ROWS:
+            settings["eq_reduction"] = 1
+        if not eq.flags.writeable:
+            self._structure = (eq, sense, settings)
+        return sense, settings
+
     def solve(self, H, f, A, lb, ub, eq, definite=True):
         n = H.shape[0]
         if A.shape[0] == 0:
             A = np.zeros((0, n))
-        sense = eq.astype(np.int32) * 5          # DAQP: 5 marks an equality row
-        bu = np.minimum(ub, INF)                  # fresh contiguous arrays
-        bl = np.maximum(lb, -INF)
+        # bounds go in as they are: DAQP reads any bound beyond its infinity (1e30), ±inf included,
+        # as no bound (tests/test_hqp.py checks that against clamped bounds)
+        sense, settings = self._settings(eq)
         fc, Ac = np.ascontiguousarray(f), np.ascontiguousarray(A)
-        settings = {"primal_tol": 1e-9, "iter_limit": 5000}
-        if np.count_nonzero(eq) >= EQ_REDUCTION_MIN_ROWS:
-            settings["eq_reduction"] = 1
         if definite:
-            attempts = self._DEFINITE
+            x, _, flag, _ = self._daqp.solve(np.ascontiguousarray(H), fc, Ac, ub, lb, sense, **settings)
+            if flag not in (1, 2, -1):
+                x, flag = self._attempts(self._DEFINITE[1:], H, fc, Ac, ub, lb, sense, settings)
         elif n <= PROXIMAL_MAX_VARIABLES:
-            attempts = self._PROX + self._TIKHONOV
+            x, flag = self._attempts(self._PROX + self._TIKHONOV, H, fc, Ac, ub, lb, sense, settings)
         else:
-            attempts = self._TIKHONOV + self._PROX[:1]
+            x, flag = self._attempts(self._TIKHONOV + self._PROX[:1], H, fc, Ac, ub, lb, sense, settings)
+        if flag in (1, 2):
+            return x, True
+        if flag == -1:
+            return None, False
+        if flag > 0 and np.all(np.isfinite(x)) and not outside(A @ x, lb, ub, 1e-7).any():
+            # another success flag (DAQP: > 0 is success) whose answer meets every row: taken
+            return x, True
+        raise QPError(f"DAQP exit flag {flag}")
+
+    def _attempts(self, attempts, H, f, A, ub, lb, sense, settings):
+        """Try (Tikhonov factor ρ or 0, proximal settings) in order until one ends optimal or
+        infeasible; returns the last (x, exit flag)."""
+        n = H.shape[0]
         for rho, extra in attempts:
             if rho:
                 Hk = np.array(H, order="C")
                 Hk.flat[::n + 1] += rho * max(1.0, float(np.trace(H)) / max(n, 1))
             else:
                 Hk = np.ascontiguousarray(H)
-            x, _, flag, _ = self._daqp.solve(Hk, fc, Ac, bu, bl, sense, **settings,
-                                             eps_prox=extra.get("eps_prox", 0.0),
-                                             **({"eta_prox": extra["eta_prox"]} if "eta_prox" in extra else {}))
+            x, _, flag, _ = self._daqp.solve(Hk, f, A, ub, lb, sense, **{**settings, **extra})
             if flag in (1, 2, -1):
                 break
-        if flag in (1, 2):
-            return np.asarray(x), True
-        if flag == -1:
-            return None, False
-        if flag > 0 and np.all(np.isfinite(x)) and not outside(A @ x, lb, ub, 1e-7).any():
-            # another success flag (DAQP: > 0 is success) whose answer meets every row: taken
-            return np.asarray(x), True
-        raise QPError(f"DAQP exit flag {flag}")
+        return x, flag
 
 
 class ClarabelBackend(QPBackend):
@@ -409,10 +427,15 @@ class HQPSolver:
             shape_ok = not (last.hard or not last.eq.all() or any(not lv.hard and lv.eq.any() for lv in above))
             r = sum(lv.A.shape[0] for lv in above)
             screen = self.screening and n >= SCREEN_MIN_VARIABLES and r >= SCREEN_MIN_ROWS
-            memo = self._shape_memo = (levels, shape_ok, r, screen)
+            # the rows above the last level as views of the stacked buffers (the same objects every tick)
+            views = tuple(a[:r] for a in stacked) if above and stacked is not None else None
+            damping = np.diag(np.full(n, self.damping))      # ε I, added to the last level's normal matrix
+            memo = self._shape_memo = (levels, shape_ok, r, screen, stacked, views, damping)
         if not memo[1]:
             return None
-        if above and stacked is not None:
+        if above and stacked is not None and memo[4] is stacked:
+            A, lb, ub, eq = memo[5]
+        elif above and stacked is not None:
             r = memo[2]
             A, lb, ub, eq = stacked[0][:r], stacked[1][:r], stacked[2][:r], stacked[3][:r]
         elif above:
@@ -427,7 +450,7 @@ class HQPSolver:
         L, b = last.A, last.lb
         self._solves = 0
         H = L.T @ L
-        H.flat[::n + 1] += self.damping
+        H += memo[6]
         f = -(L.T @ b)
         try:
             x = self._screened(H, f, A, lb, ub, eq) if memo[3] else self._one(H, f, A, lb, ub, eq)

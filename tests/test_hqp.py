@@ -181,3 +181,49 @@ def test_an_unlisted_positive_daqp_flag_is_taken_only_when_its_answer_meets_the_
     else:
         with pytest.raises(QPError, match="exit flag 4"):
             backend.solve(np.eye(2), np.zeros(2), A, lb, ub, eq)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(2, 12), st.integers(1, 30))
+def test_daqp_reads_infinite_bounds_as_no_bound(seed, n, m):
+    """The backend hands ±inf bounds to DAQP as they are: the answer must be the one with the
+    bounds clamped to DAQP's own infinity (1e30), on QPs with active rows and unbounded sides."""
+    import daqp
+
+    from lexstack.runtime.hqp import DaqpBackend
+    rng = np.random.default_rng(seed)
+    G = rng.normal(size=(n, n))
+    H = G @ G.T + 0.1 * np.eye(n)
+    f = rng.normal(size=n) * 5
+    A = rng.normal(size=(m, n))
+    lb = np.where(rng.random(m) < 0.5, -np.inf, -rng.random(m))
+    ub = np.where(rng.random(m) < 0.5, np.inf, rng.random(m))
+    ub[rng.random(m) < 0.2] = np.inf
+    eq = np.zeros(m, bool)
+    x, ok = DaqpBackend().solve(H, f, A, lb, ub, eq)
+    xc, _, flag, _ = daqp.solve(H, f, A, np.minimum(ub, 1e30), np.maximum(lb, -1e30), np.zeros(m, np.intc),
+                                primal_tol=1e-9)
+    assert ok and flag in (1, 2)
+    np.testing.assert_allclose(x, xc, atol=1e-9)
+    assert np.all(A @ x <= ub + 1e-7) and np.all(A @ x >= lb - 1e-7)
+
+
+def test_the_daqp_setup_is_reused_only_for_a_read_only_equality_mask():
+    """A read-only mask (a compiled stack's) is worked out once; a writeable one is read every call,
+    so changing it in place changes which rows are equalities."""
+    from lexstack.runtime.hqp import DaqpBackend
+    backend = DaqpBackend()
+    H, f = np.eye(2), np.zeros(2)
+    A, lb, ub = np.array([[1.0, 0.0]]), np.array([1.0]), np.array([2.0])
+    eq = np.ones(1, bool)
+    x, _ = backend.solve(H, f, A, lb, lb, eq)
+    assert x[0] == pytest.approx(1.0)
+    eq[0] = False           # the same array, now an inequality: -1 ≤ x0 ≤ 2 leaves the minimum-norm x0 = 0
+    x, _ = backend.solve(H, f, A, np.array([-1.0]), ub, eq)
+    assert x[0] == pytest.approx(0.0, abs=1e-12)
+    frozen = np.ones(1, bool)
+    frozen.flags.writeable = False
+    backend.solve(H, f, A, lb, lb, frozen)
+    assert backend._structure is not None and backend._structure[0] is frozen
+    x, _ = backend.solve(H, f, A, np.array([0.5]), np.array([0.5]), frozen)
+    assert x[0] == pytest.approx(0.5)
