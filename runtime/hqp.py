@@ -473,25 +473,31 @@ class HQPSolver:
         rows it violates until it meets them all (see the module docstring); None if infeasible.
         Rows that come and go (a foot corner's friction rows) stay in for SCREEN_HOLD solves."""
         m = A.shape[0]
-        bounded = (lb > -INF) | (ub < INF)
         age = self._active
         if age is None or age.shape != (m,):        # no history: every row
             age = self._active = np.full(m, SCREEN_HOLD)
-            use = bounded
+            use = np.ones(m, dtype=bool)
         else:
-            use = bounded & (eq | (age < SCREEN_HOLD))
+            # rows that bound nothing (both bounds infinite) are never active, so they age out too
+            use = eq | (age < SCREEN_HOLD)
         while True:
             x = self._one(H, f, A[use], lb[use], ub[use], eq[use])
             if x is None:           # a relaxation is infeasible: so is the whole QP
                 self._active = None
                 return None
             y = A @ x
-            missed = ~use & outside(y, lb, ub, SCREEN_TOL)
+            # distance to the nearer bound (negative: violated), against tolerances relative to 1 + |y|:
+            # missed ⟺ outside(y, lb, ub, SCREEN_TOL), active ⟺ within ACTIVE_TOL of a bound
+            gap = np.minimum(y - lb, ub - y)
+            scale = np.abs(y)
+            scale += 1.0
+            missed = gap < -SCREEN_TOL * scale
+            missed &= ~use
             if not missed.any():
                 break
             use = use | missed
-        near = ACTIVE_TOL * (1.0 + np.abs(y))
-        now = ~eq & ((y >= ub - near) | (y <= lb + near))
+        now = gap <= ACTIVE_TOL * scale
+        now &= ~eq
         age += 1
         age[now] = 0
         return x

@@ -135,19 +135,35 @@ def test_screened_single_qp_equals_the_full_one_over_a_drifting_sequence(seed):
     A_eq, A_in, A_task = rng.normal(size=(m_hard, n)), rng.normal(size=(m_ineq, n)), rng.normal(size=(m_task, n))
     x_feasible = rng.normal(size=n)
     screened, full = HQPSolver("daqp", backup=None), HQPSolver("daqp", backup=None, screening=False)
+    # a second oracle: DAQP on all rows can itself end ~1e-5 outside a row on some of these random
+    # QPs (hundreds of active-set iterations), and Clarabel ~1e-6 above the optimum; the screened
+    # answer must meet every row and be as good as the better of the two
+    oracle = HQPSolver("clarabel", backup=None, screening=False)
+
+    def rows_missed(x, levels):
+        return max(np.abs(violation(lv, x)).max() for lv in levels[:2])
+
+    def objective(x, levels):
+        w = levels[2].A @ x - levels[2].lb
+        return w @ w
     left_out_violated = 0
     for tick in range(40):
         shift = 0.6 * np.sin(0.3 * tick + np.arange(m_ineq))        # bounds drift through x_feasible
         centre = A_in @ x_feasible
         lb = np.where(np.arange(m_ineq) % 3 == 0, -np.inf, centre - 0.2 - np.abs(shift))
         ub = centre + 0.05 + shift * (shift > 0)
+        ub[np.arange(m_ineq) % 7 == 0] = np.inf     # rows that bound nothing (a cell that sees nothing)
         target = rng.normal(size=m_task) * 3
         levels = [LevelProblem(A_eq, A_eq @ x_feasible, A_eq @ x_feasible, np.ones(m_hard, bool), True, "hard"),
                   LevelProblem(A_in, lb, ub, np.zeros(m_ineq, bool), False, "limits"),
                   LevelProblem(A_task, target, target, np.ones(m_task, bool), False, "task")]
-        a, b = screened.solve(levels, n), full.solve(levels, n)
-        assert a.status == b.status
-        np.testing.assert_allclose(a.x, b.x, atol=1e-6 * (1 + np.abs(b.x).max()))
+        a, b, c = screened.solve(levels, n), full.solve(levels, n), oracle.solve(levels, n)
+        assert a.status == b.status == c.status
+        assert rows_missed(a.x, levels) <= 1e-9
+        best = min(objective(x, levels) for x in (b.x, c.x) if rows_missed(x, levels) <= 1e-9)
+        assert objective(a.x, levels) <= best + 1e-9 * (1 + best)
+        if rows_missed(b.x, levels) <= 1e-9:
+            np.testing.assert_allclose(a.x, b.x, atol=1e-6 * (1 + np.abs(b.x).max()))
         left_out_violated += a.qp_solves > 1
     assert left_out_violated > 0, "the sequence never exercised adding a violated row"
 
