@@ -199,8 +199,8 @@ class FrameQuantity(TickInput):
             return frame_pose(t, fid)[1]
         if what == "J":
             return pin.getFrameJacobian(t.model, t.data, fid, pin.LOCAL_WORLD_ALIGNED)
-        a = pin.getFrameClassicalAcceleration(t.model, t.data, fid, pin.LOCAL_WORLD_ALIGNED)
-        return np.concatenate([a.linear, a.angular])
+        # a Motion's vector is (linear, angular), the order of the rows' J̇v
+        return pin.getFrameClassicalAcceleration(t.model, t.data, fid, pin.LOCAL_WORLD_ALIGNED).vector
 
 
 @dataclass(frozen=True)
