@@ -399,6 +399,7 @@ def validate(spec: S.Spec, rep: Reporter) -> None:
                 if t.contacts and not floating:
                     rep.error(t.loc, "contacts in equations_of_motion need a floating-base robot")
             _check_gains(rep, t, mode)
+            _check_modes(rep, t, mode)
             t.check(level, _check_refs(rep, t, names), rep)
     if mode == "torque" and spec.levels and not has_eom:
         rep.error(spec.levels[0].loc, "a torque-mode stack needs equations_of_motion in a hard level")
@@ -451,6 +452,16 @@ def _check_gains(rep: Reporter, t: S.Task, mode: str | None) -> None:
                       hint="use 'kp' (/s^2) and optionally 'kd' (/s)")
         if has_kp and t.kp is None:
             rep.error(t.loc, f"task '{t.label}' needs 'kp' in torque mode", expected="kp such as 10 /s^2")
+
+
+def _check_modes(rep: Reporter, t: S.Task, mode: str | None) -> None:
+    """A parameter set away from its default in a control mode it does not apply to."""
+    if mode is None:
+        return
+    for f, p in params_of(type(t)):
+        if p.modes and mode not in p.modes and getattr(t, f.name) != f.default:
+            rep.error(t.key_loc_of(f.name), f"'{f.name}' of task '{t.label}' applies in {' or '.join(p.modes)} "
+                      f"mode; this stack runs in {mode} mode", hint=f"remove '{f.name}'")
 
 
 def _check_refs(rep: Reporter, t: S.Task, names: dict) -> dict[str, tuple]:

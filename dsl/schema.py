@@ -52,6 +52,9 @@ class Param:
     builtins: tuple[str, ...] = ()
     #: choice: values recognised but not offered, each with (why, what to write instead)
     rejected: tuple[tuple[str, str, str], ...] = ()
+    #: the control modes in which the parameter means something (empty: every mode); setting it in
+    #: another mode is an error at its value, never an option that is read and ignored
+    modes: tuple[str, ...] = ()
 
 
 #: ``refers`` values checked against the robot model

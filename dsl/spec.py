@@ -322,12 +322,17 @@ class Task(Node):
 @dataclass(frozen=True)
 class JointLimits(Task):
     """Joint position limits. Velocity mode: K(q_min − q) ≤ q̇ ≤ K(q_max − q) (T1).
-    Torque mode: acceleration bounds that stop the joint before its limit (Table 3.2)."""
+    Torque mode: acceleration bounds that stop the joint before its limit (Table 3.2); with
+    ``braking``, also bounds that keep it able to stop there at that deceleration."""
 
     KIND = "joint_limits"
     gain: float | None = param("quantity", "convergence gain K (velocity mode)", dim=u.RATE, minimum=0.0,
                                exclusive_minimum=True, default=None, example="0.2 /s")
     margin: float = param("quantity", "keep this far from the limits", dim=u.ANGLE, minimum=0.0, default=0.0)
+    braking: float | None = param("quantity", "torque mode: the deceleration the joint can always count on to "
+                                  "stop at its limit (at most the acceleration limit); unset: the one-step bound only",
+                                  dim=u.ANGULAR_ACCEL, minimum=0.0, exclusive_minimum=True, default=None,
+                                  example="30 rad/s^2", modes=("torque",))
     joints: tuple[str, ...] = param("strings", "joint name patterns (default all)", default=("*",),
                                     refers="joint pattern")
 

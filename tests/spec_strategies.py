@@ -204,6 +204,10 @@ def _task(cls, mode, sensors, contacts, uncertainties, name):
         else:
             fixed["kp"] = None
             fixed["kd"] = None
+    # parameters that mean something in one control mode only stay at their default in the other
+    for f, p in params_of(cls):
+        if p.modes and mode not in p.modes:
+            fixed[f.name] = f.default
     if cls is S.VelocityDamper:
         chosen = sensors[:1]
         rng = min(s.range for s in chosen)

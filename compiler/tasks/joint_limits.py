@@ -6,6 +6,19 @@ Velocity mode (thesis T1): K (q_min + margin − q) ≤ q̇ ≤ K (q_max − mar
 Torque mode: bounds on v̇ that stop the joint at its limit within one period dt,
 v̇ ∈ [2 (q_min − q − v dt) / dt², 2 (q_max − q − v dt) / dt²] (position-limit
 acceleration bounds, Table 3.2 footnote).
+
+Those bounds alone let a joint arrive too fast: 0.46 rad/s at 1.4 mrad from its limit asks
+for −210 rad/s² in the next tick, which acceleration or torque limits forbid, so the level is
+relaxed. With ``braking`` b (rad/s²) the joint must also stay *viable*: after this tick it can
+still stop before the limit decelerating at b. With q' = q + v dt + ½ v̇ dt² and
+v' = v + v̇ dt (the discretisation of the one-step bound), the condition v' ≤ sqrt(2 b (q_max − q'))
+is, for v' ≥ 0, v'² + b dt v' − 2 b (q_max − q − ½ v dt) ≤ 0, hence
+
+    v̇ ≤ (x_max − v) / dt,   x_max = (−b dt + sqrt(b² dt² + 8 b (q_max − q − ½ v dt))) / 2,
+
+and the mirror image at q_min. From a viable state (v² ≤ 2 b (q_max − q)) v̇ = −b meets both
+this bound and the one-step one, so with b at most the acceleration limit the rows stay
+feasible together (docs/balance.md, "Joint limits that can always be met").
 """
 from __future__ import annotations
 
@@ -35,5 +48,14 @@ def lower(task: S.JointLimits, ctx: LoweringContext) -> Rows:
         return Rows(ctx.on_v(ctx.select(idx)), K * (ca.DM(lo) - q), K * (ca.DM(hi) - q), False, names)
     v = ca.vertcat(*[ctx.v[ctx.v_index(i)] for i in idx])
     dt = ctx.dt
-    return Rows(ctx.on_v(ctx.select(idx)), 2 * (ca.DM(lo) - q - v * dt) / dt ** 2,
-                2 * (ca.DM(hi) - q - v * dt) / dt ** 2, False, names)
+    lower, upper = 2 * (ca.DM(lo) - q - v * dt) / dt ** 2, 2 * (ca.DM(hi) - q - v * dt) / dt ** 2
+    if task.braking is not None:
+        b = task.braking
+
+        def fastest_arrival(room):
+            # the largest next speed towards a limit `room` away (after this tick's ½ v dt) that
+            # can still stop there at b; the root is clipped at 0 for a state already past saving
+            return (-b * dt + ca.sqrt(ca.fmax(b * b * dt * dt + 8 * b * room, 0.0))) / 2
+        upper = ca.fmin(upper, (fastest_arrival(ca.DM(hi) - q - v * dt / 2) - v) / dt)
+        lower = ca.fmax(lower, (-fastest_arrival(q - ca.DM(lo) + v * dt / 2) - v) / dt)
+    return Rows(ctx.on_v(ctx.select(idx)), lower, upper, False, names)
