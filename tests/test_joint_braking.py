@@ -133,3 +133,20 @@ def test_braking_in_velocity_mode_is_an_error_at_the_value(tmp_path, capsys):
     assert main(["check", str(path)]) != 0
     err = capsys.readouterr().err
     assert f"{path}:4:" in err and "braking" in err and "applies in torque mode" in err
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.sampled_from(BRAKING), st.integers(0, 5), st.floats(-1.5, 1.5), st.floats(-200.0, 200.0))
+def test_every_row_is_consistent_even_past_a_limit_and_at_any_speed(controllers, b, joint, s, v_j):
+    """lb ≤ ub in every state — inside the range, past a limit (after a fall, or round-off), at
+    any speed — so the relaxed level always has a solution (a row with lb > ub has none)."""
+    c = controllers[b, True]
+    lo, hi = c.robot.position_limits()
+    q, v = np.zeros(6), np.zeros(6)
+    q[joint] = s * hi[joint]
+    v[joint] = v_j
+    lb, ub = limit_rows(c, q, v)
+    assert np.all(lb <= ub)
+    if lo[joint] <= q[joint] <= hi[joint]:       # inside the range the one-step rows bound it unchanged
+        lb0, ub0 = limit_rows(controllers[b, False], q, v)
+        assert lb[joint] >= lb0[joint] - 1e-9 and ub[joint] <= ub0[joint] + 1e-9

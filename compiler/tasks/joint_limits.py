@@ -18,7 +18,9 @@ is, for v' ≥ 0, v'² + b dt v' − 2 b (q_max − q − ½ v dt) ≤ 0, hence
 
 and the mirror image at q_min. From a viable state (v² ≤ 2 b (q_max − q)) v̇ = −b meets both
 this bound and the one-step one, so with b at most the acceleration limit the rows stay
-feasible together (docs/balance.md, "Joint limits that can always be met").
+feasible together (docs/balance.md, "Joint limits that can always be met"). Past a limit the
+viability bound of the far side never crosses the one-step bound of the near side, so
+lb ≤ ub in every state.
 """
 from __future__ import annotations
 
@@ -56,6 +58,10 @@ def lower(task: S.JointLimits, ctx: LoweringContext) -> Rows:
             # the largest next speed towards a limit `room` away (after this tick's ½ v dt) that
             # can still stop there at b; the root is clipped at 0 for a state already past saving
             return (-b * dt + ca.sqrt(ca.fmax(b * b * dt * dt + 8 * b * room, 0.0))) / 2
-        upper = ca.fmin(upper, (fastest_arrival(ca.DM(hi) - q - v * dt / 2) - v) / dt)
-        lower = ca.fmax(lower, (-fastest_arrival(q - ca.DM(lo) + v * dt / 2) - v) / dt)
+        viable_upper = ca.fmin(upper, (fastest_arrival(ca.DM(hi) - q - v * dt / 2) - v) / dt)
+        viable_lower = ca.fmax(lower, (-fastest_arrival(q - ca.DM(lo) + v * dt / 2) - v) / dt)
+        # inside the range the two never cross; past a limit (a fall, round-off) getting back in
+        # one tick can need a speed the far limit cannot stop: the one-step bound of the near
+        # limit wins there, so a row never has lb > ub (no slack could meet it)
+        upper, lower = ca.fmax(viable_upper, lower), ca.fmin(viable_lower, upper)
     return Rows(ctx.on_v(ctx.select(idx)), lower, upper, False, names)
