@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 
 import lexstack
 from lexstack.runtime.cli import main
@@ -84,6 +84,7 @@ def drive_into_the_limit(c, b, joint, q0, v0, steps):
 
 @settings(max_examples=40, deadline=None)
 @given(st.sampled_from(BRAKING), st.integers(0, 5), st.floats(0.0, 0.5), st.sampled_from([0.0, 0.5, 0.9, 1.0]))
+@example(5.0, 0, 0.015625, 0.9)     # rides the viability boundary: the interval closes to round-off there
 def test_from_any_viable_state_the_joint_stops_at_its_limit_within_the_acceleration_limit(
         controllers, b, joint, room, speed_fraction):
     """A viable state (room to the limit, speed up to the most that can still stop there — the
@@ -95,7 +96,9 @@ def test_from_any_viable_state_the_joint_stops_at_its_limit_within_the_accelerat
     v0 = speed_fraction * math.sqrt(2 * b * room)
     assert viable(q0, v0, lo[joint], hi[joint], b)
     width, overshoot = drive_into_the_limit(c, b, joint, q0, v0, steps=120)
-    assert width >= -1e-9
+    # on the boundary the admissible interval closes to a point: round-off of the one-step bound
+    # (2 (q_max − q − v dt) / dt², a difference of nearly equal positions over dt²) is ~1e-9 rad/s²
+    assert width >= -1e-6
     assert overshoot <= 1e-9
 
 
