@@ -33,6 +33,7 @@ from __future__ import annotations
 import abc
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -349,6 +350,17 @@ class _Feasible:
         return A @ self.Z, lb - off, ub - off
 
 
+class _OneQPShape(NamedTuple):
+    """What :meth:`HQPSolver._single_qp` decides once per structure of levels (see there)."""
+
+    levels: list
+    stacked: tuple | None
+    shape_ok: bool
+    screen: bool
+    rows_above: tuple | None        # (A, lb, ub, eq) of the rows above the last level, views of ``stacked``
+    damping: np.ndarray
+
+
 class HQPSolver:
     """Cascade solver over a QP backend (see the module docstring for the algorithm)."""
 
@@ -420,24 +432,22 @@ class HQPSolver:
             return None
         last = levels[-1]
         above = levels[:-1]
-        # the shape test and the row count above the last level depend only on the levels' structure:
-        # a compiled stack passes the same list of row views every tick, so they are decided once
+        # the shape test, the row count above the last level and the views of those rows depend only
+        # on the levels' structure: a compiled stack passes the same row views (and the same stacked
+        # buffers) every tick, so they are decided once
         memo = self._shape_memo
-        if memo is None or memo[0] is not levels:
+        if memo is None or memo.levels is not levels or memo.stacked is not stacked:
             shape_ok = not (last.hard or not last.eq.all() or any(not lv.hard and lv.eq.any() for lv in above))
             r = sum(lv.A.shape[0] for lv in above)
-            screen = self.screening and n >= SCREEN_MIN_VARIABLES and r >= SCREEN_MIN_ROWS
-            # the rows above the last level as views of the stacked buffers (the same objects every tick)
-            views = tuple(a[:r] for a in stacked) if above and stacked is not None else None
-            damping = np.diag(np.full(n, self.damping))      # ε I, added to the last level's normal matrix
-            memo = self._shape_memo = (levels, shape_ok, r, screen, stacked, views, damping)
-        if not memo[1]:
+            memo = self._shape_memo = _OneQPShape(
+                levels, stacked, shape_ok,
+                screen=self.screening and n >= SCREEN_MIN_VARIABLES and r >= SCREEN_MIN_ROWS,
+                rows_above=tuple(a[:r] for a in stacked) if above and stacked is not None else None,
+                damping=np.diag(np.full(n, self.damping)))      # ε I, added to the last level's normal matrix
+        if not memo.shape_ok:
             return None
-        if above and stacked is not None and memo[4] is stacked:
-            A, lb, ub, eq = memo[5]
-        elif above and stacked is not None:
-            r = memo[2]
-            A, lb, ub, eq = stacked[0][:r], stacked[1][:r], stacked[2][:r], stacked[3][:r]
+        if memo.rows_above is not None:
+            A, lb, ub, eq = memo.rows_above
         elif above:
             A = np.vstack([lv.A for lv in above]) if len(above) > 1 else above[0].A
             lb = np.concatenate([lv.lb for lv in above]) if len(above) > 1 else above[0].lb
@@ -445,15 +455,15 @@ class HQPSolver:
             eq = np.concatenate([lv.eq for lv in above]) if len(above) > 1 else above[0].eq
         else:
             A, lb, ub, eq = np.zeros((0, n)), np.zeros(0), np.zeros(0), np.zeros(0, dtype=bool)
-        # rows that bound nothing (both bounds infinite) stay: the backends ignore them (DAQP's
-        # bounds are clamped to its infinity, Clarabel's cones skip them)
+        # rows that bound nothing (both bounds infinite) stay: the backends ignore them (DAQP reads
+        # a bound beyond its infinity as none, Clarabel's cones skip them)
         L, b = last.A, last.lb
         self._solves = 0
         H = L.T @ L
-        H += memo[6]
+        H += memo.damping
         f = -(L.T @ b)
         try:
-            x = self._screened(H, f, A, lb, ub, eq) if memo[3] else self._one(H, f, A, lb, ub, eq)
+            x = self._screened(H, f, A, lb, ub, eq) if memo.screen else self._one(H, f, A, lb, ub, eq)
         except QPError:
             return None
         if x is None:
