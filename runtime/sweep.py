@@ -39,7 +39,7 @@ DEFAULT_CONTROLLERS = ("classic", "robust")
 CHANCE_RISK = 0.01
 CSV_FIELDS = ("trial", "seed", "controller", "mass_error", "com_error", "fell", "fall_time_s", "fall_reason",
               "task_time_s", "task_error_mm", "solver_failures", "fallback_ticks", "relaxed_ticks", "ticks",
-              "wall_s")
+              "wall_s", "inputs")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,6 +56,21 @@ class SweepConfig:
 
 class SweepError(LexstackError, ValueError):
     """Sweep settings that cannot give a meaningful comparison."""
+
+
+def inputs_digest(spec: str, scenario: str) -> str:
+    """A content hash (16 hex digits of SHA-256) of the spec and scenario files a sweep reads.
+
+    Every row of a sweep carries it (CSV column ``inputs``), so ``reproduce --resume`` reuses a
+    row only if it was measured on the same files. Code changes of lexstack itself are not in it."""
+    import hashlib
+    from lexstack.runtime.loading import find_file
+    h = hashlib.sha256()
+    for path in (find_file(spec), find_file(scenario)):
+        data = Path(path).read_bytes()
+        h.update(len(data).to_bytes(8, "little"))
+        h.update(data)
+    return h.hexdigest()[:16]
 
 
 def polytope_mass_bound(mass_error: float) -> float:
@@ -210,6 +225,9 @@ def sweep(cfg: SweepConfig, trials: int, seed: int = 0, workers: int | None = No
                     rows.append(row)
                     if progress:
                         progress(len(rows), len(jobs))
+    digest = inputs_digest(cfg.spec, cfg.scenario)
+    for r in rows:
+        r["inputs"] = digest
     rows.sort(key=lambda r: (r["trial"], cfg.controllers.index(r["controller"])))
     return rows
 
@@ -293,27 +311,29 @@ def read_csv(path: str | Path) -> list[dict]:
     return rows
 
 
-def finished_row(path: Path, trials: int, seed: int, mass_error: float, com_error: float,
-                 controllers: tuple[str, ...] = DEFAULT_CONTROLLERS) -> list[dict] | None:
-    """The rows of a previous run of this sweep row if ``path`` holds all of them, else None.
+def finished_rows(path: Path, trials: int, seed: int, mass_error: float, com_error: float,
+                  controllers: tuple[str, ...], inputs: str) -> dict[str, list[dict]]:
+    """{controller: its rows} of a previous run of this sweep row, for each of ``controllers`` whose
+    rows in ``path`` are all there: trials 0..trials-1 with the per-trial seeds of ``seed``, the
+    same error bounds and the same input files (``inputs``, see :func:`inputs_digest`).
 
-    "All of them" means one row per (trial, controller) for trials 0..trials-1 with the
-    per-trial seeds of ``seed`` and the same error bounds — what :func:`sweep` would produce.
-    """
+    A missing or unreadable file gives {}; a controller with any row missing or different is left
+    out, so a resumed run measures it again and keeps the others."""
     if not path.is_file():
-        return None
+        return {}
     try:
         rows = read_csv(path)
     except (OSError, ValueError, csv.Error):
-        return None
-    expected = {(i, trial_seed(seed, i), c) for i in range(trials) for c in controllers}
-    got = {(r["trial"], r["seed"], r["controller"]) for r in rows}
-    if len(rows) != len(expected) or got != expected:
-        return None
-    if any(not (math.isclose(r["mass_error"], mass_error) and math.isclose(r["com_error"], com_error))
-           for r in rows):
-        return None
-    return rows
+        return {}
+    out = {}
+    for c in controllers:
+        rs = [r for r in rows if r["controller"] == c]
+        expected = {(i, trial_seed(seed, i)) for i in range(trials)}
+        if (len(rs) == trials and {(r["trial"], r["seed"]) for r in rs} == expected
+                and all(r["inputs"] == inputs and math.isclose(r["mass_error"], mass_error)
+                        and math.isclose(r["com_error"], com_error) for r in rs)):
+            out[c] = rs
+    return out
 
 
 # -- CLI ----------------------------------------------------------------------------------------
@@ -420,21 +440,26 @@ def cmd_reproduce(args) -> int:
             cfg = SweepConfig(spec, scenario, mass, com, args.codegen, controllers=controllers)
             t0 = time.perf_counter()
             csv_path = trials_dir / f"{test}_m{int(mass * 100)}_c{int(round(com * 1000))}.csv"
-            rows = (finished_row(csv_path, args.trials, args.seed, mass, com, controllers)
-                    if args.resume else None)
-            if rows is not None:
+            done = (finished_rows(csv_path, args.trials, args.seed, mass, com, controllers,
+                                  inputs_digest(spec, scenario)) if args.resume else {})
+            missing = tuple(c for c in controllers if c not in done)
+            if not missing:
                 reused += 1
                 how = "reused"
+                rows = [r for c in controllers for r in done[c]]
             else:
-                bar, update = _progress(len(controllers) * args.trials, not args.no_progress,
+                bar, update = _progress(len(missing) * args.trials, not args.no_progress,
                                         f"{test} {mass:.0%} {com * 1000:g} mm")
                 try:
-                    rows = sweep(cfg, args.trials, args.seed, args.workers, args.scheduler, update)
+                    rows = sweep(dataclasses.replace(cfg, controllers=missing), args.trials, args.seed,
+                                 args.workers, args.scheduler, update)
                 finally:
                     if bar is not None:
                         bar.close()
+                rows += [r for c in done for r in done[c]]
+                rows.sort(key=lambda r: (r["trial"], controllers.index(r["controller"])))
                 write_csv(csv_path, rows)
-                how = f"{time.perf_counter() - t0:.0f} s"
+                how = f"{time.perf_counter() - t0:.0f} s" + (f", {', '.join(done)} reused" if done else "")
             s = summarize(rows)
             results.append((number, mass, com, s, how))
             falls = ", ".join(f"{c} {s[c]['falls_pct']:.0f} %" for c in controllers)
@@ -486,6 +511,7 @@ def register(sub) -> None:
     r.add_argument("--controllers", default=",".join(DEFAULT_CONTROLLERS), metavar="LIST",
                    help=f"comma-separated, from {', '.join(CONTROLLERS)} (default: classic,robust)")
     r.add_argument("--resume", action="store_true",
-                   help="reuse a row's CSV in DIR when it already holds every trial of that row (same seed)")
+                   help="reuse the controllers of a row whose CSV in DIR already holds every trial (same seed, "
+                   "same spec and scenario files); measure only the others")
     r.add_argument("--no-progress", action="store_true")
     r.set_defaults(func=cmd_reproduce)

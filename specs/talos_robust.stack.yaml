@@ -38,7 +38,7 @@ stack:
     tasks:
       - torque_limits: {}
       - acceleration_limits: {max: 30 rad/s^2}   # Table 3.2 has 10 for HRP-2; Talos needs more to stop a reach (docs/balance.md)
-      - joint_limits: {joints: ["leg_*", "torso_*", "arm_*", "head_*"]}   # the grippers rest on their limits
+      - joint_limits: {joints: ["leg_*", "torso_*", "arm_*", "head_*"], braking: 30 rad/s^2}   # grippers rest on their limits; braking: docs/balance.md
       - velocity_limits: {max: 9.14 rad/s}
       - friction_cone: {contacts: [left_sole, right_sole]}
   - level: balance        # below the physical constraints: a lost balance never asks for pulling feet

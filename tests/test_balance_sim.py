@@ -2,19 +2,21 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
 from lexstack.runtime.cli import main
 from lexstack.runtime.loading import prepare
 from lexstack.runtime.loop import RunOptions, Simulation
-from lexstack.runtime.sweep import (SweepConfig, controller_specs, finished_row, read_csv, summarize, sweep,
-                                    write_csv)
+from lexstack.runtime.sweep import (SweepConfig, controller_specs, finished_rows, inputs_digest, read_csv,
+                                    summarize, sweep, write_csv)
 
 from conftest import SPECS
 
 ROBUST = str(SPECS / "talos_robust.stack.yaml")
 TEST2 = str(SPECS / "scenarios" / "balance-test2.yaml")
+TEST1 = str(SPECS / "scenarios" / "balance-test1.yaml")
 
 
 def test_nominal_robot_reaches_the_test2_target_with_the_robust_controller():
@@ -56,12 +58,62 @@ def test_short_sweep_pairs_the_controllers_on_the_same_errors(tmp_path):
     path = tmp_path / "row.csv"
     write_csv(path, rows)
     assert read_csv(path) == rows
-    assert finished_row(path, 2, 3, 0.1, 0.01) == rows
-    assert finished_row(path, 3, 3, 0.1, 0.01) is None          # more trials asked than stored
-    assert finished_row(path, 2, 4, 0.1, 0.01) is None          # other seed
-    assert finished_row(path, 2, 3, 0.2, 0.01) is None          # other error row
+    inputs = inputs_digest(ROBUST, TEST2)
+    assert {r["inputs"] for r in rows} == {inputs}
+    both = ("classic", "robust")
+    assert finished_rows(path, 2, 3, 0.1, 0.01, both, inputs) == {c: [r for r in rows if r["controller"] == c]
+                                                                  for c in both}
+    assert finished_rows(path, 3, 3, 0.1, 0.01, both, inputs) == {}          # more trials asked than stored
+    assert finished_rows(path, 2, 4, 0.1, 0.01, both, inputs) == {}          # other seed
+    assert finished_rows(path, 2, 3, 0.2, 0.01, both, inputs) == {}          # other error row
+    assert finished_rows(path, 2, 3, 0.1, 0.01, both, inputs_digest(ROBUST, TEST1)) == {}   # other scenario
+    # a controller with one trial missing is measured again; the complete one is kept
+    write_csv(path, rows[:-1])
+    assert set(finished_rows(path, 2, 3, 0.1, 0.01, both, inputs)) == {"classic"}
+    assert set(finished_rows(path, 2, 3, 0.1, 0.01, ("classic", "robust", "chance"), inputs)) == {"classic"}
     path.write_text(path.read_text().splitlines()[0] + "\n")
-    assert finished_row(path, 2, 3, 0.1, 0.01) is None          # header only: an aborted write
+    assert finished_rows(path, 2, 3, 0.1, 0.01, both, inputs) == {}          # header only: an aborted write
+
+
+def test_reproduce_resume_measures_only_the_missing_controllers(tmp_path, monkeypatch, capsys):
+    from lexstack.runtime import sweep as sweep_module
+    monkeypatch.setattr(sweep_module, "REPRODUCE_ROWS", ((0.1, 0.01),))
+    monkeypatch.setattr(sweep_module, "REPRODUCE_TESTS", (("balance-test2", 2, "3.4"),))
+    args = ["reproduce", "balance", "--trials", "1", "--workers", "1", "--output", str(tmp_path),
+            "--controllers", "classic,robust", "--no-progress"]
+    assert main(args) == 0
+    row_csv = tmp_path / "balance-trials" / "balance-test2_m10_c10.csv"
+    first = read_csv(row_csv)
+    assert [r["controller"] for r in first] == ["classic", "robust"]
+    write_csv(row_csv, first[:1])                           # as if cut off before robust was written
+
+    measured = []
+    real_sweep = sweep_module.sweep
+
+    def recording_sweep(cfg, *a, **k):
+        measured.append(cfg.controllers)
+        return real_sweep(cfg, *a, **k)
+    monkeypatch.setattr(sweep_module, "sweep", recording_sweep)
+    assert main(args + ["--resume"]) == 0
+    assert measured == [("robust",)]
+    again = read_csv(row_csv)
+    assert [r["controller"] for r in again] == ["classic", "robust"] and again[0] == first[0]
+    assert {k: v for k, v in again[1].items() if k != "wall_s"} == {k: v for k, v in first[1].items()
+                                                                    if k != "wall_s"}
+    assert main(args + ["--resume"]) == 0                   # now complete: nothing is measured
+    assert measured == [("robust",)]
+    assert "1 of 1 rows reused" in (tmp_path / "balance-tables.md").read_text()
+    assert main(args) == 0                                  # without --resume every controller runs again
+    assert measured == [("robust",), ("classic", "robust")]
+
+
+def test_inputs_digest_follows_the_file_contents(tmp_path):
+    spec = tmp_path / "s.stack.yaml"
+    spec.write_text(Path(ROBUST).read_text())
+    before = inputs_digest(str(spec), TEST2)
+    assert before == inputs_digest(str(spec), TEST2)
+    spec.write_text(Path(ROBUST).read_text() + "\n# one more line\n")
+    assert inputs_digest(str(spec), TEST2) != before
 
 
 def test_sweep_cli_csv_and_json(tmp_path, capsys):
