@@ -542,23 +542,26 @@ class CapturePoint(Task):
                           default=0.0)
     horizon: float | None = param("quantity", "Δt of eq. 3.2 (default: control dt)", dim=u.TIME, minimum=0.0,
                                   exclusive_minimum=True, default=None)
-    terms: str = param("choice", "what the robust bound covers: the CoM position (eq. 3.6); also its velocity, "
-                       "the CoM drift acceleration and ω; or also the CoM Jacobian acting on v̇",
+    terms: str = param("choice", "what the robust or chance bound covers: the CoM position (eq. 3.6); also its "
+                       "velocity, the CoM drift acceleration and ω; or also the CoM Jacobian acting on v̇",
                        choices=("position", "velocity", "all"), default="position")
     accel_step: float | None = param("quantity", "terms all: the most each component of v̇ may change from one tick "
                                      "to the next (default 30 rad/s^2; m/s^2 for a base's linear part); the rows keep "
                                      "the CoM Jacobian's worst error over that change", dim=u.ANGULAR_ACCEL,
                                      minimum=0.0, exclusive_minimum=True, default=None, example="30 rad/s^2")
     chance: tuple[str, ...] = param("names", "uncertainty polytopes whose parameters are random (independent per "
-                                    "link, mean at the controller's model): the CoM position bound holds with "
-                                    "probability ≥ 1 − risk per row", default=(), refers="uncertainty")
-    risk: float | None = param("quantity", "allowed probability that the true CoM passes a chance row", dim=u.FRACTION,
+                                    "link, uniform in the polytope, mean at the controller's model): the bound of "
+                                    "the terms chosen by terms holds with probability ≥ 1 − risk per support edge",
+                                    default=(), refers="uncertainty")
+    risk: float | None = param("quantity", "allowed probability that the true capture point passes an edge's chance "
+                               "rows", dim=u.FRACTION,
                                minimum=0.0, exclusive_minimum=True, maximum=0.5, default=None, example="1 %")
 
     def check(self, level, declared, rep) -> None:
-        if self.terms != "position" and not self.robust:
-            rep.error(self.loc_of("terms"), f"terms {self.terms} needs robust: without uncertainty polytopes there "
-                      "is nothing to be robust to", hint="name the polytopes, e.g. 'robust [links]', or drop terms")
+        if self.terms != "position" and not (self.robust or self.chance):
+            rep.error(self.loc_of("terms"), f"terms {self.terms} needs robust or chance: without uncertainty "
+                      "polytopes there is nothing to be uncertain about",
+                      hint="name the polytopes, e.g. 'robust [links]' or 'chance [links]', or drop terms")
         if self.accel_step is not None and self.terms != "all":
             rep.error(self.loc_of("accel_step"), "accel_step applies to terms all only",
                       hint="add 'terms all' or drop accel_step")

@@ -10,8 +10,9 @@ controller of the sweep (``controllers``, from :data:`CONTROLLERS`):
   bound is X / (1 − X) around the estimate; the CoM bound is Y;
 * **robust-velocity**, **robust-all** — the same with ``terms velocity`` / ``terms all``
   (the bound also covers the CoM velocity, drift and ω; and the CoM Jacobian on v̇);
-* **chance** — the same polytopes as random parameters, ``chance`` rows at risk
-  :data:`CHANCE_RISK` per row instead of the worst case;
+* **chance** — the same polytopes as random parameters, ``chance`` rows over the whole
+  capture point (``terms all``, as robust-all) at risk :data:`CHANCE_RISK` per edge instead
+  of the worst case;
 * **classic** — the same spec with the ``robust`` part of every capture-point task
   removed (eq. 3.2 instead of eqs. 3.3–3.6).
 
@@ -129,7 +130,7 @@ def controller_specs(spec, mass_error: float, com_error: float,
         "robust-velocity": lambda: with_capture_point(polys, changes=lambda t: {"terms": "velocity"}),
         "robust-all": lambda: with_capture_point(polys, changes=lambda t: {"terms": "all"}),
         "chance": lambda: with_capture_point(polys, changes=lambda t: {"chance": t.robust, "robust": (),
-                                                                        "terms": "position", "risk": CHANCE_RISK}),
+                                                                        "terms": "all", "risk": CHANCE_RISK}),
     }
     return {name: variants[name]() for name in controllers}
 

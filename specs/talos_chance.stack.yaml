@@ -1,5 +1,5 @@
-# Whole-body reaching while balancing with chance-constrained capture-point rows: the CoM stays inside
-# each row with probability 99 % per tick when the links' parameters are random in their polytopes.
+# Whole-body reaching while balancing with chance-constrained capture-point rows: the capture point stays
+# inside each edge with probability 99 % per tick when the links' parameters are random in their polytopes.
 # Identical to talos_robust.stack.yaml except for the capture-point bound (docs/balance.md).
 robot: {model: talos, base: floating}
 control: {mode: torque, dt: 2 ms}
@@ -44,7 +44,7 @@ stack:
       - friction_cone: {contacts: [left_sole, right_sole]}
   - level: balance        # below the physical constraints: a lost balance never asks for pulling feet
     tasks:
-      - capture_point: {support: [left_sole, right_sole], chance: [links], risk: 1 %, margin: 2 mm}
+      - capture_point: {support: [left_sole, right_sole], chance: [links], terms: all, risk: 1 %, margin: 2 mm}
   - level: tasks
     tasks:
       - frame_position: {name: reach, frame: gripper_right_base_link, target: target, kp: 10 /s^2, weight: 1}

@@ -141,3 +141,165 @@ def test_a_chance_row_needs_risk_and_excludes_robust():
         with pytest.raises(SpecError) as err:
             parse_spec(SourceText("cp.stack", base + f"level balance {{ {task} }}\n"), "stack")
         assert phrase in str(err.value) and "cp.stack:6:" in str(err.value)
+
+
+# -- over the whole capture point (chance with terms all) ---------------------------------------
+GRAVITY = 9.81
+#: accel_step of the test stacks [rad/s²]: small, so that the worst-case reserve for the Jacobian's
+#: error on v̇ − v̇_last (a constant of the rows, up to 21 mm at the default 30 rad/s²) does not
+#: hide the chance part of the bound
+STEP = 1e-3
+
+
+def stacks_all():
+    c = stacks()
+    if "all" not in c:
+        spec = load_spec(SPECS / "talos_robust.stack.yaml")
+
+        def variant(mass, com, **cp):
+            polys = tuple(dataclasses.replace(p, mass=mass, com=com) for p in spec.uncertainties)
+            levels = tuple(dataclasses.replace(lv, tasks=tuple(
+                dataclasses.replace(t, **cp) if t.KIND == "capture_point" else t for t in lv.tasks))
+                for lv in spec.levels)
+            return compile_spec(dataclasses.replace(spec, levels=levels, uncertainties=polys), c["robot"])
+        out = {}
+        for errors in ((0.1, 0.01), (0.25, 0.04), (0.0, 0.0)):
+            out[("chance",) + errors] = variant(*errors, robust=(), chance=("links",), risk=RISK, terms="all",
+                                                accel_step=STEP)
+            out[("robust",) + errors] = variant(*errors, terms="all", accel_step=STEP)
+        out["classic"] = variant(0.0, 0.0, robust=())
+        c["all"] = out
+    return c
+
+
+def moving_state(robot, seed):
+    """Half sitting with the arms, torso and head moved, the base tilted a little; velocities of
+    0.3 rad/s scale and accelerations of 3 rad/s² scale (the base's too)."""
+    rng = np.random.default_rng(seed)
+    q = robot.posture("half_sitting").copy()
+    for i, name in enumerate(robot.joints):
+        q[robot.base_nq + i] += rng.normal(scale=0.1 if name.startswith("leg") else 0.4)
+    q[:3] += rng.normal(scale=0.02, size=3)
+    q[3:7] = pin.Quaternion(pin.exp3(rng.normal(scale=0.05, size=3))).coeffs()
+    return q, rng.normal(scale=0.3, size=robot.nv), rng.normal(scale=3.0, size=robot.nv)
+
+
+def capture_point_rows(compiled, robot, model, q, v, dv, last_dv):
+    """(B per finite edge, z, the bound the rows put on B_i ξ at v̇ = dv: the larger of the edge's
+    rows, one per end of the ω range; the task's step rows must hold at dv)."""
+    ti = TickInputs(compiled, robot, model)
+    ti.reset(q)
+    if last_dv is not None:
+        ti.previous = np.concatenate([last_dv, np.zeros(compiled.n - robot.nv)])
+    values = ti.values(q, v, {}, {"initial": (q[7:], np.zeros(robot.n_actuated))}, {"target": (np.zeros(3), np.eye(3))})
+    rows = compiled.evaluate(values)
+    li, task = next((li, t) for li, lv in enumerate(compiled.levels) for t in lv.tasks if t.kind == "capture_point")
+    A, lb, ub = (r[task.start:task.stop] for r in (rows[li].A, rows[li].lb, rows[li].ub))
+    x = np.zeros(compiled.n)
+    x[:robot.nv] = dv
+    B, b = values[f"{task.label}_B"], values[f"{task.label}_b"]
+    z = float(np.ravel(values[f"{task.label}_z"])[0])
+    E = B.shape[0]
+    finite = np.isfinite(b)
+    with np.errstate(invalid="ignore"):
+        ends = [A[k * E:(k + 1) * E] @ x + b - ub[k * E:(k + 1) * E] for k in ((0, 1) if A.shape[0] > E else (0, 0))]
+    y = A[2 * E:] @ x
+    assert np.all(y >= lb[2 * E:] - 1e-9) and np.all(y <= ub[2 * E:] + 1e-9)
+    return B[finite], z, np.maximum(*ends)[finite], (A, ub, E)
+
+
+def sampled_capture_points(model, robot, q, v, dv, z, dt, mass, com, n, rng):
+    """(n, 3) predicted capture points ξ = c + (Δt + s) ċ + s Δt c̈, s = sqrt((c_z − z)/g), of models
+    sampled around ``model`` as in :func:`sampled_coms`. A link's CoM point kinematics are affine
+    in its lever ℓ (joint frame): position M ℓ, velocity R (v + ω × ℓ), acceleration
+    R (a + α × ℓ + ω × (v + ω × ℓ)) from pinocchio's local spatial velocity and acceleration."""
+    data = model.createData()
+    pin.forwardKinematics(model, data, q, v, dv)
+    uncertain = set(moving_links(robot).values())
+    N = np.zeros((3, n, 3))          # mass-weighted position, velocity, acceleration
+    D = np.zeros(n)
+    for j in range(1, model.njoints):
+        inertia = model.inertias[j]
+        lever = np.asarray(inertia.lever)
+        if j in uncertain:
+            m = inertia.mass * (1 + rng.uniform(-mass, mass, n))
+            levers = lever + rng.uniform(-com, com, (n, 3))
+        else:
+            m, levers = np.full(n, inertia.mass), np.tile(lever, (n, 1))
+        M, vel, acc = data.oMi[j], data.v[j], data.a[j]
+        w, al, R = vel.angular, acc.angular, M.rotation
+        vp = vel.linear + np.cross(w, levers)
+        ap = acc.linear + np.cross(al, levers) + np.cross(w, vp)
+        for k, f in enumerate((M.translation + levers @ R.T, vp @ R.T, ap @ R.T)):
+            N[k] += m[:, None] * f
+        D += m
+    c, cd, cdd = (N[k] / D[:, None] for k in range(3))
+    s = np.sqrt((c[:, 2:3] - z) / GRAVITY)
+    return c + (dt + s) * cd + s * dt * cdd
+
+
+def test_the_capture_point_oracle_agrees_with_pinocchio():
+    robot = stacks()["robot"]
+    model = controller_model(robot, 3)
+    q, v, dv = moving_state(robot, 3)
+    xi = sampled_capture_points(model, robot, q, v, dv, 0.0, 0.002, 0.0, 0.0, 1, np.random.default_rng(0))[0]
+    data = model.createData()
+    pin.centerOfMass(model, data, q, v, dv)
+    s = np.sqrt(data.com[0][2] / GRAVITY)
+    np.testing.assert_allclose(xi, data.com[0] + (0.002 + s) * data.vcom[0] + s * 0.002 * data.acom[0], atol=1e-12)
+
+
+@pytest.mark.parametrize("errors", [(0.1, 0.01), (0.25, 0.04)])
+def test_the_whole_capture_point_passes_a_chance_edge_within_the_risk(errors):
+    """``chance`` with ``terms all``: the true predicted capture point (CoM, velocity, acceleration
+    at the commanded v̇ and ω, all of the sampled model) passes an edge's rows with probability
+    ≤ risk, on moving states with the last tick's v̇ anywhere in the step box or at its corners."""
+    c = stacks_all()
+    robot = c["robot"]
+    mass, com = errors
+    rng = np.random.default_rng(11)
+    hits = trials = nominal_hits = 0
+    for seed in range(4):
+        model = controller_model(robot, seed)
+        q, v, dv = moving_state(robot, seed)
+        last_dv = dv + (STEP * rng.choice([-1.0, 1.0], dv.shape) if seed % 2 else rng.uniform(-STEP, STEP, dv.shape))
+        # the bound holds for the last tick's v̇ anywhere within the step box, corners included
+        B, z, bound, _ = capture_point_rows(c["all"][("chance",) + errors], robot, model, q, v, dv, last_dv)
+        _, _, worst, _ = capture_point_rows(c["all"][("robust",) + errors], robot, model, q, v, dv, last_dv)
+        _, _, nominal, _ = capture_point_rows(c["all"]["classic"], robot, model, q, v, dv, None)
+        assert np.all(bound > nominal) and np.all(bound <= worst + 1e-12)
+        xi = sampled_capture_points(model, robot, q, v, dv, z, c["all"]["classic"].dt, mass, com, 5000, rng)
+        proj = xi[:, :2] @ B.T                                            # (n, edges)
+        hits += int((proj > bound).sum())
+        nominal_hits += int((proj > nominal).sum())
+        trials += proj.size
+    lower = beta.ppf(0.01, hits, trials - hits + 1) if hits else 0.0
+    print(f"whole capture point, {errors}: {hits} of {trials} past the bound, {nominal_hits} past the nominal")
+    assert lower <= RISK, (hits, trials)
+    assert nominal_hits / trials > 0.3                                   # the sampler does find violations
+
+
+def test_a_chance_bound_without_uncertainty_gives_the_classic_rows():
+    c = stacks_all()
+    robot = c["robot"]
+    for seed in range(3):
+        q, v, dv = moving_state(robot, seed)
+        last = dv + np.random.default_rng(seed).uniform(-STEP, STEP, dv.shape)
+        _, _, _, (A0, ub0, E) = capture_point_rows(c["all"][("chance", 0.0, 0.0)], robot, robot.model, q, v, dv, last)
+        _, _, _, (A1, ub1, _) = capture_point_rows(c["all"]["classic"], robot, robot.model, q, v, dv, None)
+        finite = np.isfinite(ub1)
+        for k in (0, 1):
+            np.testing.assert_allclose(A0[k * E:(k + 1) * E], A1, atol=1e-12)
+            np.testing.assert_allclose(ub0[k * E:(k + 1) * E][finite], ub1[finite], atol=1e-9)
+
+
+def test_terms_apply_to_chance_rows_and_need_some_polytopes():
+    base = ("robot talos, base floating\ncontrol torque, dt 2 ms\n"
+            "contact sole = sole(frame left_sole_link, corners [[10, 5, 0], [-10, 5, 0], [-10, -5, 0]] cm, mu 0.3)\n"
+            "uncertainty links = polytope([\"*\"], mass 10 %, com 10 mm)\n"
+            "level hard dynamics { equations_of_motion(sole) }\n")
+    parse_spec(SourceText("cp.stack", base + "level balance { capture_point(sole, chance links, risk 1 %, "
+                          "terms all, accel_step 20 rad/s^2) }\n"), "stack")
+    with pytest.raises(SpecError) as err:
+        parse_spec(SourceText("cp.stack", base + "level balance { capture_point(sole, terms velocity) }\n"), "stack")
+    assert "terms velocity needs robust or chance" in str(err.value) and "cp.stack:6:" in str(err.value)

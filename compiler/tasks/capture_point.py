@@ -78,7 +78,7 @@ def lower(task: S.CapturePoint, ctx: LoweringContext) -> Rows:
     dt = task.horizon if task.horizon is not None else ctx.dt
     E = B.shape[0]
     names = [f"{task.label}[edge{i}]" for i in range(E)]
-    if task.robust and task.terms != "position":
+    if (task.robust or task.chance) and task.terms != "position":
         return robust_capture_point_rows(task, ctx, B, b, z, dt)
     omega = ca.sqrt(GRAVITY / ca.fmax(c[2] - z, 1e-3))
     alpha = dt + 1 / omega
@@ -113,14 +113,20 @@ def robust_capture_point_rows(task: S.CapturePoint, ctx: LoweringContext, B, b, 
     k2 (B_i Ĵ (v̇ − w) + Σ_k γ_k ρ) with γ_k ≥ max_φ |B_i (J(φ) − Ĵ)_k|
     (:meth:`UncertainLinkSet.jacobian_spread`) while |v̇_k − w_k| ≤ ρ (``accel_step``): rows of
     this task too. With ``terms velocity`` (w = 0, no step rows) the v̇ term uses the
-    controller's Ĵ."""
+    controller's Ĵ.
+
+    With ``chance`` instead of ``robust`` the v̇-free part of each end is the chance bound
+    (:meth:`UncertainLinkSet.chance_bound`) at risk/2, so the two ends of an edge together are
+    passed with probability ≤ risk; the ω range and the Jacobian reserve stay worst cases over
+    the polytopes, which hold with probability 1 since the distribution lives inside them."""
     c, J, _ = ctx.com_terms()
     full = task.terms == "all"
     nv = ctx.nv
     w = (ctx.param(f"{task.label}_dv_last", nv, 1, R.PreviousSolution(0, nv),
                    "v̇ of the last solved tick (0 after a reset) [rad/s^2, m/s^2]") if full else None)
     step = task.accel_step if task.accel_step is not None else DEFAULT_ACCEL_STEP
-    links = UncertainLinkSet(ctx, task, c, with_motion=True, dv_reference=w)
+    links = UncertainLinkSet(ctx, task, c, with_motion=True, dv_reference=w,
+                             polytopes=task.chance if task.chance else None)
     cz_hi = links.bound(ca.DM([0, 0, 1]))
     cz_lo = -links.bound(ca.DM([0, 0, -1]))
     E = B.shape[0]
@@ -133,7 +139,7 @@ def robust_capture_point_rows(task: S.CapturePoint, ctx: LoweringContext, B, b, 
             Bi = ca.vertcat(B[i, 0], B[i, 1], 0)
             BJ = B[i, :] @ J[:2, :]
             rows.append(ctx.on_v(k2 * BJ))
-            bound = links.bound(Bi, k1, k2)
+            bound = links.chance_bound(Bi, task.risk / 2, k1, k2) if task.chance else links.bound(Bi, k1, k2)
             if full:
                 # the row holds k2 B_i Ĵ v̇; the bound has J(φ) w in it, and the step's worst case
                 bound = bound - k2 * (BJ @ w) + k2 * reserve
@@ -221,6 +227,26 @@ class UncertainLinkSet:
         self.cdot = Jc @ ctx.v
         self.cddot = dJc if dv_reference is None else dJc + Jc @ dv_reference
 
+    def _row_terms(self, Bi, k1=None, k2=None):
+        """(W 3×L, a 1×L, t) of the quantity Biᵀ (c + k1 ċ + k2 c̈₀) (see :meth:`bound`): link j's
+        term at (m_j, c_j + δ) is m_j (a_j + W_jᵀ δ) with W_j = R_jᵀ w_j in its frame; t is the
+        quantity for the controller's model."""
+        L, Rot = self.L, self.Rot
+        point = Bi.T @ self.P                                                            # 1×L
+        if k1 is not None:
+            point = point + k1 * (Bi.T @ self.vel) + k2 * (Bi.T @ self.acc)
+            W = []
+            for li in range(L):
+                w, a = self.omega[:, li], self.alpha[:, li]
+                wv = Bi + k1 * ca.cross(Bi, w) + k2 * (ca.cross(Bi, a) + ca.dot(Bi, w) * w - ca.dot(w, w) * Bi)
+                W.append(Rot[:, 3 * li: 3 * li + 3].T @ wv)
+            W = ca.horzcat(*W)                                                           # 3×L, link frames
+            t = ca.dot(Bi, self.c_nominal + k1 * self.cdot + k2 * self.cddot)
+        else:
+            W = ca.reshape(Bi.T @ Rot, 3, L)                                             # column l: R_lᵀ Bi
+            t = ca.dot(Bi, self.c_nominal)
+        return W, point + ca.sum1(W * self.c), t
+
     def bound(self, Bi, k1=None, k2=None) -> ca.SX:
         """An upper bound of max over the polytopes of Biᵀ (c + k1 ċ + k2 c̈₀)(φ) (Bi a 3-vector,
         world; c̈₀ the CoM acceleration at the reference v̇ — 0 unless :meth:`_motion` got one;
@@ -236,21 +262,8 @@ class UncertainLinkSet:
         steps t ← t + g(t)/D_max, then t + g(t)/D_min: an upper bound after any number of steps.
         """
         L = self.L
-        Rot, P, m, c, X = self.Rot, self.P, self.m, self.c, self.X
-        point = Bi.T @ P                                                                 # 1×L
-        if k1 is not None:
-            point = point + k1 * (Bi.T @ self.vel) + k2 * (Bi.T @ self.acc)
-            W = []
-            for li in range(L):
-                w, a = self.omega[:, li], self.alpha[:, li]
-                wv = Bi + k1 * ca.cross(Bi, w) + k2 * (ca.cross(Bi, a) + ca.dot(Bi, w) * w - ca.dot(w, w) * Bi)
-                W.append(Rot[:, 3 * li: 3 * li + 3].T @ wv)
-            W = ca.horzcat(*W)                                                           # 3×L, link frames
-            t = ca.dot(Bi, self.c_nominal + k1 * self.cdot + k2 * self.cddot)
-        else:
-            W = ca.reshape(Bi.T @ Rot, 3, L)                                             # column l: R_lᵀ Bi
-            t = ca.dot(Bi, self.c_nominal)
-        a_nominal = point + ca.sum1(W * c)                                               # 1×L
+        m, X = self.m, self.X
+        W, a_nominal, t = self._row_terms(Bi, k1, k2)
         # the links without uncertainty: Bi·(their ξ-moment) = D t_nominal − Σ_uncertain m_j a_j
         n0 = self.D_total * t - ca.sum2(m * a_nominal)
         reach = ca.horzcat(*[ca.mmax(ca.DM(self.offsets[li]) @ W[:, li]) for li in range(L)])
@@ -264,28 +277,28 @@ class UncertainLinkSet:
             t = t + ca.fmax(g(t), 0) / self.D_max
         return t + ca.fmax(g(t), 0) / self.D_min
 
-    def chance_bound(self, Bi, risk: float) -> ca.SX:
-        """u with P(Biᵀ c_xy(φ) > u) ≤ ``risk``, for random parameters: per link, the mass factor
+    def chance_bound(self, Bi, risk: float, k1=None, k2=None) -> ca.SX:
+        """u with P(Biᵀ q(φ) > u) ≤ ``risk`` for q = c (k1, k2 None) or c + k1 ċ + k2 c̈₀ (as in
+        :meth:`bound`), for random parameters: per link, the mass factor
         1 + x and the CoM offset δ independent of each other and of the other links', x uniform in
         ±X_j and δ uniform in the ±com box (for a polytope given by vertices: δ any zero-mean
         distribution on them); the means are the controller's model.
 
-        With Y(u) = N(φ)ᵀBi − u D(φ) = Σ_j Y_j(u) + (certain links), Biᵀ c > u ⇔ Y(u) > 0.
-        Y_j = m_j (1 + x)(s_j + w_j·δ), s_j = a_j − u and w_j = R_jᵀ Bi as in :meth:`bound`, has
-        mean m_j s_j, so E[Y(u)] = D̂ (Biᵀĉ − u). A uniform variable on ±a is sub-Gaussian with
-        variance proxy a²/3 (E e^{λU} = sinh(λa)/(λa) ≤ e^{λ²a²/6}), a zero-mean one on [lo, hi]
-        with ((hi − lo)/2)² (Hoeffding's lemma); conditioning on x, Y_j − m_j s_j = m_j s_j x +
-        m_j (1 + x) w_j·δ is sub-Gaussian with proxy σ_j² = m_j² (X_j² s_j²/3 + (1 + X_j)² v_j),
-        v_j = ‖w_j‖² com²/3 for the box (((max − min)/2)² of w_j·δ over the vertices otherwise).
-        The links being independent, P(Y(u) > 0) ≤ risk once D̂ (Biᵀĉ − u) + sqrt(2 ℓ Σ_j σ_j²) ≤ 0,
-        ℓ = ln(1/risk). The fixed point u = Biᵀĉ + sqrt(2 ℓ Σ σ_j²)/D̂ is found by iteration; the
-        right side is Lipschitz in u with constant κ = sqrt(2ℓ/3) ‖m X‖₂ / D̂, so
+        With Y(u) = N(φ)ᵀBi − u D(φ) = Σ_j Y_j(u) + (certain links), Biᵀ q > u ⇔ Y(u) > 0. Y_j = m_j
+        (1 + x)(s_j + w_j·δ), s_j = a_j − u and w_j = W_j as in :meth:`_row_terms`, has mean m_j
+        s_j, so E[Y(u)] = D̂ (t − u), t = Biᵀ q̂ of the controller's model. A uniform variable on ±a
+        is sub-Gaussian with variance proxy a²/3 (E e^{λU} = sinh(λa)/(λa) ≤ e^{λ²a²/6}), a
+        zero-mean one on [lo, hi] with ((hi − lo)/2)² (Hoeffding's lemma); conditioning on x, Y_j −
+        m_j s_j = m_j s_j x + m_j (1 + x) w_j·δ is sub-Gaussian with proxy σ_j² = m_j² (X_j² s_j²/3
+        + (1 + X_j)² v_j), v_j = ‖w_j‖² com²/3 for the box (((max − min)/2)² of w_j·δ over the
+        vertices otherwise). The links being independent, P(Y(u) > 0) ≤ risk once D̂ (t − u) +
+        sqrt(2 ℓ Σ_j σ_j²) ≤ 0, ℓ = ln(1/risk). The fixed point u = t + sqrt(2 ℓ Σ σ_j²)/D̂ is found
+        by iteration; the right side is Lipschitz in u with constant κ = sqrt(2ℓ/3) ‖m X‖₂ / D̂, so
         u_K + κ/(1 − κ) |u_K − u_{K−1}| is above it (and every u above it qualifies). The row uses
-        the smaller of that and the worst-case :meth:`bound` (which holds with probability 1),
-        and the worst case alone when κ ≥ 0.9."""
+        the smaller of that and the worst-case :meth:`bound` (which holds with probability 1), and
+        the worst case alone when κ ≥ 0.9."""
         L = self.L
-        W = ca.reshape(Bi.T @ self.Rot, 3, L)
-        a_nominal = Bi.T @ self.P + ca.sum1(W * self.c)
+        W, a_nominal, t = self._row_terms(Bi, k1, k2)
         var_offset = []
         for li in range(L):
             box = self.boxes[li]
@@ -295,7 +308,6 @@ class UncertainLinkSet:
                 reach = ca.DM(self.offsets[li]) @ W[:, li]
                 var_offset.append(((ca.mmax(reach) - ca.mmin(reach)) / 2) ** 2)
         var_offset = ca.horzcat(*var_offset)
-        t = ca.dot(Bi, self.c_nominal)
         m, X = self.m, self.X
         ell = float(np.log(1.0 / risk))
         offset_part = ca.sum2(m ** 2 * (1 + X) ** 2 * var_offset)
@@ -310,7 +322,7 @@ class UncertainLinkSet:
             u_prev, u = u, step(u)
         kappa = np.sqrt(2 * ell / 3) * ca.norm_2((m * X).T) / self.D_total
         safe = u + kappa / (1 - ca.fmin(kappa, 0.9)) * ca.fabs(u - u_prev)
-        worst = self.bound(Bi)
+        worst = self.bound(Bi, k1, k2)
         return ca.if_else(kappa < 0.9, ca.fmin(safe, worst), worst)
 
     def jacobian_spread(self) -> ca.SX:
