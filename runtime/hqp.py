@@ -48,6 +48,10 @@ EQ_REDUCTION_MIN_ROWS = 6
 FREEZE_TOL = 1e-7   # widening of frozen inequality bounds (absolute, plus relative to the slack)
 SCREEN_TOL = 1e-9   # a row left out of a screened QP counts as met within this (absolute + relative)
 ACTIVE_TOL = 1e-6   # ... and as active within this of a bound
+# DAQP can report success (exit flag 1) from a point outside a row: 6.8e-5 after 241 active-set
+# iterations on a random 40-variable QP of 96 rows. Its answers are checked against this
+# (absolute + relative), retried once regularised, and refused (QPError) if still outside
+ACCEPT_TOL = 1e-7
 SCREEN_HOLD = 200   # a row active at one of this many last solves is in the next screened QP
 # screening pays where the solver's setup (∝ rows × n²) outweighs its bookkeeping (~15 µs): the
 # humanoid's 62 variables × 190 rows, not an arm's 6 × 14 (or 6 × 326: measured slower there)
@@ -143,13 +147,22 @@ class DaqpBackend(QPBackend):
             x, flag = self._attempts(self._PROX + self._TIKHONOV, H, fc, Ac, ub, lb, sense, settings)
         else:
             x, flag = self._attempts(self._TIKHONOV + self._PROX[:1], H, fc, Ac, ub, lb, sense, settings)
-        if flag in (1, 2):
-            return x, True
         if flag == -1:
             return None, False
-        if flag > 0 and np.all(np.isfinite(x)) and not outside(A @ x, lb, ub, 1e-7).any():
-            # another success flag (DAQP: > 0 is success) whose answer meets every row: taken
+        if flag > 0 and np.all(np.isfinite(x)) and not outside(A @ x, lb, ub, ACCEPT_TOL).any():
+            # any success flag (DAQP: > 0; 1 optimal, 2 soft optimal) whose answer meets every row
             return x, True
+        if flag > 0:
+            # a "success" outside a row: once more with a small Tikhonov term, then refused
+            x, flag = self._attempts(self._DEFINITE[1:] if definite else self._TIKHONOV[1:],
+                                     H, fc, Ac, ub, lb, sense, settings)
+            if flag == -1:
+                return None, False
+            if flag > 0 and np.all(np.isfinite(x)):
+                miss = np.maximum(A @ x - ub, lb - A @ x)
+                if not outside(A @ x, lb, ub, ACCEPT_TOL).any():
+                    return x, True
+                raise QPError(f"DAQP ended {miss.max():.1e} outside a row with exit flag {flag}")
         raise QPError(f"DAQP exit flag {flag}")
 
     def _attempts(self, attempts, H, f, A, ub, lb, sense, settings):

@@ -134,10 +134,11 @@ def test_screened_single_qp_equals_the_full_one_over_a_drifting_sequence(seed):
     n, m_hard, m_ineq, m_task = 40, 6, 80, 12           # large enough to be screened (SCREEN_MIN_*)
     A_eq, A_in, A_task = rng.normal(size=(m_hard, n)), rng.normal(size=(m_ineq, n)), rng.normal(size=(m_task, n))
     x_feasible = rng.normal(size=n)
-    screened, full = HQPSolver("daqp", backup=None), HQPSolver("daqp", backup=None, screening=False)
+    screened, full = HQPSolver("daqp", backup=None), HQPSolver("daqp", screening=False)
     # a second oracle: DAQP on all rows can itself end ~1e-5 outside a row on some of these random
-    # QPs (hundreds of active-set iterations), and Clarabel ~1e-6 above the optimum; the screened
-    # answer must meet every row and be as good as the better of the two
+    # QPs (hundreds of active-set iterations: the backend then refuses the answer and the full
+    # solver's backup, Clarabel, solves it), and Clarabel ends ~1e-6 above the optimum; the
+    # screened answer must meet every row and be as good as the better of the two
     oracle = HQPSolver("clarabel", backup=None, screening=False)
 
     def rows_missed(x, levels):
@@ -197,6 +198,44 @@ def test_an_unlisted_positive_daqp_flag_is_taken_only_when_its_answer_meets_the_
     else:
         with pytest.raises(QPError, match="exit flag 4"):
             backend.solve(np.eye(2), np.zeros(2), A, lb, ub, eq)
+
+
+class _ScriptedDaqp:
+    """Stands in for the daqp module: each call returns the next (x, exit flag) of ``answers``
+    (the last one repeats) and counts the calls."""
+
+    def __init__(self, answers):
+        self.answers, self.calls = list(answers), 0
+
+    def solve(self, *args, **kwargs):
+        x, flag = self.answers[min(self.calls, len(self.answers) - 1)]
+        self.calls += 1
+        return np.asarray(x, float), 0.0, flag, {}
+
+
+def test_a_daqp_success_outside_a_row_is_retried_then_refused_and_the_backup_solves_it():
+    """DAQP can say "optimal" (flag 1) from a point outside a row; such an answer is never used."""
+    from lexstack.runtime.hqp import DaqpBackend, QPError
+    A, lb, ub, eq = np.array([[1.0, 1.0]]), np.array([-np.inf]), np.array([1.0]), np.zeros(1, bool)
+    H, f = np.eye(2), -np.array([2.0, 2.0])                  # optimum (0.5, 0.5) on the row
+    outside_x, inside_x = [1.0, 1.0 + 1e-5], [0.5, 0.5]       # 1e-5 beyond ub: well past the tolerance
+    backend = DaqpBackend()
+    backend._daqp = _ScriptedDaqp([(outside_x, 1), (inside_x, 1)])
+    x, ok = backend.solve(H, f, A, lb, ub, eq)
+    assert ok and np.allclose(x, inside_x) and backend._daqp.calls == 2
+    backend._daqp = _ScriptedDaqp([(outside_x, 1)])
+    with pytest.raises(QPError, match="outside a row with exit flag 1"):
+        backend.solve(H, f, A, lb, ub, eq)
+    backend._daqp = _ScriptedDaqp([([0.5, 0.5 + 1e-9], 1)])  # within the tolerance: taken at once
+    assert backend.solve(H, f, A, lb, ub, eq)[1] and backend._daqp.calls == 1
+    # through the hierarchy: the tick is solved by the backup backend, and counted
+    solver = HQPSolver(backend, backup="clarabel")
+    backend._daqp = _ScriptedDaqp([(outside_x, 1)])
+    levels = [LevelProblem(A, lb, ub, eq, False, "limit"),
+              LevelProblem(np.eye(2), np.array([2.0, 2.0]), np.array([2.0, 2.0]), np.ones(2, bool), False, "task")]
+    result = solver.solve(levels, 2)
+    assert result.status == "ok" and solver.backup_solves == 1
+    np.testing.assert_allclose(result.x, inside_x, atol=1e-6)
 
 
 @settings(max_examples=60, deadline=None)
