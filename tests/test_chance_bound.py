@@ -22,28 +22,31 @@ from lexstack.compiler.stack import compile_spec
 from lexstack.dsl import load_spec, parse_spec
 from lexstack.dsl.errors import SourceText, SpecError
 
+from capture_point_rows import row_bounds
 from conftest import SPECS
 
 _cache: dict = {}
 RISK = 0.01
 
 
+def variant(spec, robot, mass, com, **capture_point):
+    """``spec`` compiled with its polytopes at ±mass, ±com and its capture-point task changed."""
+    polys = tuple(dataclasses.replace(p, mass=mass, com=com) for p in spec.uncertainties)
+    levels = tuple(dataclasses.replace(lv, tasks=tuple(
+        dataclasses.replace(t, **capture_point) if t.KIND == "capture_point" else t for t in lv.tasks))
+        for lv in spec.levels)
+    return compile_spec(dataclasses.replace(spec, levels=levels, uncertainties=polys), robot)
+
+
 def stacks():
     if not _cache:
         spec = load_spec(SPECS / "talos_robust.stack.yaml")
         robot = resolve(spec)
-
-        def variant(mass, com, **cp):
-            polys = tuple(dataclasses.replace(p, mass=mass, com=com) for p in spec.uncertainties)
-            levels = tuple(dataclasses.replace(lv, tasks=tuple(
-                dataclasses.replace(t, **cp) if t.KIND == "capture_point" else t for t in lv.tasks))
-                for lv in spec.levels)
-            return compile_spec(dataclasses.replace(spec, levels=levels, uncertainties=polys), robot)
         out = {}
         for errors in ((0.1, 0.01), (0.25, 0.04)):
-            out[("chance",) + errors] = variant(*errors, robust=(), chance=("links",), risk=RISK)
-            out[("robust",) + errors] = variant(*errors)
-        _cache.update(robot=robot, stacks=out)
+            out[("chance",) + errors] = variant(spec, robot, *errors, robust=(), chance=("links",), risk=RISK)
+            out[("robust",) + errors] = variant(spec, robot, *errors)
+        _cache.update(spec=spec, robot=robot, stacks=out)
     return _cache
 
 
@@ -104,6 +107,14 @@ def sampled_coms(model, robot, q, mass, com, n, rng):
     return N / D[:, None]
 
 
+def assert_within_risk(hits: int, trials: int, nominal_hits: int) -> None:
+    """The violation rate is not significantly above RISK (one-sided Clopper–Pearson, 99 %), and
+    the sampler does find violations of the nominal row."""
+    lower = beta.ppf(0.01, hits, trials - hits + 1) if hits else 0.0
+    assert lower <= RISK, (hits, trials)
+    assert nominal_hits / trials > 0.3
+
+
 @pytest.mark.parametrize("errors", [(0.1, 0.01), (0.25, 0.04)])
 def test_the_empirical_violation_rate_stays_within_the_risk(errors):
     c = stacks()
@@ -123,9 +134,7 @@ def test_the_empirical_violation_rate_stays_within_the_risk(errors):
         hits += int((proj > bound).sum())
         nominal_hits += int((proj > nominal).sum())
         trials += proj.size
-    lower = beta.ppf(0.01, hits, trials - hits + 1) if hits else 0.0
-    assert lower <= RISK, (hits, trials)
-    assert nominal_hits / trials > 0.3                                   # the sampler does find violations
+    assert_within_risk(hits, trials, nominal_hits)
 
 
 def test_a_chance_row_needs_risk_and_excludes_robust():
@@ -154,20 +163,13 @@ STEP = 1e-3
 def stacks_all():
     c = stacks()
     if "all" not in c:
-        spec = load_spec(SPECS / "talos_robust.stack.yaml")
-
-        def variant(mass, com, **cp):
-            polys = tuple(dataclasses.replace(p, mass=mass, com=com) for p in spec.uncertainties)
-            levels = tuple(dataclasses.replace(lv, tasks=tuple(
-                dataclasses.replace(t, **cp) if t.KIND == "capture_point" else t for t in lv.tasks))
-                for lv in spec.levels)
-            return compile_spec(dataclasses.replace(spec, levels=levels, uncertainties=polys), c["robot"])
+        spec, robot = c["spec"], c["robot"]
         out = {}
         for errors in ((0.1, 0.01), (0.25, 0.04), (0.0, 0.0)):
-            out[("chance",) + errors] = variant(*errors, robust=(), chance=("links",), risk=RISK, terms="all",
-                                                accel_step=STEP)
-            out[("robust",) + errors] = variant(*errors, terms="all", accel_step=STEP)
-        out["classic"] = variant(0.0, 0.0, robust=())
+            out[("chance",) + errors] = variant(spec, robot, *errors, robust=(), chance=("links",), risk=RISK,
+                                                terms="all", accel_step=STEP)
+            out[("robust",) + errors] = variant(spec, robot, *errors, terms="all", accel_step=STEP)
+        out["classic"] = variant(spec, robot, 0.0, 0.0, robust=())
         c["all"] = out
     return c
 
@@ -182,30 +184,6 @@ def moving_state(robot, seed):
     q[:3] += rng.normal(scale=0.02, size=3)
     q[3:7] = pin.Quaternion(pin.exp3(rng.normal(scale=0.05, size=3))).coeffs()
     return q, rng.normal(scale=0.3, size=robot.nv), rng.normal(scale=3.0, size=robot.nv)
-
-
-def capture_point_rows(compiled, robot, model, q, v, dv, last_dv):
-    """(B per finite edge, z, the bound the rows put on B_i ξ at v̇ = dv: the larger of the edge's
-    rows, one per end of the ω range; the task's step rows must hold at dv)."""
-    ti = TickInputs(compiled, robot, model)
-    ti.reset(q)
-    if last_dv is not None:
-        ti.previous = np.concatenate([last_dv, np.zeros(compiled.n - robot.nv)])
-    values = ti.values(q, v, {}, {"initial": (q[7:], np.zeros(robot.n_actuated))}, {"target": (np.zeros(3), np.eye(3))})
-    rows = compiled.evaluate(values)
-    li, task = next((li, t) for li, lv in enumerate(compiled.levels) for t in lv.tasks if t.kind == "capture_point")
-    A, lb, ub = (r[task.start:task.stop] for r in (rows[li].A, rows[li].lb, rows[li].ub))
-    x = np.zeros(compiled.n)
-    x[:robot.nv] = dv
-    B, b = values[f"{task.label}_B"], values[f"{task.label}_b"]
-    z = float(np.ravel(values[f"{task.label}_z"])[0])
-    E = B.shape[0]
-    finite = np.isfinite(b)
-    with np.errstate(invalid="ignore"):
-        ends = [A[k * E:(k + 1) * E] @ x + b - ub[k * E:(k + 1) * E] for k in ((0, 1) if A.shape[0] > E else (0, 0))]
-    y = A[2 * E:] @ x
-    assert np.all(y >= lb[2 * E:] - 1e-9) and np.all(y <= ub[2 * E:] + 1e-9)
-    return B[finite], z, np.maximum(*ends)[finite], (A, ub, E)
 
 
 def sampled_capture_points(model, robot, q, v, dv, z, dt, mass, com, n, rng):
@@ -264,19 +242,17 @@ def test_the_whole_capture_point_passes_a_chance_edge_within_the_risk(errors):
         q, v, dv = moving_state(robot, seed)
         last_dv = dv + (STEP * rng.choice([-1.0, 1.0], dv.shape) if seed % 2 else rng.uniform(-STEP, STEP, dv.shape))
         # the bound holds for the last tick's v̇ anywhere within the step box, corners included
-        B, z, bound, _ = capture_point_rows(c["all"][("chance",) + errors], robot, model, q, v, dv, last_dv)
-        _, _, worst, _ = capture_point_rows(c["all"][("robust",) + errors], robot, model, q, v, dv, last_dv)
-        _, _, nominal, _ = capture_point_rows(c["all"]["classic"], robot, model, q, v, dv, None)
+        B, z, bound, _ = row_bounds(c["all"][("chance",) + errors], robot, model, q, v, dv, last_dv)
+        _, _, worst, _ = row_bounds(c["all"][("robust",) + errors], robot, model, q, v, dv, last_dv)
+        _, _, nominal, _ = row_bounds(c["all"]["classic"], robot, model, q, v, dv, None)
         assert np.all(bound > nominal) and np.all(bound <= worst + 1e-12)
         xi = sampled_capture_points(model, robot, q, v, dv, z, c["all"]["classic"].dt, mass, com, 5000, rng)
         proj = xi[:, :2] @ B.T                                            # (n, edges)
         hits += int((proj > bound).sum())
         nominal_hits += int((proj > nominal).sum())
         trials += proj.size
-    lower = beta.ppf(0.01, hits, trials - hits + 1) if hits else 0.0
     print(f"whole capture point, {errors}: {hits} of {trials} past the bound, {nominal_hits} past the nominal")
-    assert lower <= RISK, (hits, trials)
-    assert nominal_hits / trials > 0.3                                   # the sampler does find violations
+    assert_within_risk(hits, trials, nominal_hits)
 
 
 def test_a_chance_bound_without_uncertainty_gives_the_classic_rows():
@@ -285,8 +261,8 @@ def test_a_chance_bound_without_uncertainty_gives_the_classic_rows():
     for seed in range(3):
         q, v, dv = moving_state(robot, seed)
         last = dv + np.random.default_rng(seed).uniform(-STEP, STEP, dv.shape)
-        _, _, _, (A0, ub0, E) = capture_point_rows(c["all"][("chance", 0.0, 0.0)], robot, robot.model, q, v, dv, last)
-        _, _, _, (A1, ub1, _) = capture_point_rows(c["all"]["classic"], robot, robot.model, q, v, dv, None)
+        _, _, _, (A0, ub0, E) = row_bounds(c["all"][("chance", 0.0, 0.0)], robot, robot.model, q, v, dv, last)
+        _, _, _, (A1, ub1, _) = row_bounds(c["all"]["classic"], robot, robot.model, q, v, dv, None)
         finite = np.isfinite(ub1)
         for k in (0, 1):
             np.testing.assert_allclose(A0[k * E:(k + 1) * E], A1, atol=1e-12)

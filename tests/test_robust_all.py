@@ -27,13 +27,13 @@ import pinocchio as pin
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from lexstack.compiler.inputs import TickInputs
 from lexstack.compiler.resolve import moving_links, resolve
 from lexstack.compiler.stack import compile_spec
 from lexstack.dsl import load_spec, parse_spec
 from lexstack.dsl.errors import SourceText, SpecError
 
 from conftest import SPECS
+from capture_point_rows import row_bounds
 from inertia_oracle import max_ratio, sample_truth
 
 GRAVITY = 9.81
@@ -92,32 +92,6 @@ def moving_state(robot, seed: int, speed: float):
 
 
 STEP = 30.0      # the default accel_step [rad/s²]
-
-
-def row_bounds(compiled, robot, model, q, v, dv, last_dv=None):
-    """(B (E×2), z, bound per finite edge: the larger of its two rows' bounds on B_i ξ, rows) with
-    ``last_dv`` as the v̇ of the last solved tick (None: a first tick). The bound holds where the
-    task's other rows (|v̇ − last v̇| ≤ accel_step, ``terms all``) do: checked here."""
-    ti = TickInputs(compiled, robot, model)
-    ti.reset(q)
-    if last_dv is not None:
-        ti.previous = np.concatenate([last_dv, np.zeros(compiled.n - robot.nv)])
-    values = ti.values(q, v, {}, {"initial": (q[7:], np.zeros(robot.n_actuated))},
-                       {"target": (np.zeros(3), np.eye(3))})
-    rows = compiled.evaluate(values)
-    li, task = next((li, t) for li, lv in enumerate(compiled.levels) for t in lv.tasks if t.kind == "capture_point")
-    A, lb, ub = (r[task.start:task.stop] for r in (rows[li].A, rows[li].lb, rows[li].ub))
-    x = np.zeros(compiled.n)
-    x[:robot.nv] = dv
-    B, b = values[f"{task.label}_B"], values[f"{task.label}_b"]
-    z = float(np.ravel(values[f"{task.label}_z"])[0])
-    E = B.shape[0]
-    finite = np.isfinite(b)
-    with np.errstate(invalid="ignore"):
-        ends = [A[k * E:(k + 1) * E] @ x + b - ub[k * E:(k + 1) * E] for k in ((0, 1) if A.shape[0] > E else (0, 0))]
-    y = A[2 * E:] @ x
-    assert np.all(y >= lb[2 * E:] - 1e-9) and np.all(y <= ub[2 * E:] + 1e-9)
-    return B[finite], z, np.maximum(*ends)[finite], (A, ub, E)
 
 
 def true_capture_point(model, q, v, dv, z, dt, jacobian_model=None):
