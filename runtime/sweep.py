@@ -433,7 +433,7 @@ def cmd_reproduce(args) -> int:
     trials_dir = out_dir / "balance-trials"
     trials_dir.mkdir(parents=True, exist_ok=True)
     results = []
-    reused = 0
+    reused = partly = 0
     t_all = time.perf_counter()
     for test, number, _ in REPRODUCE_TESTS:
         scenario = str(root / "scenarios" / f"{test}.yaml")
@@ -461,6 +461,7 @@ def cmd_reproduce(args) -> int:
                 rows.sort(key=lambda r: (r["trial"], controllers.index(r["controller"])))
                 write_csv(csv_path, rows)
                 how = f"{time.perf_counter() - t0:.0f} s" + (f", {', '.join(done)} reused" if done else "")
+                partly += bool(done)
             s = summarize(rows)
             results.append((number, mass, com, s, how))
             falls = ", ".join(f"{c} {s[c]['falls_pct']:.0f} %" for c in controllers)
@@ -471,6 +472,8 @@ def cmd_reproduce(args) -> int:
             f"--seed {args.seed}" + (f" --workers {args.workers}" if args.workers else "")
             + (" --codegen" if args.codegen else "") + f"` in {(time.perf_counter() - t_all) / 60:.0f} min"
             + (f" ({reused} of {len(results)} rows reused from an interrupted run, `--resume`)" if reused else "")
+            + (f" ({partly} of {len(results)} rows measured in part: the controllers named reused in the wall "
+               "column come from an earlier run, `--resume`, and the wall is the time of the others)" if partly else "")
             + f". {tables}. Each row: {args.trials} trials, the same sampled errors for every controller; "
             "falls in % of the trials, task time [s] and task error [mm] averaged over the trials that did not "
             f"fall; wall: the row's time with {args.workers or os.cpu_count()} worker(s), all controllers.", "",

@@ -96,6 +96,7 @@ def test_reproduce_resume_measures_only_the_missing_controllers(tmp_path, monkey
     monkeypatch.setattr(sweep_module, "sweep", recording_sweep)
     assert main(args + ["--resume"]) == 0
     assert measured == [("robust",)]
+    assert "1 of 1 rows measured in part" in (tmp_path / "balance-tables.md").read_text()
     again = read_csv(row_csv)
     assert [r["controller"] for r in again] == ["classic", "robust"] and again[0] == first[0]
     assert {k: v for k, v in again[1].items() if k != "wall_s"} == {k: v for k, v in first[1].items()
