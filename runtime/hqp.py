@@ -159,10 +159,10 @@ class DaqpBackend(QPBackend):
             if flag == -1:
                 return None, False
             if flag > 0 and np.all(np.isfinite(x)):
-                miss = np.maximum(A @ x - ub, lb - A @ x)
-                if not outside(A @ x, lb, ub, ACCEPT_TOL).any():
+                y = A @ x
+                if not outside(y, lb, ub, ACCEPT_TOL).any():
                     return x, True
-                raise QPError(f"DAQP ended {miss.max():.1e} outside a row with exit flag {flag}")
+                raise QPError(f"DAQP ended {np.maximum(y - ub, lb - y).max():.1e} outside a row with exit flag {flag}")
         raise QPError(f"DAQP exit flag {flag}")
 
     def _attempts(self, attempts, H, f, A, ub, lb, sense, settings):
