@@ -6,7 +6,8 @@ The function exists in two forms built from the same expressions:
 * ``function`` — named inputs (one per parameter slot) and outputs ``A_<k>``, ``lb_<k>``,
   ``ub_<k>`` for each level k: for inspection, tests and ``lexstack compile``;
 * ``flat`` — one input vector (all slots concatenated) and one output vector (all
-  levels' A column-major, then lb, ub), used on the hot path through a zero-copy
+  levels' A column-major, then lb, ub, the torque map, and the last level's normal
+  equations when it is a least-squares level), used on the hot path through a zero-copy
   CasADi buffer, optionally code-generated to C (:mod:`lexstack.compiler.codegen`).
 """
 from __future__ import annotations
@@ -31,7 +32,14 @@ from .robots import RobotModel, inertia_hash
 from .skin import SkinCell, SkinError, expand_sensors
 from .tasks import FAMILIES, LOWERINGS
 
-FORMAT_VERSION = 5      # 5: M(q) is read from the upper triangle of its parameter
+FORMAT_VERSION = 6      # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations
+
+
+def emits_normal_equations(levels) -> bool:
+    """Whether the flat function also returns the last level's normal equations (LᵀL, Lᵀb):
+    when that level is soft and all equalities L x = b (a least-squares level), which is the
+    objective of the solver's one-QP path. ``levels``: objects with ``hard`` and ``eq``."""
+    return bool(levels) and not levels[-1].hard and len(levels[-1].eq) > 0 and all(levels[-1].eq)
 
 
 class CompiledStackError(LexstackError, ValueError):
@@ -147,6 +155,10 @@ class CompiledStack:
         if mode == "torque":
             self._tau_layout = (off, off + n_act * n, off + n_act * n + n_act)
             off += n_act * (n + 1)
+        self._normal_layout = None
+        if emits_normal_equations(levels):
+            self._normal_layout = (off, off + n * n, off + n * (n + 1))
+            off += n * (n + 1)
         self.n_out = off
         self._eq = [np.array(lv.eq, dtype=bool) for lv in levels]
         self._evaluator = None
@@ -190,6 +202,10 @@ class CompiledStack:
             self._views = [LevelRows(A[r0:r1], lb[r0:r1], ub[r0:r1], e, lv.hard, lv.name)
                            for lv, r0, r1, e in zip(self.levels, self._row_starts, self._row_starts[1:], self._eq)]
             self._a_slices = [(0, M * n)] + ([self._tau_layout[:2]] if self._tau_layout is not None else [])
+            self._normal = None
+            if self._normal_layout is not None:
+                a0, a1, b1 = self._normal_layout
+                self._normal = (out[a0:a1].reshape((n, n), order="F"), out[a1:b1])
         return self._evaluator
 
     def stacked_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -197,6 +213,13 @@ class CompiledStack:
         buffer :meth:`evaluate_flat` fills; level k is rows ``row_starts[k]:row_starts[k+1]``."""
         self._ensure_evaluator()
         return self._stacked
+
+    def normal_equations(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The last level's normal equations (LᵀL (n×n), Lᵀb (n,)) for its rows L x = b, as
+        views of the buffer :meth:`evaluate_flat` fills (computed in the compiled function, which
+        knows L's structural zeros); None unless that level is soft and all equalities."""
+        self._ensure_evaluator()
+        return self._normal
 
     @property
     def row_starts(self) -> list[int]:
@@ -406,7 +429,7 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
     # expressions may still carry the zero increments of the kinematics: remove them
     outs = [ca.densify(ctx.kin.at_zero(o) if isinstance(o, ca.SX) else ca.SX(o)) for o in outs]
     function = ca.Function("rows", syms, outs, [s.name for s in slots], out_names)
-    flat = _flat_function(syms, outs, len(levels))
+    flat = _flat_function(syms, outs, len(levels), emits_normal_equations(levels))
     stack = CompiledStack(
         spec_text=to_text(spec), spec_hash=spec_hash(spec, robot, {"disable": sorted(disable)}), robot=robot.name,
         floating=robot.floating, mode=ctx.mode, dt=ctx.dt, damping=spec.control.damping, n=ctx.n,
@@ -434,9 +457,10 @@ def _check_planned(spec: S.Spec, rep: Reporter) -> None:
                        hint=f"add a level with one of {', '.join(kinds)}, or use joint_trajectory(...)")
 
 
-def _flat_function(syms: list[ca.SX], outs: list[ca.SX], n_levels: int) -> ca.Function:
+def _flat_function(syms: list[ca.SX], outs: list[ca.SX], n_levels: int, normal: bool) -> ca.Function:
     """One input vector p (all slots, column-major) -> one output vector: vec of every level's A
-    stacked (column-major), every lb, every ub, then the torque map's (A, b) if any."""
+    stacked (column-major), every lb, every ub, then the torque map's (A, b) if any, then — with
+    ``normal`` — the last level's LᵀL (column-major) and Lᵀb, for its rows L x = lb."""
     sizes = [s.numel() for s in syms]
     p = ca.SX.sym("p", int(sum(sizes)))
     pieces, off = [], 0
@@ -447,6 +471,10 @@ def _flat_function(syms: list[ca.SX], outs: list[ca.SX], n_levels: int) -> ca.Fu
     A_all = ca.vertcat(*level_outs[0::3]) if n_levels else ca.SX.zeros(0, 1)
     pieces_out = [ca.vec(ca.densify(A_all)), *[ca.densify(o) for o in level_outs[1::3]],
                   *[ca.densify(o) for o in level_outs[2::3]], *[ca.vec(ca.densify(o)) for o in rest]]
+    if normal:
+        # on the sparse L, so the products of its structural zeros are never formed
+        L, b = ca.sparsify(level_outs[-3]), level_outs[-2]
+        pieces_out += [ca.vec(ca.densify(ca.mtimes(L.T, L))), ca.densify(ca.mtimes(L.T, b))]
     flat_out = ca.vertcat(*pieces_out)
     expr = ca.densify(ca.substitute([flat_out], syms, pieces)[0])
     return ca.Function("rows_flat", [p], [expr], ["p"], ["rows"])

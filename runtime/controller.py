@@ -283,7 +283,7 @@ class Controller:
             self.counters["nonfinite_rows"] += 1
             return self._fallback(q, t, StepStatus.FALLBACK, "non-finite rows", tick0, rows=rows,
                                   stamps=(t_pack, t_eval, time.perf_counter()))
-        result = self.solver.solve(rows, c.n, c.stacked_rows())
+        result = self.solver.solve(rows, c.n, c.stacked_rows(), c.normal_equations())
         t_solve = time.perf_counter()
         if result.x is None:
             self.counters["solver_failures"] += 1

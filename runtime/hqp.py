@@ -31,6 +31,7 @@ Clarabel (interior point, reference).
 from __future__ import annotations
 
 import abc
+import math
 import time
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -97,8 +98,10 @@ class QPBackend(abc.ABC):
     name = "base"
 
     @abc.abstractmethod
-    def solve(self, H, f, A, lb, ub, eq, definite: bool = True) -> tuple[np.ndarray | None, bool]:
-        """Solve one dense QP (see the class docstring); ``definite`` False: H is only semidefinite."""
+    def solve(self, H, f, A, lb, ub, eq, definite: bool = True, check: bool = True) -> tuple[np.ndarray | None, bool]:
+        """Solve one dense QP (see the class docstring); ``definite`` False: H is only semidefinite.
+        ``check`` False: the caller checks the answer against the rows itself and calls again with
+        ``check`` True when it misses one (a backend that checks nothing may ignore it)."""
 
 
 class DaqpBackend(QPBackend):
@@ -131,7 +134,7 @@ class DaqpBackend(QPBackend):
             self._structure = (eq, sense, settings)
         return sense, settings
 
-    def solve(self, H, f, A, lb, ub, eq, definite=True):
+    def solve(self, H, f, A, lb, ub, eq, definite=True, check=True):
         n = H.shape[0]
         if A.shape[0] == 0:
             A = np.zeros((0, n))
@@ -149,7 +152,7 @@ class DaqpBackend(QPBackend):
             x, flag = self._attempts(self._TIKHONOV + self._PROX[:1], H, fc, Ac, ub, lb, sense, settings)
         if flag == -1:
             return None, False
-        if flag > 0 and np.all(np.isfinite(x)) and not outside(A @ x, lb, ub, ACCEPT_TOL).any():
+        if flag > 0 and (meets_rows(x, A, lb, ub, ACCEPT_TOL) if check else finite(x)):
             # any success flag (DAQP: > 0; 1 optimal, 2 soft optimal) whose answer meets every row
             return x, True
         if flag > 0:
@@ -158,10 +161,10 @@ class DaqpBackend(QPBackend):
                                      H, fc, Ac, ub, lb, sense, settings)
             if flag == -1:
                 return None, False
-            if flag > 0 and np.all(np.isfinite(x)):
-                y = A @ x
-                if not outside(y, lb, ub, ACCEPT_TOL).any():
+            if flag > 0 and np.isfinite(x).all():
+                if meets_rows(x, A, lb, ub, ACCEPT_TOL):
                     return x, True
+                y = A.dot(x)
                 raise QPError(f"DAQP ended {np.maximum(y - ub, lb - y).max():.1e} outside a row with exit flag {flag}")
         raise QPError(f"DAQP exit flag {flag}")
 
@@ -190,7 +193,7 @@ class ClarabelBackend(QPBackend):
         self._clarabel = clarabel
         self._sparse = sparse
 
-    def solve(self, H, f, A, lb, ub, eq, definite=True):
+    def solve(self, H, f, A, lb, ub, eq, definite=True, check=True):
         cl = self._clarabel
         rows_eq = np.where(eq)[0]
         up = np.where(~eq & (ub < INF))[0]
@@ -265,10 +268,40 @@ def outside(y: np.ndarray, lb: np.ndarray, ub: np.ndarray, tol: float) -> np.nda
     return (y > ub + slack) | (y < lb - slack)
 
 
+def finite(x: np.ndarray) -> bool:
+    """Every entry of the vector x is finite (one dot product; entry by entry only when it overflows)."""
+    return math.isfinite(x.dot(x)) or bool(np.isfinite(x).all())
+
+
+def meets_rows(x: np.ndarray, A: np.ndarray, lb: np.ndarray, ub: np.ndarray, tol: float) -> bool:
+    """x is finite and no row of A x misses [lb, ub] by more than tol·(1 + |A x|) (as :func:`outside`).
+
+    Written for the tick: most answers miss no row by more than tol itself, which four array
+    operations tell; only the others are looked at row by row."""
+    if not finite(x):
+        return False
+    if A.shape[0] == 0:
+        return True
+    y = A.dot(x)
+    if np.maximum(y - ub, lb - y).max() <= tol:      # False for NaN; tol ≤ tol·(1 + |y|)
+        return True
+    return bool(np.isfinite(y).all()) and not outside(y, lb, ub, tol).any()
+
+
 def violation(level: LevelProblem, x: np.ndarray) -> np.ndarray:
     """Signed per-row violation w = A x − proj_[lb, ub](A x)."""
     y = level.A @ x
     return np.maximum(y - level.ub, 0.0) - np.maximum(level.lb - y, 0.0)
+
+
+def _distances(y: np.ndarray, lb: np.ndarray, ub: np.ndarray):
+    """Per row, the distance of y to its nearer bound (negative: violated), the scale 1 + |y| that
+    tolerances are relative to, and whether the row is short by more than SCREEN_TOL (that is,
+    ``outside(y, lb, ub, SCREEN_TOL)``)."""
+    gap = np.minimum(y - lb, ub - y)
+    scale = np.abs(y)
+    scale += 1.0
+    return gap, scale, gap < -SCREEN_TOL * scale
 
 
 def _is_definite(H: np.ndarray, ratio: float = 1e-10) -> bool:
@@ -394,14 +427,16 @@ class HQPSolver:
         return self.backend.name
 
 
-    def solve(self, levels: list[LevelProblem], n: int, stacked=None) -> HQPResult:
+    def solve(self, levels: list[LevelProblem], n: int, stacked=None, normal=None) -> HQPResult:
         """The hierarchy's solution. ``stacked`` — optionally (A, lb, ub, eq) of every level's rows
         one after the other, of which ``levels`` are consecutive row blocks (what a compiled stack
-        evaluates to): the one-QP path then reads the rows above the last level without copying."""
+        evaluates to): the one-QP path then reads the rows above the last level without copying.
+        ``normal`` — optionally (LᵀL, Lᵀb) of the last level's rows L x = b, already computed
+        (a compiled stack's :meth:`~lexstack.compiler.stack.CompiledStack.normal_equations`)."""
         t0 = time.perf_counter()
         self._solves = 0
         if self.optimistic:
-            fast = self._single_qp(levels, n, t0, stacked)
+            fast = self._single_qp(levels, n, t0, stacked, normal)
             if fast is not None:
                 return fast
         try:
@@ -436,7 +471,8 @@ class HQPSolver:
             status = "ok" if all(v <= 1e-10 for v in above) else "relaxed"
         return HQPResult(x, status, viols, self._solves, time.perf_counter() - t0, msg, stalled)
 
-    def _single_qp(self, levels: list[LevelProblem], n: int, t0: float, stacked=None) -> HQPResult | None:
+    def _single_qp(self, levels: list[LevelProblem], n: int, t0: float, stacked=None,
+                   normal=None) -> HQPResult | None:
         """The common case in one QP: the last level holds only equalities, every soft level above
         it only inequalities, and they can all be met — then they (and the hard levels) are
         constraints of the last level's least-squares QP. Returns None (go through the cascade)
@@ -472,9 +508,15 @@ class HQPSolver:
         # a bound beyond its infinity as none, Clarabel's cones skip them)
         L, b = last.A, last.lb
         self._solves = 0
-        H = L.T @ L
-        H += memo.damping
-        f = -(L.T @ b)
+        if normal is not None:
+            H = np.add(normal[0], memo.damping)
+            f = np.negative(normal[1])
+        else:
+            # ndarray.dot rather than @: the same product, with less call overhead on small matrices
+            H = L.T.dot(L)
+            H += memo.damping
+            f = b.dot(L)
+            np.negative(f, out=f)
         try:
             x = self._screened(H, f, A, lb, ub, eq) if memo.screen else self._one(H, f, A, lb, ub, eq)
         except QPError:
@@ -482,13 +524,14 @@ class HQPSolver:
         if x is None:
             return None
         viols = [0.0] * len(above)
-        w = L @ x - b
-        viols.append(float(w @ w))
+        w = L.dot(x)
+        w -= b
+        viols.append(float(w.dot(w)))
         return HQPResult(x, "ok", viols, self._solves, time.perf_counter() - t0)
 
-    def _one(self, H, f, A, lb, ub, eq) -> np.ndarray | None:
+    def _one(self, H, f, A, lb, ub, eq, check: bool = True) -> np.ndarray | None:
         self._solves += 1
-        x, ok = self.backend.solve(H, f, A, lb, ub, eq)
+        x, ok = self.backend.solve(H, f, A, lb, ub, eq, check=check)
         return x if ok else None
 
     def _screened(self, H, f, A, lb, ub, eq) -> np.ndarray | None:
@@ -504,18 +547,24 @@ class HQPSolver:
             # rows that bound nothing (both bounds infinite) are never active, so they age out too
             use = eq | (age < SCREEN_HOLD)
         while True:
-            x = self._one(H, f, A[use], lb[use], ub[use], eq[use])
+            # the rows this QP holds are checked below, with the ones it leaves out
+            sub = (H, f, A[use], lb[use], ub[use], eq[use])
+            x = self._one(*sub, check=False)
             if x is None:           # a relaxation is infeasible: so is the whole QP
                 self._active = None
                 return None
-            y = A @ x
-            # distance to the nearer bound (negative: violated), against tolerances relative to 1 + |y|:
-            # missed ⟺ outside(y, lb, ub, SCREEN_TOL), active ⟺ within ACTIVE_TOL of a bound
-            gap = np.minimum(y - lb, ub - y)
-            scale = np.abs(y)
-            scale += 1.0
-            missed = gap < -SCREEN_TOL * scale
-            missed &= ~use
+            gap, scale, short = _distances(A.dot(x), lb, ub)
+            if not short.any():
+                break
+            if (gap[use] < -ACCEPT_TOL * scale[use]).any():
+                # the backend's answer misses a row it was given: solve again the checked way
+                # (DAQP: one regularised retry, then QPError)
+                x = self._one(*sub)
+                if x is None:
+                    self._active = None
+                    return None
+                gap, scale, short = _distances(A.dot(x), lb, ub)
+            missed = short & ~use
             if not missed.any():
                 break
             use = use | missed

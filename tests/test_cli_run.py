@@ -29,6 +29,14 @@ def test_compile_prints_the_structure_and_saves(tmp_path, capsys):
     p = np.random.default_rng(0).normal(size=loaded.n_params)
     rows = loaded.evaluate_flat(p)
     assert rows[0].A.shape == (6, 6)
+    # the least-squares last level comes with its normal equations, computed in the compiled function
+    N, g = loaded.normal_equations()
+    L, b = rows[-1].A, rows[-1].lb
+    np.testing.assert_allclose(N, L.T @ L, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(g, L.T @ b, rtol=1e-12, atol=1e-12)
+    # a last level of inequalities has none
+    assert main(["compile", UR5, "-o", str(tmp_path / "np"), "--disable", "posture"]) == 0
+    assert CompiledStack.load(tmp_path / "np").normal_equations() is None
 
 
 @pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")
@@ -44,8 +52,9 @@ def test_codegen_builds_loads_and_caches_by_content(tmp_path, monkeypatch, capsy
     p = np.random.default_rng(1).normal(size=loaded.n_params)
     loaded.evaluate_flat(p)
     A, lb, ub, _ = loaded.stacked_rows()
+    N, g = loaded.normal_equations()
     ref = np.asarray(loaded.flat_source(p)).ravel()
-    assert np.allclose(np.concatenate([A.ravel(order="F"), lb, ub]), ref, equal_nan=True)
+    assert np.allclose(np.concatenate([A.ravel(order="F"), lb, ub, N.ravel(order="F"), g]), ref, equal_nan=True)
     # the same content reuses the library; another spec gets another one
     assert main(["compile", UR5, "-o", str(tmp_path / "again"), "--codegen", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["codegen_library"] == lib

@@ -282,3 +282,30 @@ def test_the_daqp_setup_is_reused_only_for_a_read_only_equality_mask():
     assert backend._structure is not None and backend._structure[0] is frozen
     x, _ = backend.solve(H, f, A, np.array([0.5]), np.array([0.5]), frozen)
     assert x[0] == pytest.approx(0.5)
+
+
+def test_a_screened_qp_checks_the_rows_it_holds_too():
+    """The screened one-QP path checks the backend's answer itself, against the rows it left out
+    and the rows it gave the backend: an answer outside one of the latter is solved again the
+    checked way (DAQP's regularised retry), and refused if it stays outside."""
+    from lexstack.runtime.hqp import SCREEN_MIN_ROWS, SCREEN_MIN_VARIABLES, DaqpBackend
+    n, m = SCREEN_MIN_VARIABLES, SCREEN_MIN_ROWS
+    A = np.vstack([np.r_[1.0, 1.0, np.zeros(n - 2)], np.eye(n)[np.arange(m - 1) % n]])
+    lb, ub = np.r_[-np.inf, np.full(m - 1, -10.0)], np.r_[1.0, np.full(m - 1, 10.0)]
+    target = np.full(n, 2.0)
+    levels = [LevelProblem(A, lb, ub, np.zeros(m, bool), False, "limits"),
+              LevelProblem(np.eye(n), target, target, np.ones(n, bool), False, "task")]
+    inside_x = np.r_[0.5, 0.5, np.full(n - 2, 2.0)]          # the optimum: on the first row
+    outside_x = np.r_[1.0, 1.0 + 1e-5, np.full(n - 2, 2.0)]  # 1e-5 beyond that row's bound
+    backend = DaqpBackend()
+    solver = HQPSolver(backend, backup="clarabel")
+    assert solver._shape_memo is None
+    backend._daqp = _ScriptedDaqp([(outside_x, 1), (outside_x, 1), (inside_x, 1)])
+    result = solver.solve(levels, n)
+    assert solver._shape_memo.screen, "the QP must take the screened path for this test"
+    assert result.status == "ok" and backend._daqp.calls == 3 and solver.backup_solves == 0
+    np.testing.assert_allclose(result.x, inside_x)
+    backend._daqp = _ScriptedDaqp([(outside_x, 1)])         # never inside: the backup solves the tick
+    result = solver.solve(levels, n)
+    assert result.status == "ok" and solver.backup_solves == 1
+    np.testing.assert_allclose(result.x, inside_x, atol=1e-6)
