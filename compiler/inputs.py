@@ -46,12 +46,16 @@ class TickInputs:
         self._buffer = np.zeros(compiled.n_params)
         # (record, target) per parameter: the target is a view of the buffer shaped like the value
         # (1-D for vectors, column-major rows × cols for matrices), so a tick copies each value once
-        self._slots = []
+        # parameters whose records are fixed within a run are filled at the first tick after a reset
+        # (or a change of model), the others every tick
+        self._slots, self._run_slots = [], []
         for slot in compiled.params:
             a, b = compiled.param_offsets[slot.name]
             flat = self._buffer[a:b]
             vector = slot.rows == 1 or slot.cols == 1
-            self._slots.append((slot.input, flat if vector else flat.reshape((slot.rows, slot.cols), order="F"), flat))
+            (self._run_slots if slot.input.fixed_in_run() else self._slots).append(
+                (slot.input, flat if vector else flat.reshape((slot.rows, slot.cols), order="F"), flat))
+        self._run_filled = False
         self._memo: dict = {}
         #: the decision vector x of the last solved tick (the controller sets it; None after a reset
         #: or a tick that solved nothing) — what :class:`~lexstack.compiler.records.PreviousSolution` reads
@@ -68,12 +72,14 @@ class TickInputs:
         self.model = model
         self.data = model.createData()
         self._memo = {}
+        self._run_filled = False
 
     def reset(self, q: np.ndarray) -> None:
         """Things fixed at the start of a run: the initial CoM and frame poses (and no previous
         solution)."""
         self.previous = None
         self._run = {}
+        self._run_filled = False
         self.com_initial = np.array(pin.centerOfMass(self.model, self.data, q))
         pin.framesForwardKinematics(self.model, self.data, q)
         self.initial_pose = {f: (self.data.oMf[fid].translation.copy(), self.data.oMf[fid].rotation.copy())
@@ -102,10 +108,18 @@ class TickInputs:
     def pack(self, q, v, sensors, refs, targets) -> np.ndarray:
         """The packed parameter vector (column-major matrices), filled slot by slot."""
         t = self._state(q, v, sensors, refs, targets)
-        for record, target, flat in self._slots:
-            value = record.value(t)
-            try:
-                target[...] = value
-            except ValueError:          # a value of another shape that ravels to the parameter's
-                flat[:] = np.ravel(value, order="F")
+        if not self._run_filled:
+            _fill(self._run_slots, t)
+            self._run_filled = True
+        _fill(self._slots, t)
         return self._buffer
+
+
+def _fill(slots, t: TickState) -> None:
+    """Write each (record, target view, flat view) slot's value for this tick into the buffer."""
+    for record, target, flat in slots:
+        value = record.value(t)
+        try:
+            target[...] = value
+        except ValueError:          # a value of another shape that ravels to the parameter's
+            flat[:] = np.ravel(value, order="F")

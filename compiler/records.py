@@ -62,6 +62,11 @@ class TickInput(abc.ABC):
         """Frames whose placement this record reads (the runtime resolves their ids once)."""
         return ()
 
+    def fixed_in_run(self) -> bool:
+        """Whether the value is the same on every tick from one reset to the next (and while the
+        controller model stays): such a parameter is filled once per run, not every tick."""
+        return False
+
     def describe(self) -> str:
         fields = ", ".join(f"{f.name}={getattr(self, f.name)!r}" for f in dataclasses.fields(self)
                            if f.name not in ("corners",))
@@ -134,6 +139,9 @@ class TargetPose(TickInput):
 class InitialCom(TickInput):
     """The centre of mass at reset, world frame [m]."""
 
+    def fixed_in_run(self):
+        return True
+
     def value(self, t):
         return t.com_initial
 
@@ -185,6 +193,9 @@ class FrameQuantity(TickInput):
 
     def frames_read(self):
         return (self.frame,)
+
+    def fixed_in_run(self):
+        return self.what in ("p0", "R0")
 
     def value(self, t):
         what = self.what
@@ -257,6 +268,9 @@ class UncertainLinks(TickInput):
     label: str
     joints: tuple[int, ...]
     what: str
+
+    def fixed_in_run(self):
+        return True
 
     def value(self, t):
         key = ("links", self.label)

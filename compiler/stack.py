@@ -43,7 +43,8 @@ def emits_normal_equations(levels) -> bool:
 
 
 class CompiledStackError(LexstackError, ValueError):
-    """A saved compiled stack cannot be loaded (missing files, another format version)."""
+    """A saved compiled stack cannot be loaded (missing files, another format version), or is
+    asked for what its mode does not have (the torque map of a velocity-mode stack)."""
 
 
 class ModelMismatchError(LexstackError, ValueError):
@@ -201,11 +202,20 @@ class CompiledStack:
             self._stacked = (A, lb, ub, eq)
             self._views = [LevelRows(A[r0:r1], lb[r0:r1], ub[r0:r1], e, lv.hard, lv.name)
                            for lv, r0, r1, e in zip(self.levels, self._row_starts, self._row_starts[1:], self._eq)]
-            self._a_slices = [(0, M * n)] + ([self._tau_layout[:2]] if self._tau_layout is not None else [])
+            # blocks that must be finite (the A matrices, the normal equations) and blocks that may
+            # hold ±inf but no NaN (the bounds, the torque map's offset), for rows_finite
+            self._a_slices = [(0, M * n)]
+            self._bound_slices = [(M * n, M * (n + 2))]
+            if self._tau_layout is not None:
+                self._a_slices.append(self._tau_layout[:2])
+                self._bound_slices.append(self._tau_layout[1:])
             self._normal = None
             if self._normal_layout is not None:
                 a0, a1, b1 = self._normal_layout
-                self._normal = (out[a0:a1].reshape((n, n), order="F"), out[a1:b1])
+                self._a_slices.append((a0, b1))
+                # LᵀL is symmetric, so its column-major block read row by row is the same matrix
+                # (to rounding), and a C-contiguous one: what DAQP takes without a copy
+                self._normal = (out[a0:a1].reshape((n, n)), out[a1:b1])
         return self._evaluator
 
     def stacked_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -236,15 +246,28 @@ class CompiledStack:
         return self._views
 
     def rows_finite(self) -> bool:
-        """After an evaluation: every A entry finite, and no bound NaN (bounds may be ±inf)."""
+        """After an evaluation: every A entry (and normal-equation entry) finite, and no bound NaN
+        (bounds may be ±inf)."""
         out = self._out
-        if out.size and math.isnan(out.max()):       # a maximum is NaN exactly when an entry is
-            return False
+        for a0, a1 in self._bound_slices:
+            if a1 > a0 and math.isnan(out[a0:a1].max()):     # a maximum is NaN exactly when an entry is
+                return False
         for a0, a1 in self._a_slices:
-            # one reduction per block; a non-finite sum is looked at entry by entry (overflow)
-            if not np.isfinite(out[a0:a1].sum()) and not np.isfinite(out[a0:a1]).all():
+            # one dot product per block; a non-finite one is looked at entry by entry (overflow)
+            block = out[a0:a1]
+            if not math.isfinite(block.dot(block)) and not np.isfinite(block).all():
                 return False
         return True
+
+    def torque(self, x: np.ndarray) -> np.ndarray:
+        """Torque mode: the joint torques τ = A x + b [N·m] (n_act,) of the decision vector x, with
+        the torque map of the last evaluation (read in place: no copy of the map)."""
+        if self._tau_layout is None:
+            raise CompiledStackError("a velocity-mode stack has no torque map")
+        a0, a1, b1 = self._tau_layout
+        tau = self._out[a0:a1].reshape((self.n_act, self.n), order="F").dot(x)
+        tau += self._out[a1:b1]
+        return tau
 
     def command_map(self) -> tuple[np.ndarray, np.ndarray] | None:
         """Torque mode: (A, b) with τ = A x + b from the last evaluation; None in velocity mode."""

@@ -305,8 +305,7 @@ class Controller:
             status = StepStatus.RELAXED
             relaxed = self._relaxed_rows(rows, x)
         if c.mode == "torque":
-            At, bt = c.command_map()
-            command = At @ x + bt
+            command = c.torque(x)
             self._last_torque = command
         else:
             command = x[self._base_nv:].copy()
@@ -326,7 +325,7 @@ class Controller:
     def _validated_sensors(self, sensors: dict | None) -> tuple[dict[str, np.ndarray], list[SensorFault]]:
         """Readings per sensor as the compiled rows expect them, and every fault found."""
         sensors = sensors or {}
-        unknown = set(sensors) - set(self._sensor_cells)
+        unknown = sensors.keys() - self._sensor_cells.keys()
         if unknown:
             raise InputError(f"unknown sensor(s) {', '.join(sorted(unknown))}; this stack reads "
                              f"{', '.join(self._sensor_cells) or 'no sensors'}")

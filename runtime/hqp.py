@@ -114,6 +114,9 @@ class DaqpBackend(QPBackend):
     _PROX = ((0.0, {"eps_prox": 1e-3, "eta_prox": 1e-12}), (0.0, {"eps_prox": 1e-2, "eta_prox": 1e-10}))
     _TIKHONOV = ((1e-9, {}), (1e-7, {}))
     _DEFINITE = ((0.0, {}), (1e-7, {}))
+    # settings of every call (never modified: _attempts merges its extras into a new dict)
+    _PLAIN = {"primal_tol": 1e-9, "iter_limit": 5000, "eps_prox": 0.0}
+    _REDUCING = {**_PLAIN, "eq_reduction": 1}
 
     def __init__(self):
         import daqp
@@ -126,10 +129,9 @@ class DaqpBackend(QPBackend):
         memo = self._structure
         if memo is not None and memo[0] is eq:
             return memo[1], memo[2]
-        sense = eq.astype(np.intc) * 5           # DAQP: 5 marks an equality row
-        settings = {"primal_tol": 1e-9, "iter_limit": 5000, "eps_prox": 0.0}
-        if np.count_nonzero(eq) >= EQ_REDUCTION_MIN_ROWS:
-            settings["eq_reduction"] = 1
+        sense = eq.astype(np.intc)
+        sense *= 5                               # DAQP: 5 marks an equality row
+        settings = self._REDUCING if np.count_nonzero(eq) >= EQ_REDUCTION_MIN_ROWS else self._PLAIN
         if not eq.flags.writeable:
             self._structure = (eq, sense, settings)
         return sense, settings
@@ -548,7 +550,8 @@ class HQPSolver:
             use = eq | (age < SCREEN_HOLD)
         while True:
             # the rows this QP holds are checked below, with the ones it leaves out
-            sub = (H, f, A[use], lb[use], ub[use], eq[use])
+            rows = np.flatnonzero(use)           # one index array for the four row selections
+            sub = (H, f, A[rows], lb[rows], ub[rows], eq[rows])
             x = self._one(*sub, check=False)
             if x is None:           # a relaxation is infeasible: so is the whole QP
                 self._active = None

@@ -144,3 +144,43 @@ def test_failed_steps_carry_the_problem():
     assert step.status is StepStatus.FAILED and step.problem is not None
     assert [p.name for p in step.problem] == ["joint_limits", "velocity_damper", "posture"]
     assert np.array_equal(step.command, np.zeros(6)) and c.counters["solver_failures"] == 1
+
+
+def test_parameters_fixed_in_a_run_are_filled_again_after_a_reset_and_a_new_model():
+    """Contact poses at start and the uncertain links' inertias are filled once per run, not per
+    tick: a reset at another state, or another controller model, must still reach the rows."""
+    import pinocchio as pin
+
+    from lexstack.compiler.inputs import perturbed_model
+    c = lexstack.load(SPECS / "talos_robust.stack.yaml")
+    ti, compiled = c.tick_inputs, c.compiled
+    assert {s.name for s in compiled.params if s.input.fixed_in_run()} >= {"left_sole_p0", "capture_point_links_m"}
+
+    def packed(name):
+        a, b = compiled.param_offsets[name]
+        return ti._buffer[a:b].copy()
+
+    def run_from(q):
+        ti.reset(q)
+        for _ in range(3):          # a few ticks of a run at other states: the fixed slots stay
+            ti.pack(q + 0.01 * np.r_[np.zeros(7), np.ones(c.robot.nq - 7)], np.zeros(c.robot.nv), {},
+                    c.references.joint_refs(0.0), c.references.targets)
+        return packed("left_sole_p0"), packed("capture_point_links_m")
+
+    q_a = pin.neutral(c.robot.model)
+    c.reset(RobotState(q_a, np.zeros(c.robot.nv)))              # the controller's references
+    q_b = q_a.copy()
+    q_b[0] += 0.1                                                    # the base 10 cm further in x
+    fid = c.robot.model.getFrameId("left_sole_link")
+    data = c.robot.model.createData()
+    for q in (q_a, q_b, q_a):
+        p0, _ = run_from(q)
+        pin.framesForwardKinematics(c.robot.model, data, q)
+        np.testing.assert_allclose(p0, data.oMf[fid].translation, atol=1e-12)
+    heavier = perturbed_model(c.robot, np.full(c.robot.model.njoints - 1, 0.1))
+    ti.set_model(heavier)                       # within the run: no reset
+    ti.pack(q_a, np.zeros(c.robot.nv), {}, c.references.joint_refs(0.0), c.references.targets)
+    m = packed("capture_point_links_m")
+    joints = compiled.params[[s.name for s in compiled.params].index("capture_point_links_m")].input.joints
+    np.testing.assert_allclose(m, [heavier.inertias[j].mass for j in joints])
+    assert not np.allclose(m, [c.robot.model.inertias[j].mass for j in joints])
