@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -241,12 +242,22 @@ class SupportPolygon(TickInput):
         key = ("polygon", self.label)
         memo = t.memo.get(key)
         if memo is None or memo[0] is not t.frame_ids:
-            # corners per contact as (k, 3) arrays, kept with the controller model
-            memo = (t.frame_ids, [(t.frame_ids[f], np.asarray(c, dtype=float)) for f, c in zip(self.frames,
-                                                                                             self.corners)], None)
+            # per contact: its frame id, its corners (k, 3) and the rows of a (K, 3) array of every
+            # contact's corners where they go; kept with the controller model
+            contacts, start = [], 0
+            for f, c in zip(self.frames, self.corners):
+                corners = np.asarray(c, dtype=float).reshape(-1, 3)
+                contacts.append((t.frame_ids[f], corners, slice(start, start + len(corners))))
+                start += len(corners)
+            memo = (t.frame_ids, contacts, None)
             t.memo[key] = memo
-        poses = [frame_pose(t, fid) for fid, _ in memo[1]]
-        pts = np.vstack([c @ R.T + p for (p, R), (_, c) in zip(poses, memo[1])])
+        contacts = memo[1]
+        pts = np.empty((contacts[-1][2].stop if contacts else 0, 3))      # the corners in the world
+        for fid, corners, rows in contacts:
+            p, R = frame_pose(t, fid)
+            block = pts[rows]
+            np.dot(corners, R.T, out=block)
+            block += p
         # the feet rarely move: reuse the polygon while every corner stays within 0.1 mm of where
         # it was computed (far below the polygon margin)
         last = memo[2]
@@ -357,11 +368,12 @@ def record_from_json(data: dict) -> TickInput:
     return cls(**{k: _tupled(v) for k, v in fields.items()})
 
 
-def convex_hull(points_xy: np.ndarray) -> np.ndarray:
-    """Vertices (h×2) of the convex hull of ``points_xy`` (k×2), counter-clockwise, collinear
-    points dropped (Andrew's monotone chain)."""
-    pts = sorted(map(tuple, np.round(points_xy, 12)))
-    pts = list(dict.fromkeys(pts))
+def _hull_chain(points_xy: np.ndarray) -> list[tuple[float, float]]:
+    """The convex hull of ``points_xy`` (k×2) as a closed chain: its vertices counter-clockwise
+    from the lowest-x (then lowest-y) point, collinear points dropped, then that first vertex again
+    (Andrew's monotone chain, on Python floats: a foot's few corners are faster that way than as
+    numpy scalars). One point gives that point alone."""
+    pts = list(dict.fromkeys(sorted(map(tuple, np.round(np.asarray(points_xy, dtype=float), 12).tolist()))))
 
     def cross(o, a, b):
         return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
@@ -375,23 +387,28 @@ def convex_hull(points_xy: np.ndarray) -> np.ndarray:
         while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
             upper.pop()
         upper.append(p)
-    return np.array(lower[:-1] + upper[:-1]).reshape(-1, 2)
+    return lower[:-1] + upper
+
+
+def convex_hull(points_xy: np.ndarray) -> np.ndarray:
+    """Vertices (h×2) of the convex hull of ``points_xy`` (k×2), counter-clockwise from the
+    lowest-x (then lowest-y) point, collinear points dropped; none for a single point."""
+    return np.array(_hull_chain(points_xy)[:-1]).reshape(-1, 2)
 
 
 def support_polygon(points_xy: np.ndarray, margin: float, rows: int) -> tuple[np.ndarray, np.ndarray]:
     """Half-planes B x ≤ b (outward unit normals) of the convex hull of ``points_xy`` (k×2, m),
-    shrunk by ``margin`` [m], padded to ``rows`` with (0, +inf)."""
-    hull = convex_hull(points_xy)
+    shrunk by ``margin`` [m], padded to ``rows`` with (0, +inf). Row i is the hull edge from
+    vertex i to vertex i + 1 (see :func:`convex_hull`); edges past ``rows`` are left out."""
+    chain = _hull_chain(points_xy)
     B = np.zeros((rows, 2))
     b = np.full(rows, np.inf)
-    for i in range(len(hull)):
-        a, c = np.asarray(hull[i]), np.asarray(hull[(i + 1) % len(hull)])
-        e = c - a
-        n = np.array([e[1], -e[0]])
-        norm = np.linalg.norm(n)
-        if norm < 1e-12 or i >= rows:
+    for i, ((x0, y0), (x1, y1)) in enumerate(zip(chain[:rows], chain[1:rows + 1])):
+        nx, ny = y1 - y0, x0 - x1                   # outward for a counter-clockwise hull
+        norm = math.hypot(nx, ny)
+        if norm < 1e-12:
             continue
-        n /= norm
-        B[i] = n
-        b[i] = n @ a - margin
+        nx, ny = nx / norm, ny / norm
+        B[i] = nx, ny
+        b[i] = nx * x0 + ny * y0 - margin
     return B, b

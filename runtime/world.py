@@ -207,34 +207,42 @@ class World:
         #: per geom id: is it a sole (for the fall test, every tick)
         self.is_sole = np.zeros(self.model.ngeom, dtype=bool)
         self.is_sole[self.sole_geoms] = True
+        #: per pair of geom ids: is a contact between them the floor touching something not a sole
+        self._floor_touch = np.zeros((self.model.ngeom, self.model.ngeom), dtype=bool)
+        if self.floor_geom >= 0:
+            self._floor_touch[self.floor_geom, :] = ~self.is_sole
+            self._floor_touch[:, self.floor_geom] |= ~self.is_sole
+        #: a floating robot without continuous joints: where q's and v's entries are in qpos and qvel
+        #: (pinocchio's base quaternion is (x, y, z, w), MuJoCo's (w, x, y, z))
+        self._q_index = np.r_[0, 1, 2, 4, 5, 6, 3, self.qpos_adr].astype(np.intp)
+        self._v_index = np.r_[0:6, self.dof_adr].astype(np.intp)
+        self._R = np.empty(9)
 
     # -- state -------------------------------------------------------------------------
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) in pinocchio's convention."""
         d = self.data
+        if self.floating and self.robot is None:
+            # q and v gathered from qpos and qvel at once; the base's linear velocity is in the
+            # world frame in MuJoCo and in the base frame in pinocchio
+            q, v = d.qpos[self._q_index], d.qvel[self._v_index]
+            mujoco.mju_quat2Mat(self._R, d.qpos[3:7])
+            v[0:3] = self._R.reshape(3, 3).T.dot(v[0:3])
+            return q, v
         qj = d.qpos[self.qpos_adr]
         vj = d.qvel[self.dof_adr]
-        if self.robot is not None:
-            base = None
-            if self.floating:
-                w, x, y, z = d.qpos[3:7]
-                base = np.concatenate([d.qpos[0:3], [x, y, z, w]])
-            q = self.robot.configuration(qj, base)
-            if not self.floating:
-                return q, vj.copy()
-            R = np.empty(9)
-            mujoco.mju_quat2Mat(R, d.qpos[3:7])
-            return q, np.concatenate([R.reshape(3, 3).T @ d.qvel[0:3], d.qvel[3:6], vj])
-        if not self.floating:
+        if self.robot is None:
             return qj.copy(), vj.copy()
-        pos = d.qpos[0:3]
-        w, x, y, z = d.qpos[3:7]
+        base = None
+        if self.floating:
+            w, x, y, z = d.qpos[3:7]
+            base = np.concatenate([d.qpos[0:3], [x, y, z, w]])
+        q = self.robot.configuration(qj, base)
+        if not self.floating:
+            return q, vj.copy()
         R = np.empty(9)
         mujoco.mju_quat2Mat(R, d.qpos[3:7])
-        R = R.reshape(3, 3)
-        lin = R.T @ d.qvel[0:3]
-        ang = d.qvel[3:6]
-        return np.concatenate([pos, [x, y, z, w], qj]), np.concatenate([lin, ang, vj])
+        return q, np.concatenate([R.reshape(3, 3).T @ d.qvel[0:3], d.qvel[3:6], vj])
 
     def set_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
         """Put the simulator in configuration q (pinocchio convention), velocity v (default 0)."""
@@ -287,11 +295,8 @@ class World:
         d = self.data
         if self.floor_geom < 0 or d.ncon == 0:
             return 0
-        g1 = d.contact.geom1[: d.ncon]
-        g2 = d.contact.geom2[: d.ncon]
-        other = np.where(g1 == self.floor_geom, g2, np.where(g2 == self.floor_geom, g1, -1))
-        other = other[other >= 0]
-        return int(np.count_nonzero(~self.is_sole[other]))
+        g = d.contact.geom[: d.ncon]
+        return int(np.count_nonzero(self._floor_touch[g[:, 0], g[:, 1]]))
 
     def clearance(self, cutoff: float = 0.2) -> float:
         """True minimum distance between the robot and the obstacles [m] (≤ cutoff)."""
