@@ -368,6 +368,9 @@ def record_from_json(data: dict) -> TickInput:
     return cls(**{k: _tupled(v) for k, v in fields.items()})
 
 
+COLLINEAR = 1e-14   # [m²] a cross product of hull edges this small is a straight line (see _hull_chain)
+
+
 def _hull_chain(points_xy: np.ndarray) -> list[tuple[float, float]]:
     """The convex hull of ``points_xy`` (k×2) as a closed chain: its vertices counter-clockwise
     from the lowest-x (then lowest-y) point, collinear points dropped, then that first vertex again
@@ -378,13 +381,15 @@ def _hull_chain(points_xy: np.ndarray) -> list[tuple[float, float]]:
     def cross(o, a, b):
         return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
+    # a turn smaller than COLLINEAR [m²] is none: corners on one line (two feet side by side) differ
+    # from exact collinearity by the round-off of their coordinates, and must still be dropped
     lower, upper = [], []
     for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= COLLINEAR:
             lower.pop()
         lower.append(p)
     for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= COLLINEAR:
             upper.pop()
         upper.append(p)
     return lower[:-1] + upper

@@ -1,0 +1,78 @@
+"""The support polygon's half-planes against an independent convex hull (qhull, through scipy)."""
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial import ConvexHull
+
+from lexstack.compiler.records import convex_hull, support_polygon
+
+ROWS = 8
+MARGIN = 0.01
+
+
+@st.composite
+def general_points(draw):
+    """3–8 points in general position (no three collinear, no duplicates: what qhull agrees on)."""
+    seed = draw(st.integers(0, 2**31 - 1))
+    k = draw(st.integers(3, ROWS))
+    return np.random.default_rng(seed).uniform(-0.3, 0.3, size=(k, 2))
+
+
+@st.composite
+def awkward_points(draw):
+    """Points on a coarse grid, with repeats: duplicates and collinear corners, as two feet side by
+    side give (a foot's edge lines up with the other's)."""
+    seed = draw(st.integers(0, 2**31 - 1))
+    k = draw(st.integers(1, 12))
+    rng = np.random.default_rng(seed)
+    pts = rng.integers(-3, 4, size=(k, 2)) * 0.05
+    return np.vstack([pts, pts[: rng.integers(0, k + 1)]])
+
+
+def rows_of(B, b):
+    used = np.isfinite(b)
+    return B[used], b[used]
+
+
+@settings(max_examples=200)
+@given(general_points())
+def test_the_half_planes_are_the_hull_edges_qhull_finds(pts):
+    B, b = support_polygon(pts, MARGIN, ROWS)
+    hull = ConvexHull(pts)
+    Bu, bu = rows_of(B, b)
+    assert len(bu) == len(hull.vertices)                      # one row per edge
+    np.testing.assert_allclose(np.linalg.norm(Bu, axis=1), 1.0, rtol=1e-12)
+    # every point is inside, shrunk by the margin; each vertex is on exactly two edge lines
+    slack = Bu @ pts.T - (bu + MARGIN)[:, None]
+    assert slack.max() <= 1e-12
+    on = np.abs(slack) <= 1e-12
+    assert (on.sum(axis=0)[hull.vertices] == 2).all()
+    # the same edges as qhull's facets (its equations are outward unit normals and offsets)
+    ours, theirs = np.c_[Bu, bu + MARGIN], np.c_[hull.equations[:, :2], -hull.equations[:, 2]]
+    nearest = np.abs(ours[:, None, :] - theirs[None, :, :]).max(axis=2)
+    assert nearest.min(axis=1).max() <= 1e-9 and nearest.min(axis=0).max() <= 1e-9
+    # the rows follow the hull counter-clockwise from its lowest-x vertex
+    vertices = convex_hull(pts)
+    np.testing.assert_allclose(vertices[0], pts[np.lexsort((pts[:, 1], pts[:, 0]))[0]])
+    area2 = np.sum(vertices[:, 0] * np.roll(vertices[:, 1], -1) - np.roll(vertices[:, 0], -1) * vertices[:, 1])
+    assert area2 > 0
+
+
+@settings(max_examples=200)
+@given(awkward_points())
+def test_duplicate_and_collinear_corners_give_no_degenerate_row(pts):
+    B, b = support_polygon(pts, MARGIN, ROWS)
+    assert B.shape == (ROWS, 2) and b.shape == (ROWS,)
+    padding = ~np.isfinite(b)
+    assert (b[padding] == np.inf).all() and (B[padding] == 0).all()
+    Bu, bu = rows_of(B, b)
+    if len(bu):
+        np.testing.assert_allclose(np.linalg.norm(Bu, axis=1), 1.0, rtol=1e-12)
+        assert (Bu @ pts.T - (bu + MARGIN)[:, None]).max() <= 1e-12       # every corner inside
+    unique = np.unique(np.round(pts, 12), axis=0)
+    if len(unique) >= 3 and np.linalg.matrix_rank(unique[1:] - unique[0]) == 2:
+        hull = ConvexHull(unique)
+        assert len(bu) == len(hull.vertices)          # collinear corners are no vertices
+        assert len(np.unique(np.round(Bu, 9), axis=0)) == len(bu)      # no edge twice
