@@ -44,17 +44,17 @@ class TickInputs:
         self.com_initial: np.ndarray | None = None
         self.initial_pose: dict = {}
         self._buffer = np.zeros(compiled.n_params)
-        # (record, target) per parameter: the target is a view of the buffer shaped like the value
-        # (1-D for vectors, column-major rows × cols for matrices), so a tick copies each value once
-        # parameters whose records are fixed within a run are filled at the first tick after a reset
-        # (or a change of model), the others every tick
+        # (reader, target, flat) per parameter: the record's reader of its value, and a view of the
+        # buffer shaped like the value (1-D for vectors, column-major rows × cols for matrices), so a
+        # tick copies each value once. Parameters whose records are fixed within a run are filled at
+        # the first tick after a reset (or a change of model), the others every tick
         self._slots, self._run_slots = [], []
         for slot in compiled.params:
             a, b = compiled.param_offsets[slot.name]
             flat = self._buffer[a:b]
-            vector = slot.rows == 1 or slot.cols == 1
+            target = flat if slot.rows == 1 or slot.cols == 1 else flat.reshape((slot.rows, slot.cols), order="F")
             (self._run_slots if slot.input.fixed_in_run() else self._slots).append(
-                (slot.input, flat if vector else flat.reshape((slot.rows, slot.cols), order="F"), flat))
+                (slot.input.reader(self._frame_ids), target, flat))
         self._run_filled = False
         self._memo: dict = {}
         #: the decision vector x of the last solved tick (the controller sets it; None after a reset
@@ -116,9 +116,9 @@ class TickInputs:
 
 
 def _fill(slots, t: TickState) -> None:
-    """Write each (record, target view, flat view) slot's value for this tick into the buffer."""
-    for record, target, flat in slots:
-        value = record.value(t)
+    """Write each (reader, target view, flat view) slot's value for this tick into the buffer."""
+    for read, target, flat in slots:
+        value = read(t)
         try:
             target[...] = value
         except ValueError:          # a value of another shape that ravels to the parameter's

@@ -68,6 +68,11 @@ class TickInput(abc.ABC):
         controller model stays): such a parameter is filled once per run, not every tick."""
         return False
 
+    def reader(self, frame_ids: dict[str, int]):
+        """A function of the TickState giving :meth:`value`, with what does not change from tick to
+        tick (which quantity, the frame id) decided once: what the runtime calls every tick."""
+        return self.value
+
     def describe(self) -> str:
         fields = ", ".join(f"{f.name}={getattr(self, f.name)!r}" for f in dataclasses.fields(self)
                            if f.name not in ("corners",))
@@ -158,30 +163,41 @@ class ModelTerm(TickInput):
     what: str
 
     def value(self, t):
-        if self.what == "M":
-            return t.M
-        d = t.data
-        if self.what == "dJ_joints":
-            if "dJ_joints" not in t.cache:
-                pin.computeJointJacobiansTimeVariation(t.model, d, t.q, t.v)
-                t.cache["dJ_joints"] = True
-            return d.dJ
-        if self.what == "dJcom_v":
-            # computeAllTerms leaves the joints' accelerations at v̇ = 0 in data but not the CoM's
-            # (acom stays 0): the CoM's is computed from them (under a µs, no new kinematics pass)
-            if "dJcom_v" not in t.cache:
-                pin.centerOfMass(t.model, d, pin.KinematicLevel.ACCELERATION, False)
-                t.cache["dJcom_v"] = d.acom[0].copy()
-            return t.cache["dJcom_v"]
-        if self.what == "h":
-            return d.nle
-        if self.what == "com":
-            return d.com[0]
-        if self.what == "J_com":
-            return d.Jcom
-        if self.what == "J_joints":
-            return d.J
-        raise ValueError(f"unknown model term '{self.what}'")
+        return self.reader(t.frame_ids)(t)
+
+    def reader(self, frame_ids):
+        read = _MODEL_TERMS.get(self.what)
+        if read is None:
+            raise ValueError(f"unknown model term '{self.what}'")
+        return read
+
+
+def _joint_jacobians_rate(t: TickState) -> np.ndarray:
+    if "dJ_joints" not in t.cache:
+        pin.computeJointJacobiansTimeVariation(t.model, t.data, t.q, t.v)
+        t.cache["dJ_joints"] = True
+    return t.data.dJ
+
+
+def _com_acceleration_at_rest(t: TickState) -> np.ndarray:
+    # computeAllTerms leaves the joints' accelerations at v̇ = 0 in data but not the CoM's (acom
+    # stays 0): the CoM's is computed from them (under a µs, no new kinematics pass)
+    if "dJcom_v" not in t.cache:
+        pin.centerOfMass(t.model, t.data, pin.KinematicLevel.ACCELERATION, False)
+        t.cache["dJcom_v"] = t.data.acom[0].copy()
+    return t.cache["dJcom_v"]
+
+
+#: ModelTerm.what -> its reader (the data's terms after the tick's computeAllTerms)
+_MODEL_TERMS = {
+    "M": lambda t: t.M,
+    "h": lambda t: t.data.nle,
+    "com": lambda t: t.data.com[0],
+    "J_com": lambda t: t.data.Jcom,
+    "J_joints": lambda t: t.data.J,
+    "dJ_joints": _joint_jacobians_rate,
+    "dJcom_v": _com_acceleration_at_rest,
+}
 
 
 @dataclass(frozen=True)
@@ -199,20 +215,23 @@ class FrameQuantity(TickInput):
         return self.what in ("p0", "R0")
 
     def value(self, t):
-        what = self.what
+        return self.reader(t.frame_ids)(t)
+
+    def reader(self, frame_ids):
+        what, frame = self.what, self.frame
         if what == "p0":
-            return t.initial_pose[self.frame][0]
+            return lambda t: t.initial_pose[frame][0]
         if what == "R0":
-            return t.initial_pose[self.frame][1]
-        fid = t.frame_ids[self.frame]
+            return lambda t: t.initial_pose[frame][1]
+        fid = frame_ids[frame]
         if what == "p":
-            return frame_pose(t, fid)[0]
+            return lambda t: frame_pose(t, fid)[0]
         if what == "R":
-            return frame_pose(t, fid)[1]
+            return lambda t: frame_pose(t, fid)[1]
         if what == "J":
-            return pin.getFrameJacobian(t.model, t.data, fid, pin.LOCAL_WORLD_ALIGNED)
+            return lambda t: pin.getFrameJacobian(t.model, t.data, fid, pin.LOCAL_WORLD_ALIGNED)
         # a Motion's vector is (linear, angular), the order of the rows' J̇v
-        return pin.getFrameClassicalAcceleration(t.model, t.data, fid, pin.LOCAL_WORLD_ALIGNED).vector
+        return lambda t: pin.getFrameClassicalAcceleration(t.model, t.data, fid, pin.LOCAL_WORLD_ALIGNED).vector
 
 
 @dataclass(frozen=True)
