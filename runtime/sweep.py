@@ -182,7 +182,8 @@ def run_trial(cfg: SweepConfig, trial: int, base_seed: int, controller: str) -> 
     t0 = time.perf_counter()
     sim = Simulation(compiled[controller], robot, scenario,
                      RunOptions(backend=cfg.backend, clearance=False, detailed_log=False, mass_errors=me,
-                                com_errors=ce, physics_dt=cfg.physics_dt))
+                                com_errors=ce, physics_dt=cfg.physics_dt),
+                     world=_trial_world(cfg, controller, compiled[controller], robot, scenario))
     s = sim.run().summary
     return {"trial": trial, "seed": seed, "controller": controller, "mass_error": cfg.mass_error,
             "com_error": cfg.com_error, "fell": bool(s.get("fell")), "fall_time_s": s.get("fall_time_s"),
@@ -190,6 +191,21 @@ def run_trial(cfg: SweepConfig, trial: int, base_seed: int, controller: str) -> 
             "task_error_mm": s.get("task_error_mm"), "solver_failures": s["solver_failures"],
             "fallback_ticks": s["fallback_ticks"], "relaxed_ticks": s["relaxed_ticks"], "ticks": s["ticks"],
             "wall_s": round(time.perf_counter() - t0, 3)}
+
+
+_WORKER_WORLDS: dict = {}
+
+
+def _trial_world(cfg: SweepConfig, controller: str, compiled, robot, scenario):
+    """A world for one trial: the MuJoCo scene is compiled once per process and controller (about
+    0.1 s for Talos), and each trial gets new simulation data. The trials' model errors are the
+    controller's; the simulator's model is the same in every trial."""
+    key = (cfg, controller)
+    template = _WORKER_WORLDS.get(key)
+    if template is None:
+        from lexstack.runtime.world import build_world
+        template = _WORKER_WORLDS[key] = build_world(robot, compiled, scenario, cfg.physics_dt)
+    return template.fresh()
 
 
 def _run_trial_packed(packed):

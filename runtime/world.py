@@ -31,6 +31,7 @@ base linear and angular velocity in the base frame + joints) are in :meth:`World
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import xml.etree.ElementTree as ET
@@ -217,6 +218,11 @@ class World:
         self._q_index = np.r_[0, 1, 2, 4, 5, 6, 3, self.qpos_adr].astype(np.intp)
         self._v_index = np.r_[0:6, self.dof_adr].astype(np.intp)
         self._R = np.empty(9)
+
+    def fresh(self) -> "World":
+        """This world with new simulation data, in MuJoCo's initial state, and the same compiled
+        model: what the next trial of a sweep runs in, without compiling the scene again."""
+        return dataclasses.replace(self, data=mujoco.MjData(self.model))
 
     # -- state -------------------------------------------------------------------------
     def state(self) -> tuple[np.ndarray, np.ndarray]:

@@ -163,3 +163,23 @@ def test_sweep_rejects_an_unknown_controller(capsys):
     assert main(["sweep", ROBUST, "--scenario", TEST2, "--controllers", "classic,robust-al"]) == 2
     err = capsys.readouterr().err
     assert "unknown controller 'robust-al'" in err and "robust-all" in err
+
+
+def test_a_fresh_copy_of_a_used_world_runs_a_trial_as_a_newly_built_one():
+    """Sweep workers compile the MuJoCo scene once and give each trial World.fresh(): nothing of an
+    earlier trial (state, contacts, pushes) may reach the next one."""
+    import numpy as np
+
+    from lexstack.runtime.loading import sample_model_errors
+    from lexstack.runtime.world import build_world
+    spec, scenario, robot, compiled = prepare(str(SPECS / "talos_robust.stack.yaml"),
+                                              str(SPECS / "scenarios" / "balance-test1.yaml"), (), False)
+    options = [RunOptions(clearance=False, mass_errors=me, com_errors=ce)
+               for me, ce in (sample_model_errors(robot, 0.2, 0.04, seed) for seed in (3, 4))]
+    template = build_world(robot, compiled, scenario)
+    Simulation(compiled, robot, scenario, options[0], world=template.fresh()).run(1.0)     # an earlier trial
+    reused = Simulation(compiled, robot, scenario, options[1], world=template.fresh()).run(1.0)
+    built = Simulation(compiled, robot, scenario, options[1]).run(1.0)
+    for key in ("q", "cmd"):
+        np.testing.assert_array_equal(reused.log[key], built.log[key])
+    assert reused.summary["ticks"] == built.summary["ticks"] == 500
