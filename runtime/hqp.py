@@ -163,9 +163,9 @@ class DaqpBackend(QPBackend):
                                      H, fc, Ac, ub, lb, sense, settings)
             if flag == -1:
                 return None, False
-            if flag > 0 and np.isfinite(x).all():
-                if meets_rows(x, A, lb, ub, ACCEPT_TOL):
-                    return x, True
+            if flag > 0 and meets_rows(x, A, lb, ub, ACCEPT_TOL):
+                return x, True
+            if flag > 0 and finite(x):
                 y = A.dot(x)
                 raise QPError(f"DAQP ended {np.maximum(y - ub, lb - y).max():.1e} outside a row with exit flag {flag}")
         raise QPError(f"DAQP exit flag {flag}")
