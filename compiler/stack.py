@@ -206,9 +206,12 @@ class CompiledStack:
             # hold ±inf but no NaN (the bounds, the torque map's offset), for rows_finite
             self._a_slices = [(0, M * n)]
             self._bound_slices = [(M * n, M * (n + 2))]
+            self._tau = None
             if self._tau_layout is not None:
-                self._a_slices.append(self._tau_layout[:2])
-                self._bound_slices.append(self._tau_layout[1:])
+                a0, a1, b1 = self._tau_layout
+                self._a_slices.append((a0, a1))
+                self._bound_slices.append((a1, b1))
+                self._tau = (out[a0:a1].reshape((self.n_act, n), order="F"), out[a1:b1])
             self._normal = None
             if self._normal_layout is not None:
                 a0, a1, b1 = self._normal_layout
@@ -262,19 +265,19 @@ class CompiledStack:
     def torque(self, x: np.ndarray) -> np.ndarray:
         """Torque mode: the joint torques τ = A x + b [N·m] (n_act,) of the decision vector x, with
         the torque map of the last evaluation (read in place: no copy of the map)."""
-        if self._tau_layout is None:
+        self._ensure_evaluator()
+        if self._tau is None:
             raise CompiledStackError("a velocity-mode stack has no torque map")
-        a0, a1, b1 = self._tau_layout
-        tau = self._out[a0:a1].reshape((self.n_act, self.n), order="F").dot(x)
-        tau += self._out[a1:b1]
+        tau = self._tau[0].dot(x)
+        tau += self._tau[1]
         return tau
 
     def command_map(self) -> tuple[np.ndarray, np.ndarray] | None:
         """Torque mode: (A, b) with τ = A x + b from the last evaluation; None in velocity mode."""
-        if self._tau_layout is None:
+        self._ensure_evaluator()
+        if self._tau is None:
             return None
-        a0, a1, b1 = self._tau_layout
-        return self._out[a0:a1].reshape((self.n_act, self.n), order="F").copy(), self._out[a1:b1].copy()
+        return self._tau[0].copy(), self._tau[1].copy()
 
     def pack(self, values: dict[str, np.ndarray]) -> np.ndarray:
         """Pack named parameter values (column-major for matrices) into the flat input vector."""

@@ -205,16 +205,16 @@ class World:
     _skin_index: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        #: per geom id: is it a sole (for the fall test, every tick)
-        self.is_sole = np.zeros(self.model.ngeom, dtype=bool)
-        self.is_sole[self.sole_geoms] = True
-        #: per pair of geom ids: is a contact between them the floor touching something not a sole
+        # per pair of geom ids: is a contact between them the floor touching something not a sole
+        # (the fall test, every tick)
+        not_sole = np.ones(self.model.ngeom, dtype=bool)
+        not_sole[self.sole_geoms] = False
         self._floor_touch = np.zeros((self.model.ngeom, self.model.ngeom), dtype=bool)
         if self.floor_geom >= 0:
-            self._floor_touch[self.floor_geom, :] = ~self.is_sole
-            self._floor_touch[:, self.floor_geom] |= ~self.is_sole
-        #: a floating robot without continuous joints: where q's and v's entries are in qpos and qvel
-        #: (pinocchio's base quaternion is (x, y, z, w), MuJoCo's (w, x, y, z))
+            self._floor_touch[self.floor_geom, :] = not_sole
+            self._floor_touch[:, self.floor_geom] |= not_sole
+        # a floating robot: where q's base and joint entries (no continuous joints) and v's entries
+        # are in qpos and qvel (pinocchio's base quaternion is (x, y, z, w), MuJoCo's (w, x, y, z))
         self._q_index = np.r_[0, 1, 2, 4, 5, 6, 3, self.qpos_adr].astype(np.intp)
         self._v_index = np.r_[0:6, self.dof_adr].astype(np.intp)
         self._R = np.empty(9)
@@ -228,27 +228,17 @@ class World:
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) in pinocchio's convention."""
         d = self.data
-        if self.floating and self.robot is None:
-            # q and v gathered from qpos and qvel at once; the base's linear velocity is in the
-            # world frame in MuJoCo and in the base frame in pinocchio
-            q, v = d.qpos[self._q_index], d.qvel[self._v_index]
-            mujoco.mju_quat2Mat(self._R, d.qpos[3:7])
-            v[0:3] = self._R.reshape(3, 3).T.dot(v[0:3])
-            return q, v
-        qj = d.qpos[self.qpos_adr]
-        vj = d.qvel[self.dof_adr]
-        if self.robot is None:
-            return qj.copy(), vj.copy()
-        base = None
-        if self.floating:
-            w, x, y, z = d.qpos[3:7]
-            base = np.concatenate([d.qpos[0:3], [x, y, z, w]])
-        q = self.robot.configuration(qj, base)
         if not self.floating:
-            return q, vj.copy()
-        R = np.empty(9)
-        mujoco.mju_quat2Mat(R, d.qpos[3:7])
-        return q, np.concatenate([R.reshape(3, 3).T @ d.qvel[0:3], d.qvel[3:6], vj])
+            qj = d.qpos[self.qpos_adr]
+            return (self.robot.configuration(qj) if self.robot is not None else qj.copy()), d.qvel[self.dof_adr]
+        # the base's linear velocity is in the world frame in MuJoCo and in the base frame in pinocchio
+        v = d.qvel[self._v_index]
+        mujoco.mju_quat2Mat(self._R, d.qpos[3:7])
+        v[0:3] = self._R.reshape(3, 3).T.dot(v[0:3])
+        if self.robot is None:
+            return d.qpos[self._q_index], v
+        # continuous joints: pinocchio stores them as (cos, sin)
+        return self.robot.configuration(d.qpos[self.qpos_adr], d.qpos[self._q_index[:7]]), v
 
     def set_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
         """Put the simulator in configuration q (pinocchio convention), velocity v (default 0)."""
