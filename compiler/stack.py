@@ -32,7 +32,8 @@ from .robots import RobotModel, inertia_hash
 from .skin import SkinCell, SkinError, expand_sensors
 from .tasks import FAMILIES, LOWERINGS
 
-FORMAT_VERSION = 6      # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations
+FORMAT_VERSION = 7      # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
+#                         7: a planned reference's ahead
 
 
 def emits_normal_equations(levels) -> bool:
@@ -517,7 +518,7 @@ def _references(spec: S.Spec) -> dict:
             if isinstance(r, S.PlannedTrajectory):
                 out[r.name].update(goal=list(r.goal), planner=r.planner, stall=r.stall, progress=r.progress,
                                    clearance=r.clearance, budget=r.budget, seed=r.seed, cycle=r.cycle,
-                                   memory=r.memory)
+                                   memory=r.memory, ahead=r.ahead)
         elif isinstance(r, S.JointPosture):
             out[r.name] = {"kind": r.KIND, "q": list(r.q), "state": r.state}
         elif isinstance(r, S.FrameTarget):

@@ -231,8 +231,10 @@ class PlannedTrajectory(JointCycle):
     waypoints (given here or by the scenario); when the tracking stalls — the joint distance to the
     goal has not shrunk by ``progress`` for ``stall`` seconds while a velocity-damper row is active —
     a global planner (OMPL) searches a joint-space path to the goal that keeps ``clearance`` from every
-    point the skin has sensed so far, and that path becomes the reference. The levels above the
-    tracking (joint limits, dampers) stay in force along it."""
+    point the skin has sensed so far, and that path becomes the reference. With ``ahead`` it also
+    looks along the path it follows: a sensed point within ``clearance`` of the next ``ahead`` of it
+    starts a query at once, before the dampers slow the arm. The levels above the tracking (joint
+    limits, dampers) stay in force along it."""
 
     KIND = "planned"
     goal: tuple[float, ...] = param("vec", "joint goal (actuated joints, model order); default: the last waypoint",
@@ -254,6 +256,9 @@ class PlannedTrajectory(JointCycle):
                                  default=None, example="5 s")
     cycle: bool = param("bool", "visit the waypoints in a loop for ever (as cycle(...) does), replanning the leg "
                         "to the next waypoint on a stall", default=False)
+    ahead: float = param("quantity", "also replan, without waiting for a stall, as soon as a sensed point comes within "
+                         "the clearance of the next stretch of the path this long (largest joint); 0: only on a "
+                         "stall", dim=u.ANGLE, minimum=0.0, default=0.0, example="30 deg")
 
 
 @dataclass(frozen=True)

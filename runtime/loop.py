@@ -261,6 +261,8 @@ class Simulation:
         if planners:
             s["replans"] = sum(p.replans for p in planners.values())
             s["plan_failures"] = sum(p.plan_failures for p in planners.values())
+            s["replans_ahead"] = sum(e.reason == "ok" and e.trigger == "ahead" for p in planners.values()
+                                     for e in p.events)
             s["planning_s"] = round(sum(p.planning_s for p in planners.values()), 4)
             s["sensed_points"] = sum(len(p.sensed) for p in planners.values())
             s["plan_events"] = [dict(e.as_dict(), reference=name) for name, p in planners.items() for e in p.events]

@@ -14,7 +14,15 @@ goal. A planned reference watches for that and asks a global planner for a way a
 * **Stall monitor.** The joint distance to the goal ‖q − q_goal‖ (Euclidean, rad) must
   shrink by ``progress`` within ``stall`` seconds whenever a damper row is active (tight
   at the solution); otherwise the tracking has stalled.
-* **Planning.** On a stall, OMPL (``rrt_connect``, ``rrt`` or ``rrt_star``) searches joint
+* **Looking ahead.** With ``ahead`` > 0 the reference does not wait for a stall: every
+  LOOKAHEAD_PERIOD it checks the next ``ahead`` of the path it follows (path length, largest
+  joint, from the reference point on; sampled every LOOKAHEAD_STEP) against the sensed points,
+  and a configuration there nearer than ``clearance`` to one of them starts a query at once,
+  while the skin first sees the obstacle rather than after the dampers have stopped the arm.
+  The check only decides when to plan — the dampers keep the arm off the obstacle either way —
+  so it may sample more coarsely than the planner. A query that finds no path holds the check
+  off for ``stall`` seconds.
+* **Planning.** On a stall (or a blocked path ahead), OMPL (``rrt_connect``, ``rrt`` or ``rrt_star``) searches joint
   space from the current configuration to the goal. A configuration is valid when every
   sensed point is at least ``clearance`` from the robot, the robot being one convex polytope
   per link: a 70-facet outer approximation (k-DOP) of the convex hull of the link's collision
@@ -72,6 +80,10 @@ MOTION_STEP = 0.01
 SEARCH_MARGIN = math.pi / 2
 #: the goal counts as reached within this joint distance [rad]
 GOAL_TOLERANCE = 1e-3
+#: how often a reference with ``ahead`` checks the path ahead against the sensed points [s]
+LOOKAHEAD_PERIOD = 0.05
+#: largest joint step between two configurations checked along the path ahead [rad]
+LOOKAHEAD_STEP = 0.03
 #: a damper row counts as active when its rate is within this of its bound [row units]
 ACTIVE_TOL = 1e-6
 
@@ -407,6 +419,25 @@ class JointPlanner:
         return True
 
 
+def path_ahead(polyline: np.ndarray, length: float, step: float = LOOKAHEAD_STEP) -> np.ndarray:
+    """Configurations (k, n) along a joint polyline (m, n) [rad] from its first point up to ``length``
+    of path (largest joint per segment, summed) [rad], at most ``step`` apart on the largest joint;
+    its first point alone when the polyline or ``length`` is empty."""
+    P = np.asarray(polyline, dtype=float)
+    out, left = [P[0]], float(length)
+    for a, b in zip(P[:-1], P[1:]):
+        if left <= 0.0:
+            break
+        span = float(np.abs(b - a).max())
+        if span <= 0.0:
+            continue
+        reach = min(span, left)
+        steps = max(1, int(math.ceil(reach / step)))
+        out.extend(a + (b - a) * (reach / span) * (np.arange(1, steps + 1) / steps)[:, None])
+        left -= reach
+    return np.array(out)
+
+
 # --------------------------------------------------------------------------------------------
 # the reference
 # --------------------------------------------------------------------------------------------
@@ -447,6 +478,13 @@ class PathFollower:
         velocity = (W[k + 1] - W[k]) / span * self.speed if moving else self._still
         return W[k] + f * (W[k + 1] - W[k]), velocity
 
+    def remaining(self) -> np.ndarray:
+        """(k, n) the rest of the path: the current point, then the waypoints still ahead of it."""
+        seg = self._segment()
+        if seg is None:
+            return self.waypoints[-1:].copy()
+        return np.vstack([self.point()[0], self.waypoints[seg[0] + 1:]])
+
     def advance(self, q_joints: np.ndarray, dt: float) -> None:
         """Move the point on by speed·dt when the robot is within ``lead`` of it, else hold it still."""
         self.moving = bool(np.abs(q_joints - self.point()[0]).max() <= self.lead)
@@ -456,7 +494,7 @@ class PathFollower:
 
 @dataclass
 class PlanEvent:
-    """One stall and what the planner made of it."""
+    """One planning query (a stall, or a blocked path ahead) and what the planner made of it."""
 
     time: float            # s, reference time
     reason: str            # PlanResult.reason
@@ -464,10 +502,11 @@ class PlanEvent:
     sensed_points: int
     waypoints: int
     states_checked: int
+    trigger: str = "stall"  # "stall" or "ahead"
 
     def as_dict(self) -> dict:
-        return {"time_s": round(self.time, 6), "result": self.reason, "wall_s": round(self.wall_s, 4),
-                "sensed_points": self.sensed_points, "waypoints": self.waypoints,
+        return {"time_s": round(self.time, 6), "trigger": self.trigger, "result": self.reason,
+                "wall_s": round(self.wall_s, 4), "sensed_points": self.sensed_points, "waypoints": self.waypoints,
                 "states_checked": self.states_checked}
 
 
@@ -501,6 +540,7 @@ class PlanSettings:
     budget: float = 1.0
     seed: int = 1
     memory: float = math.inf
+    ahead: float = 0.0          # rad of path checked ahead (0: replan on a stall only)
 
 
 class Replanner:
@@ -514,6 +554,14 @@ class Replanner:
         self.events: list[PlanEvent] = []
         self.planning_s = 0.0
         self._planner: JointPlanner | None = None
+        self._next_look = -math.inf     # the next time the path ahead is checked
+        self._look_after = -math.inf    # a failed query holds the check off until then
+
+    @property
+    def planner(self) -> JointPlanner:
+        if self._planner is None:
+            self._planner = JointPlanner(self.robot, LinkHulls(self.robot), self.settings.planner)
+        return self._planner
 
     @property
     def replans(self) -> int:
@@ -532,27 +580,52 @@ class Replanner:
         """A new target (or path): the stall window starts again."""
         self.monitor.restart(t, float(np.linalg.norm(joints - target)))
 
-    def replan(self, t: float, joints: np.ndarray, target: np.ndarray, damper_active: bool) -> np.ndarray | None:
-        """A path (k, n) from ``joints`` to ``target`` when the tracking has stalled and one is found."""
+    def blocked_ahead(self, t: float, path: np.ndarray) -> bool:
+        """Whether a sensed point is within the clearance of the next ``ahead`` of ``path`` (k, n), the
+        rest of the path the reference follows; checked every LOOKAHEAD_PERIOD, never while a failed
+        query holds the check off (module docstring)."""
+        cfg = self.settings
+        if cfg.ahead <= 0.0 or t < self._next_look or t < self._look_after:
+            return False
+        self._next_look = t + LOOKAHEAD_PERIOD
+        self.sensed.forget(t)
+        points = self.sensed.points
+        if not len(points):
+            return False
+        hulls, robot = self.planner.hulls, self.robot
+        return any(not hulls.clear(robot.configuration(joints), points, cfg.clearance)
+                   for joints in path_ahead(path, cfg.ahead))
+
+    def replan(self, t: float, joints: np.ndarray, target: np.ndarray, damper_active: bool,
+               path: np.ndarray | None = None) -> np.ndarray | None:
+        """A path (k, n) from ``joints`` to ``target`` when the tracking has stalled, or when the rest of
+        the current ``path`` (k, n) is blocked ahead, and one is found."""
         distance = float(np.linalg.norm(joints - target))
-        if distance <= GOAL_TOLERANCE or not self.monitor.stalled(t, distance, damper_active):
+        if distance <= GOAL_TOLERANCE:
+            return None
+        if path is not None and self.blocked_ahead(t, path):
+            trigger = "ahead"
+        elif self.monitor.stalled(t, distance, damper_active):
+            trigger = "stall"
+        else:
             return None
         cfg = self.settings
         self.sensed.forget(t)
-        if self._planner is None:
-            self._planner = JointPlanner(self.robot, LinkHulls(self.robot), cfg.planner)
-        result = self._planner.plan(joints, target, self.sensed.points, cfg.clearance, cfg.budget,
-                                    cfg.seed + len(self.events))
+        result = self.planner.plan(joints, target, self.sensed.points, cfg.clearance, cfg.budget,
+                                   cfg.seed + len(self.events))
         self.planning_s += result.wall_s
         self.events.append(PlanEvent(t, result.reason, result.wall_s, len(self.sensed),
-                                     0 if result.path is None else len(result.path), result.states_checked))
+                                     0 if result.path is None else len(result.path), result.states_checked,
+                                     trigger))
+        why = "stalled" if trigger == "stall" else "is blocked ahead"
         if result.path is not None:
-            log.info("t=%.3f s: reference '%s' stalled; planned a path of %d waypoints around %d sensed points "
-                     "in %.3f s", t, self.name, len(result.path), len(self.sensed), result.wall_s)
+            log.info("t=%.3f s: reference '%s' %s; planned a path of %d waypoints around %d sensed points "
+                     "in %.3f s", t, self.name, why, len(result.path), len(self.sensed), result.wall_s)
         else:
-            log.warning("t=%.3f s: reference '%s' stalled; no path (%s) around %d sensed points after %.3f s: "
-                        "keeping the current reference", t, self.name, result.reason, len(self.sensed),
+            log.warning("t=%.3f s: reference '%s' %s; no path (%s) around %d sensed points after %.3f s: "
+                        "keeping the current reference", t, self.name, why, result.reason, len(self.sensed),
                         result.wall_s)
+            self._look_after = t + cfg.stall
         self.monitor.restart(t, distance)
         return result.path
 
@@ -592,14 +665,23 @@ class PlannedReference:
     def end_time(self) -> float:
         return self.initial.end_time
 
+    def _rest(self, t: float) -> np.ndarray | None:
+        """The rest of the path from the reference point at t on (k, n), when the reference looks ahead."""
+        if self.settings.ahead <= 0.0:
+            return None
+        if self.follower is not None:
+            return self.follower.remaining()
+        ahead = self.initial.points[self.initial.times > t]
+        return np.vstack([self.initial(t)[0], ahead])
+
     def observe(self, t: float, q: np.ndarray, distances: dict[str, np.ndarray], damper_active: bool) -> None:
         """After a solved tick at reference time t [s]: remember what the skin saw, move the path point,
-        and replan when the tracking has stalled."""
+        and replan when the tracking has stalled or the path ahead is blocked."""
         self.replanner.see(t, q, distances)
         joints = self.robot.joint_positions(q)
         if self.follower is not None:
             self.follower.advance(joints, self.dt)
-        path = self.replanner.replan(t, joints, self.goal_q, damper_active)
+        path = self.replanner.replan(t, joints, self.goal_q, damper_active, self._rest(t))
         if path is not None:
             self.follower = PathFollower(path, self.speed, self.lead)
 
@@ -663,7 +745,8 @@ class CycleReference:
                 self.replanner.restart(t, joints, self.target)
             return
         if self.replanner is not None:
-            path = self.replanner.replan(t, joints, self.target, damper_active)
+            rest = self.follower.remaining() if self.settings.ahead > 0.0 else None
+            path = self.replanner.replan(t, joints, self.target, damper_active, rest)
             if path is not None:
                 self.follower = PathFollower(path, self.speed, self.lead)
 

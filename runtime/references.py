@@ -199,7 +199,8 @@ def _follower(name: str, kind: str, ref: dict, sequencer: JointTrajectorySequenc
     if kind == "planned":
         settings = PlanSettings(planner=ref["planner"], stall=ref["stall"], progress=ref["progress"],
                                 clearance=ref["clearance"], budget=ref["budget"], seed=ref["seed"],
-                                memory=ref["memory"] if ref.get("memory") is not None else math.inf)
+                                memory=ref["memory"] if ref.get("memory") is not None else math.inf,
+                                ahead=ref["ahead"])
     if cycling:
         return CycleReference(name, sequencer.points.copy(), robot, compiled.cells, compiled.dt, speed=ref["speed"],
                               lead=ref["lead"], tolerance=ref["tolerance"], settings=settings)

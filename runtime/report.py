@@ -88,17 +88,19 @@ def plot_run(path: str | Path, log: dict, joint_names: list[str], summary: dict,
         ax.set_ylabel("rate [mm/s]")
         ax.legend(loc="lower left", fontsize=7, ncol=2)
         axes[0].set_ylim(0, 10)
-    # a planned reference's stalls: green where a path was planned, red where none was found (the
-    # legend names the first of each)
+    # a planned reference's queries (on a stall, or on a blocked path ahead): green where a path was
+    # planned, red where none was found (the legend names the first of each kind)
     labelled = set()
     for event in summary.get("plan_events", ()):
         planned = event["result"] == "ok"
+        why = "blocked ahead" if event.get("trigger") == "ahead" else "stall"
         label = None
-        if planned not in labelled:
-            labelled.add(planned)
-            label = "stall: replanned" if planned else f"stall: no path ({event['result']})"
+        if (why, planned) not in labelled:
+            labelled.add((why, planned))
+            label = f"{why}: replanned" if planned else f"{why}: no path ({event['result']})"
         for k, ax in enumerate(axes):
-            ax.axvline(event["time_s"], color="tab:green" if planned else "tab:red", ls=":", lw=1.0,
+            ax.axvline(event["time_s"], color="tab:green" if planned else "tab:red",
+                       ls=":" if why == "stall" else "-", lw=1.0 if why == "stall" else 0.5,
                        label=label if k == 0 else None)
     if summary.get("plan_events"):
         axes[0].legend(loc="lower left", fontsize=8)
@@ -115,8 +117,8 @@ def plot_run(path: str | Path, log: dict, joint_names: list[str], summary: dict,
 def format_summary(summary: dict) -> str:
     """A short human-readable summary."""
     keys = ["ticks", "sim_time_s", "min_distance_m", "min_clearance_m", "contacts", "final_joint_error_rad",
-            "fell", "fall_time_s", "task_time_s", "task_error_mm", "cycles", "held_s", "replans", "plan_failures",
-            "planning_s", "solver_failures", "fallback_ticks",
+            "fell", "fall_time_s", "task_time_s", "task_error_mm", "cycles", "held_s", "replans", "replans_ahead",
+            "plan_failures", "planning_s", "solver_failures", "fallback_ticks",
             "relaxed_ticks", "sensor_faults", "evaluate_median_us", "solve_median_us", "total_median_us",
             "total_p99_us"]
     lines = []
