@@ -7,6 +7,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 from scipy.spatial import ConvexHull
 
 from lexstack.compiler.resolve import resolve
@@ -16,8 +17,8 @@ from lexstack.dsl.errors import Reporter, SourceText
 from lexstack.dsl.scenario import parse_scenario
 from lexstack.runtime.loading import prepare
 from lexstack.runtime.loop import RunOptions, Simulation
-from lexstack.runtime.planning import (JointPlanner, LinkHulls, PathFollower, SensedObstacles, StallMonitor,
-                                       damper_active, damper_rows, shape_points)
+from lexstack.runtime.planning import (LOOKAHEAD_PERIOD, JointPlanner, LinkHulls, PathFollower, SensedObstacles,
+                                       StallMonitor, damper_active, damper_rows, path_ahead, shape_points)
 from lexstack.runtime.world import build_world
 
 from conftest import SPECS
@@ -47,7 +48,7 @@ def _compile(text: str, fmt: str = "stack"):
 # -- the language -----------------------------------------------------------------------------
 def test_text_and_yaml_give_the_same_planned_reference():
     text = HEAD + f"reference trajectory = planned(goal {GOAL}, planner rrt_star, stall 2 s, clearance 5 cm, " \
-                  f"speed 0.2 rad/s, lead 2 deg, budget 0.5 s, seed 7, progress 1 deg)\n" + LEVELS
+                  f"speed 0.2 rad/s, lead 2 deg, budget 0.5 s, seed 7, progress 1 deg, ahead 20 deg)\n" + LEVELS
     yaml = f"""\
 robot: {{model: ur5}}
 control: {{mode: velocity, dt: 10 ms}}
@@ -55,7 +56,7 @@ sensors:
   skin: {{proximity_ring: {{link: upper_arm_link, cells: 8, radius: 6 cm, at: 20 cm, range: 6 cm}}}}
 references:
   trajectory: {{planned: {{goal: "{GOAL}", planner: rrt_star, stall: 2 s, clearance: 5 cm, speed: 0.2 rad/s,
-                          lead: 2 deg, budget: 0.5 s, seed: 7, progress: 1 deg}}}}
+                          lead: 2 deg, budget: 0.5 s, seed: 7, progress: 1 deg, ahead: 20 deg}}}}
 stack:
   - joint_limits: {{gain: 0.2 /s}}
   - velocity_damper: {{sensors: [skin], d_min: 58 mm, gain: 0.1 /s}}
@@ -67,6 +68,9 @@ stack:
     assert a["kind"] == "planned" and a["planner"] == "rrt_star" and a["seed"] == 7
     assert a["stall"] == 2.0 and a["clearance"] == pytest.approx(0.05) and a["budget"] == 0.5
     assert a["lead"] == pytest.approx(math.radians(2)) and a["progress"] == pytest.approx(math.radians(1))
+    assert a["ahead"] == pytest.approx(math.radians(20))
+    assert _compile(HEAD + f"reference trajectory = planned(goal {GOAL})\n" + LEVELS).references["trajectory"][
+        "ahead"] == 0.0                                            # by default only a stall replans
     assert a["goal"] == pytest.approx(np.radians([0, -40, 60, -110, -90, 0]).tolist())
 
 
@@ -75,6 +79,8 @@ stack:
     ("planned(stall 0 s)", "0 s", "'stall' must be > 0"),
     ("planned(goal [0, 1] rad)", "[0, 1]", "goal has 2 joint values, robot 'ur5' has 6"),
     ("planned(clearance 3 rad)", "3 rad", "an angle, but this parameter is a length"),
+    ("planned(ahead 5 cm)", "5 cm", "a length, but this parameter is an angle"),
+    ("planned(ahead -5 deg)", "-5 deg", "'ahead' must be ≥ 0 rad, got -5 deg"),
 ])
 def test_bad_planned_references_point_at_the_value(reference, at, message):
     line = f"reference trajectory = {reference}"
@@ -320,3 +326,101 @@ def test_replanning_in_test1_finds_the_goal_blocked_and_stays_clear():
     assert s["replans"] == 0 and s["plan_failures"] >= 1
     assert {e["result"] for e in s["plan_events"]} == {"goal_blocked"}
     assert s["final_joint_error_rad"] > 0.1
+
+
+# -- looking ahead --------------------------------------------------------------------------------
+def _arc_point(polyline: np.ndarray, s: float) -> np.ndarray:
+    """The oracle: the point at path length s (largest joint per segment, summed) along a polyline."""
+    for a, b in zip(polyline[:-1], polyline[1:]):
+        span = np.abs(b - a).max()
+        if s <= span:
+            return a + (b - a) * (s / span if span else 0.0)
+        s -= span
+    return polyline[-1]
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(st.lists(st.lists(st.floats(-3, 3), min_size=3, max_size=3), min_size=1, max_size=6),
+       st.floats(0.0, 8.0), st.floats(0.01, 0.5))
+def test_the_path_ahead_is_sampled_along_the_polyline_up_to_its_length(vertices, length, step):
+    P = np.array(vertices)
+    total = float(np.abs(np.diff(P, axis=0)).max(axis=1).sum()) if len(P) > 1 else 0.0
+    Q = path_ahead(P, length, step)
+    assert np.array_equal(Q[0], P[0])
+    assert np.all(np.abs(np.diff(Q, axis=0)).max(axis=1) <= step + 1e-9) if len(Q) > 1 else True
+    # every sample is on the polyline, in order, and the last is min(length, total) along it
+    along = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(Q, axis=0)).max(axis=1))]) if len(Q) > 1 else [0.0]
+    for q, s in zip(Q, along):
+        assert np.allclose(q, _arc_point(P, s), atol=1e-9)
+    assert along[-1] == pytest.approx(min(length, total), abs=1e-9)
+
+
+START, LEG_END = np.radians([-45, -20, 40, -110, -90, 0]), np.radians([45, -20, 40, -110, -90, 0])
+
+
+def _looking(robot, compiled, kind: str, ahead: float, points: np.ndarray):
+    from lexstack.runtime.planning import CycleReference, PlannedReference, PlanSettings
+    from lexstack.runtime.references import JointTrajectorySequencer
+    cfg = PlanSettings(clearance=0.04, budget=5.0, seed=3, stall=1.0, ahead=ahead)
+    if kind == "cycle":
+        ref = CycleReference("trajectory", np.array([START, LEG_END]), robot, compiled.cells, compiled.dt,
+                             speed=0.5, lead=0.05, settings=cfg)
+    else:
+        ref = PlannedReference("trajectory", JointTrajectorySequencer(np.array([0.0, 4.0]), np.array([START, LEG_END])),
+                               LEG_END, robot, compiled.cells, compiled.dt, settings=cfg, speed=0.5, lead=0.05)
+    ref.replanner.sensed.add(points, 0.0)
+    return ref
+
+
+def _observe(ref, robot, compiled, t: float) -> None:
+    quiet = {group: np.full(len(cells), np.inf) for group, cells in compiled.cells.items()}
+    ref.observe(t, robot.configuration(START), quiet, False)      # no damper row active: never a stall
+
+
+@pytest.mark.parametrize("kind", ["cycle", "planned"])
+def test_a_reference_that_looks_ahead_plans_around_what_blocks_the_path_before_it_stalls(ur5, kind):
+    robot, compiled = ur5
+    wall = _wall(robot)        # blocks the straight leg from about 12 deg past its start (see the hull bound)
+    hulls = LinkHulls(robot)
+    pan = (LEG_END - START) / np.abs(LEG_END - START).max()     # the leg turns the base only: 1 rad of path each
+    blocked_at = next(k for k in range(91)
+                      if hulls.distance_bound(robot.configuration(START + math.radians(k) * pan), wall) < 0.04)
+    assert 5 < blocked_at < 30
+    # no lookahead, the same horizon over a wall far above the path, or a horizon short of the wall: no query
+    for ahead, points in ((0.0, wall), (math.radians(30), wall + [0.0, 0.0, 1.0]),
+                          (math.radians(blocked_at - 3), wall)):
+        ref = _looking(robot, compiled, kind, ahead, points)
+        _observe(ref, robot, compiled, 0.0)
+        assert ref.replanner.events == [], (ahead, ref.replanner.events)
+    # a horizon past it: a query at once, and the path it follows now keeps the clearance
+    ref = _looking(robot, compiled, kind, math.radians(blocked_at + 3), wall)
+    _observe(ref, robot, compiled, 0.0)
+    (event,) = ref.replanner.events
+    assert (event.trigger, event.reason) == ("ahead", "ok")
+    P = ref.follower.waypoints
+    assert len(P) > 2 and np.allclose(P[0], START) and np.allclose(P[-1], LEG_END)
+    assert min(hulls.distance_bound(robot.configuration(q), wall) for q in path_ahead(P, 10.0, 0.01)) >= 0.04
+
+
+def test_a_failed_lookahead_query_holds_the_check_off_for_the_stall_time(ur5, probe_world):
+    robot, compiled = ur5
+    w, probe, moving = probe_world
+    w.set_state(robot.configuration(LEG_END))
+    at_goal = w.data.geom_xpos[moving][2]                      # inside a link at the leg's end: no path
+    ref = _looking(robot, compiled, "cycle", math.radians(100), np.vstack([_wall(robot), at_goal]))
+    _observe(ref, robot, compiled, 0.0)
+    assert [(e.trigger, e.reason) for e in ref.replanner.events] == [("ahead", "goal_blocked")]
+    for t in np.arange(0.05, 1.0, 0.05):                       # the path is still blocked, but held off
+        _observe(ref, robot, compiled, float(t))
+    assert len(ref.replanner.events) == 1
+    _observe(ref, robot, compiled, 1.0)
+    assert [(e.trigger, e.reason) for e in ref.replanner.events] == [("ahead", "goal_blocked")] * 2
+    # and between two checks, LOOKAHEAD_PERIOD apart, nothing is looked at
+    ref = _looking(robot, compiled, "cycle", math.radians(100), np.vstack([_wall(robot), at_goal]))
+    ref.replanner._look_after = -math.inf
+    _observe(ref, robot, compiled, 0.0)
+    ref.replanner._look_after = -math.inf                      # lift the hold: only the period remains
+    _observe(ref, robot, compiled, 0.5 * LOOKAHEAD_PERIOD)
+    assert len(ref.replanner.events) == 1
+    _observe(ref, robot, compiled, LOOKAHEAD_PERIOD)
+    assert len(ref.replanner.events) == 2
