@@ -33,7 +33,11 @@ goal. A planned reference watches for that and asks a global planner for a way a
   ESCAPE_SLACK. Motions are checked every
   0.01 rad (largest joint); the path is shortcut and smoothed by OMPL's simplifier and
   then checked again, densely, before it is used. The search box is the joint limits cut
-  to π/2 beyond the start and the goal on each joint.
+  to SEARCH_MARGINS beyond the start and the goal on each joint, the narrowest first: a tree
+  grown in a box close to the straight way finds a short detour, where one grown in a wide
+  box may wander off and give a long one. When the narrow box has no path within the
+  ``budget`` (or its simplified path fails the dense check), the query searches the next box
+  with a budget of its own.
 * **Following.** The path becomes the reference: a point moving along it at ``speed``
   (fastest joint), which waits whenever the robot is more than ``lead`` (largest joint)
   behind it — the levels above the tracking stay in force, so a damper that holds the
@@ -76,8 +80,8 @@ ESCAPE_SLACK = 0.005
 ESCAPE_RADIUS = 0.2
 #: largest joint step between two configurations OMPL checks along a motion [rad]
 MOTION_STEP = 0.01
-#: the search box reaches this far beyond the start and the goal on each joint [rad]
-SEARCH_MARGIN = math.pi / 2
+#: the search boxes a query tries in turn: this far beyond the start and the goal on each joint [rad]
+SEARCH_MARGINS = (0.5, math.pi / 2)
 #: the goal counts as reached within this joint distance [rad]
 GOAL_TOLERANCE = 1e-3
 #: how often a reference with ``ahead`` checks the path ahead against the sensed points [s]
@@ -339,7 +343,6 @@ class JointPlanner:
     def plan(self, start: np.ndarray, goal: np.ndarray, points: np.ndarray, clearance: float, budget: float,
              seed: int) -> PlanResult:
         """A path from ``start`` to ``goal`` (actuated joints [rad]) keeping ``clearance`` [m] from ``points``."""
-        ob, og, ou = self._ob, self._og, self._ou
         t0 = time.perf_counter()
         robot, hulls = self.robot, self.hulls
         checked = [0]
@@ -363,9 +366,25 @@ class JointPlanner:
             escape[0] = hulls.distance_bound(robot.configuration(start), points) - ESCAPE_SLACK
             if not valid_q(start):
                 return PlanResult(None, "start_blocked", time.perf_counter() - t0, checked[0])
+        reason = "no_path"
+        for margin in SEARCH_MARGINS:
+            lo = np.maximum(self.lower, np.minimum(start, goal) - margin)
+            hi = np.minimum(self.upper, np.maximum(start, goal) + margin)
+            waypoints = self._search(start, goal, lo, hi, valid_q, checked, budget, seed)
+            if waypoints is None:
+                continue
+            waypoints[0], waypoints[-1] = start, goal
+            if self.path_clear(waypoints, valid_q):
+                return PlanResult(waypoints, "ok", time.perf_counter() - t0, checked[0])
+            reason = "path_invalid"
+        return PlanResult(None, reason, time.perf_counter() - t0, checked[0])
+
+    def _search(self, start: np.ndarray, goal: np.ndarray, lo: np.ndarray, hi: np.ndarray, valid_q, checked: list,
+                budget: float, seed: int) -> np.ndarray | None:
+        """OMPL's simplified path (k, n) [rad] from start to goal inside the box [lo, hi] (n,) [rad], or None
+        when the search finds none within ``budget`` (state checks, counted in ``checked[0]``)."""
+        ob, og, ou = self._ob, self._og, self._ou
         n = len(start)
-        lo = np.maximum(self.lower, np.minimum(start, goal) - SEARCH_MARGIN)
-        hi = np.minimum(self.upper, np.maximum(start, goal) + SEARCH_MARGIN)
         level = ou.getLogLevel()
         ou.setLogLevel(ou.LOG_NONE)          # reseeding after the first query logs an OMPL error
         try:
@@ -396,17 +415,14 @@ class JointPlanner:
             limit = checked[0] + int(budget * STATES_PER_SECOND)
             solved = setup.solve(ob.PlannerTerminationCondition(lambda: checked[0] >= limit))
             if not (solved and setup.haveExactSolutionPath()):
-                return PlanResult(None, "no_path", time.perf_counter() - t0, checked[0])
+                return None
             setup.simplifySolution()
             path = setup.getSolutionPath()
             waypoints = np.array([[path.getState(k)[i] for i in range(n)] for k in range(path.getStateCount())])
             setup.clear()
         finally:
             ou.setLogLevel(level)
-        waypoints[0], waypoints[-1] = start, goal
-        if not self.path_clear(waypoints, valid_q):
-            return PlanResult(None, "path_invalid", time.perf_counter() - t0, checked[0])
-        return PlanResult(waypoints, "ok", time.perf_counter() - t0, checked[0])
+        return waypoints
 
     @staticmethod
     def path_clear(waypoints: np.ndarray, valid) -> bool:
