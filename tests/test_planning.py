@@ -424,3 +424,43 @@ def test_a_failed_lookahead_query_holds_the_check_off_for_the_stall_time(ur5, pr
     assert len(ref.replanner.events) == 1
     _observe(ref, robot, compiled, LOOKAHEAD_PERIOD)
     assert len(ref.replanner.events) == 2
+
+
+def test_a_query_searches_near_the_straight_way_first_and_the_wide_box_when_that_has_no_path(
+        ur5, probe_world, monkeypatch):
+    import pinocchio as pin
+    from lexstack.runtime import planning
+    robot, _ = ur5
+    w, probe, moving = probe_world
+    lo, hi = np.minimum(START, LEG_END), np.maximum(START, LEG_END)
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.configuration(0.5 * (START + LEG_END)))
+    forearm = data.oMf[robot.model.getFrameId("forearm_link")].translation
+    points = forearm + 0.01 * np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])   # in the leg's way
+    planner = JointPlanner(robot, LinkHulls(robot))
+
+    def plan(margins, seed, scene=points):
+        monkeypatch.setattr(planning, "SEARCH_MARGINS", margins)
+        result = planner.plan(START, LEG_END, scene, 0.04, 1.0, seed=seed)
+        assert result.reason == "ok", result
+        P = result.path
+        return P, float(np.max(np.maximum(lo - P, P - hi))), float(np.abs(np.diff(P, axis=0)).max(axis=1).sum())
+
+    shorter = 0
+    for seed in (1, 2, 3):
+        near, reach, length = plan(planning.SEARCH_MARGINS, seed)
+        _, wide_reach, wide_length = plan((math.pi / 2,), seed)
+        monkeypatch.undo()
+        assert reach <= 0.5 + 1e-9                         # found in the narrow box
+        assert length <= wide_length + 0.01               # never longer (to within 10 mrad)
+        shorter += length < wide_length - 0.1
+        for a, b in zip(near[:-1], near[1:]):              # and clear by MuJoCo's distances
+            for s in np.linspace(0.0, 1.0, 6):
+                w.set_state(robot.configuration(a + s * (b - a)))
+                assert min(_true_distance(w, probe, moving, p) for p in points) >= 0.04 - 1e-6
+    assert shorter >= 1
+    # round the plate the arm must go more than 0.5 rad out of its way: the narrow box spends its
+    # budget, and the wide one finds the path
+    result = planner.plan(START, LEG_END, _wall(robot), 0.04, 1.0, seed=3)
+    assert result.reason == "ok" and result.states_checked > planning.STATES_PER_SECOND
+    assert np.max(np.maximum(lo - result.path, result.path - hi)) > 0.5
