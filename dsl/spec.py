@@ -247,8 +247,9 @@ class PlannedTrajectory(JointCycle):
                             example="0.5 deg")
     clearance: float = param("quantity", "distance the planned path keeps from every sensed point",
                              dim=u.LENGTH, minimum=0.0, default=0.03, example="3 cm")
-    budget: float = param("quantity", "search effort of one planning query, in nominal seconds: 10,000 state "
-                          "checks a second (about what a UR5 check costs), so runs repeat whatever the machine's load",
+    budget: float = param("quantity", "search effort of a planning query in each of its search boxes (0.5 rad "
+                          "beyond the start and the goal, then pi/2), in nominal seconds: 10,000 state checks a "
+                          "second (about what a UR5 check costs), so runs repeat whatever the machine's load",
                           dim=u.TIME, minimum=0.0, exclusive_minimum=True, default=1.0, example="1 s")
     seed: int = param("int", "planner random seed (runs are repeatable)", minimum=0, default=1)
     memory: float | None = param("quantity", "forget a sensed point not seen for this long (default: never; "
