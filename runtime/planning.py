@@ -366,10 +366,13 @@ class JointPlanner:
             escape[0] = hulls.distance_bound(robot.configuration(start), points) - ESCAPE_SLACK
             if not valid_q(start):
                 return PlanResult(None, "start_blocked", time.perf_counter() - t0, checked[0])
-        reason = "no_path"
+        reason, searched = "no_path", []
         for margin in SEARCH_MARGINS:
             lo = np.maximum(self.lower, np.minimum(start, goal) - margin)
             hi = np.minimum(self.upper, np.maximum(start, goal) + margin)
+            if any(np.array_equal(lo, a) and np.array_equal(hi, b) for a, b in searched):
+                continue            # the joint limits cut it to a box already searched, with the same seed
+            searched.append((lo, hi))
             waypoints = self._search(start, goal, lo, hi, valid_q, checked, budget, seed)
             if waypoints is None:
                 continue

@@ -438,19 +438,19 @@ def test_a_query_searches_near_the_straight_way_first_and_the_wide_box_when_that
     forearm = data.oMf[robot.model.getFrameId("forearm_link")].translation
     points = forearm + 0.01 * np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])   # in the leg's way
     planner = JointPlanner(robot, LinkHulls(robot))
+    boxes = planning.SEARCH_MARGINS
 
-    def plan(margins, seed, scene=points):
+    def plan(margins, seed):
         monkeypatch.setattr(planning, "SEARCH_MARGINS", margins)
-        result = planner.plan(START, LEG_END, scene, 0.04, 1.0, seed=seed)
+        result = planner.plan(START, LEG_END, points, 0.04, 1.0, seed=seed)
         assert result.reason == "ok", result
         P = result.path
         return P, float(np.max(np.maximum(lo - P, P - hi))), float(np.abs(np.diff(P, axis=0)).max(axis=1).sum())
 
     shorter = 0
     for seed in (1, 2, 3):
-        near, reach, length = plan(planning.SEARCH_MARGINS, seed)
-        _, wide_reach, wide_length = plan((math.pi / 2,), seed)
-        monkeypatch.undo()
+        near, reach, length = plan(boxes, seed)
+        _, _, wide_length = plan((math.pi / 2,), seed)
         assert reach <= 0.5 + 1e-9                         # found in the narrow box
         assert length <= wide_length + 0.01               # never longer (to within 10 mrad)
         shorter += length < wide_length - 0.1
@@ -461,6 +461,7 @@ def test_a_query_searches_near_the_straight_way_first_and_the_wide_box_when_that
     assert shorter >= 1
     # round the plate the arm must go more than 0.5 rad out of its way: the narrow box spends its
     # budget, and the wide one finds the path
+    monkeypatch.setattr(planning, "SEARCH_MARGINS", boxes)
     result = planner.plan(START, LEG_END, _wall(robot), 0.04, 1.0, seed=3)
     assert result.reason == "ok" and result.states_checked > planning.STATES_PER_SECOND
     assert np.max(np.maximum(lo - result.path, result.path - hi)) > 0.5
