@@ -186,3 +186,42 @@ def test_the_com_drift_acceleration_is_pinocchios(seed):
         state = ti._state(q, v, {}, {}, {})
         got = {what: np.array(ModelTerm(what).value(state)) for what in order}
         np.testing.assert_allclose(got["dJcom_v"], truth, atol=1e-10)
+
+
+@settings(max_examples=10)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_every_torque_mode_parameter_is_what_computeAllTerms_gives(seed):
+    """The tick's rigid-body passes (CRBA, nonlinear effects, kinematics at v̇ = 0, CoM Jacobian)
+    give every parameter the value an oracle reads after pinocchio's computeAllTerms (and, for J̇v,
+    forward kinematics at v̇ = 0), on a perturbed controller model and a moving, tilted robot."""
+    from lexstack.compiler.inputs import perturbed_model
+    c = stacks()
+    robot, compiled = c["robot"], c["robust"]
+    q, v = random_state(robot, seed)
+    rng = np.random.default_rng(seed)
+    nb = robot.model.njoints - 1
+    model = perturbed_model(robot, rng.uniform(-0.2, 0.2, nb), rng.uniform(-0.02, 0.02, (nb, 3)))
+    ti = TickInputs(compiled, robot, model)
+    ti.reset(q)
+    n = robot.n_actuated
+    refs = {"initial": (q[7:], np.zeros(n))}
+    targets = {"target": (np.array([0.4, -0.3, 0.8]), np.eye(3))}
+    got = ti.values(q, v, {}, refs, targets)
+    data = model.createData()
+    pin.computeAllTerms(model, data, q, v)
+    pin.updateFramePlacements(model, data)
+    rates = model.createData()
+    pin.forwardKinematics(model, rates, q, v, np.zeros(robot.nv))
+    pin.updateFramePlacements(model, rates)
+    pin.centerOfMass(model, rates, q, v, np.zeros(robot.nv))
+    want = {"M": np.triu(data.M), "h": data.nle, "com": data.com[0], "J_com": data.Jcom, "dJcom_v": rates.acom[0]}
+    for side in ("left_sole", "right_sole"):
+        fid = robot.frame_id(f"{side}_link")
+        want[f"{side}_J"] = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+        want[f"{side}_dJv"] = pin.getFrameClassicalAcceleration(model, rates, fid, pin.LOCAL_WORLD_ALIGNED).vector
+        want[f"{side}_p"] = data.oMf[fid].translation
+        want[f"{side}_R"] = data.oMf[fid].rotation
+    assert np.abs(want["left_sole_dJv"]).max() > 1e-3
+    for name, value in want.items():
+        have = np.triu(got[name]) if name == "M" else np.asarray(got[name])
+        np.testing.assert_allclose(have, value, rtol=1e-12, atol=1e-12, err_msg=name)
