@@ -9,8 +9,10 @@ expressions of the tick's parameters. Equality rows have ``lb == ub``.
 
 Decision variables ``x``:
   * velocity mode: joint velocities v (nv; q̇ for a fixed base), rad/s or m/s;
-  * torque mode: (v̇ [nv], f [3 per contact corner]) — accelerations and world-frame
-    corner forces [N]; torques are eliminated: τ = M_a v̇ + h_a − J_aᵀ f.
+  * torque mode: (v̇ [nv], f) — accelerations and, per contact, either its world-frame wrench
+    (force [N], moment about the contact frame's origin [N m]; 6 entries) or a world-frame force
+    per corner [N] (3 each; see :func:`wrench_contact`); torques are eliminated:
+    τ = M_a v̇ + h_a − J_aᵀ f.
 
 Parameters are registered with :meth:`LoweringContext.param` with the typed input
 record (:mod:`lexstack.compiler.records`) that tells the runtime how to fill them.
@@ -27,10 +29,11 @@ from lexstack.dsl import spec as S
 from lexstack.dsl.errors import LexstackError
 
 from . import records as R
-from .kinematics import SymbolicKinematics
+from .kinematics import SymbolicKinematics, skew
 from .records import TickInput
 from .robots import RobotModel
 from .skin import SkinCell
+from .wrench_cone import spans_wrenches, wrench_cone
 
 
 @dataclass
@@ -84,14 +87,40 @@ class LoweringError(LexstackError, ValueError):
 
 @dataclass
 class ContactInfo:
-    """A contact's corner points and where their forces sit in x (torque mode)."""
+    """A contact's corner points and where its forces sit in x (torque mode): its wrench (6
+    entries: world-frame force, then moment about the contact frame's origin) when ``wrench``,
+    else one world-frame force per corner (3 each)."""
 
     name: str
     frame: str
     corners: np.ndarray          # (k, 3) in the contact frame, m
     mu: float
     min_force: float
-    force_start: int             # index in x of the first corner's force
+    force_start: int             # index in x of the contact's first force entry
+    wrench: bool = False
+
+    @property
+    def size(self) -> int:
+        """Entries of x the contact's forces take."""
+        return 6 if self.wrench else 3 * len(self.corners)
+
+
+def wrench_contact(spec: S.Spec, name: str) -> bool:
+    """Whether a contact's forces are one 6D wrench rather than a force per corner. Both describe
+    the same set of wrenches when no corner has a minimum normal force (the wrench's friction rows
+    are the faces of the cone its corner forces make, :mod:`lexstack.compiler.wrench_cone`); the
+    wrench is used then, if its corners do not lie on one line and its cone has no more faces than
+    the corners have friction rows (a rectangle's 16 faces against 20 rows with 4-face pyramids;
+    8-face pyramids give the cone 84 faces, so corners it is)."""
+    c = spec.contact(name)
+    corners = np.asarray(c.corners, dtype=float)
+    if c.min_force > 0 or not spans_wrenches(corners):
+        return False
+    for _, task in spec.tasks():
+        if isinstance(task, S.FrictionCone) and name in task.contacts:
+            if len(wrench_cone(corners, c.mu, task.faces)) > (task.faces + 1) * len(corners):
+                return False
+    return True
 
 
 class LoweringContext:
@@ -122,10 +151,12 @@ class LoweringContext:
             for name in active:
                 c = spec.contact(name)
                 corners = np.asarray(c.corners, dtype=float)
-                self.contacts[name] = ContactInfo(name, c.frame, corners, c.mu, c.min_force, start)
-                self.variables.append(Variable(f"f_{name}", start, 3 * len(corners),
-                                               f"world-frame forces at the {len(corners)} corners of {name} [N]"))
-                start += 3 * len(corners)
+                info = ContactInfo(name, c.frame, corners, c.mu, c.min_force, start, wrench_contact(spec, name))
+                self.contacts[name] = info
+                doc = (f"world-frame force [N] and moment about the frame origin [N m] of {name}" if info.wrench
+                       else f"world-frame forces at the {len(corners)} corners of {name} [N]")
+                self.variables.append(Variable(f"f_{name}", start, info.size, doc))
+                start += info.size
             self.n = start
 
     # -- parameters -------------------------------------------------------------------
@@ -233,18 +264,34 @@ class LoweringContext:
         blocks, points = [], []
         for c in info.corners:
             r = R @ ca.DM(c.reshape(3, 1))
-            from .kinematics import skew
             blocks.append(J6[:3, :] - skew(r) @ J6[3:, :])
             points.append(p + r)
         return ca.vertcat(*blocks), points
 
     def forces(self, name: str) -> ca.SX:
-        """Selection of the contact's corner forces in x, as an (3k × n) matrix."""
+        """Selection of the contact's force entries in x, as a (size × n) matrix: its wrench (6)
+        or its corner forces (3 per corner), see :class:`ContactInfo`."""
         info = self.contacts[name]
-        k = 3 * len(info.corners)
+        k = info.size
         S_ = np.zeros((k, self.n))
         S_[:, info.force_start: info.force_start + k] = np.eye(k)
         return ca.DM(S_)
+
+    def contact_wrench(self, name: str) -> tuple[ca.SX, ca.SX]:
+        """The contact's total force F and its moment Mo about the contact frame's origin (world
+        frame), each as a (3 × n) matrix acting on x, whichever way its forces are held."""
+        info = self.contacts[name]
+        Fx = self.forces(name)
+        if info.wrench:
+            return Fx[:3, :], Fx[3:, :]
+        _, _, R, _ = self.contact_terms(name)
+        total = ca.SX.zeros(3, self.n)
+        moment = ca.SX.zeros(3, self.n)
+        for k, c in enumerate(info.corners):
+            Fk = Fx[3 * k: 3 * k + 3, :]
+            total += Fk
+            moment += skew(R @ ca.DM(c.reshape(3, 1))) @ Fk
+        return total, moment
 
     def frame_terms(self, frame: str):
         """Torque mode frame quantities from the runtime: (p, R, J6, dJ6v), world-aligned."""

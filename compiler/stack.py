@@ -32,8 +32,8 @@ from .robots import RobotModel, inertia_hash
 from .skin import SkinCell, SkinError, expand_sensors
 from .tasks import FAMILIES, LOWERINGS
 
-FORMAT_VERSION = 7      # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
-#                         7: a planned reference's ahead
+FORMAT_VERSION = 8      # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
+#                         7: a planned reference's ahead; 8: contacts held as one wrench
 
 
 def emits_normal_equations(levels) -> bool:
@@ -462,7 +462,8 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
         floating=robot.floating, mode=ctx.mode, dt=ctx.dt, damping=spec.control.damping, n=ctx.n,
         variables=ctx.variables, levels=levels, params=slots, function=function, flat=flat, n_act=robot.n_actuated,
         cells=cells,
-        contacts={name: {"frame": c.frame, "corners": c.corners.tolist(), "mu": c.mu, "force_start": c.force_start}
+        contacts={name: {"frame": c.frame, "corners": c.corners.tolist(), "mu": c.mu, "force_start": c.force_start,
+                         "wrench": c.wrench, "size": c.size}
                   for name, c in ctx.contacts.items()},
         references=_references(spec), model_hash=inertia_hash(robot.model),
         inertia_tasks=tuple(inertia_tasks),

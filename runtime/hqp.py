@@ -420,6 +420,7 @@ class HQPSolver:
         #: solve the one-QP path with the previous tick's active rows first (module docstring)
         self.screening = screening
         self._active: np.ndarray | None = None       # per row above the last level: solves since active
+        self._held: tuple | None = None     # (row indices, their read-only equality marks) of the last screened QP
         self.backup = make_backend(backup) if backup is not None and backup != self.backend.name else None
         self.backup_solves = 0       # QPs the main backend failed on and the backup solved (counted, logged)
         self._shape_memo = None
@@ -550,8 +551,17 @@ class HQPSolver:
             use = eq | (age < SCREEN_HOLD)
         while True:
             # the rows this QP holds are checked below, with the ones it leaves out
-            rows = np.flatnonzero(use)           # one index array for the four row selections
-            sub = (H, f, A[rows], lb[rows], ub[rows], eq[rows])
+            rows = use.nonzero()[0]              # one index array for the four row selections
+            # the held rows rarely change from one tick to the next: then their equality marks are
+            # the same read-only array as before, which a backend may key its setup on (DAQP's flags)
+            last = self._held
+            if last is not None and last[0].shape == rows.shape and (last[0] == rows).all():
+                eq_rows = last[1]
+            else:
+                eq_rows = eq[rows]
+                eq_rows.flags.writeable = False
+                self._held = (rows, eq_rows)
+            sub = (H, f, A[rows], lb[rows], ub[rows], eq_rows)
             x = self._one(*sub, check=False)
             if x is None:           # a relaxation is infeasible: so is the whole QP
                 self._active = None

@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 import pinocchio as pin
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 
 from lexstack.compiler.inputs import TickInputs
 from lexstack.compiler.resolve import moving_links, resolve
@@ -110,14 +110,38 @@ def test_zero_uncertainty_gives_the_classic_rows(seed):
     np.testing.assert_allclose(ub0[finite], ub1[finite], atol=1e-12)
 
 
+def corner_stacks():
+    """The classic and robust stacks with the soles' forces held per corner, as before contacts
+    were held as wrenches: each corner's normal force at least 5 N (which a wrench cannot say),
+    and the same stacks compiled with corner forces alone (``wrench_contact`` patched off)."""
+    if "corners_min_force" not in _cache:
+        import lexstack.compiler.lowering as lowering
+        c = stacks()
+        spec, robot = c["spec"], c["robot"]
+        pushed = dataclasses.replace(spec, contacts=tuple(
+            dataclasses.replace(ct, min_force=5.0) for ct in spec.contacts))
+        _cache["corners_min_force"] = compile_spec(pushed, robot)
+        held = lowering.wrench_contact
+        lowering.wrench_contact = lambda spec, name: False
+        try:
+            _cache["corners_robust"] = compile_spec(spec, robot)
+        finally:
+            lowering.wrench_contact = held
+    return _cache["corners_min_force"], _cache["corners_robust"]
+
+
 @settings(max_examples=200)
 @given(f=st.lists(st.floats(-300, 300), min_size=3, max_size=3), seed=st.integers(0, 1000))
 def test_friction_rows_admit_exactly_the_forces_in_the_pyramid(f, seed):
+    """A contact held per corner (a minimum normal force of 5 N): corner 0's rows admit exactly the
+    forces in its pyramid above that force."""
     c = stacks()
-    robot, compiled = c["robot"], c["classic"]
+    robot = c["robot"]
+    compiled = corner_stacks()[0]
     q, v = random_state(robot, seed)
     A, lb, ub, ti = rows_of(compiled, robot, q, v, "friction_cone")
     info = compiled.contacts["left_sole"]
+    assert not info["wrench"] and info["size"] == 12
     mu = info["mu"]
     x = np.zeros(compiled.n)
     x[info["force_start"]: info["force_start"] + 3] = f              # corner 0 of the left sole
@@ -126,8 +150,100 @@ def test_friction_rows_admit_exactly_the_forces_in_the_pyramid(f, seed):
     inside_rows = bool(np.all(y <= ub[rows] + 1e-9) and np.all(y >= lb[rows] - 1e-9))
     R = ti.last_values["left_sole_R"]
     fl = R.T @ np.asarray(f)                                         # in the contact frame
-    inside = abs(fl[0]) <= mu * fl[2] + 1e-9 and abs(fl[1]) <= mu * fl[2] + 1e-9 and fl[2] >= -1e-9
+    inside = abs(fl[0]) <= mu * fl[2] + 1e-9 and abs(fl[1]) <= mu * fl[2] + 1e-9 and fl[2] >= 5.0 - 1e-9
     assert inside_rows == inside
+
+
+def corner_forces_make(wrench_local, corners, mu):
+    """Oracle: whether forces at ``corners`` (contact frame), each in its pyramid |f_x|, |f_y| ≤ μ f_z,
+    sum to the wrench (F, Mo about the frame origin), by a linear program over the corner forces."""
+    from scipy.optimize import linprog
+    k = len(corners)
+    A_eq = np.zeros((6, 3 * k))
+    for i, c in enumerate(corners):
+        A_eq[:3, 3 * i: 3 * i + 3] = np.eye(3)
+        A_eq[3:, 3 * i: 3 * i + 3] = pin.skew(np.asarray(c, dtype=float))
+    A_ub = np.zeros((4 * k, 3 * k))
+    for i in range(k):
+        for j, (a, b) in enumerate(((1, 0), (-1, 0), (0, 1), (0, -1))):
+            A_ub[4 * i + j, 3 * i: 3 * i + 3] = (a, b, -mu)
+    res = linprog(np.zeros(3 * k), A_ub=A_ub, b_ub=np.zeros(4 * k), A_eq=A_eq, b_eq=wrench_local,
+                  bounds=[(None, None)] * (3 * k), method="highs")
+    return res.status == 0
+
+
+@settings(max_examples=150)
+@given(seed=st.integers(0, 2**31 - 1), scale=st.floats(-0.2, 0.2))
+def test_a_wrench_contacts_friction_rows_admit_exactly_what_its_corner_forces_make(seed, scale):
+    """The soles are held as wrenches (no minimum force): their friction rows admit a world-frame
+    wrench exactly when forces at the four corners, each in its pyramid, make it (a linear program
+    over the corner forces, in the sole frame pinocchio gives). The wrenches are drawn on the cone's
+    boundary — one to six of its generators, at a corner or along an edge or face — and moved off it
+    by ``scale`` along a random direction, so both sides of every face are tried."""
+    from lexstack.compiler.wrench_cone import generators
+    c = stacks()
+    robot, compiled = c["robot"], c["classic"]
+    info = compiled.contacts["left_sole"]
+    assert info["wrench"] and info["size"] == 6
+    rng = np.random.default_rng(seed)
+    q, v = random_state(robot, seed)
+    A, lb, ub, ti = rows_of(compiled, robot, q, v, "friction_cone")
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    Rs = data.oMf[robot.frame_id("left_sole_link")].rotation
+    corners = np.asarray(info["corners"])
+    G = generators(corners, info["mu"], 4)
+    picks = rng.choice(len(G), size=rng.integers(1, 7), replace=False)
+    w_local = G[picks].T @ rng.uniform(0.1, 1.0, len(picks)) * 400.0
+    direction = rng.normal(size=6)
+    w_local = w_local + scale * np.linalg.norm(w_local) * direction / np.linalg.norm(direction)
+    x = np.zeros(compiled.n)
+    s = info["force_start"]
+    x[s: s + 3], x[s + 3: s + 6] = Rs @ w_local[:3], Rs @ w_local[3:]
+    rows = slice(0, 16)                                               # the left sole's cone faces
+    y = A[rows] @ x
+    slack = float(np.max(y - ub[rows]))
+    assert np.all(A[16:32] @ x == 0)                                  # the right sole's rows do not see it
+    if abs(slack) < 1e-6 * np.linalg.norm(w_local):
+        return                                                        # on a face within round-off
+    assert (slack <= 0) == corner_forces_make(w_local, corners, info["mu"])
+
+
+@settings(max_examples=12, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_a_wrench_contact_gives_the_command_its_corner_forces_give(seed):
+    """The robust stack solved with the soles held as wrenches and as corner forces: the same joint
+    torques and accelerations where every level above the last is met.
+
+    The two describe the same set of wrenches; what differs is the ε-damping ‖x‖², which sees a
+    sole's force once as a wrench and split among four corners otherwise. At the stacks' ε (1e-8)
+    that moves torques by up to about 0.5 % (forces of hundreds of N against a force regularisation
+    of weight 1e-5), so both are solved here with ε = 1e-13, by Clarabel (DAQP's active set is not
+    exact on the corner forces' nearly singular QP: 1e-4 of the last level's optimum off on one
+    state). Where a level above is relaxed, its least-violation compromise depends on how its rows
+    are written, and the two write the friction rows differently."""
+    c = stacks()
+    robot = c["robot"]
+    wrench, corners = c["robust"], corner_stacks()[1]
+    assert wrench.n == 50 and corners.n == 62
+    q, v = random_state(robot, seed)
+    n = robot.n_actuated
+    refs = {"initial": (robot.posture("half_sitting")[7:], np.zeros(n))}
+    targets = {"target": (np.array([0.4, -0.3, 0.8]), np.eye(3))}
+    out = []
+    for compiled in (wrench, corners):
+        ti = TickInputs(compiled, robot)
+        ti.reset(q)
+        rows = compiled.evaluate(ti.values(q, v, {}, refs, targets))
+        res = HQPSolver("clarabel", damping=1e-13).solve(
+            [LevelProblem(r.A, r.lb, r.ub, r.eq, r.hard, r.name) for r in rows], compiled.n)
+        assert res.x is not None
+        At, bt = compiled.command_map()
+        out.append((At @ res.x + bt, res.x[: robot.nv], res.status))
+    (tau_w, dv_w, st_w), (tau_c, dv_c, st_c) = out
+    assume(st_w == st_c == "ok")
+    np.testing.assert_allclose(tau_w, tau_c, atol=1e-6 * (1 + np.abs(tau_c).max()))
+    np.testing.assert_allclose(dv_w, dv_c, atol=1e-6 * (1 + np.abs(dv_c).max()))
 
 
 @settings(max_examples=15)
@@ -157,13 +273,8 @@ def test_equations_of_motion_hold_at_the_solution(seed):
     for name, info in compiled.contacts.items():
         fid = robot.frame_id(info["frame"])
         J6 = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
-        Rf, pf = data.oMf[fid].rotation, data.oMf[fid].translation
-        for k, corner in enumerate(info["corners"]):
-            r = Rf @ np.asarray(corner)
-            Jp = J6[:3] - pin.skew(r) @ J6[3:]
-            fk = res.x[info["force_start"] + 3 * k: info["force_start"] + 3 * k + 3]
-            generalized += Jp.T @ fk
-        del pf
+        assert info["wrench"]
+        generalized += J6.T @ res.x[info["force_start"]: info["force_start"] + 6]   # force, moment at the origin
     np.testing.assert_allclose(M @ dv + h, generalized, atol=1e-6 * (1 + np.abs(h).max()))
 
 

@@ -1,8 +1,9 @@
 """Equations of motion and rigid contacts (thesis eq. 3.1), to be declared in a hard level.
 
-With x = (v̇, f) and the corner forces f (world frame) of the active contacts:
+With x = (v̇, f) and the forces f of the active contacts (per contact its wrench, or its
+corner forces, world frame; see :class:`~lexstack.compiler.lowering.ContactInfo`):
 
-    M v̇ + h = Sᵀ τ + J_cᵀ f                (J_c: stacked corner Jacobians, 3k × nv)
+    M v̇ + h = Sᵀ τ + J_cᵀ f      (J_c: the frame's Jacobian for a wrench, the corners' for corner forces)
 
 The floating-base rows (no actuator) are kept as equalities; the actuated rows
 define τ = M_a v̇ + h_a − J_c,aᵀ f, which is eliminated (see :func:`torque_map`).
@@ -26,12 +27,18 @@ TASK = S.EquationsOfMotion
 
 
 def contact_force_map(ctx: LoweringContext) -> ca.SX:
-    """J_cᵀ f as an (nv × n) matrix acting on x."""
+    """J_cᵀ f as an (nv × n) matrix acting on x: J_6ᵀ w for a contact held as its wrench w
+    (force, moment about the frame origin; J_6 the frame's world-aligned Jacobian), the stacked
+    corner Jacobians' transpose times the corner forces otherwise."""
     nv = ctx.nv
     total = ca.SX.zeros(nv, ctx.n)
-    for name in ctx.contacts:
-        Jc, _ = ctx.corner_jacobians(name)
-        total += Jc.T @ ctx.forces(name)
+    for name, info in ctx.contacts.items():
+        if info.wrench:
+            J6, _, _, _ = ctx.contact_terms(name)
+            total += J6.T @ ctx.forces(name)
+        else:
+            Jc, _ = ctx.corner_jacobians(name)
+            total += Jc.T @ ctx.forces(name)
     return total
 
 

@@ -6,6 +6,10 @@ For each corner force f (world frame), with the contact normal n and tangents t1
     (cos θ_j t1 + sin θ_j t2)ᵀ f − μ nᵀ f ≤ 0,     nᵀ f ≥ f_min.
 
 With 4 faces this is the usual pyramid |t1ᵀf| ≤ μ nᵀf, |t2ᵀf| ≤ μ nᵀf.
+
+A contact held as one wrench (:func:`~lexstack.compiler.lowering.wrench_contact`) gets instead
+the faces C w ≤ 0 of the cone of wrenches those corner forces make (contact frame,
+:mod:`lexstack.compiler.wrench_cone`): the same set, in fewer rows and variables.
 """
 from __future__ import annotations
 
@@ -16,6 +20,7 @@ import casadi as ca
 from lexstack.dsl import spec as S
 
 from ..lowering import LoweringContext, Rows
+from ..wrench_cone import wrench_cone
 
 #: the spec node this family lowers
 TASK = S.FrictionCone
@@ -26,6 +31,16 @@ def lower(task: S.FrictionCone, ctx: LoweringContext) -> Rows:
     for name in task.contacts:
         info = ctx.contacts[name]
         _, _, R, _ = ctx.contact_terms(name)
+        if info.wrench:
+            # the faces of the cone its corner forces would make, on the wrench in the contact frame
+            C = ca.DM(wrench_cone(info.corners, info.mu, task.faces))
+            F, Mo = ctx.contact_wrench(name)
+            rows.append(C[:, :3] @ (R.T @ F) + C[:, 3:] @ (R.T @ Mo))
+            m = C.shape[0]
+            lb += [-ca.inf] * m
+            ub += [0.0] * m
+            names += [f"{task.label}[{name}:cone{j}]" for j in range(m)]
+            continue
         t1, t2, n = R[:, 0], R[:, 1], R[:, 2]
         F = ctx.forces(name)
         for k in range(len(info.corners)):
