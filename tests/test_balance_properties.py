@@ -12,7 +12,7 @@ from lexstack.compiler.inputs import TickInputs
 from lexstack.compiler.resolve import moving_links, resolve
 from lexstack.compiler.stack import compile_spec
 from lexstack.dsl import load_spec
-from lexstack.runtime.hqp import HQPSolver, LevelProblem
+from lexstack.runtime.hqp import HQPSolver, LevelProblem, violation
 
 from conftest import SPECS
 
@@ -154,9 +154,10 @@ def test_friction_rows_admit_exactly_the_forces_in_the_pyramid(f, seed):
     assert inside_rows == inside
 
 
-def corner_forces_make(wrench_local, corners, mu):
-    """Oracle: whether forces at ``corners`` (contact frame), each in its pyramid |f_x|, |f_y| ≤ μ f_z,
-    sum to the wrench (F, Mo about the frame origin), by a linear program over the corner forces."""
+def corner_forces_make(wrench_local, corners, mu, forces=False, slack=0.0):
+    """Oracle: whether forces at ``corners`` (contact frame), each in its pyramid |f_x|, |f_y| ≤ μ f_z
+    (to within ``slack`` [N]), sum to the wrench (F, Mo about the frame origin), by a linear program
+    over the corner forces; with ``forces``, those forces (k·3, contact frame) or None."""
     from scipy.optimize import linprog
     k = len(corners)
     A_eq = np.zeros((6, 3 * k))
@@ -167,8 +168,10 @@ def corner_forces_make(wrench_local, corners, mu):
     for i in range(k):
         for j, (a, b) in enumerate(((1, 0), (-1, 0), (0, 1), (0, -1))):
             A_ub[4 * i + j, 3 * i: 3 * i + 3] = (a, b, -mu)
-    res = linprog(np.zeros(3 * k), A_ub=A_ub, b_ub=np.zeros(4 * k), A_eq=A_eq, b_eq=wrench_local,
+    res = linprog(np.zeros(3 * k), A_ub=A_ub, b_ub=np.full(4 * k, slack), A_eq=A_eq, b_eq=wrench_local,
                   bounds=[(None, None)] * (3 * k), method="highs")
+    if forces:
+        return res.x if res.status == 0 else None
     return res.status == 0
 
 
@@ -211,17 +214,17 @@ def test_a_wrench_contacts_friction_rows_admit_exactly_what_its_corner_forces_ma
 
 @settings(max_examples=12, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1))
-def test_a_wrench_contact_gives_the_command_its_corner_forces_give(seed):
-    """The robust stack solved with the soles held as wrenches and as corner forces: the same joint
-    torques and accelerations where every level above the last is met.
+def test_a_wrench_contact_solves_the_hierarchy_its_corner_forces_solve(seed):
+    """The robust stack with the soles held as wrenches and as corner forces, on states where every
+    level above the last is met: (1) every level's optimal violation is the same; (2) the wrench
+    solution, its wrenches split into corner forces by a linear program, meets the corner stack's
+    rows with the same violation per level, so it is a solution of the corner stack too.
 
-    The two describe the same set of wrenches; what differs is the ε-damping ‖x‖², which sees a
-    sole's force once as a wrench and split among four corners otherwise. At the stacks' ε (1e-8)
-    that moves torques by up to about 0.5 % (forces of hundreds of N against a force regularisation
-    of weight 1e-5), so both are solved here with ε = 1e-13, by Clarabel (DAQP's active set is not
-    exact on the corner forces' nearly singular QP: 1e-4 of the last level's optimum off on one
-    state). Where a level above is relaxed, its least-violation compromise depends on how its rows
-    are written, and the two write the friction rows differently."""
+    Joint torques need not be equal: when the optimum is not unique, the ε-damping ‖x‖² picks one,
+    and it sees a sole's force once as a wrench and split among four corners otherwise. So both
+    are solved with ε = 1e-13 (by Clarabel: DAQP's active set is not exact on the corner forces'
+    nearly singular QP). Where a level above is relaxed, its least-violation compromise depends on
+    how its rows are written, and the two write the friction rows differently."""
     c = stacks()
     robot = c["robot"]
     wrench, corners = c["robust"], corner_stacks()[1]
@@ -230,20 +233,34 @@ def test_a_wrench_contact_gives_the_command_its_corner_forces_give(seed):
     n = robot.n_actuated
     refs = {"initial": (robot.posture("half_sitting")[7:], np.zeros(n))}
     targets = {"target": (np.array([0.4, -0.3, 0.8]), np.eye(3))}
-    out = []
+    solved = []
     for compiled in (wrench, corners):
         ti = TickInputs(compiled, robot)
         ti.reset(q)
-        rows = compiled.evaluate(ti.values(q, v, {}, refs, targets))
-        res = HQPSolver("clarabel", damping=1e-13).solve(
-            [LevelProblem(r.A, r.lb, r.ub, r.eq, r.hard, r.name) for r in rows], compiled.n)
+        values = ti.values(q, v, {}, refs, targets)
+        levels = [LevelProblem(r.A.copy(), r.lb.copy(), r.ub.copy(), r.eq, r.hard, r.name)
+                  for r in compiled.evaluate(values)]
+        res = HQPSolver("clarabel", damping=1e-13).solve(levels, compiled.n)
         assert res.x is not None
-        At, bt = compiled.command_map()
-        out.append((At @ res.x + bt, res.x[: robot.nv], res.status))
-    (tau_w, dv_w, st_w), (tau_c, dv_c, st_c) = out
-    assume(st_w == st_c == "ok")
-    np.testing.assert_allclose(tau_w, tau_c, atol=1e-6 * (1 + np.abs(tau_c).max()))
-    np.testing.assert_allclose(dv_w, dv_c, atol=1e-6 * (1 + np.abs(dv_c).max()))
+        solved.append((levels, res, values))
+    (lw, rw, vw), (lc, rc, vc) = solved
+    assume(rw.status == rc.status == "ok")
+    np.testing.assert_allclose(rw.violations, rc.violations, rtol=1e-6, atol=1e-9)
+    x = np.zeros(corners.n)
+    x[: robot.nv] = rw.x[: robot.nv]
+    for name, info in corners.contacts.items():
+        s = wrench.contacts[name]["force_start"]
+        R = vw[f"{name}_R"]
+        local = np.concatenate([R.T @ rw.x[s: s + 3], R.T @ rw.x[s + 3: s + 6]])
+        # in the corners' cone: to round-off, for a solution on its faces
+        forces = corner_forces_make(local, np.asarray(info["corners"]), info["mu"], forces=True,
+                                    slack=1e-7 * (1 + np.abs(local).max()))
+        assert forces is not None
+        for k, f in enumerate(forces.reshape(-1, 3)):
+            x[info["force_start"] + 3 * k: info["force_start"] + 3 * k + 3] = R @ f
+    in_corner_rows = [float(w @ w) for w in (violation(lv, x) for lv in lc)]
+    # the split's slack (≤ 1e-7 of the wrench on each pyramid row) shows as ≤ 1e-6 N² in the friction rows
+    np.testing.assert_allclose(in_corner_rows, rw.violations, rtol=1e-6, atol=1e-6)
 
 
 @settings(max_examples=15)

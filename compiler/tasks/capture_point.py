@@ -266,7 +266,7 @@ class UncertainLinkSet:
         W, a_nominal, t = self._row_terms(Bi, k1, k2)
         # the links without uncertainty: Bi·(their ξ-moment) = D t_nominal − Σ_uncertain m_j a_j
         n0 = self.D_total * t - ca.sum2(m * a_nominal)
-        reach = ca.horzcat(*[ca.mmax(ca.DM(self.offsets[li]) @ W[:, li]) for li in range(L)])
+        reach = ca.horzcat(*[self._reach(li, W[:, li]) for li in range(L)])
         a = a_nominal + reach
 
         def g(tv):
@@ -276,6 +276,15 @@ class UncertainLinkSet:
         for _ in range(REFINEMENT_STEPS):
             t = t + ca.fmax(g(t), 0) / self.D_max
         return t + ca.fmax(g(t), 0) / self.D_min
+
+    def _reach(self, li: int, w: ca.SX) -> ca.SX:
+        """max over link ``li``'s CoM offsets δ of w·δ (w: 3×1, link frame): for a ±com box
+        com·‖w‖₁, the value at its best corner (7 operations instead of 8 dot products and
+        their maximum); for explicit vertices, the maximum over them."""
+        box = self.boxes[li]
+        if box is not None:
+            return box * (ca.fabs(w[0]) + ca.fabs(w[1]) + ca.fabs(w[2])) if box > 0 else ca.SX(0)
+        return ca.mmax(ca.DM(self.offsets[li]) @ w)
 
     def chance_bound(self, Bi, risk: float, k1=None, k2=None) -> ca.SX:
         """u with P(Biᵀ q(φ) > u) ≤ ``risk`` for q = c (k1, k2 None) or c + k1 ċ + k2 c̈₀ (as in
