@@ -195,8 +195,9 @@ class Simulation:
         """Estimated (controller model) and true (simulator) CoM and capture point, world xy [m]."""
         model = self.controller.model
         data = self.controller.tick_inputs.data
+        # the tick left the controller model's CoM and its Jacobian in data (not its velocity)
         c_est = np.array(data.com[0]) if k else np.array(pin.centerOfMass(model, data, q))
-        vc_est = np.array(data.vcom[0]) if k else np.zeros(3)
+        vc_est = data.Jcom.dot(v) if k else np.zeros(3)
         true_model = self.robot.model
         td = self._true_data if hasattr(self, "_true_data") else true_model.createData()
         self._true_data = td

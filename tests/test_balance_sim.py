@@ -27,6 +27,17 @@ def test_nominal_robot_reaches_the_test2_target_with_the_robust_controller():
     assert s["solver_failures"] == 0 and s["fallback_ticks"] == 0
 
 
+def test_the_logged_controller_capture_point_is_the_true_one_when_the_model_is_exact():
+    """balance-test2 has no model errors: the capture point the log gives for the controller's
+    model is the simulator's (CoM and CoM velocity of the same state), tick by tick."""
+    import numpy as np
+    _, sc, robot, compiled = prepare(ROBUST, TEST2)
+    log = Simulation(compiled, robot, sc, RunOptions(clearance=False)).run(0.4).log
+    est, true = np.asarray(log["cp_est"])[1:], np.asarray(log["cp_true"])[1:]
+    assert np.isfinite(est).all() and np.abs(true - true[0]).max() > 1e-4      # the robot moves
+    np.testing.assert_allclose(est, true, atol=1e-9)
+
+
 def test_run_json_reports_balance_fields(capsys):
     assert main(["run", ROBUST, "--scenario", TEST2, "--json", "--no-progress", "--duration", "0.5"]) == 0
     s = json.loads(capsys.readouterr().out)
