@@ -92,9 +92,9 @@ def load_library(lib: Path, name: str, reference: ca.Function | None = None) -> 
     f = ca.external(name, str(lib))
     if reference is not None:
         rng = np.random.default_rng(0)
-        x = rng.normal(size=reference.size1_in(0))
-        a = np.asarray(reference(x)).ravel()
-        b = np.asarray(f(x)).ravel()
+        args = [rng.normal(size=reference.sparsity_in(i).shape) for i in range(reference.n_in())]
+        a = np.asarray(reference(*args)).ravel()
+        b = np.asarray(f(*args)).ravel()
         ok = np.allclose(a, b, rtol=1e-9, atol=1e-9, equal_nan=True)
         if not ok:
             raise CodegenError(f"generated library {lib} disagrees with its CasADi function")

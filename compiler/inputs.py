@@ -44,18 +44,23 @@ class TickInputs:
         self._frame_ids = {f: robot.frame_id(f) for f in frames}
         self.com_initial: np.ndarray | None = None
         self.initial_pose: dict = {}
-        self._buffer = np.zeros(compiled.n_params)
+        #: the controller's own evaluation buffer of the compiled rows (see :meth:`evaluate`)
+        self.rows = compiled.evaluator()
+        self._buffer = self.rows.packed
         # (reader, target, flat) per parameter: the record's reader of its value, and a view of the
         # buffer shaped like the value (1-D for vectors, column-major rows × cols for matrices), so a
         # tick copies each value once. Parameters whose records are fixed within a run are filled at
         # the first tick after a reset (or a change of model), the others every tick
         self._slots, self._run_slots = [], []
-        for slot in compiled.params:
-            a, b = compiled.param_offsets[slot.name]
-            flat = self._buffer[a:b]
+        self._in_place: list[tuple] = []        # (parameter index, reader, slot) of in-place records
+        for index, slot in enumerate(compiled.params):
+            flat = self.rows.slot_view(index)
             target = flat if slot.rows == 1 or slot.cols == 1 else flat.reshape((slot.rows, slot.cols), order="F")
-            (self._run_slots if slot.input.fixed_in_run() else self._slots).append(
-                (slot.input.reader(self._frame_ids), target, flat))
+            entry = (slot.input.reader(self._frame_ids), target, flat)
+            (self._run_slots if slot.input.fixed_in_run() else self._slots).append(entry)
+            if self.torque and slot.input.in_place():
+                self._in_place.append((index, entry))
+        self._tick_slots = self._slots       # the per-tick slots :meth:`evaluate` copies (the others are bound)
         self._run_filled = False
         self._memo: dict = {}
         #: the decision vector x of the last solved tick (the controller sets it; None after a reset
@@ -112,13 +117,41 @@ class TickInputs:
         return {slot.name: slot.input.value(t) for slot in self.compiled.params}
 
     def pack(self, q, v, sensors, refs, targets) -> np.ndarray:
-        """The packed parameter vector (column-major matrices), filled slot by slot."""
+        """The packed parameter vector (column-major matrices), filled slot by slot (every slot,
+        the ones :meth:`evaluate` reads in place too)."""
         t = self._state(q, v, sensors, refs, targets)
         if not self._run_filled:
-            _fill(self._run_slots, t)
-            self._run_filled = True
+            self._start_run(t)
         _fill(self._slots, t)
         return self._buffer
+
+    def evaluate(self, q, v, sensors, refs, targets):
+        """This tick's rows, in the controller's own buffer (:attr:`rows`, a
+        :class:`~lexstack.compiler.stack.RowsEvaluator`): the same as evaluating :meth:`pack`'s
+        vector, but the parameters that are pinocchio data members the tick updates in place (M,
+        h, the CoM and its Jacobian, the joint Jacobians, frame positions and rotations in torque
+        mode: records whose ``in_place`` is true) are read where they lie instead of copied.
+        Returns the per-level rows (views, valid until the next evaluation)."""
+        t = self._state(q, v, sensors, refs, targets)
+        if not self._run_filled:
+            self._start_run(t)
+        _fill(self._tick_slots, t)
+        return self.rows.evaluate()
+
+    def _start_run(self, t: TickState) -> None:
+        """The first tick after a reset or a change of model: fill the parameters fixed within the
+        run, and bind the in-place ones to this data's arrays (a value that cannot be read in place
+        — another layout — is copied every tick instead, which gives the same rows)."""
+        _fill(self._run_slots, t)
+        self.rows.unbind()
+        bound = set()
+        for index, (read, _, _) in self._in_place:
+            value = read(t)
+            if self.rows.bindable(index, value):
+                self.rows.bind(index, value)
+                bound.add(id(read))
+        self._tick_slots = [e for e in self._slots if id(e[0]) not in bound]
+        self._run_filled = True
 
 
 def _fill(slots, t: TickState) -> None:

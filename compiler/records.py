@@ -73,6 +73,12 @@ class TickInput(abc.ABC):
         tick (which quantity, the frame id) decided once: what the runtime calls every tick."""
         return self.value
 
+    def in_place(self) -> bool:
+        """Whether, in torque mode, the value is an array of pinocchio's data that the tick's
+        rigid-body passes (:class:`~lexstack.compiler.inputs.TickInputs`) update in place every tick:
+        then the compiled function may read it where it lies instead of a copy."""
+        return False
+
     def describe(self) -> str:
         fields = ", ".join(f"{f.name}={getattr(self, f.name)!r}" for f in dataclasses.fields(self)
                            if f.name not in ("corners",))
@@ -165,6 +171,11 @@ class ModelTerm(TickInput):
     def value(self, t):
         return self.reader(t.frame_ids)(t)
 
+    def in_place(self):
+        # the CRBA's M and joint Jacobians, nonlinear effects, the CoM and its Jacobian; not the
+        # J̇ terms, which are computed when first read
+        return self.what in ("M", "h", "com", "J_com", "J_joints")
+
     def reader(self, frame_ids):
         read = _MODEL_TERMS.get(self.what)
         if read is None:
@@ -213,6 +224,9 @@ class FrameQuantity(TickInput):
 
     def fixed_in_run(self):
         return self.what in ("p0", "R0")
+
+    def in_place(self):
+        return self.what in ("p", "R")         # pinocchio's frame placements, updated by the tick
 
     def value(self, t):
         return self.reader(t.frame_ids)(t)

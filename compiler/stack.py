@@ -5,16 +5,18 @@ The function exists in two forms built from the same expressions:
 
 * ``function`` — named inputs (one per parameter slot) and outputs ``A_<k>``, ``lb_<k>``,
   ``ub_<k>`` for each level k: for inspection, tests and ``lexstack compile``;
-* ``flat`` — one input vector (all slots concatenated) and one output vector (all
-  levels' A column-major, then lb, ub, the torque map, and the last level's normal
-  equations when it is a least-squares level), used on the hot path through a zero-copy
-  CasADi buffer, optionally code-generated to C (:mod:`lexstack.compiler.codegen`).
+* ``flat`` — the same inputs and one output vector (all levels' A column-major, then lb,
+  ub, the torque map, and the last level's normal equations when it is a least-squares
+  level), used on the hot path through a zero-copy CasADi buffer (:class:`RowsEvaluator`:
+  each input read from its slice of one packed vector, or in place from an array bound to
+  it), optionally code-generated to C (:mod:`lexstack.compiler.codegen`).
 """
 from __future__ import annotations
 
 import hashlib
 import json
 import math
+import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -32,8 +34,8 @@ from .robots import RobotModel, inertia_hash
 from .skin import SkinCell, SkinError, expand_sensors
 from .tasks import FAMILIES, LOWERINGS
 
-FORMAT_VERSION = 8      # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
-#                         7: a planned reference's ahead; 8: contacts held as one wrench
+FORMAT_VERSION = 9      # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
+#                         7: a planned reference's ahead; 8: contacts held as one wrench; 9: an input per parameter
 
 
 def emits_normal_equations(levels) -> bool:
@@ -187,53 +189,26 @@ class CompiledStack:
                 f"{self.model_hash[:12]}, the controller model is {got[:12]}: compile the stack for that model")
 
     # -- evaluation -------------------------------------------------------------------
-    def _ensure_evaluator(self):
+    def evaluator(self) -> "RowsEvaluator":
+        """A new evaluation buffer of this stack's rows (a controller keeps its own, see
+        :class:`RowsEvaluator`)."""
+        return RowsEvaluator(self)
+
+    def _ensure_evaluator(self) -> "RowsEvaluator":
         if self._evaluator is None:
-            self._in = np.zeros(self.n_params)
-            self._out = np.zeros(self.n_out)
-            buf, trigger = self.flat.buffer()
-            buf.set_arg(0, memoryview(self._in))
-            buf.set_res(0, memoryview(self._out))
-            self._evaluator = (buf, trigger)
-            out, n, M = self._out, self.n, self.n_rows
-            # views into the output buffer, valid for every evaluation
-            A, lb, ub = out[:M * n].reshape((M, n), order="F"), out[M * n:M * n + M], out[M * n + M:M * (n + 2)]
-            eq = np.concatenate(self._eq) if self._eq else np.zeros(0, dtype=bool)
-            eq.flags.writeable = False      # fixed at compile time (a solver may key its setup on it)
-            self._stacked = (A, lb, ub, eq)
-            self._views = [LevelRows(A[r0:r1], lb[r0:r1], ub[r0:r1], e, lv.hard, lv.name)
-                           for lv, r0, r1, e in zip(self.levels, self._row_starts, self._row_starts[1:], self._eq)]
-            # blocks that must be finite (the A matrices, the normal equations) and blocks that may
-            # hold ±inf but no NaN (the bounds, the torque map's offset), for rows_finite
-            self._a_slices = [(0, M * n)]
-            self._bound_slices = [(M * n, M * (n + 2))]
-            self._tau = None
-            if self._tau_layout is not None:
-                a0, a1, b1 = self._tau_layout
-                self._a_slices.append((a0, a1))
-                self._bound_slices.append((a1, b1))
-                self._tau = (out[a0:a1].reshape((self.n_act, n), order="F"), out[a1:b1])
-            self._normal = None
-            if self._normal_layout is not None:
-                a0, a1, b1 = self._normal_layout
-                self._a_slices.append((a0, b1))
-                # LᵀL is symmetric, so its column-major block read row by row is the same matrix
-                # (to rounding), and a C-contiguous one: what DAQP takes without a copy
-                self._normal = (out[a0:a1].reshape((n, n)), out[a1:b1])
+            self._evaluator = RowsEvaluator(self)
         return self._evaluator
 
     def stacked_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Every level's rows as one (A (M×n), lb, ub, eq), highest level first — views of the
         buffer :meth:`evaluate_flat` fills; level k is rows ``row_starts[k]:row_starts[k+1]``."""
-        self._ensure_evaluator()
-        return self._stacked
+        return self._ensure_evaluator().stacked
 
     def normal_equations(self) -> tuple[np.ndarray, np.ndarray] | None:
         """The last level's normal equations (LᵀL (n×n), Lᵀb (n,)) for its rows L x = b, as
         views of the buffer :meth:`evaluate_flat` fills (computed in the compiled function, which
         knows L's structural zeros); None unless that level is soft and all equalities."""
-        self._ensure_evaluator()
-        return self._normal
+        return self._ensure_evaluator().normal
 
     @property
     def row_starts(self) -> list[int]:
@@ -244,41 +219,20 @@ class CompiledStack:
 
         The arrays are views into one output buffer, overwritten by the next call: copy what
         must outlive the tick (:meth:`LevelRows.copy`)."""
-        _, trigger = self._ensure_evaluator()
-        self._in[:] = p
-        trigger()
-        return self._views
+        return self._ensure_evaluator().evaluate(p)
 
     def rows_finite(self) -> bool:
-        """After an evaluation: every A entry (and normal-equation entry) finite, and no bound NaN
-        (bounds may be ±inf)."""
-        out = self._out
-        for a0, a1 in self._bound_slices:
-            if a1 > a0 and math.isnan(out[a0:a1].max()):     # a maximum is NaN exactly when an entry is
-                return False
-        for a0, a1 in self._a_slices:
-            # one dot product per block; a non-finite one is looked at entry by entry (overflow)
-            block = out[a0:a1]
-            if not math.isfinite(block.dot(block)) and not np.isfinite(block).all():
-                return False
-        return True
+        """After an :meth:`evaluate_flat`: see :meth:`RowsEvaluator.rows_finite`."""
+        return self._ensure_evaluator().rows_finite()
 
     def torque(self, x: np.ndarray) -> np.ndarray:
-        """Torque mode: the joint torques τ = A x + b [N·m] (n_act,) of the decision vector x, with
-        the torque map of the last evaluation (read in place: no copy of the map)."""
-        self._ensure_evaluator()
-        if self._tau is None:
-            raise CompiledStackError("a velocity-mode stack has no torque map")
-        tau = self._tau[0].dot(x)
-        tau += self._tau[1]
-        return tau
+        """Torque mode: τ of x with the torque map of the last :meth:`evaluate_flat`
+        (:meth:`RowsEvaluator.torque`)."""
+        return self._ensure_evaluator().torque(x)
 
     def command_map(self) -> tuple[np.ndarray, np.ndarray] | None:
         """Torque mode: (A, b) with τ = A x + b from the last evaluation; None in velocity mode."""
-        self._ensure_evaluator()
-        if self._tau is None:
-            return None
-        return self._tau[0].copy(), self._tau[1].copy()
+        return self._ensure_evaluator().command_map()
 
     def pack(self, values: dict[str, np.ndarray]) -> np.ndarray:
         """Pack named parameter values (column-major for matrices) into the flat input vector."""
@@ -485,16 +439,136 @@ def _check_planned(spec: S.Spec, rep: Reporter) -> None:
                        hint=f"add a level with one of {', '.join(kinds)}, or use joint_trajectory(...)")
 
 
+class RowsEvaluator:
+    """One buffer for evaluating a compiled stack's rows, and the views of what it holds.
+
+    Its inputs: each parameter is read from its own slice of :attr:`packed` (column-major), unless
+    :meth:`bind` pointed it at another array, which is then read where it lies at every
+    evaluation, with no copy (the tick binds pinocchio's data members: M, h, the CoM and its
+    Jacobian, frame poses). Its output: every level's rows, the torque map and the normal
+    equations, as views overwritten by the next evaluation. A controller keeps its own, so
+    controllers that share a compiled stack do not share bound inputs or rows."""
+
+    def __init__(self, stack: "CompiledStack"):
+        self.stack = stack
+        #: every parameter's value, packed in slot order (column-major): what an unbound parameter is read from
+        self.packed = np.zeros(stack.n_params)
+        self.out = np.zeros(stack.n_out)
+        self._buffer, self._trigger = stack.flat.buffer()
+        self._slices = [self.packed[a:b] for a, b in (stack.param_offsets[p.name] for p in stack.params)]
+        for i, own in enumerate(self._slices):
+            self._buffer.set_arg(i, memoryview(own))
+        self._bound: dict[int, np.ndarray] = {}      # parameter index -> the array it is read from
+        #: how long the last evaluation's compiled function took [s] (the controller's timings)
+        self.last_trigger_s = 0.0
+        self._buffer.set_res(0, memoryview(self.out))
+        out, n, M = self.out, stack.n, stack.n_rows
+        A, lb, ub = out[:M * n].reshape((M, n), order="F"), out[M * n:M * n + M], out[M * n + M:M * (n + 2)]
+        eq = np.concatenate(stack._eq) if stack._eq else np.zeros(0, dtype=bool)
+        eq.flags.writeable = False      # fixed at compile time (a solver may key its setup on it)
+        #: every level's rows as one (A (M×n), lb, ub, eq), see :meth:`CompiledStack.stacked_rows`
+        self.stacked = (A, lb, ub, eq)
+        #: per level, its rows (views of :attr:`stacked`)
+        self.levels = [LevelRows(A[r0:r1], lb[r0:r1], ub[r0:r1], e, lv.hard, lv.name)
+                       for lv, r0, r1, e in zip(stack.levels, stack._row_starts, stack._row_starts[1:], stack._eq)]
+        # blocks that must be finite (the A matrices, the normal equations) and blocks that may
+        # hold ±inf but no NaN (the bounds, the torque map's offset), for rows_finite
+        self._a_slices = [(0, M * n)]
+        self._bound_slices = [(M * n, M * (n + 2))]
+        self._tau = None
+        if stack._tau_layout is not None:
+            a0, a1, b1 = stack._tau_layout
+            self._a_slices.append((a0, a1))
+            self._bound_slices.append((a1, b1))
+            self._tau = (out[a0:a1].reshape((stack.n_act, n), order="F"), out[a1:b1])
+        #: the last level's (LᵀL, Lᵀb), see :meth:`CompiledStack.normal_equations`
+        self.normal = None
+        if stack._normal_layout is not None:
+            a0, a1, b1 = stack._normal_layout
+            self._a_slices.append((a0, b1))
+            # LᵀL is symmetric, so its column-major block read row by row is the same matrix
+            # (to rounding), and a C-contiguous one: what DAQP takes without a copy
+            self.normal = (out[a0:a1].reshape((n, n)), out[a1:b1])
+
+    def slot_view(self, index: int) -> np.ndarray:
+        """Parameter ``index``'s own slice of :attr:`packed` (flat, column-major)."""
+        return self._slices[index]
+
+    def bindable(self, index: int, array) -> bool:
+        """Whether parameter ``index`` can be read from ``array`` in place: float64, its slot's
+        size, and laid out column-major in one block (a 1-D array, or a Fortran-ordered matrix of
+        the slot's shape)."""
+        slot = self.stack.params[index]
+        if not isinstance(array, np.ndarray) or array.dtype != np.float64 or array.size != slot.size:
+            return False
+        if array.ndim == 1:
+            return array.flags.c_contiguous
+        return array.shape == (slot.rows, slot.cols) and array.flags.f_contiguous
+
+    def bind(self, index: int, array: np.ndarray) -> None:
+        """Read parameter ``index`` from ``array`` at every evaluation, in place (see
+        :meth:`bindable`; raises ValueError otherwise). The array must keep its memory for as long
+        as it is bound — a member of pinocchio's data, updated in place each tick."""
+        if not self.bindable(index, array):
+            raise ValueError(f"parameter '{self.stack.params[index].name}' cannot be read in place from this array")
+        self._buffer.set_arg(index, memoryview(array.ravel(order="K")))
+        self._bound[index] = array
+
+    def unbind(self) -> None:
+        """Read every parameter from :attr:`packed` again."""
+        for i in self._bound:
+            self._buffer.set_arg(i, memoryview(self._slices[i]))
+        self._bound = {}
+
+    @property
+    def bound(self) -> frozenset[int]:
+        """The parameters read in place from arrays of their own."""
+        return frozenset(self._bound)
+
+    def evaluate(self, p: np.ndarray | None = None) -> list[LevelRows]:
+        """Evaluate the rows; ``p``: a packed parameter vector to copy into :attr:`packed` first
+        (None: it is already filled). Returns the per-level views, overwritten by the next call."""
+        if p is not None:
+            self.packed[:] = p
+        t0 = time.perf_counter()
+        self._trigger()
+        self.last_trigger_s = time.perf_counter() - t0
+        return self.levels
+
+    def rows_finite(self) -> bool:
+        """After an evaluation: every A entry (and normal-equation entry) finite, and no bound NaN
+        (bounds may be ±inf)."""
+        out = self.out
+        for a0, a1 in self._bound_slices:
+            if a1 > a0 and math.isnan(out[a0:a1].max()):     # a maximum is NaN exactly when an entry is
+                return False
+        for a0, a1 in self._a_slices:
+            # one dot product per block; a non-finite one is looked at entry by entry (overflow)
+            block = out[a0:a1]
+            if not math.isfinite(block.dot(block)) and not np.isfinite(block).all():
+                return False
+        return True
+
+    def torque(self, x: np.ndarray) -> np.ndarray:
+        """Torque mode: the joint torques τ = A x + b [N·m] (n_act,) of the decision vector x, with
+        the torque map of the last evaluation (read in place: no copy of the map)."""
+        if self._tau is None:
+            raise CompiledStackError("a velocity-mode stack has no torque map")
+        tau = self._tau[0].dot(x)
+        tau += self._tau[1]
+        return tau
+
+    def command_map(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Torque mode: (A, b) with τ = A x + b from the last evaluation; None in velocity mode."""
+        if self._tau is None:
+            return None
+        return self._tau[0].copy(), self._tau[1].copy()
+
+
 def _flat_function(syms: list[ca.SX], outs: list[ca.SX], n_levels: int, normal: bool) -> ca.Function:
-    """One input vector p (all slots, column-major) -> one output vector: vec of every level's A
-    stacked (column-major), every lb, every ub, then the torque map's (A, b) if any, then — with
-    ``normal`` — the last level's LᵀL (column-major) and Lᵀb, for its rows L x = lb."""
-    sizes = [s.numel() for s in syms]
-    p = ca.SX.sym("p", int(sum(sizes)))
-    pieces, off = [], 0
-    for s, k in zip(syms, sizes):
-        pieces.append(ca.reshape(p[off: off + k], s.shape[0], s.shape[1]))
-        off += k
+    """One input per parameter slot (its matrix, read column-major) -> one output vector: vec of
+    every level's A stacked (column-major), every lb, every ub, then the torque map's (A, b) if
+    any, then — with ``normal`` — the last level's LᵀL (column-major) and Lᵀb, for its rows L x = lb."""
     level_outs, rest = outs[:3 * n_levels], outs[3 * n_levels:]
     A_all = ca.vertcat(*level_outs[0::3]) if n_levels else ca.SX.zeros(0, 1)
     pieces_out = [ca.vec(ca.densify(A_all)), *[ca.densify(o) for o in level_outs[1::3]],
@@ -503,9 +577,8 @@ def _flat_function(syms: list[ca.SX], outs: list[ca.SX], n_levels: int, normal: 
         # on the sparse L, so the products of its structural zeros are never formed
         L, b = ca.sparsify(level_outs[-3]), level_outs[-2]
         pieces_out += [ca.vec(ca.densify(ca.mtimes(L.T, L))), ca.densify(ca.mtimes(L.T, b))]
-    flat_out = ca.vertcat(*pieces_out)
-    expr = ca.densify(ca.substitute([flat_out], syms, pieces)[0])
-    return ca.Function("rows_flat", [p], [expr], ["p"], ["rows"])
+    expr = ca.densify(ca.vertcat(*pieces_out))
+    return ca.Function("rows_flat", list(syms), [expr], [f"p{i}" for i in range(len(syms))], ["rows"])
 
 
 def _references(spec: S.Spec) -> dict:

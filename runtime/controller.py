@@ -275,15 +275,15 @@ class Controller:
             self.counters["state_faults"] += 1
             return self._fallback(q, t, StepStatus.FALLBACK, "non-finite state", tick0)
         c = self.compiled
-        p = self.tick_inputs.pack(q, v, distances, jrefs, refs.targets)
-        t_pack = time.perf_counter()
-        rows = c.evaluate_flat(p)
+        ev = self.tick_inputs.rows
+        rows = self.tick_inputs.evaluate(q, v, distances, jrefs, refs.targets)
         t_eval = time.perf_counter()
-        if not c.rows_finite():
+        t_pack = t_eval - ev.last_trigger_s
+        if not ev.rows_finite():
             self.counters["nonfinite_rows"] += 1
             return self._fallback(q, t, StepStatus.FALLBACK, "non-finite rows", tick0, rows=rows,
                                   stamps=(t_pack, t_eval, time.perf_counter()))
-        result = self.solver.solve(rows, c.n, c.stacked_rows(), c.normal_equations())
+        result = self.solver.solve(rows, c.n, ev.stacked, ev.normal)
         t_solve = time.perf_counter()
         if result.x is None:
             self.counters["solver_failures"] += 1
@@ -305,7 +305,7 @@ class Controller:
             status = StepStatus.RELAXED
             relaxed = self._relaxed_rows(rows, x)
         if c.mode == "torque":
-            command = c.torque(x)
+            command = ev.torque(x)
             self._last_torque = command
         else:
             command = x[self._base_nv:].copy()

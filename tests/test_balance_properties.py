@@ -230,6 +230,7 @@ def test_a_wrench_contact_solves_the_hierarchy_its_corner_forces_solve(seed):
     wrench, corners = c["robust"], corner_stacks()[1]
     assert wrench.n == 50 and corners.n == 62
     q, v = random_state(robot, seed)
+    v *= 0.2            # slower than random_state's: most of these states leave every level met
     n = robot.n_actuated
     refs = {"initial": (robot.posture("half_sitting")[7:], np.zeros(n))}
     targets = {"target": (np.array([0.4, -0.3, 0.8]), np.eye(3))}
@@ -353,3 +354,33 @@ def test_every_torque_mode_parameter_is_what_computeAllTerms_gives(seed):
     for name, value in want.items():
         have = np.triu(got[name]) if name == "M" else np.asarray(got[name])
         np.testing.assert_allclose(have, value, rtol=1e-12, atol=1e-12, err_msg=name)
+
+
+def test_the_controllers_rows_read_in_place_are_the_rows_of_the_packed_values():
+    """The controller's buffer reads M, h, the CoM terms and frame poses where pinocchio keeps them:
+    its rows equal those of every parameter's value packed and evaluated in the stack's own buffer,
+    tick after tick, after a reset, and after a change of controller model (new data to bind)."""
+    from lexstack.compiler.inputs import perturbed_model
+    c = stacks()
+    robot, compiled = c["robot"], c["robust"]
+    n = robot.n_actuated
+    targets = {"target": (np.array([0.4, -0.3, 0.8]), np.eye(3))}
+    ti = TickInputs(compiled, robot)
+    nb = robot.model.njoints - 1
+    rng = np.random.default_rng(5)
+    for change in ("start", "reset", "model"):
+        if change == "model":
+            ti.set_model(perturbed_model(robot, rng.uniform(-0.2, 0.2, nb), rng.uniform(-0.02, 0.02, (nb, 3))))
+        q0, _ = random_state(robot, 100)
+        ti.reset(q0)
+        for seed in range(4):
+            q, v = random_state(robot, seed + (10 if change != "start" else 0))
+            refs = {"initial": (q[7:] + 0.01, np.zeros(n))}
+            ti.evaluate(q, v, {}, refs, targets)
+            mine = [a.copy() for a in ti.rows.stacked[:3]] + [ti.rows.normal[0].copy(), ti.rows.command_map()[0]]
+            compiled.evaluate(ti.values(q, v, {}, refs, targets))
+            packed = list(compiled.stacked_rows()[:3]) + [compiled.normal_equations()[0], compiled.command_map()[0]]
+            for a, b in zip(mine, packed):
+                np.testing.assert_array_equal(a, b)
+        names = {compiled.params[i].name for i in ti.rows.bound}
+        assert {"M", "h", "com", "J_com", "left_sole_p", "left_sole_R"} <= names

@@ -53,7 +53,9 @@ def test_codegen_builds_loads_and_caches_by_content(tmp_path, monkeypatch, capsy
     loaded.evaluate_flat(p)
     A, lb, ub, _ = loaded.stacked_rows()
     N, g = loaded.normal_equations()
-    ref = np.asarray(loaded.flat_source(p)).ravel()
+    args = [p[a:b].reshape((slot.rows, slot.cols), order="F")
+            for slot, (a, b) in ((slot, loaded.param_offsets[slot.name]) for slot in loaded.params)]
+    ref = np.asarray(loaded.flat_source(*args)).ravel()
     assert np.allclose(np.concatenate([A.ravel(order="F"), lb, ub, N.ravel(order="F"), g]), ref, equal_nan=True)
     # the same content reuses the library; another spec gets another one
     assert main(["compile", UR5, "-o", str(tmp_path / "again"), "--codegen", "--json"]) == 0

@@ -71,16 +71,16 @@ def test_backup_backend_absorbs_main_backend_failures():
 def test_nonfinite_rows_are_caught(monkeypatch):
     _, sc, robot, compiled = setup()
     sim = Simulation(compiled, robot, sc, RunOptions(clearance=False))
-    real = sim.controller.tick_inputs.pack
+    rows = sim.controller.tick_inputs.rows
+    real = rows.evaluate
     count = {"n": 0}
 
-    def corrupt(*a, **kw):
-        p = real(*a, **kw).copy()
+    def corrupt(p=None):
         count["n"] += 1
         if count["n"] % 10 == 0:
-            p[0] = np.nan                            # a NaN joint reading
-        return p
-    monkeypatch.setattr(sim.controller.tick_inputs, "pack", corrupt)
+            rows.packed[0] = np.nan                  # a NaN joint reading reaches the compiled rows
+        return real(p)
+    monkeypatch.setattr(rows, "evaluate", corrupt)
     s = sim.run(1.0).summary
     assert s["nonfinite_rows"] == 10 and s["fallback_ticks"] == 10 and s["ticks"] == 100
 
