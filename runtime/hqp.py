@@ -421,6 +421,7 @@ class HQPSolver:
         self.screening = screening
         self._active: np.ndarray | None = None       # per row above the last level: solves since active
         self._held: tuple | None = None     # (row indices, their read-only equality marks) of the last screened QP
+        self._not_eq: tuple | None = None   # (read-only equality marks, their negation)
         self.backup = make_backend(backup) if backup is not None and backup != self.backend.name else None
         self.backup_solves = 0       # QPs the main backend failed on and the backup solved (counted, logged)
         self._shape_memo = None
@@ -548,7 +549,8 @@ class HQPSolver:
             use = np.ones(m, dtype=bool)
         else:
             # rows that bound nothing (both bounds infinite) are never active, so they age out too
-            use = eq | (age < SCREEN_HOLD)
+            use = age < SCREEN_HOLD
+            use |= eq
         while True:
             # the rows this QP holds are checked below, with the ones it leaves out
             rows = use.nonzero()[0]              # one index array for the four row selections
@@ -566,7 +568,14 @@ class HQPSolver:
             if x is None:           # a relaxation is infeasible: so is the whole QP
                 self._active = None
                 return None
-            gap, scale, short = _distances(A.dot(x), lb, ub)
+            y = A.dot(x)
+            # how far each row is outside [lb, ub] (negative: inside, by its distance to the nearer
+            # bound); an answer no row misses by SCREEN_TOL itself needs no row-by-row look (the
+            # usual case: then no row is short by SCREEN_TOL relative either)
+            over = np.maximum(lb - y, y - ub)
+            if over.max() <= SCREEN_TOL:
+                break
+            gap, scale, short = _distances(y, lb, ub)
             if not short.any():
                 break
             if (gap[use] < -ACCEPT_TOL * scale[use]).any():
@@ -576,16 +585,32 @@ class HQPSolver:
                 if x is None:
                     self._active = None
                     return None
-                gap, scale, short = _distances(A.dot(x), lb, ub)
+                y = A.dot(x)
+                over = np.maximum(lb - y, y - ub)
+                gap, scale, short = _distances(y, lb, ub)
             missed = short & ~use
             if not missed.any():
                 break
             use = use | missed
-        now = gap <= ACTIVE_TOL * scale
-        now &= ~eq
+        # rows within ACTIVE_TOL (relative to 1 + |A x|) of a bound, equalities aside, are active now
+        scale = np.abs(y)
+        scale += 1.0
+        scale *= -ACTIVE_TOL
+        now = over >= scale
+        now &= self._inequality(eq)
         age += 1
         age[now] = 0
         return x
+
+    def _inequality(self, eq: np.ndarray) -> np.ndarray:
+        """~eq, worked out once for a compiled stack's read-only marks."""
+        memo = self._not_eq
+        if memo is not None and memo[0] is eq:
+            return memo[1]
+        inv = ~eq
+        if not eq.flags.writeable:
+            self._not_eq = (eq, inv)
+        return inv
 
     # -- the cascade ---------------------------------------------------------------------
     def _cascade(self, levels: list[LevelProblem], n: int):
