@@ -265,40 +265,53 @@ class SupportPolygon(TickInput):
         return self.frames
 
     def value(self, t):
+        return self.reader(t.frame_ids)(t)
+
+    def reader(self, frame_ids):
+        index = ("B", "b", "z").index(self.what)
         key = ("polygon", self.label)
-        if key not in t.cache:
-            t.cache[key] = self._compute(t)
-        B, b, z = t.cache[key]
-        return {"B": B, "b": b, "z": z}[self.what]
+
+        def read(t):
+            polygon = t.cache.get(key)
+            if polygon is None:
+                polygon = t.cache[key] = self._compute(t)
+            return polygon[index]
+        return read
 
     def _compute(self, t):
         key = ("polygon", self.label)
         memo = t.memo.get(key)
         if memo is None or memo[0] is not t.frame_ids:
             # per contact: its frame id, its corners (k, 3) and the rows of a (K, 3) array of every
-            # contact's corners where they go; kept with the controller model
+            # contact's corners where they go; and the largest |coordinate| of any corner. Kept with
+            # the controller model
             contacts, start = [], 0
             for f, c in zip(self.frames, self.corners):
                 corners = np.asarray(c, dtype=float).reshape(-1, 3)
                 contacts.append((t.frame_ids[f], corners, slice(start, start + len(corners))))
                 start += len(corners)
-            memo = (t.frame_ids, contacts, None)
+            reach = max((float(np.abs(c).max()) for _, c, _ in contacts), default=0.0)
+            memo = (t.frame_ids, contacts, None, reach)
             t.memo[key] = memo
         contacts = memo[1]
+        frames = [frame_pose(t, fid) for fid, _, _ in contacts]
+        # the contact frames' poses now, one vector: position (3) and rotation (9) per contact
+        poses = np.concatenate([a for p, R in frames for a in (p, R.ravel(order="K"))])
+        # the feet rarely move: reuse the polygon while every corner stays within 0.1 mm of where
+        # it was computed (far below the polygon margin). A corner c moves by at most
+        # max|Δp| + 3 max|ΔR| max|c| per coordinate, so a pose change below 1e-4 / (1 + 3 max|c|)
+        # in every entry keeps every corner within that
+        last = memo[2]
+        if last is not None and np.abs(poses - last[0]).max() * (1.0 + 3.0 * memo[3]) <= 1e-4:
+            return last[1]
         pts = np.empty((contacts[-1][2].stop if contacts else 0, 3))      # the corners in the world
-        for fid, corners, rows in contacts:
-            p, R = frame_pose(t, fid)
+        for (_, corners, rows), (p, R) in zip(contacts, frames):
             block = pts[rows]
             np.dot(corners, R.T, out=block)
             block += p
-        # the feet rarely move: reuse the polygon while every corner stays within 0.1 mm of where
-        # it was computed (far below the polygon margin)
-        last = memo[2]
-        if last is not None and np.abs(pts - last[0]).max() <= 1e-4:
-            return last[1]
         B, b = support_polygon(pts[:, :2], self.margin, self.rows)
         result = (B, b, np.array([pts[:, 2].mean()]))
-        t.memo[key] = (memo[0], memo[1], (pts, result))
+        t.memo[key] = (memo[0], memo[1], (poses, result), memo[3])
         return result
 
 

@@ -76,3 +76,54 @@ def test_duplicate_and_collinear_corners_give_no_degenerate_row(pts):
         hull = ConvexHull(unique)
         assert len(bu) == len(hull.vertices)          # collinear corners are no vertices
         assert len(np.unique(np.round(Bu, 9), axis=0)) == len(bu)      # no edge twice
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), size=st.sampled_from([1e-7, 1e-6, 1e-5, 3e-5, 1e-4, 1e-3, 1e-2]))
+def test_the_tick_reuses_a_polygon_only_while_every_corner_stays_within_a_tenth_of_a_millimetre(seed, size):
+    """The Talos stacks' support polygon, filled tick after tick while the legs move by ``size``
+    [rad] per joint: whatever polygon the tick reuses, each of its half-planes touches the hull
+    of the corners where pinocchio puts them now (less the margin) within 0.1 mm, so no move
+    beyond that is hidden by the reuse."""
+    import pinocchio as pin
+    from lexstack.compiler.inputs import TickInputs
+    from lexstack.compiler.resolve import resolve
+    from lexstack.compiler.stack import compile_spec
+    from lexstack.dsl import load_spec
+
+    from conftest import SPECS
+    if "stack" not in _talos:
+        spec = load_spec(SPECS / "talos_balance.stack.yaml")
+        robot = resolve(spec)
+        _talos.update(stack=compile_spec(spec, robot), robot=robot)
+    compiled, robot = _talos["stack"], _talos["robot"]
+    rng = np.random.default_rng(seed)
+    q = robot.posture("half_sitting").copy()
+    ti = TickInputs(compiled, robot)
+    ti.reset(q)
+    n = robot.n_actuated
+    refs = {"initial": (q[7:], np.zeros(n))}
+    targets = {"target": (np.zeros(3), np.eye(3))}
+    data = robot.model.createData()
+    for _ in range(6):
+        q = q.copy()
+        q[7:19] += rng.uniform(-size, size, 12)                # the leg joints
+        got = ti.values(q, np.zeros(robot.nv), {}, refs, targets)
+        pin.framesForwardKinematics(robot.model, data, q)
+        pts = []
+        for c in compiled.contacts.values():
+            M = data.oMf[robot.frame_id(c["frame"])]
+            pts += [M.act(np.asarray(p, dtype=float)) for p in c["corners"]]
+        xy = np.array(pts)[:, :2]
+        Bg, bg = got["capture_point_B"], got["capture_point_b"]
+        used = np.isfinite(bg)
+        assert used.sum() >= 3
+        # each half-plane the tick uses touches the hull of the corners as they are now, shrunk by
+        # the margin, within 0.1 mm along its normal (up to 0.15 mm with the normal's own error);
+        # counting rows would not do: corners of two feet side by side lie on one line within
+        # round-off, so the hull may keep one more or one less of them from one pose to the next
+        support = (Bg[used] @ xy.T).max(axis=1) - 0.002
+        np.testing.assert_allclose(bg[used], support, atol=1.5e-4)
+
+
+_talos: dict = {}
