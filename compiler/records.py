@@ -283,35 +283,31 @@ class SupportPolygon(TickInput):
         memo = t.memo.get(key)
         if memo is None or memo[0] is not t.frame_ids:
             # per contact: its frame id, its corners (k, 3) and the rows of a (K, 3) array of every
-            # contact's corners where they go; and the largest |coordinate| of any corner. Kept with
-            # the controller model
+            # contact's corners where they go; kept with the controller model
             contacts, start = [], 0
             for f, c in zip(self.frames, self.corners):
                 corners = np.asarray(c, dtype=float).reshape(-1, 3)
                 contacts.append((t.frame_ids[f], corners, slice(start, start + len(corners))))
                 start += len(corners)
-            reach = max((float(np.abs(c).max()) for _, c, _ in contacts), default=0.0)
-            memo = (t.frame_ids, contacts, None, reach)
+            memo = (t.frame_ids, contacts, None)
             t.memo[key] = memo
         contacts = memo[1]
-        frames = [frame_pose(t, fid) for fid, _, _ in contacts]
-        # the contact frames' poses now, one vector: position (3) and rotation (9) per contact
-        poses = np.concatenate([a for p, R in frames for a in (p, R.ravel(order="K"))])
-        # the feet rarely move: reuse the polygon while every corner stays within 0.1 mm of where
-        # it was computed (far below the polygon margin). A corner c moves by at most
-        # max|Δp| + 3 max|ΔR| max|c| per coordinate, so a pose change below 1e-4 / (1 + 3 max|c|)
-        # in every entry keeps every corner within that
-        last = memo[2]
-        if last is not None and np.abs(poses - last[0]).max() * (1.0 + 3.0 * memo[3]) <= 1e-4:
-            return last[1]
         pts = np.empty((contacts[-1][2].stop if contacts else 0, 3))      # the corners in the world
-        for (_, corners, rows), (p, R) in zip(contacts, frames):
+        for fid, corners, rows in contacts:
+            p, R = frame_pose(t, fid)
             block = pts[rows]
             np.dot(corners, R.T, out=block)
             block += p
+        # the feet rarely move: reuse the polygon while every corner stays within 0.1 mm of where
+        # it was computed (far below the polygon margin). (Testing the frames' poses first, which
+        # would skip placing the corners, was slower: on a balance trial they move more than such a
+        # test allows on most ticks where the corners stay within 0.1 mm.)
+        last = memo[2]
+        if last is not None and np.abs(pts - last[0]).max() <= 1e-4:
+            return last[1]
         B, b = support_polygon(pts[:, :2], self.margin, self.rows)
         result = (B, b, np.array([pts[:, 2].mean()]))
-        t.memo[key] = (memo[0], memo[1], (poses, result), memo[3])
+        t.memo[key] = (memo[0], memo[1], (pts, result))
         return result
 
 
