@@ -8,7 +8,8 @@ ticks), one recording per spec:
 * lexstack: ``talos_robust.stack.yaml`` or ``talos_balance.stack.yaml`` — a strict 4-level hierarchy,
   hard dynamics (equations of motion, rigid sole contacts with kp 30 / kd 10 drift correction) >
   constraints (torque, acceleration 30 rad/s², joint-position and 9.14 rad/s velocity limits,
-  friction pyramids μ 0.3 on the 4 corner forces of each sole) > balance (capture point inside the
+  each sole's wrench inside the cone its 4 corners' friction pyramids μ 0.3 make: friction, centre
+  of pressure and yaw-moment faces, 16 per sole) > balance (capture point inside the
   support polygon, 2 mm margin; robust: the bound holds for every link mass ±10 % and CoM ±10 mm) >
   tasks (reach kp 40 weight 1, posture kp 30 weight 1e-2, tangential force and moment
   regularisation weight 1e-5); cascade over DAQP.
@@ -32,8 +33,9 @@ balance level above the tasks; its limits are hard, lexstack's relax with least 
 capture-point (DCM) rows in the dynamics solver (``CoMPolygonConstraint`` with ``dcm`` exists only
 for the kinematics solver), hence no robust capture-point bound over an inertial-parameter polytope
 either; joint acceleration limits (no such constraint in the dynamics solver); lexstack's
-"stop within one period" joint-limit rows (PlaCo uses a safe-deceleration bound); per-corner
-contact forces (PlaCo: one wrench per sole, no torsional friction bound).
+"stop within one period" joint-limit rows (PlaCo uses a safe-deceleration bound); the yaw-moment
+faces of the soles' wrench cones (PlaCo's planar contact has friction and centre-of-pressure rows, no
+torsional friction bound). Both hold one 6D wrench per sole: 50 variables each.
 
 Timed per state: lexstack = ``Controller.step`` (input checks, dynamics terms, parameters, rows, the
 hierarchy, the command: everything but physics); PlaCo = ``update_kinematics`` + ``solve`` (M, h and
@@ -75,8 +77,8 @@ PLACO_CANNOT_EXPRESS = [
     "joint acceleration limits |qdd| <= 30 rad/s^2: no such constraint in the DynamicsSolver",
     "lexstack's torque-mode joint-limit rows (stop at the limit within one period); PlaCo uses "
     "qd + dt qdd <= sqrt(2 qdd_safe (q_max - q)) with qdd_safe set to 30 rad/s^2",
-    "per-corner contact forces with a friction pyramid per corner (4 x 3 per sole); PlaCo uses one 6D wrench "
-    "per sole with CoP-in-rectangle and |fx|,|fy| <= mu fz rows (no torsional friction bound)",
+    "the yaw-moment faces of each sole's wrench cone (8 of its 16 faces: the torsional friction the corners' "
+    "pyramids allow); PlaCo's planar contact has CoP-in-rectangle and |fx|,|fy| <= mu fz rows only",
     "joint selection for joint limits: done by widening the two gripper joints' limits in PlaCo's model",
 ]
 
@@ -345,8 +347,8 @@ def equivalence_check(spec_path: str, scenario_path: str, states, peer: "PlacoTa
             "past_limit_note": "a joint past its limit (by round-off of the simulation) gets PlaCo's outward "
                                f"acceleration of at least qdd_safe = {QDD_SAFE:g} rad/s^2; lexstack's row asks only "
                                "for the acceleration that brings it back within one period",
-            "note": "the rest differs by the contact model (corner forces vs wrench), the force regularisation "
-                    "and the joint-limit form; torques also differ by the (free) split of the internal forces"}
+            "note": "the rest differs by the soles' yaw-moment rows, the force regularisation and the "
+                    "joint-limit form; torques also differ by the (free) split of the internal forces"}
 
 
 def compiled_tasks(scenario, spec_path):
