@@ -52,7 +52,7 @@ class TickInputs:
         # tick copies each value once. Parameters whose records are fixed within a run are filled at
         # the first tick after a reset (or a change of model), the others every tick
         self._slots, self._run_slots = [], []
-        self._in_place: list[tuple] = []        # (parameter index, reader, slot) of in-place records
+        self._in_place: list[tuple] = []        # (parameter index, its (reader, target, flat)) of in-place records
         for index, slot in enumerate(compiled.params):
             flat = self.rows.slot_view(index)
             target = flat if slot.rows == 1 or slot.cols == 1 else flat.reshape((slot.rows, slot.cols), order="F")
