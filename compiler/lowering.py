@@ -257,17 +257,6 @@ class LoweringContext:
         return (self.param(f"{name}_p0", 3, 1, R.FrameQuantity(frame, "p0"), f"position of {name} at start, world, m"),
                 self.param(f"{name}_R0", 3, 3, R.FrameQuantity(frame, "R0"), f"rotation of {name} at start"))
 
-    def corner_jacobians(self, name: str) -> tuple[ca.SX, list[ca.SX]]:
-        """Stacked linear Jacobians of the contact's corners (3k × nv) and their world positions."""
-        info = self.contacts[name]
-        J6, _, R, p = self.contact_terms(name)
-        blocks, points = [], []
-        for c in info.corners:
-            r = R @ ca.DM(c.reshape(3, 1))
-            blocks.append(J6[:3, :] - skew(r) @ J6[3:, :])
-            points.append(p + r)
-        return ca.vertcat(*blocks), points
-
     def forces(self, name: str) -> ca.SX:
         """Selection of the contact's force entries in x, as a (size × n) matrix: its wrench (6)
         or its corner forces (3 per corner), see :class:`ContactInfo`."""

@@ -13,6 +13,7 @@ instead of 12).
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -49,8 +50,15 @@ def spans_wrenches(corners: np.ndarray) -> bool:
 def wrench_cone(corners: np.ndarray, mu: float, faces: int) -> np.ndarray:
     """The faces C (m × 6, unit rows, contact frame) of the cone of wrenches (F, Mo) that corner
     forces in their pyramids make: C w ≤ 0 exactly for those wrenches (see the module docstring).
-    The corners must not all lie on one line (:func:`spans_wrenches`)."""
-    G = generators(corners, mu, faces)
+    The corners must not all lie on one line (:func:`spans_wrenches`). Computed once per contact
+    shape (choosing a contact's representation and writing its rows both ask)."""
+    key = tuple(map(float, np.asarray(corners, dtype=float).ravel()))
+    return _wrench_cone(key, float(mu), int(faces)).copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _wrench_cone(corners: tuple[float, ...], mu: float, faces: int) -> np.ndarray:
+    G = generators(np.reshape(corners, (-1, 3)), mu, faces)
     G = G / np.linalg.norm(G, axis=1, keepdims=True)
     # the hull of the unit generators and the origin: its facets through the origin are the cone's
     # faces (qhull splits a face holding more than 6 points into simplices: duplicates are merged)

@@ -296,14 +296,10 @@ def violation(level: LevelProblem, x: np.ndarray) -> np.ndarray:
     return np.maximum(y - level.ub, 0.0) - np.maximum(level.lb - y, 0.0)
 
 
-def _distances(y: np.ndarray, lb: np.ndarray, ub: np.ndarray):
-    """Per row, the distance of y to its nearer bound (negative: violated), the scale 1 + |y| that
-    tolerances are relative to, and whether the row is short by more than SCREEN_TOL (that is,
-    ``outside(y, lb, ub, SCREEN_TOL)``)."""
-    gap = np.minimum(y - lb, ub - y)
-    scale = np.abs(y)
-    scale += 1.0
-    return gap, scale, gap < -SCREEN_TOL * scale
+def _excess(y: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
+    """Per row, how far y lies outside [lb, ub]: positive when violated, else minus its distance to
+    the nearer bound."""
+    return np.maximum(lb - y, y - ub)
 
 
 def _is_definite(H: np.ndarray, ratio: float = 1e-10) -> bool:
@@ -406,6 +402,7 @@ class _OneQPShape(NamedTuple):
     shape_ok: bool
     screen: bool
     rows_above: tuple | None        # (A, lb, ub, eq) of the rows above the last level, views of ``stacked``
+    inequality: np.ndarray | None   # ~eq of ``rows_above``
     damping: np.ndarray
 
 
@@ -421,7 +418,6 @@ class HQPSolver:
         self.screening = screening
         self._active: np.ndarray | None = None       # per row above the last level: solves since active
         self._held: tuple | None = None     # (row indices, their read-only equality marks) of the last screened QP
-        self._not_eq: tuple | None = None   # (read-only equality marks, their negation)
         self.backup = make_backend(backup) if backup is not None and backup != self.backend.name else None
         self.backup_solves = 0       # QPs the main backend failed on and the backup solved (counted, logged)
         self._shape_memo = None
@@ -492,10 +488,11 @@ class HQPSolver:
         if memo is None or memo.levels is not levels or memo.stacked is not stacked:
             shape_ok = not (last.hard or not last.eq.all() or any(not lv.hard and lv.eq.any() for lv in above))
             r = sum(lv.A.shape[0] for lv in above)
+            rows_above = tuple(a[:r] for a in stacked) if above and stacked is not None else None
             memo = self._shape_memo = _OneQPShape(
                 levels, stacked, shape_ok,
                 screen=self.screening and n >= SCREEN_MIN_VARIABLES and r >= SCREEN_MIN_ROWS,
-                rows_above=tuple(a[:r] for a in stacked) if above and stacked is not None else None,
+                rows_above=rows_above, inequality=~rows_above[3] if rows_above is not None else None,
                 damping=np.diag(np.full(n, self.damping)))      # ε I, added to the last level's normal matrix
         if not memo.shape_ok:
             return None
@@ -522,7 +519,10 @@ class HQPSolver:
             f = b.dot(L)
             np.negative(f, out=f)
         try:
-            x = self._screened(H, f, A, lb, ub, eq) if memo.screen else self._one(H, f, A, lb, ub, eq)
+            if memo.screen:
+                x = self._screened(H, f, A, lb, ub, eq, memo.inequality if memo.rows_above is not None else ~eq)
+            else:
+                x = self._one(H, f, A, lb, ub, eq)
         except QPError:
             return None
         if x is None:
@@ -538,10 +538,11 @@ class HQPSolver:
         x, ok = self.backend.solve(H, f, A, lb, ub, eq, check=check)
         return x if ok else None
 
-    def _screened(self, H, f, A, lb, ub, eq) -> np.ndarray | None:
+    def _screened(self, H, f, A, lb, ub, eq, inequality) -> np.ndarray | None:
         """The QP's solution from the equalities and the rows active at a recent solve, adding the
         rows it violates until it meets them all (see the module docstring); None if infeasible.
-        Rows that come and go (a foot corner's friction rows) stay in for SCREEN_HOLD solves."""
+        ``inequality`` is ~eq. Rows that come and go (a foot corner's friction rows) stay in for
+        SCREEN_HOLD solves."""
         m = A.shape[0]
         age = self._active
         if age is None or age.shape != (m,):        # no history: every row
@@ -569,16 +570,18 @@ class HQPSolver:
                 self._active = None
                 return None
             y = A.dot(x)
-            # how far each row is outside [lb, ub] (negative: inside, by its distance to the nearer
-            # bound); an answer no row misses by SCREEN_TOL itself needs no row-by-row look (the
-            # usual case: then no row is short by SCREEN_TOL relative either)
-            over = np.maximum(lb - y, y - ub)
+            over = _excess(y, lb, ub)
+            # an answer no row misses by SCREEN_TOL itself needs no row-by-row look (the usual case:
+            # then no row misses it relative to 1 + |A x| either)
             if over.max() <= SCREEN_TOL:
+                scale = None
                 break
-            gap, scale, short = _distances(y, lb, ub)
+            scale = np.abs(y)
+            scale += 1.0
+            short = over > SCREEN_TOL * scale            # outside(y, lb, ub, SCREEN_TOL)
             if not short.any():
                 break
-            if (gap[use] < -ACCEPT_TOL * scale[use]).any():
+            if (over[use] > ACCEPT_TOL * scale[use]).any():
                 # the backend's answer misses a row it was given: solve again the checked way
                 # (DAQP: one regularised retry, then QPError)
                 x = self._one(*sub)
@@ -586,31 +589,24 @@ class HQPSolver:
                     self._active = None
                     return None
                 y = A.dot(x)
-                over = np.maximum(lb - y, y - ub)
-                gap, scale, short = _distances(y, lb, ub)
+                over = _excess(y, lb, ub)
+                scale = np.abs(y)
+                scale += 1.0
+                short = over > SCREEN_TOL * scale
             missed = short & ~use
             if not missed.any():
                 break
             use = use | missed
         # rows within ACTIVE_TOL (relative to 1 + |A x|) of a bound, equalities aside, are active now
-        scale = np.abs(y)
-        scale += 1.0
+        if scale is None:
+            scale = np.abs(y)
+            scale += 1.0
         scale *= -ACTIVE_TOL
         now = over >= scale
-        now &= self._inequality(eq)
+        now &= inequality
         age += 1
         age[now] = 0
         return x
-
-    def _inequality(self, eq: np.ndarray) -> np.ndarray:
-        """~eq, worked out once for a compiled stack's read-only marks."""
-        memo = self._not_eq
-        if memo is not None and memo[0] is eq:
-            return memo[1]
-        inv = ~eq
-        if not eq.flags.writeable:
-            self._not_eq = (eq, inv)
-        return inv
 
     # -- the cascade ---------------------------------------------------------------------
     def _cascade(self, levels: list[LevelProblem], n: int):

@@ -3,7 +3,7 @@
 With x = (v̇, f) and the forces f of the active contacts (per contact its wrench, or its
 corner forces, world frame; see :class:`~lexstack.compiler.lowering.ContactInfo`):
 
-    M v̇ + h = Sᵀ τ + J_cᵀ f      (J_c: the frame's Jacobian for a wrench, the corners' for corner forces)
+    M v̇ + h = Sᵀ τ + J_cᵀ f      (J_cᵀ f = J_6ᵀ (F, Mo) per contact: total force, moment about its frame)
 
 The floating-base rows (no actuator) are kept as equalities; the actuated rows
 define τ = M_a v̇ + h_a − J_c,aᵀ f, which is eliminated (see :func:`torque_map`).
@@ -27,18 +27,15 @@ TASK = S.EquationsOfMotion
 
 
 def contact_force_map(ctx: LoweringContext) -> ca.SX:
-    """J_cᵀ f as an (nv × n) matrix acting on x: J_6ᵀ w for a contact held as its wrench w
-    (force, moment about the frame origin; J_6 the frame's world-aligned Jacobian), the stacked
-    corner Jacobians' transpose times the corner forces otherwise."""
+    """J_cᵀ f as an (nv × n) matrix acting on x: per contact J_6ᵀ (F, Mo), its frame's
+    world-aligned Jacobian times its total force and its moment about the frame origin (for corner
+    forces the same as Σ J_iᵀ f_i over the corners' Jacobians)."""
     nv = ctx.nv
     total = ca.SX.zeros(nv, ctx.n)
-    for name, info in ctx.contacts.items():
-        if info.wrench:
-            J6, _, _, _ = ctx.contact_terms(name)
-            total += J6.T @ ctx.forces(name)
-        else:
-            Jc, _ = ctx.corner_jacobians(name)
-            total += Jc.T @ ctx.forces(name)
+    for name in ctx.contacts:
+        J6, _, _, _ = ctx.contact_terms(name)
+        F, Mo = ctx.contact_wrench(name)
+        total += J6[:3, :].T @ F + J6[3:, :].T @ Mo
     return total
 
 
