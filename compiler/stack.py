@@ -34,8 +34,13 @@ from .robots import RobotModel, inertia_hash
 from .skin import SkinCell, SkinError, expand_sensors
 from .tasks import FAMILIES, LOWERINGS
 
-FORMAT_VERSION = 9      # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
-#                         7: a planned reference's ahead; 8: contacts held as one wrench; 9: an input per parameter
+FORMAT_VERSION = 10     # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
+#                         7: a planned reference's ahead; 8: contacts held as one wrench; 9: an input per parameter;
+#                         10: the inverse Cholesky factor of the last level's objective
+#: the compiled function returns the inverse Cholesky factor of the last level's objective from this
+#: many decision variables on (a humanoid's 50: the solver's own factorisation is most of its setup;
+#: an arm's 6: nothing to save)
+FACTOR_MIN_VARIABLES = 32
 
 
 def emits_normal_equations(levels) -> bool:
@@ -43,6 +48,13 @@ def emits_normal_equations(levels) -> bool:
     when that level is soft and all equalities L x = b (a least-squares level), which is the
     objective of the solver's one-QP path. ``levels``: objects with ``hard`` and ``eq``."""
     return bool(levels) and not levels[-1].hard and len(levels[-1].eq) > 0 and all(levels[-1].eq)
+
+
+def emits_factor(levels, n: int, damping: float) -> bool:
+    """Whether the flat function also returns R⁻¹ for H = LᵀL + ε I = RᵀR (ε = ``damping``), the
+    last level's objective (:mod:`lexstack.compiler.ldp`): with the normal equations, from
+    :data:`FACTOR_MIN_VARIABLES` decision variables on, when ε > 0 makes H definite."""
+    return emits_normal_equations(levels) and n >= FACTOR_MIN_VARIABLES and damping > 0
 
 
 class CompiledStackError(LexstackError, ValueError):
@@ -163,6 +175,10 @@ class CompiledStack:
         if emits_normal_equations(levels):
             self._normal_layout = (off, off + n * n, off + n * (n + 1))
             off += n * (n + 1)
+        self._factor_layout = None
+        if emits_factor(levels, n, damping):
+            self._factor_layout = (off, off + n * n)
+            off += n * n
         self.n_out = off
         self._eq = [np.array(lv.eq, dtype=bool) for lv in levels]
         self._evaluator = None
@@ -410,7 +426,8 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
     # expressions may still carry the zero increments of the kinematics: remove them
     outs = [ca.densify(ctx.kin.at_zero(o) if isinstance(o, ca.SX) else ca.SX(o)) for o in outs]
     function = ca.Function("rows", syms, outs, [s.name for s in slots], out_names)
-    flat = _flat_function(syms, outs, len(levels), emits_normal_equations(levels))
+    flat = _flat_function(syms, outs, len(levels), emits_normal_equations(levels),
+                          spec.control.damping if emits_factor(levels, ctx.n, spec.control.damping) else None)
     stack = CompiledStack(
         spec_text=to_text(spec), spec_hash=spec_hash(spec, robot, {"disable": sorted(disable)}), robot=robot.name,
         floating=robot.floating, mode=ctx.mode, dt=ctx.dt, damping=spec.control.damping, n=ctx.n,
@@ -489,6 +506,13 @@ class RowsEvaluator:
             # LᵀL is symmetric, so its column-major block read row by row is the same matrix
             # (to rounding), and a C-contiguous one: what DAQP takes without a copy
             self.normal = (out[a0:a1].reshape((n, n)), out[a1:b1])
+        #: R⁻¹ (n×n, upper triangular, C-contiguous) with R⁻ᵀ(LᵀL + ε I)R⁻¹ = I, ε the stack's
+        #: damping (:mod:`lexstack.compiler.ldp`); None unless :func:`emits_factor`. Not part of
+        #: :meth:`rows_finite`: the solver checks its diagonal before using it
+        self.factor = None
+        if stack._factor_layout is not None:
+            a0, a1 = stack._factor_layout
+            self.factor = out[a0:a1].reshape((n, n))
 
     def slot_view(self, index: int) -> np.ndarray:
         """Parameter ``index``'s own slice of :attr:`packed` (flat, column-major)."""
@@ -565,10 +589,12 @@ class RowsEvaluator:
         return self._tau[0].copy(), self._tau[1].copy()
 
 
-def _flat_function(syms: list[ca.SX], outs: list[ca.SX], n_levels: int, normal: bool) -> ca.Function:
+def _flat_function(syms: list[ca.SX], outs: list[ca.SX], n_levels: int, normal: bool,
+                   factor_damping: float | None = None) -> ca.Function:
     """One input per parameter slot (its matrix, read column-major) -> one output vector: vec of
     every level's A stacked (column-major), every lb, every ub, then the torque map's (A, b) if
-    any, then — with ``normal`` — the last level's LᵀL (column-major) and Lᵀb, for its rows L x = lb."""
+    any, then — with ``normal`` — the last level's LᵀL (column-major) and Lᵀb, for its rows L x = lb,
+    then — with ``factor_damping`` ε — R⁻¹ for LᵀL + ε I = RᵀR, row by row (vec of R⁻ᵀ)."""
     level_outs, rest = outs[:3 * n_levels], outs[3 * n_levels:]
     A_all = ca.vertcat(*level_outs[0::3]) if n_levels else ca.SX.zeros(0, 1)
     pieces_out = [ca.vec(ca.densify(A_all)), *[ca.densify(o) for o in level_outs[1::3]],
@@ -576,7 +602,12 @@ def _flat_function(syms: list[ca.SX], outs: list[ca.SX], n_levels: int, normal: 
     if normal:
         # on the sparse L, so the products of its structural zeros are never formed
         L, b = ca.sparsify(level_outs[-3]), level_outs[-2]
-        pieces_out += [ca.vec(ca.densify(ca.mtimes(L.T, L))), ca.densify(ca.mtimes(L.T, b))]
+        LtL = ca.mtimes(L.T, L)
+        pieces_out += [ca.vec(ca.densify(LtL)), ca.densify(ca.mtimes(L.T, b))]
+        if factor_damping is not None:
+            from .ldp import inverse_cholesky_factor
+            n = LtL.size1()
+            pieces_out.append(ca.vec(ca.densify(inverse_cholesky_factor(LtL + factor_damping * ca.SX.eye(n)).T)))
     expr = ca.densify(ca.vertcat(*pieces_out))
     return ca.Function("rows_flat", list(syms), [expr], [f"p{i}" for i in range(len(syms))], ["rows"])
 

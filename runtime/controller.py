@@ -283,7 +283,9 @@ class Controller:
             self.counters["nonfinite_rows"] += 1
             return self._fallback(q, t, StepStatus.FALLBACK, "non-finite rows", tick0, rows=rows,
                                   stamps=(t_pack, t_eval, time.perf_counter()))
-        result = self.solver.solve(rows, c.n, ev.stacked, ev.normal)
+        # the compiled factor is of the stack's damping: a solver given another ε factorises itself
+        factor = ev.factor if self.solver.damping == c.damping else None
+        result = self.solver.solve(rows, c.n, ev.stacked, ev.normal, factor)
         t_solve = time.perf_counter()
         if result.x is None:
             self.counters["solver_failures"] += 1

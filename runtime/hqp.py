@@ -53,6 +53,8 @@ ACTIVE_TOL = 1e-6   # ... and as active within this of a bound
 # iterations on a random 40-variable QP of 96 rows. Its answers are checked against this
 # (absolute + relative), retried once regularised, and refused (QPError) if still outside
 ACCEPT_TOL = 1e-7
+#: smallest pivot over largest for a least-distance factor to be used (DAQP's zero tolerance)
+FACTOR_PIVOT_RATIO = 1e-11
 SCREEN_HOLD = 200   # a row active at one of this many last solves is in the next screened QP
 # screening pays where the solver's setup (∝ rows × n²) outweighs its bookkeeping (~15 µs): the
 # humanoid's 62 variables × 190 rows, not an arm's 6 × 14 (or 6 × 326: measured slower there)
@@ -103,6 +105,11 @@ class QPBackend(abc.ABC):
         ``check`` False: the caller checks the answer against the rows itself and calls again with
         ``check`` True when it misses one (a backend that checks nothing may ignore it)."""
 
+    def solve_ldp(self, f, A, lb, ub, eq, check: bool = True) -> tuple[np.ndarray | None, bool]:
+        """The least-distance QP min ½‖u‖² + fᵀu s.t. lb ≤ A u ≤ ub (H = I), as :meth:`solve`.
+        A backend whose setup factorises H may skip that here."""
+        return self.solve(np.eye(f.shape[0]), f, A, lb, ub, eq, True, check)
+
 
 class DaqpBackend(QPBackend):
     name = "daqp"
@@ -117,32 +124,49 @@ class DaqpBackend(QPBackend):
     # settings of every call (never modified: _attempts merges its extras into a new dict)
     _PLAIN = {"primal_tol": 1e-9, "iter_limit": 5000, "eps_prox": 0.0}
     _REDUCING = {**_PLAIN, "eq_reduction": 1}
+    _KEEPING = {**_PLAIN, "eq_reduction": -1}
 
     def __init__(self):
         import daqp
         self._daqp = daqp
-        self._structure = None      # (eq, sense, settings) of the last read-only eq array seen
+        self._structure = None      # (eq, least-distance, sense, settings) of the last read-only eq array seen
+        self._eye = np.eye(0)       # the identity H of least-distance problems, of the last size asked
 
-    def _settings(self, eq: np.ndarray) -> tuple[np.ndarray, dict]:
+    def _settings(self, eq: np.ndarray, ldp: bool) -> tuple[np.ndarray, dict]:
         """DAQP's sense flags and settings for these equality marks. A compiled stack passes the
-        same read-only array every tick, so that case is worked out once."""
+        same read-only array every tick, so that case is worked out once. A least-distance problem
+        keeps its equalities in the active set: eliminating them first (DAQP's equality reduction)
+        costs it more than it saves (Talos, 18 equalities: 23 against 16 µs a solve)."""
         memo = self._structure
-        if memo is not None and memo[0] is eq:
-            return memo[1], memo[2]
+        if memo is not None and memo[0] is eq and memo[1] == ldp:
+            return memo[2], memo[3]
         sense = eq.astype(np.intc)
         sense *= 5                               # DAQP: 5 marks an equality row
-        settings = self._REDUCING if np.count_nonzero(eq) >= EQ_REDUCTION_MIN_ROWS else self._PLAIN
+        if ldp:
+            settings = self._KEEPING
+        else:
+            settings = self._REDUCING if np.count_nonzero(eq) >= EQ_REDUCTION_MIN_ROWS else self._PLAIN
         if not eq.flags.writeable:
-            self._structure = (eq, sense, settings)
+            self._structure = (eq, ldp, sense, settings)
         return sense, settings
 
+    def solve_ldp(self, f, A, lb, ub, eq, check=True):
+        # H = I: DAQP sees a diagonal H and skips its Cholesky factorisation
+        n = f.shape[0]
+        if self._eye.shape[0] != n:
+            self._eye = np.eye(n)
+        return self._solve(self._eye, f, A, lb, ub, eq, True, check, True)
+
     def solve(self, H, f, A, lb, ub, eq, definite=True, check=True):
+        return self._solve(H, f, A, lb, ub, eq, definite, check, False)
+
+    def _solve(self, H, f, A, lb, ub, eq, definite, check, ldp):
         n = H.shape[0]
         if A.shape[0] == 0:
             A = np.zeros((0, n))
         # bounds go in as they are: DAQP reads any bound beyond its infinity (1e30), ±inf included,
         # as no bound (tests/test_hqp.py checks that against clamped bounds)
-        sense, settings = self._settings(eq)
+        sense, settings = self._settings(eq, ldp)
         fc, Ac = np.ascontiguousarray(f), np.ascontiguousarray(A)
         if definite:
             x, _, flag, _ = self._daqp.solve(np.ascontiguousarray(H), fc, Ac, ub, lb, sense, **settings)
@@ -290,6 +314,16 @@ def meets_rows(x: np.ndarray, A: np.ndarray, lb: np.ndarray, ub: np.ndarray, tol
     return bool(np.isfinite(y).all()) and not outside(y, lb, ub, tol).any()
 
 
+def factor_usable(factor: np.ndarray, ratio: float = FACTOR_PIVOT_RATIO) -> bool:
+    """R⁻¹'s diagonal (1 / R's) is finite and positive, and the pivots R_jj² of the factorisation
+    are no further apart than ``ratio`` (the test DAQP applies when it factorises H itself; a
+    factor that fails it goes back to H, where the backend regularises)."""
+    d = factor.diagonal()
+    lo, hi = d.min(), d.max()
+    # NaN fails every comparison; the pivot ratio is (1/hi)² / (1/lo)²
+    return bool(lo > 0.0 and hi < math.inf and lo * lo > ratio * hi * hi)
+
+
 def violation(level: LevelProblem, x: np.ndarray) -> np.ndarray:
     """Signed per-row violation w = A x − proj_[lb, ub](A x)."""
     y = level.A @ x
@@ -427,16 +461,19 @@ class HQPSolver:
         return self.backend.name
 
 
-    def solve(self, levels: list[LevelProblem], n: int, stacked=None, normal=None) -> HQPResult:
+    def solve(self, levels: list[LevelProblem], n: int, stacked=None, normal=None, factor=None) -> HQPResult:
         """The hierarchy's solution. ``stacked`` — optionally (A, lb, ub, eq) of every level's rows
         one after the other, of which ``levels`` are consecutive row blocks (what a compiled stack
         evaluates to): the one-QP path then reads the rows above the last level without copying.
         ``normal`` — optionally (LᵀL, Lᵀb) of the last level's rows L x = b, already computed
-        (a compiled stack's :meth:`~lexstack.compiler.stack.CompiledStack.normal_equations`)."""
+        (a compiled stack's :meth:`~lexstack.compiler.stack.CompiledStack.normal_equations`).
+        ``factor`` — optionally, with ``normal``, R⁻¹ (n×n upper triangular) for LᵀL + ε I = RᵀR,
+        ε this solver's :attr:`damping` (a compiled stack's evaluator's ``factor``): the one-QP path
+        is then solved in least-distance form u = R x (module docstring)."""
         t0 = time.perf_counter()
         self._solves = 0
         if self.optimistic:
-            fast = self._single_qp(levels, n, t0, stacked, normal)
+            fast = self._single_qp(levels, n, t0, stacked, normal, factor)
             if fast is not None:
                 return fast
         try:
@@ -472,7 +509,7 @@ class HQPSolver:
         return HQPResult(x, status, viols, self._solves, time.perf_counter() - t0, msg, stalled)
 
     def _single_qp(self, levels: list[LevelProblem], n: int, t0: float, stacked=None,
-                   normal=None) -> HQPResult | None:
+                   normal=None, factor=None) -> HQPResult | None:
         """The common case in one QP: the last level holds only equalities, every soft level above
         it only inequalities, and they can all be met — then they (and the hard levels) are
         constraints of the last level's least-squares QP. Returns None (go through the cascade)
@@ -509,10 +546,17 @@ class HQPSolver:
         # a bound beyond its infinity as none, Clarabel's cones skip them)
         L, b = last.A, last.lb
         self._solves = 0
-        if normal is not None:
+        if normal is not None and factor is not None and factor_usable(factor):
+            # least-distance form: u = R x, so ½xᵀHx + fᵀx = ½‖u‖² + (R⁻ᵀf)ᵀu; _one maps rows and answer
+            H = None
+            f = normal[1].dot(factor)
+            np.negative(f, out=f)
+        elif normal is not None:
+            factor = None
             H = np.add(normal[0], memo.damping)
             f = np.negative(normal[1])
         else:
+            factor = None
             # ndarray.dot rather than @: the same product, with less call overhead on small matrices
             H = L.T.dot(L)
             H += memo.damping
@@ -520,9 +564,10 @@ class HQPSolver:
             np.negative(f, out=f)
         try:
             if memo.screen:
-                x = self._screened(H, f, A, lb, ub, eq, memo.inequality if memo.rows_above is not None else ~eq)
+                x = self._screened(H, f, A, lb, ub, eq, memo.inequality if memo.rows_above is not None else ~eq,
+                                   factor)
             else:
-                x = self._one(H, f, A, lb, ub, eq)
+                x = self._one(H, f, A, lb, ub, eq, factor=factor)
         except QPError:
             return None
         if x is None:
@@ -533,16 +578,21 @@ class HQPSolver:
         viols.append(float(w.dot(w)))
         return HQPResult(x, "ok", viols, self._solves, time.perf_counter() - t0)
 
-    def _one(self, H, f, A, lb, ub, eq, check: bool = True) -> np.ndarray | None:
+    def _one(self, H, f, A, lb, ub, eq, check: bool = True, factor=None) -> np.ndarray | None:
+        """One QP's x, None if infeasible. With ``factor`` R⁻¹ the QP is in least-distance form
+        (H is I and ``f`` is already R⁻ᵀf): its rows are A R⁻¹ u, the same values as A x."""
         self._solves += 1
-        x, ok = self.backend.solve(H, f, A, lb, ub, eq, check=check)
-        return x if ok else None
+        if factor is None:
+            x, ok = self.backend.solve(H, f, A, lb, ub, eq, check=check)
+            return x if ok else None
+        u, ok = self.backend.solve_ldp(f, A.dot(factor), lb, ub, eq, check=check)
+        return factor.dot(u) if ok else None
 
-    def _screened(self, H, f, A, lb, ub, eq, inequality) -> np.ndarray | None:
+    def _screened(self, H, f, A, lb, ub, eq, inequality, factor=None) -> np.ndarray | None:
         """The QP's solution from the equalities and the rows active at a recent solve, adding the
         rows it violates until it meets them all (see the module docstring); None if infeasible.
-        ``inequality`` is ~eq. Rows that come and go (a foot corner's friction rows) stay in for
-        SCREEN_HOLD solves."""
+        ``inequality`` is ~eq; ``factor`` as in :meth:`_one`. Rows that come and go (a foot
+        corner's friction rows) stay in for SCREEN_HOLD solves."""
         m = A.shape[0]
         age = self._active
         if age is None or age.shape != (m,):        # no history: every row
@@ -565,7 +615,7 @@ class HQPSolver:
                 eq_rows.flags.writeable = False
                 self._held = (rows, eq_rows)
             sub = (H, f, A[rows], lb[rows], ub[rows], eq_rows)
-            x = self._one(*sub, check=False)
+            x = self._one(*sub, check=False, factor=factor)
             if x is None:           # a relaxation is infeasible: so is the whole QP
                 self._active = None
                 return None
@@ -584,7 +634,7 @@ class HQPSolver:
             if (over[use] > ACCEPT_TOL * scale[use]).any():
                 # the backend's answer misses a row it was given: solve again the checked way
                 # (DAQP: one regularised retry, then QPError)
-                x = self._one(*sub)
+                x = self._one(*sub, factor=factor)
                 if x is None:
                     self._active = None
                     return None

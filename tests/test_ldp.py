@@ -1,0 +1,153 @@
+"""The last level's objective in least-distance form: the compiled inverse Cholesky factor, the
+frame Jacobians' structural zeros it relies on, and the solver's use of it."""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from lexstack.compiler import lowering
+from lexstack.compiler.inputs import TickInputs
+from lexstack.compiler.ldp import inverse_cholesky_factor
+from lexstack.compiler.stack import compile_spec
+from lexstack.runtime.hqp import FACTOR_PIVOT_RATIO, HQPSolver, LevelProblem, factor_usable
+
+from test_balance_properties import random_state, stacks
+
+
+@settings(max_examples=80, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(1, 14), m=st.integers(0, 10),
+       density=st.sampled_from([0.05, 0.3, 1.0]), eps=st.sampled_from([1e-12, 1e-8, 1e-3, 1.0]),
+       scale=st.sampled_from([1e-3, 1.0, 1e3]))
+def test_the_factor_is_the_inverse_of_numpys_cholesky_factor(seed, n, m, density, eps, scale):
+    """R⁻¹ of H = LᵀL + ε I for a structurally sparse L (symbols where the mask is set), against
+    numpy's Cholesky factor of the evaluated H: from rank-deficient LᵀL with ε 1e-12 to dense."""
+    rng = np.random.default_rng(seed)
+    mask = rng.random((m, n)) < density
+    L = ca.SX(m, n)
+    symbols = []
+    for r, c in zip(*np.nonzero(mask)):
+        s = ca.SX.sym(f"l{r}_{c}")
+        L[r, c] = s
+        symbols.append(s)
+    H = ca.mtimes(L.T, L) + eps * ca.SX.eye(n)
+    X = inverse_cholesky_factor(H)
+    f = ca.Function("f", [ca.vertcat(*symbols) if symbols else ca.SX(0, 1)], [ca.densify(X), ca.densify(H)])
+    Xv, Hv = (np.array(a) for a in f(rng.normal(scale=scale, size=len(symbols))))
+    assert np.all(np.tril(Xv, -1) == 0.0), "R⁻¹ is upper triangular"
+    oracle = np.linalg.inv(np.linalg.cholesky(Hv).T)
+    cond = np.linalg.cond(Hv)
+    np.testing.assert_allclose(Xv, oracle, atol=1e-13 * cond * np.abs(oracle).max())
+    np.testing.assert_allclose(Xv.T @ Hv @ Xv, np.eye(n), atol=1e-12 * cond)
+
+
+def test_a_non_square_matrix_is_refused():
+    with pytest.raises(ValueError, match="square"):
+        inverse_cholesky_factor(ca.SX.sym("H", 2, 3))
+
+
+def _full_jacobians(monkeypatch):
+    monkeypatch.setattr(lowering.LoweringContext, "on_support", lambda self, J, frame: J)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_frame_jacobians_keep_their_rows_without_the_columns_that_do_not_move_the_frame(seed, monkeypatch):
+    """The torque stack whose frame Jacobians carry structural zeros off the frame's chain gives
+    the rows of the one that reads every column, on random states (pinocchio leaves those
+    columns zero): a support that missed a joint would change the contact and reach rows."""
+    c = stacks()
+    robot, spec = c["robot"], c["spec"]
+    masked = c["robust"]
+    _full_jacobians(monkeypatch)
+    full = compile_spec(spec, robot)
+    assert masked.flat.n_instructions() < full.flat.n_instructions()
+    q, v = random_state(robot, seed)
+    n = robot.n_actuated
+    refs = {"initial": (robot.posture("half_sitting")[7:], np.zeros(n))}
+    targets = {"target": (np.array([0.4, -0.3, 0.8]), np.eye(3))}
+    got = []
+    for compiled in (masked, full):
+        ti = TickInputs(compiled, robot)
+        ti.reset(q)
+        rows = ti.evaluate(q, v, {}, refs, targets)
+        got.append([(r.A.copy(), r.lb.copy(), r.ub.copy()) for r in rows])
+    for a, b in zip(*got):
+        for x, y in zip(a, b):
+            np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-12)
+
+
+def _tick(compiled, robot, seed, v_scale=0.2):
+    q, v = random_state(robot, seed)
+    v *= v_scale
+    n = robot.n_actuated
+    refs = {"initial": (robot.posture("half_sitting")[7:], np.zeros(n))}
+    targets = {"target": (np.array([0.4, -0.3, 0.8]), np.eye(3))}
+    ti = TickInputs(compiled, robot)
+    ti.reset(q)
+    rows = ti.evaluate(q, v, {}, refs, targets)
+    return ti.rows, rows
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_the_compiled_factor_factorises_the_last_levels_objective(seed):
+    """The evaluator's R⁻¹ against numpy's Cholesky factor of LᵀL + ε I, L the last level's rows
+    as evaluated on a random Talos state (not the compiled normal equations: an oracle of its own)."""
+    c = stacks()
+    ev, rows = _tick(c["robust"], c["robot"], seed)
+    assert ev.factor is not None and ev.factor.flags.c_contiguous
+    L = rows[-1].A
+    H = L.T @ L + c["robust"].damping * np.eye(L.shape[1])
+    oracle = np.linalg.inv(np.linalg.cholesky(H).T)
+    np.testing.assert_allclose(ev.factor, oracle, atol=1e-9 * np.abs(oracle).max())
+    assert factor_usable(ev.factor)
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), v_scale=st.sampled_from([0.0, 0.2, 1.0]))
+def test_the_least_distance_form_gives_the_hierarchys_solution(seed, v_scale):
+    """DAQP on the least-distance form (u = R x) and DAQP on H give the same status, x and
+    violations on random Talos states, and Clarabel on the levels alone the same status and, where
+    one QP solves the hierarchy, the same optimum; states with v × 1 relax a level (the cascade)."""
+    c = stacks()
+    compiled = c["robust"]
+    ev, rows = _tick(compiled, c["robot"], seed, v_scale)
+    eps = compiled.damping
+    ldp = HQPSolver("daqp", damping=eps, backup=None)
+    plain = HQPSolver("daqp", damping=eps, backup=None)
+    oracle = HQPSolver("clarabel", damping=eps, backup=None)
+    a = ldp.solve(rows, compiled.n, ev.stacked, ev.normal, ev.factor)
+    b = plain.solve(rows, compiled.n, ev.stacked, ev.normal)
+    copies = [LevelProblem(r.A.copy(), r.lb.copy(), r.ub.copy(), r.eq, r.hard, r.name) for r in rows]
+    o = oracle.solve(copies, compiled.n)
+    assert a.status == b.status == o.status
+    np.testing.assert_allclose(a.x, b.x, atol=1e-6 * (1 + np.abs(b.x).max()))
+    np.testing.assert_allclose(a.violations, b.violations, rtol=1e-6, atol=1e-9)
+    if a.status == "ok":
+        # one QP, which the least-distance form solves: Clarabel's optimum of the last level (its x
+        # is not compared: ε 1e-8 leaves directions whose x an interior-point tolerance does not fix)
+        np.testing.assert_allclose(a.violations, o.violations, rtol=1e-6, atol=1e-9)
+
+
+def test_a_factor_that_fails_the_pivot_test_goes_back_to_H():
+    """A factor with a NaN, a zero or too small a pivot is not used: the solve takes H and gives
+    the answer it gives without a factor; a wrong factor that passed the test would not."""
+    c = stacks()
+    compiled = c["robust"]
+    ev, rows = _tick(compiled, c["robot"], 3)
+    want = HQPSolver("daqp", damping=compiled.damping, backup=None).solve(rows, compiled.n, ev.stacked, ev.normal)
+    n = compiled.n
+    nan = ev.factor.copy()
+    nan[n // 2, n // 2] = np.nan
+    flat = np.eye(n)
+    flat[0, 0] = 1.0 / np.sqrt(FACTOR_PIVOT_RATIO) * 0.99        # pivot ratio just inside the test
+    steep = np.eye(n)
+    steep[0, 0] = 1.0 / np.sqrt(FACTOR_PIVOT_RATIO) * 1.01       # ... and just outside
+    assert factor_usable(flat) and not factor_usable(steep) and not factor_usable(nan)
+    for bad in (nan, steep, np.zeros((n, n)), np.full((n, n), np.inf)):
+        got = HQPSolver("daqp", damping=compiled.damping, backup=None).solve(rows, n, ev.stacked, ev.normal, bad)
+        np.testing.assert_array_equal(got.x, want.x)
+    # the identity passes the test but factorises another H: its answer is not the hierarchy's
+    wrong = HQPSolver("daqp", damping=compiled.damping, backup=None).solve(rows, n, ev.stacked, ev.normal, np.eye(n))
+    assert np.abs(wrong.x - want.x).max() > 1e-3 * (1 + np.abs(want.x).max())
