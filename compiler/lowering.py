@@ -243,26 +243,40 @@ class LoweringContext:
     def model_h(self) -> ca.SX:
         return self.param("h", self.nv, 1, R.ModelTerm("h"), "bias forces h(q, v) = C v + g")
 
-    def on_support(self, J: ca.SX, frame: str) -> ca.SX:
-        """A frame Jacobian parameter (m × nv) with the columns of the joints that do not move the
-        frame (not on its chain from the root) as structural zeros: pinocchio leaves them zero, so
-        the rows are the same and the compiled function never multiplies them (nor does the
-        Cholesky factor of an objective built on them, :mod:`lexstack.compiler.ldp`)."""
+    def moving_dofs(self, frame: str) -> set[int]:
+        """Indices in v of the dofs that move ``frame``: those of the joints on its chain from the root."""
         model = self.robot.model
-        joint = model.frames[self.robot.frame_id(frame)].parentJoint
         moving = set()
-        for j in model.supports[joint]:
+        for j in model.supports[model.frames[self.robot.frame_id(frame)].parentJoint]:
             if j > 0:
                 moving.update(range(model.joints[j].idx_v, model.joints[j].idx_v + model.joints[j].nv))
-        if len(moving) == self.nv:
-            return J
-        return ca.horzcat(*[J[:, c] if c in moving else ca.SX(J.shape[0], 1) for c in range(self.nv)])
+        return moving
+
+    def frame_jacobian(self, frame: str) -> ca.SX:
+        """Torque mode: the frame's Jacobian (6 × nv; linear, angular; world-aligned at the frame's
+        origin, pinocchio's LOCAL_WORLD_ALIGNED) from the joints' world Jacobians (``J_joints``:
+        pinocchio's data.J, which the tick's CRBA fills) and the frame's position p: column k is
+        (J_lin,k + J_ang,k × p, J_ang,k) for a dof on the frame's chain and a structural zero for the
+        others, which do not move it — so the rows never multiply them, and the Cholesky factor of
+        an objective built on them (:mod:`lexstack.compiler.ldp`) has no fill there. Both inputs are
+        read in place, where pinocchio keeps them."""
+        Jw = self.param("J_joints", 6, self.nv, R.ModelTerm("J_joints"),
+                        "joint Jacobian columns, world (spatial velocity at the world origin per unit v_k)")
+        p = self.param(f"frame_{frame}_p", 3, 1, R.FrameQuantity(frame, "p"), f"position of {frame}, world, m")
+        moving = self.moving_dofs(frame)
+        columns = []
+        for c in range(self.nv):
+            if c in moving:
+                lin, ang = Jw[:3, c], Jw[3:, c]
+                columns.append(ca.vertcat(lin + ca.cross(ang, p), ang))
+            else:
+                columns.append(ca.SX(6, 1))
+        return ca.horzcat(*columns)
 
     def contact_terms(self, name: str):
         """(J6 (6×nv), dJ6v (6), R (3×3 world from contact frame), p (3)) of a contact frame."""
         frame = self.spec.contact(name).frame
-        J = self.param(f"{name}_J", 6, self.nv, R.FrameQuantity(frame, "J"), f"Jacobian of {name}, world-aligned")
-        return (self.on_support(J, frame),
+        return (self.frame_jacobian(frame),
                 self.param(f"{name}_dJv", 6, 1, R.FrameQuantity(frame, "dJv"), f"J̇v of {name}, world-aligned"),
                 self.param(f"{name}_R", 3, 3, R.FrameQuantity(frame, "R"), f"rotation of {name}"),
                 self.param(f"{name}_p", 3, 1, R.FrameQuantity(frame, "p"), f"position of {name}, world, m"))
@@ -302,8 +316,7 @@ class LoweringContext:
         """Torque mode frame quantities from the runtime: (p, R, J6, dJ6v), world-aligned."""
         return (self.param(f"frame_{frame}_p", 3, 1, R.FrameQuantity(frame, "p"), f"position of {frame}, world, m"),
                 self.param(f"frame_{frame}_R", 3, 3, R.FrameQuantity(frame, "R"), f"rotation of {frame}"),
-                self.on_support(self.param(f"frame_{frame}_J", 6, self.nv, R.FrameQuantity(frame, "J"),
-                                           f"Jacobian of {frame}"), frame),
+                self.frame_jacobian(frame),
                 self.param(f"frame_{frame}_dJv", 6, 1, R.FrameQuantity(frame, "dJv"), f"J̇v of {frame}"))
 
     def com_terms(self):

@@ -281,20 +281,21 @@ class SupportPolygon(TickInput):
     def _compute(self, t):
         key = ("polygon", self.label)
         memo = t.memo.get(key)
-        if memo is None or memo[0] is not t.frame_ids:
-            # per contact: its frame id, its corners (k, 3) and the rows of a (K, 3) array of every
-            # contact's corners where they go; kept with the controller model
+        if memo is None or memo[0] is not t.data:
+            # per contact: its corners (k, 3), its frame's position and rotation where pinocchio keeps
+            # them (views of the data, updated in place by every tick's kinematics) and the rows of a
+            # (K, 3) array of every contact's corners where they go; kept with the controller's data
             contacts, start = [], 0
             for f, c in zip(self.frames, self.corners):
                 corners = np.asarray(c, dtype=float).reshape(-1, 3)
-                contacts.append((t.frame_ids[f], corners, slice(start, start + len(corners))))
+                pose = t.data.oMf[t.frame_ids[f]]
+                contacts.append((corners, pose.translation, pose.rotation, slice(start, start + len(corners))))
                 start += len(corners)
-            memo = (t.frame_ids, contacts, None)
+            memo = (t.data, contacts, None)
             t.memo[key] = memo
         contacts = memo[1]
-        pts = np.empty((contacts[-1][2].stop if contacts else 0, 3))      # the corners in the world
-        for fid, corners, rows in contacts:
-            p, R = frame_pose(t, fid)
+        pts = np.empty((contacts[-1][3].stop if contacts else 0, 3))      # the corners in the world
+        for corners, p, R, rows in contacts:
             block = pts[rows]
             np.dot(corners, R.T, out=block)
             block += p

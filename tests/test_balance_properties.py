@@ -28,7 +28,8 @@ def stacks():
                                                 for t in lv.tasks)) for lv in spec.levels), uncertainties=())
         zero = dataclasses.replace(spec, uncertainties=tuple(dataclasses.replace(p, mass=0.0, com=0.0)
                                                              for p in spec.uncertainties))
-        _cache.update(spec=spec, robot=robot, robust=compile_spec(spec, robot), classic=compile_spec(classic, robot),
+        _cache.update(spec=spec, classic_spec=classic, robot=robot, robust=compile_spec(spec, robot),
+                      classic=compile_spec(classic, robot),
                       zero=compile_spec(zero, robot))
     return _cache
 
@@ -343,10 +344,12 @@ def test_every_torque_mode_parameter_is_what_computeAllTerms_gives(seed):
     pin.forwardKinematics(model, rates, q, v, np.zeros(robot.nv))
     pin.updateFramePlacements(model, rates)
     pin.centerOfMass(model, rates, q, v, np.zeros(robot.nv))
-    want = {"M": np.triu(data.M), "h": data.nle, "com": data.com[0], "J_com": data.Jcom, "dJcom_v": rates.acom[0]}
+    # the frames' Jacobians are built from J_joints inside the compiled function (tests/test_ldp.py)
+    want = {"M": np.triu(data.M), "h": data.nle, "com": data.com[0], "J_com": data.Jcom, "dJcom_v": rates.acom[0],
+            "J_joints": data.J}
     for side in ("left_sole", "right_sole"):
         fid = robot.frame_id(f"{side}_link")
-        want[f"{side}_J"] = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+        want[f"frame_{side}_link_p"] = data.oMf[fid].translation
         want[f"{side}_dJv"] = pin.getFrameClassicalAcceleration(model, rates, fid, pin.LOCAL_WORLD_ALIGNED).vector
         want[f"{side}_p"] = data.oMf[fid].translation
         want[f"{side}_R"] = data.oMf[fid].rotation

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from lexstack.compiler import lowering
+from lexstack.compiler import lowering, records
 from lexstack.compiler.inputs import TickInputs
 from lexstack.compiler.ldp import inverse_cholesky_factor
 from lexstack.compiler.stack import compile_spec
@@ -47,34 +47,40 @@ def test_a_non_square_matrix_is_refused():
         inverse_cholesky_factor(ca.SX.sym("H", 2, 3))
 
 
-def _full_jacobians(monkeypatch):
-    monkeypatch.setattr(lowering.LoweringContext, "on_support", lambda self, J, frame: J)
+def _pinocchios_frame_jacobians(monkeypatch):
+    """Frame Jacobians read whole from pinocchio's getFrameJacobian (a parameter per frame)."""
+    def read(self, frame):
+        return self.param(f"frame_{frame}_J", 6, self.nv, records.FrameQuantity(frame, "J"), f"Jacobian of {frame}")
+    monkeypatch.setattr(lowering.LoweringContext, "frame_jacobian", read)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_frame_jacobians_keep_their_rows_without_the_columns_that_do_not_move_the_frame(seed, monkeypatch):
-    """The torque stack whose frame Jacobians carry structural zeros off the frame's chain gives
-    the rows of the one that reads every column, on random states (pinocchio leaves those
-    columns zero): a support that missed a joint would change the contact and reach rows."""
+@pytest.mark.parametrize("spec_name", ["robust", "classic"])
+def test_frame_jacobians_built_from_the_joints_give_pinocchios_rows(seed, spec_name, monkeypatch):
+    """The torque stack whose frame Jacobians are built from the joints' world Jacobians (with
+    structural zeros off the frame's chain) gives the rows of one that reads each frame's Jacobian
+    from pinocchio's getFrameJacobian, on random states: a wrong lever arm or a missed joint of
+    the support would change the contact and reach rows."""
     c = stacks()
     robot, spec = c["robot"], c["spec"]
-    masked = c["robust"]
-    _full_jacobians(monkeypatch)
-    full = compile_spec(spec, robot)
-    assert masked.flat.n_instructions() < full.flat.n_instructions()
+    built = c[spec_name]
+    _pinocchios_frame_jacobians(monkeypatch)
+    whole = compile_spec(spec if spec_name == "robust" else c["classic_spec"], robot)
+    assert built.flat.n_instructions() < whole.flat.n_instructions()
+    assert not any(p.name.endswith("_J") and p.name != "J_com" for p in built.params)
     q, v = random_state(robot, seed)
     n = robot.n_actuated
     refs = {"initial": (robot.posture("half_sitting")[7:], np.zeros(n))}
     targets = {"target": (np.array([0.4, -0.3, 0.8]), np.eye(3))}
     got = []
-    for compiled in (masked, full):
+    for compiled in (built, whole):
         ti = TickInputs(compiled, robot)
         ti.reset(q)
         rows = ti.evaluate(q, v, {}, refs, targets)
         got.append([(r.A.copy(), r.lb.copy(), r.ub.copy()) for r in rows])
     for a, b in zip(*got):
         for x, y in zip(a, b):
-            np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(x, y, rtol=1e-10, atol=1e-10)
 
 
 def _tick(compiled, robot, seed, v_scale=0.2):
