@@ -93,9 +93,9 @@ def load_library(lib: Path, name: str, reference: ca.Function | None = None) -> 
     if reference is not None:
         rng = np.random.default_rng(0)
         args = [rng.normal(size=reference.sparsity_in(i).shape) for i in range(reference.n_in())]
-        a = np.asarray(reference(*args)).ravel()
-        b = np.asarray(f(*args)).ravel()
-        ok = np.allclose(a, b, rtol=1e-9, atol=1e-9, equal_nan=True)
+        a, b = (np.concatenate([np.asarray(o).ravel() for o in g.call(args)] or [np.zeros(0)])
+                for g in (reference, f))
+        ok = a.shape == b.shape and np.allclose(a, b, rtol=1e-9, atol=1e-9, equal_nan=True)
         if not ok:
             raise CodegenError(f"generated library {lib} disagrees with its CasADi function")
     return f

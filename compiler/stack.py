@@ -36,7 +36,8 @@ from .tasks import FAMILIES, LOWERINGS
 
 FORMAT_VERSION = 10     # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
 #                         7: a planned reference's ahead; 8: contacts held as one wrench; 9: an input per parameter;
-#                         10: the inverse Cholesky factor of the last level's objective
+#                         10: the inverse Cholesky factor of the last level's objective, and a flat
+#                         function of the rows' non-constant entries only
 #: the compiled function returns the inverse Cholesky factor of the last level's objective from this
 #: many decision variables on (a humanoid's 50: the solver's own factorisation is most of its setup;
 #: an arm's 6: nothing to save)
@@ -130,7 +131,8 @@ class CompiledStack:
                  damping: float, n: int, variables: list[Variable], levels: list[LevelInfo],
                  params: list[ParamSlot], function: ca.Function, flat: ca.Function, n_act: int,
                  cells: dict[str, list[SkinCell]], contacts: dict, references: dict,
-                 model_hash: str, inertia_tasks: tuple[str, ...]):
+                 model_hash: str, inertia_tasks: tuple[str, ...], flat_runs: list[tuple[int, int]],
+                 flat_constants: np.ndarray):
         self.spec_text = spec_text
         #: content hash (:func:`~lexstack.compiler.robots.inertia_hash`) of the model compiled with
         self.model_hash = model_hash
@@ -150,6 +152,10 @@ class CompiledStack:
         self.function = function
         self.flat = flat
         self.flat_source = flat       # the CasADi (SX) version, kept when ``flat`` is code-generated
+        #: where ``flat``'s outputs go in the output vector: output k is entries flat_runs[k] = (start, stop)
+        self.flat_runs = [(int(a), int(b)) for a, b in flat_runs]
+        #: the output vector's entries that are constants of the expressions (the others are 0 here)
+        self.flat_constants = np.asarray(flat_constants, dtype=float)
         self.cells = cells
         self.contacts = contacts
         self.references = references
@@ -180,6 +186,9 @@ class CompiledStack:
             self._factor_layout = (off, off + n * n)
             off += n * n
         self.n_out = off
+        if self.flat_constants.shape != (off,) or (self.flat_runs and self.flat_runs[-1][1] > off):
+            raise CompiledStackError(f"the flat function's layout ({self.flat_constants.shape[0]} entries) is not "
+                                     f"this stack's ({off})")
         self._eq = [np.array(lv.eq, dtype=bool) for lv in levels]
         self._evaluator = None
         self.codegen_library: str | None = None
@@ -229,6 +238,15 @@ class CompiledStack:
     @property
     def row_starts(self) -> list[int]:
         return list(self._row_starts)
+
+    def flat_vector(self, function: ca.Function, args) -> np.ndarray:
+        """The whole output vector (see :func:`_flat_function`) of ``function`` — the flat function
+        or its CasADi source — on the parameter matrices ``args``: the constants and every output."""
+        out = self.flat_constants.copy()
+        results = function.call(list(args))
+        for (a, b), value in zip(self.flat_runs, results):
+            out[a:b] = np.asarray(value).ravel()
+        return out
 
     def evaluate_flat(self, p: np.ndarray) -> list[LevelRows]:
         """Rows of every level for a packed parameter vector (see :meth:`pack`).
@@ -307,7 +325,8 @@ class CompiledStack:
             "cells": {g: [asdict(c) for c in cs] for g, cs in self.cells.items()},
             "contacts": self.contacts, "references": self.references,
             "codegen_library": self.codegen_library, "model_hash": self.model_hash,
-            "inertia_tasks": list(self.inertia_tasks),
+            "inertia_tasks": list(self.inertia_tasks), "flat_runs": self.flat_runs, "flat_size": self.n_out,
+            "flat_constants": {str(i): float(self.flat_constants[i]) for i in np.flatnonzero(self.flat_constants)},
         }
         (d / "stack.json").write_text(json.dumps(meta, indent=1), encoding="utf-8")
         (d / "spec.stack").write_text(self.spec_text, encoding="utf-8")
@@ -339,7 +358,9 @@ class CompiledStack:
                     cells={g: [SkinCell(**{**c, "position": tuple(c["position"]), "normal": tuple(c["normal"])})
                                for c in cs] for g, cs in meta["cells"].items()},
                     contacts=meta["contacts"], references=meta["references"],
-                    model_hash=meta["model_hash"], inertia_tasks=tuple(meta["inertia_tasks"]))
+                    model_hash=meta["model_hash"], inertia_tasks=tuple(meta["inertia_tasks"]),
+                    flat_runs=[tuple(r) for r in meta["flat_runs"]],
+                    flat_constants=_constants_from_json(meta["flat_constants"], meta["flat_size"]))
         stack.flat_source = flat_source
         stack.codegen_library = lib if flat is not flat_source else None
         return stack
@@ -426,7 +447,7 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
     # expressions may still carry the zero increments of the kinematics: remove them
     outs = [ca.densify(ctx.kin.at_zero(o) if isinstance(o, ca.SX) else ca.SX(o)) for o in outs]
     function = ca.Function("rows", syms, outs, [s.name for s in slots], out_names)
-    flat = _flat_function(syms, outs, len(levels), emits_normal_equations(levels),
+    flat, flat_runs, flat_constants = _flat_function(syms, outs, len(levels), emits_normal_equations(levels),
                           spec.control.damping if emits_factor(levels, ctx.n, spec.control.damping) else None)
     stack = CompiledStack(
         spec_text=to_text(spec), spec_hash=spec_hash(spec, robot, {"disable": sorted(disable)}), robot=robot.name,
@@ -437,7 +458,7 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
                          "wrench": c.wrench, "size": c.size}
                   for name, c in ctx.contacts.items()},
         references=_references(spec), model_hash=inertia_hash(robot.model),
-        inertia_tasks=tuple(inertia_tasks),
+        inertia_tasks=tuple(inertia_tasks), flat_runs=flat_runs, flat_constants=flat_constants,
     )
     return stack
 
@@ -470,7 +491,9 @@ class RowsEvaluator:
         self.stack = stack
         #: every parameter's value, packed in slot order (column-major): what an unbound parameter is read from
         self.packed = np.zeros(stack.n_params)
-        self.out = np.zeros(stack.n_out)
+        #: the output vector: the constants are written here once, every output of the flat function
+        #: into its own run of the rest (:func:`_flat_function`)
+        self.out = stack.flat_constants.copy()
         self._buffer, self._trigger = stack.flat.buffer()
         self._slices = [self.packed[a:b] for a, b in (stack.param_offsets[p.name] for p in stack.params)]
         for i, own in enumerate(self._slices):
@@ -478,7 +501,8 @@ class RowsEvaluator:
         self._bound: dict[int, np.ndarray] = {}      # parameter index -> the array it is read from
         #: how long the last evaluation's compiled function took [s] (the controller's timings)
         self.last_trigger_s = 0.0
-        self._buffer.set_res(0, memoryview(self.out))
+        for k, (a, b) in enumerate(stack.flat_runs):
+            self._buffer.set_res(k, memoryview(self.out[a:b]))
         out, n, M = self.out, stack.n, stack.n_rows
         A, lb, ub = out[:M * n].reshape((M, n), order="F"), out[M * n:M * n + M], out[M * n + M:M * (n + 2)]
         eq = np.concatenate(stack._eq) if stack._eq else np.zeros(0, dtype=bool)
@@ -590,11 +614,20 @@ class RowsEvaluator:
 
 
 def _flat_function(syms: list[ca.SX], outs: list[ca.SX], n_levels: int, normal: bool,
-                   factor_damping: float | None = None) -> ca.Function:
-    """One input per parameter slot (its matrix, read column-major) -> one output vector: vec of
-    every level's A stacked (column-major), every lb, every ub, then the torque map's (A, b) if
-    any, then — with ``normal`` — the last level's LᵀL (column-major) and Lᵀb, for its rows L x = lb,
-    then — with ``factor_damping`` ε — R⁻¹ for LᵀL + ε I = RᵀR, row by row (vec of R⁻ᵀ)."""
+                   factor_damping: float | None = None) -> tuple[ca.Function, list[tuple[int, int]], np.ndarray]:
+    """The rows as one output vector of the parameters (one input per parameter slot, its matrix
+    read column-major): vec of every level's A stacked (column-major), every lb, every ub, then the
+    torque map's (A, b) if any, then — with ``normal`` — the last level's LᵀL (column-major) and
+    Lᵀb, for its rows L x = lb, then — with ``factor_damping`` ε — R⁻¹ for LᵀL + ε I = RᵀR, row by
+    row (vec of R⁻ᵀ).
+
+    Most of that vector is constant (on Talos 14,294 of 18,590 entries: the structural zeros of
+    the rows, the selection rows of the posture): the function returns only the rest, as one
+    output per run of consecutive non-constant entries, which the evaluation buffer points into
+    the vector where they go. The constants are written there once. Returns (the function, each
+    output's (start, stop) in the vector, the vector of constants with 0 elsewhere) — so a tick
+    never rewrites a constant, and the generated code holds no store of one (on Talos its
+    evaluation 28 -> 16 µs with the caches as a tick leaves them)."""
     level_outs, rest = outs[:3 * n_levels], outs[3 * n_levels:]
     A_all = ca.vertcat(*level_outs[0::3]) if n_levels else ca.SX.zeros(0, 1)
     pieces_out = [ca.vec(ca.densify(A_all)), *[ca.densify(o) for o in level_outs[1::3]],
@@ -608,8 +641,24 @@ def _flat_function(syms: list[ca.SX], outs: list[ca.SX], n_levels: int, normal: 
             from .ldp import inverse_cholesky_factor
             n = LtL.size1()
             pieces_out.append(ca.vec(ca.densify(inverse_cholesky_factor(LtL + factor_damping * ca.SX.eye(n)).T)))
-    expr = ca.densify(ca.vertcat(*pieces_out))
-    return ca.Function("rows_flat", list(syms), [expr], [f"p{i}" for i in range(len(syms))], ["rows"])
+    entries = ca.densify(ca.vertcat(*pieces_out)).nonzeros()
+    variable = np.array([not e.is_constant() for e in entries], dtype=bool)
+    constants = np.array([float(e) if e.is_constant() else 0.0 for e in entries])
+    starts = np.flatnonzero(variable & ~np.r_[False, variable[:-1]])
+    stops = np.flatnonzero(variable & ~np.r_[variable[1:], False]) + 1
+    runs = [(int(a), int(b)) for a, b in zip(starts, stops)]
+    outputs = [ca.vertcat(*entries[a:b]) for a, b in runs]
+    function = ca.Function("rows_flat", list(syms), outputs, [f"p{i}" for i in range(len(syms))],
+                           [f"r{k}" for k in range(len(runs))])
+    return function, runs, constants
+
+
+def _constants_from_json(entries: dict, size: int) -> np.ndarray:
+    """The flat function's constant vector from its saved non-zero entries ({index: value})."""
+    out = np.zeros(size)
+    for i, value in entries.items():
+        out[int(i)] = value
+    return out
 
 
 def _references(spec: S.Spec) -> dict:

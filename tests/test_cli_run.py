@@ -55,7 +55,7 @@ def test_codegen_builds_loads_and_caches_by_content(tmp_path, monkeypatch, capsy
     N, g = loaded.normal_equations()
     args = [p[a:b].reshape((slot.rows, slot.cols), order="F")
             for slot, (a, b) in ((slot, loaded.param_offsets[slot.name]) for slot in loaded.params)]
-    ref = np.asarray(loaded.flat_source(*args)).ravel()
+    ref = loaded.flat_vector(loaded.flat_source, args)
     assert np.allclose(np.concatenate([A.ravel(order="F"), lb, ub, N.ravel(order="F"), g]), ref, equal_nan=True)
     # the same content reuses the library; another spec gets another one
     assert main(["compile", UR5, "-o", str(tmp_path / "again"), "--codegen", "--json"]) == 0

@@ -157,3 +157,28 @@ def test_a_factor_that_fails_the_pivot_test_goes_back_to_H():
     # the identity passes the test but factorises another H: its answer is not the hierarchy's
     wrong = HQPSolver("daqp", damping=compiled.damping, backup=None).solve(rows, n, ev.stacked, ev.normal, np.eye(n))
     assert np.abs(wrong.x - want.x).max() > 1e-3 * (1 + np.abs(want.x).max())
+
+
+@pytest.mark.parametrize("spec_name", ["talos_robust.stack.yaml", "ur5_skin.stack.yaml"])
+def test_the_flat_functions_runs_and_constants_are_the_named_functions_rows(spec_name):
+    """The flat function returns only the non-constant entries, each run where it goes, over
+    constants written once: on random parameters its rows are the named function's (which is
+    built from the same expressions without that split), twice in a row (the constants stay)."""
+    from conftest import SPECS
+    from lexstack.compiler.resolve import resolve
+    from lexstack.dsl import load_spec
+    spec = load_spec(SPECS / spec_name)
+    compiled = compile_spec(spec, resolve(spec))
+    assert sum(b - a for a, b in compiled.flat_runs) < compiled.n_out
+    assert np.count_nonzero(compiled.flat_constants) > 0
+    rng = np.random.default_rng(5)
+    for _ in range(2):
+        p = rng.normal(size=compiled.n_params)
+        rows = compiled.evaluate_flat(p)
+        args = [p[a:b].reshape((slot.rows, slot.cols), order="F")
+                for slot, (a, b) in ((slot, compiled.param_offsets[slot.name]) for slot in compiled.params)]
+        named = compiled.function.call(args)
+        for k, r in enumerate(rows):
+            np.testing.assert_array_equal(r.A, np.asarray(named[3 * k]))
+            np.testing.assert_array_equal(r.lb, np.asarray(named[3 * k + 1]).ravel())
+            np.testing.assert_array_equal(r.ub, np.asarray(named[3 * k + 2]).ravel())
