@@ -14,13 +14,16 @@ followed through the factorisation and the triangular inverse, so no operation o
 written.
 
 The pivots (R's squared diagonal) are taken in the order a dense Cholesky factorisation takes
-them, top left first. The runtime uses the factor only when its diagonal is finite and the
-pivots are not too far apart (the test a dense solver applies to H itself); otherwise it hands
-the solver H as before.
+them, top left first. The compiled function also says whether the factor can be used
+(:func:`factor_check`: finite, and the pivots not too far apart — the test a dense solver applies
+to H itself); when it cannot, the runtime hands the solver H as before.
 """
 from __future__ import annotations
 
+import math
+
 import casadi as ca
+import numpy as np
 
 
 def inverse_cholesky_factor(H: ca.SX) -> ca.SX:
@@ -76,3 +79,25 @@ def inverse_cholesky_factor(H: ca.SX) -> ca.SX:
             X[i, c] = value
     return X
 
+
+
+#: a factor is used only while its smallest pivot R_jj² exceeds this times its largest (DAQP's zero
+#: tolerance: the test it applies to H when it factorises H itself)
+FACTOR_PIVOT_RATIO = 1e-11
+
+
+def factor_check(X: ca.SX) -> ca.SX:
+    """1 when ``X`` = R⁻¹ (n×n SX) can be used, else 0 (a scalar SX): every entry finite (their sum
+    is; one that overflows counts as not), R's diagonal positive and its pivots R_jj² no further
+    apart than :data:`FACTOR_PIVOT_RATIO` — the test :func:`factor_usable` makes of a matrix."""
+    d = ca.diag(X)                                   # 1 / R_jj
+    lo, hi = ca.mmin(d), ca.mmax(d)
+    finite = ca.fabs(ca.sum1(ca.sum2(X))) < ca.inf   # false for NaN and ±inf
+    return finite * (lo > 0) * (lo * lo > FACTOR_PIVOT_RATIO * hi * hi)
+
+
+def factor_usable(factor: np.ndarray) -> bool:
+    """:func:`factor_check` of a numeric R⁻¹ (n×n)."""
+    d = factor.diagonal()
+    lo, hi = d.min(), d.max()
+    return bool(math.isfinite(float(factor.sum())) and lo > 0.0 and lo * lo > FACTOR_PIVOT_RATIO * hi * hi)

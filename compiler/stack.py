@@ -185,6 +185,10 @@ class CompiledStack:
         if emits_factor(levels, n, damping):
             self._factor_layout = (off, off + n * n)
             off += n * n
+        # the checks of the evaluated rows (see _flat_function): the matrices' sum, the bounds' NaN
+        # count, and whether the factor is usable
+        self._checks_at = off
+        off += 3 if self._factor_layout is not None else 2
         self.n_out = off
         if self.flat_constants.shape != (off,) or (self.flat_runs and self.flat_runs[-1][1] > off):
             raise CompiledStackError(f"the flat function's layout ({self.flat_constants.shape[0]} entries) is not "
@@ -512,31 +516,25 @@ class RowsEvaluator:
         #: per level, its rows (views of :attr:`stacked`)
         self.levels = [LevelRows(A[r0:r1], lb[r0:r1], ub[r0:r1], e, lv.hard, lv.name)
                        for lv, r0, r1, e in zip(stack.levels, stack._row_starts, stack._row_starts[1:], stack._eq)]
-        # blocks that must be finite (the A matrices, the normal equations) and blocks that may
-        # hold ±inf but no NaN (the bounds, the torque map's offset), for rows_finite
-        self._a_slices = [(0, M * n)]
-        self._bound_slices = [(M * n, M * (n + 2))]
         self._tau = None
         if stack._tau_layout is not None:
             a0, a1, b1 = stack._tau_layout
-            self._a_slices.append((a0, a1))
-            self._bound_slices.append((a1, b1))
             self._tau = (out[a0:a1].reshape((stack.n_act, n), order="F"), out[a1:b1])
         #: the last level's (LᵀL, Lᵀb), see :meth:`CompiledStack.normal_equations`
         self.normal = None
         if stack._normal_layout is not None:
             a0, a1, b1 = stack._normal_layout
-            self._a_slices.append((a0, b1))
             # LᵀL is symmetric, so its column-major block read row by row is the same matrix
             # (to rounding), and a C-contiguous one: what DAQP takes without a copy
             self.normal = (out[a0:a1].reshape((n, n)), out[a1:b1])
         #: R⁻¹ (n×n, upper triangular, C-contiguous) with R⁻ᵀ(LᵀL + ε I)R⁻¹ = I, ε the stack's
         #: damping (:mod:`lexstack.compiler.ldp`); None unless :func:`emits_factor`. Not part of
-        #: :meth:`rows_finite`: the solver checks its diagonal before using it
+        #: :meth:`rows_finite`: use it only where :meth:`factor_usable`
         self.factor = None
         if stack._factor_layout is not None:
             a0, a1 = stack._factor_layout
             self.factor = out[a0:a1].reshape((n, n))
+        self._checks = out[stack._checks_at:]
 
     def slot_view(self, index: int) -> np.ndarray:
         """Parameter ``index``'s own slice of :attr:`packed` (flat, column-major)."""
@@ -584,18 +582,16 @@ class RowsEvaluator:
         return self.levels
 
     def rows_finite(self) -> bool:
-        """After an evaluation: every A entry (and normal-equation entry) finite, and no bound NaN
-        (bounds may be ±inf)."""
-        out = self.out
-        for a0, a1 in self._bound_slices:
-            if a1 > a0 and math.isnan(out[a0:a1].max()):     # a maximum is NaN exactly when an entry is
-                return False
-        for a0, a1 in self._a_slices:
-            # one dot product per block; a non-finite one is looked at entry by entry (overflow)
-            block = out[a0:a1]
-            if not math.isfinite(block.dot(block)) and not np.isfinite(block).all():
-                return False
-        return True
+        """After an evaluation: every A entry (the torque map's and the normal equations' too) is
+        finite, and no bound is NaN (bounds may be ±inf) — from the checks the compiled function
+        returns with the rows (the entries' sum; a sum that overflows counts as not finite)."""
+        checks = self._checks
+        return math.isfinite(checks[0]) and checks[1] == 0.0
+
+    def factor_usable(self) -> bool:
+        """After an evaluation: :attr:`factor` exists and passes :func:`~lexstack.compiler.ldp.factor_check`
+        (finite, R's pivots no further apart than its tolerance)."""
+        return self.factor is not None and self._checks[2] == 1.0
 
     def torque(self, x: np.ndarray) -> np.ndarray:
         """Torque mode: the joint torques τ = A x + b [N·m] (n_act,) of the decision vector x, with
@@ -630,17 +626,37 @@ def _flat_function(syms: list[ca.SX], outs: list[ca.SX], n_levels: int, normal: 
     evaluation 28 -> 16 µs with the caches as a tick leaves them)."""
     level_outs, rest = outs[:3 * n_levels], outs[3 * n_levels:]
     A_all = ca.vertcat(*level_outs[0::3]) if n_levels else ca.SX.zeros(0, 1)
-    pieces_out = [ca.vec(ca.densify(A_all)), *[ca.densify(o) for o in level_outs[1::3]],
-                  *[ca.densify(o) for o in level_outs[2::3]], *[ca.vec(ca.densify(o)) for o in rest]]
+    matrices = [ca.vec(ca.densify(A_all))]      # blocks that must be finite
+    bounds = [ca.densify(o) for o in level_outs[1::3]] + [ca.densify(o) for o in level_outs[2::3]]  # no NaN
+    pieces_out = [*matrices, *bounds]
+    if rest:                                     # the torque map's (A, b)
+        At, bt = (ca.vec(ca.densify(o)) for o in rest)
+        matrices.append(At)
+        bounds.append(bt)
+        pieces_out += [At, bt]
+    X = None
     if normal:
         # on the sparse L, so the products of its structural zeros are never formed
         L, b = ca.sparsify(level_outs[-3]), level_outs[-2]
         LtL = ca.mtimes(L.T, L)
-        pieces_out += [ca.vec(ca.densify(LtL)), ca.densify(ca.mtimes(L.T, b))]
+        block = [ca.vec(ca.densify(LtL)), ca.densify(ca.mtimes(L.T, b))]
+        matrices += block
+        pieces_out += block
         if factor_damping is not None:
             from .ldp import inverse_cholesky_factor
             n = LtL.size1()
-            pieces_out.append(ca.vec(ca.densify(inverse_cholesky_factor(LtL + factor_damping * ca.SX.eye(n)).T)))
+            X = inverse_cholesky_factor(LtL + factor_damping * ca.SX.eye(n))
+            pieces_out.append(ca.vec(ca.densify(X.T)))
+    # the checks RowsEvaluator.rows_finite and factor_usable read: the sum of every matrix entry
+    # (not finite when an entry is not, or when it overflows), the number of NaN bounds (±inf is
+    # a bound that bounds nothing) and the factor's check — a few thousand additions in the
+    # compiled function instead of passes over the 150 kB of rows in numpy
+    every_bound = ca.vertcat(*bounds) if bounds else ca.SX(0, 1)
+    pieces_out += [ca.sum1(ca.vertcat(*matrices)),
+                   every_bound.numel() - ca.sum1(ca.fabs(every_bound) <= ca.inf)]
+    if X is not None:
+        from .ldp import factor_check
+        pieces_out.append(factor_check(X))
     entries = ca.densify(ca.vertcat(*pieces_out)).nonzeros()
     variable = np.array([not e.is_constant() for e in entries], dtype=bool)
     constants = np.array([float(e) if e.is_constant() else 0.0 for e in entries])

@@ -283,8 +283,9 @@ class Controller:
             self.counters["nonfinite_rows"] += 1
             return self._fallback(q, t, StepStatus.FALLBACK, "non-finite rows", tick0, rows=rows,
                                   stamps=(t_pack, t_eval, time.perf_counter()))
-        # the compiled factor is of the stack's damping: a solver given another ε factorises itself
-        factor = ev.factor if self.solver.damping == c.damping else None
+        # the compiled factor is of the stack's damping: a solver given another ε factorises itself,
+        # as it does when the factor fails its check (pivots too far apart: see compiler/ldp.py)
+        factor = ev.factor if self.solver.damping == c.damping and ev.factor_usable() else None
         result = self.solver.solve(rows, c.n, ev.stacked, ev.normal, factor)
         t_solve = time.perf_counter()
         if result.x is None:

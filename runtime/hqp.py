@@ -25,6 +25,12 @@ and the violated ones are added and the QP solved again. A relaxation whose opti
 row it left out is optimal for the whole problem, so the answer is the same, from a QP of a few
 dozen rows instead of a few hundred (a dense active-set solver's setup grows with rows × n²).
 
+Least-distance form (that one QP, when a compiled stack gives R⁻¹ for its objective's H = RᵀR,
+see :mod:`lexstack.compiler.ldp`): with u = R x the objective is ½‖u‖² plus a linear term and a
+row a x is (a R⁻¹) u, the same value. A dense active-set solver then has no factorisation of its
+own to do (DAQP on the humanoid's screened QP: 42 -> 16 µs); the rows it holds are mapped, its
+answer u mapped back, and every row is still checked in x.
+
 Backends (same interface, :class:`QPBackend`): DAQP (dense active set, default) and
 Clarabel (interior point, reference).
 """
@@ -53,8 +59,6 @@ ACTIVE_TOL = 1e-6   # ... and as active within this of a bound
 # iterations on a random 40-variable QP of 96 rows. Its answers are checked against this
 # (absolute + relative), retried once regularised, and refused (QPError) if still outside
 ACCEPT_TOL = 1e-7
-#: smallest pivot over largest for a least-distance factor to be used (DAQP's zero tolerance)
-FACTOR_PIVOT_RATIO = 1e-11
 SCREEN_HOLD = 200   # a row active at one of this many last solves is in the next screened QP
 # screening pays where the solver's setup (∝ rows × n²) outweighs its bookkeeping (~15 µs): the
 # humanoid's 62 variables × 190 rows, not an arm's 6 × 14 (or 6 × 326: measured slower there)
@@ -314,16 +318,6 @@ def meets_rows(x: np.ndarray, A: np.ndarray, lb: np.ndarray, ub: np.ndarray, tol
     return bool(np.isfinite(y).all()) and not outside(y, lb, ub, tol).any()
 
 
-def factor_usable(factor: np.ndarray, ratio: float = FACTOR_PIVOT_RATIO) -> bool:
-    """R⁻¹'s diagonal (1 / R's) is finite and positive, and the pivots R_jj² of the factorisation
-    are no further apart than ``ratio`` (the test DAQP applies when it factorises H itself; a
-    factor that fails it goes back to H, where the backend regularises)."""
-    d = factor.diagonal()
-    lo, hi = d.min(), d.max()
-    # NaN fails every comparison; the pivot ratio is (1/hi)² / (1/lo)²
-    return bool(lo > 0.0 and hi < math.inf and lo * lo > ratio * hi * hi)
-
-
 def violation(level: LevelProblem, x: np.ndarray) -> np.ndarray:
     """Signed per-row violation w = A x − proj_[lb, ub](A x)."""
     y = level.A @ x
@@ -468,8 +462,9 @@ class HQPSolver:
         ``normal`` — optionally (LᵀL, Lᵀb) of the last level's rows L x = b, already computed
         (a compiled stack's :meth:`~lexstack.compiler.stack.CompiledStack.normal_equations`).
         ``factor`` — optionally, with ``normal``, R⁻¹ (n×n upper triangular) for LᵀL + ε I = RᵀR,
-        ε this solver's :attr:`damping` (a compiled stack's evaluator's ``factor``): the one-QP path
-        is then solved in least-distance form u = R x (module docstring)."""
+        ε this solver's :attr:`damping` (a compiled stack's evaluator's ``factor``, where its
+        ``factor_usable``; :func:`lexstack.compiler.ldp.factor_usable` tests another): the one-QP
+        path is then solved in least-distance form u = R x (module docstring)."""
         t0 = time.perf_counter()
         self._solves = 0
         if self.optimistic:
@@ -546,7 +541,7 @@ class HQPSolver:
         # a bound beyond its infinity as none, Clarabel's cones skip them)
         L, b = last.A, last.lb
         self._solves = 0
-        if normal is not None and factor is not None and factor_usable(factor):
+        if normal is not None and factor is not None:
             # least-distance form: u = R x, so ½xᵀHx + fᵀx = ½‖u‖² + (R⁻ᵀf)ᵀu; _one maps rows and answer
             H = None
             f = normal[1].dot(factor)

@@ -4,6 +4,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 
 from lexstack.dsl.scenario import SensorFault
 from lexstack.runtime.loading import prepare
@@ -103,3 +104,53 @@ def test_infeasible_hard_rows_fall_back():
 def _c(lhs, op, value):
     from lexstack.dsl import expr as ex
     return ex.Constraint(op, ex.Index(ex.Sym("q"), (int(lhs[2]),)), ex.Num(value))
+
+
+@pytest.mark.parametrize("spec_name", ["ur5_skin.stack.yaml", "talos_robust.stack.yaml"])
+def test_the_compiled_rows_check_is_a_look_at_every_entry(spec_name):
+    """rows_finite (from the checks the compiled function returns) against a look at every entry of
+    the evaluated rows — A blocks, the torque map and the normal equations finite, bounds not NaN
+    (±inf allowed) — with a NaN, ±inf or a huge value put into each parameter in turn (some reach
+    only the bounds: the bias forces, the references), on random values."""
+    compiled = _compiled(spec_name)
+    ev = compiled.evaluator()
+    rng = np.random.default_rng(11)
+    caught = {"matrices": 0, "bounds only": 0}
+    for slot in compiled.params:
+        a, b = compiled.param_offsets[slot.name]
+        for bad in (None, np.nan, np.inf, -np.inf, 1e300):
+            p = rng.normal(size=compiled.n_params)
+            if bad is not None:
+                p[rng.integers(a, b)] = bad
+            ev.evaluate(p)
+            A, lb, ub, _ = ev.stacked
+            tau = ev.command_map()
+            matrices = [A] + ([tau[0]] if tau is not None else []) + (list(ev.normal) if ev.normal is not None else [])
+            bounds = [lb, ub] + ([tau[1]] if tau is not None else [])
+            finite = all(np.isfinite(m).all() for m in matrices)
+            no_nan = not any(np.isnan(x).any() for x in bounds)
+            # a sum of finite entries can overflow: the check then says "not finite", never the
+            # reverse; so finite rows must pass where no order of summing them can overflow
+            count = sum(m.size for m in matrices)
+            if finite and no_nan and max(np.abs(m).max(initial=0.0) for m in matrices) < 1e307 / count:
+                assert ev.rows_finite(), (slot.name, bad)
+            elif not (finite and no_nan):
+                assert not ev.rows_finite(), (slot.name, bad)
+                caught["matrices" if not finite else "bounds only"] += 1
+    assert caught["matrices"] > 0
+    if spec_name.startswith("talos"):        # h and the references reach bounds the normal equations do not
+        assert caught["bounds only"] > 0
+
+
+_compiled_cache: dict = {}
+
+
+def _compiled(spec_name):
+    if spec_name not in _compiled_cache:
+        from lexstack.compiler.resolve import resolve
+        from lexstack.compiler.stack import compile_spec
+        from lexstack.dsl import load_spec
+        from conftest import SPECS
+        spec = load_spec(SPECS / spec_name)
+        _compiled_cache[spec_name] = compile_spec(spec, resolve(spec))
+    return _compiled_cache[spec_name]

@@ -9,9 +9,9 @@ from hypothesis import given, settings, strategies as st
 
 from lexstack.compiler import lowering, records
 from lexstack.compiler.inputs import TickInputs
-from lexstack.compiler.ldp import inverse_cholesky_factor
+from lexstack.compiler.ldp import FACTOR_PIVOT_RATIO, factor_check, factor_usable, inverse_cholesky_factor
 from lexstack.compiler.stack import compile_spec
-from lexstack.runtime.hqp import FACTOR_PIVOT_RATIO, HQPSolver, LevelProblem, factor_usable
+from lexstack.runtime.hqp import HQPSolver, LevelProblem
 
 from test_balance_properties import random_state, stacks
 
@@ -102,7 +102,7 @@ def test_the_compiled_factor_factorises_the_last_levels_objective(seed):
     as evaluated on a random Talos state (not the compiled normal equations: an oracle of its own)."""
     c = stacks()
     ev, rows = _tick(c["robust"], c["robot"], seed)
-    assert ev.factor is not None and ev.factor.flags.c_contiguous
+    assert ev.factor is not None and ev.factor.flags.c_contiguous and ev.factor_usable()
     L = rows[-1].A
     H = L.T @ L + c["robust"].damping * np.eye(L.shape[1])
     oracle = np.linalg.inv(np.linalg.cholesky(H).T)
@@ -136,25 +136,67 @@ def test_the_least_distance_form_gives_the_hierarchys_solution(seed, v_scale):
         np.testing.assert_allclose(a.violations, o.violations, rtol=1e-6, atol=1e-9)
 
 
-def test_a_factor_that_fails_the_pivot_test_goes_back_to_H():
-    """A factor with a NaN, a zero or too small a pivot is not used: the solve takes H and gives
-    the answer it gives without a factor; a wrong factor that passed the test would not."""
+def _factors_at_the_edges(n):
+    """Factors on either side of the pivot test: (R⁻¹, usable)."""
+    edge = 1.0 / np.sqrt(FACTOR_PIVOT_RATIO)
+    out = []
+    for scale, usable in ((0.99, True), (1.01, False)):     # 1 / R_00 against the others' 1
+        X = np.eye(n)
+        X[0, 0] = edge * scale
+        out.append((X, usable))
+    for value in (np.nan, np.inf, 0.0, -1.0):
+        X = np.eye(n)
+        X[n // 2, n // 2] = value
+        out.append((X, False))
+    X = np.eye(n)
+    X[0, n - 1] = np.nan                                    # an entry off the diagonal
+    out.append((X, False))
+    X = np.triu(np.random.default_rng(0).normal(size=(n, n))) + 3 * np.eye(n)
+    out.append((X, True))
+    return out
+
+
+def test_the_compiled_factor_check_is_the_numeric_one_at_the_edges():
+    """factor_check (the compiled function's flag) and factor_usable (numpy) accept and refuse the
+    same factors: the pivot ratio just inside and outside the tolerance, NaN, ±inf, 0 and negative
+    pivots, a NaN off the diagonal."""
+    n = 5
+    X = ca.SX.sym("X", n, n)
+    check = ca.Function("check", [X], [factor_check(X)])
+    for value, usable in _factors_at_the_edges(n):
+        assert factor_usable(value) is usable
+        assert float(check(value)) == (1.0 if usable else 0.0)
+
+
+def test_a_factor_that_fails_its_check_is_not_handed_to_the_solver(monkeypatch):
+    """A stack whose damping is too small for a factor with pivots within the tolerance: the
+    evaluator says so, and the controller solves with H (no factor), as a solver without one."""
+    import dataclasses
+    from lexstack.runtime.controller import Controller, RobotState
+    c = stacks()
+    spec = dataclasses.replace(c["spec"], control=dataclasses.replace(c["spec"].control, damping=1e-200))
+    compiled = compile_spec(spec, c["robot"])
+    controller = Controller(compiled, c["robot"])
+    given = []
+    solve = controller.solver.solve
+    monkeypatch.setattr(controller.solver, "solve", lambda *a: given.append(a[4]) or solve(*a))
+    q, v = random_state(c["robot"], 4)
+    controller.step(RobotState(q, 0.2 * v))
+    assert controller.tick_inputs.rows.factor is not None and not controller.tick_inputs.rows.factor_usable()
+    assert given == [None]
+    q, v = random_state(c["robot"], 4)
+    usual = Controller(c["robust"], c["robot"])
+    usual.step(RobotState(q, 0.2 * v))
+    assert usual.tick_inputs.rows.factor_usable()
+
+
+def test_the_solver_takes_the_factor_it_is_given():
+    """The least-distance path is the one taken: a factor of another H (the identity) changes x."""
     c = stacks()
     compiled = c["robust"]
     ev, rows = _tick(compiled, c["robot"], 3)
-    want = HQPSolver("daqp", damping=compiled.damping, backup=None).solve(rows, compiled.n, ev.stacked, ev.normal)
     n = compiled.n
-    nan = ev.factor.copy()
-    nan[n // 2, n // 2] = np.nan
-    flat = np.eye(n)
-    flat[0, 0] = 1.0 / np.sqrt(FACTOR_PIVOT_RATIO) * 0.99        # pivot ratio just inside the test
-    steep = np.eye(n)
-    steep[0, 0] = 1.0 / np.sqrt(FACTOR_PIVOT_RATIO) * 1.01       # ... and just outside
-    assert factor_usable(flat) and not factor_usable(steep) and not factor_usable(nan)
-    for bad in (nan, steep, np.zeros((n, n)), np.full((n, n), np.inf)):
-        got = HQPSolver("daqp", damping=compiled.damping, backup=None).solve(rows, n, ev.stacked, ev.normal, bad)
-        np.testing.assert_array_equal(got.x, want.x)
-    # the identity passes the test but factorises another H: its answer is not the hierarchy's
+    want = HQPSolver("daqp", damping=compiled.damping, backup=None).solve(rows, n, ev.stacked, ev.normal, ev.factor)
     wrong = HQPSolver("daqp", damping=compiled.damping, backup=None).solve(rows, n, ev.stacked, ev.normal, np.eye(n))
     assert np.abs(wrong.x - want.x).max() > 1e-3 * (1 + np.abs(want.x).max())
 
