@@ -71,6 +71,12 @@ def _raw_qp_time(compiled, robot, scenario, backend: str) -> float:
             calls.append(time.perf_counter() - t0)
             return out
 
+        def solve_ldp(self, *a, **kw):      # the least-distance QPs of a stack that returns its factor
+            t0 = time.perf_counter()
+            out = super().solve_ldp(*a, **kw)
+            calls.append(time.perf_counter() - t0)
+            return out
+
     sim = Simulation(compiled, robot, scenario, RunOptions(backend=backend, clearance=False))
     sim.controller.solver.backend = Timed()
     sim.run(min(scenario.duration if scenario else 2.0, 400 * compiled.dt))

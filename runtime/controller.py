@@ -36,6 +36,7 @@ import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -89,8 +90,7 @@ class SensorFault:
     kind: str        # "nan", "inf", "negative", "missing", "shape"
 
 
-@dataclass(frozen=True)
-class Timings:
+class Timings(NamedTuple):
     """Where a tick's time went [s]: filling parameters, evaluating the rows, solving, in all."""
 
     pack: float

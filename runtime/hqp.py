@@ -102,6 +102,9 @@ class QPBackend(abc.ABC):
     """
 
     name = "base"
+    #: whether a QP handed over in least-distance form (:meth:`solve_ldp`) saves this backend work
+    #: (a dense active-set method's factorisation of H): only then does the solver form one
+    least_distance = False
 
     @abc.abstractmethod
     def solve(self, H, f, A, lb, ub, eq, definite: bool = True, check: bool = True) -> tuple[np.ndarray | None, bool]:
@@ -117,6 +120,7 @@ class QPBackend(abc.ABC):
 
 class DaqpBackend(QPBackend):
     name = "daqp"
+    least_distance = True
 
     # semidefinite H: small problems use DAQP's proximal-point iterations, which converge to an
     # exact minimiser; large ones (the humanoid's: ~100 ms that way) a relative Tikhonov term
@@ -445,7 +449,7 @@ class HQPSolver:
         #: solve the one-QP path with the previous tick's active rows first (module docstring)
         self.screening = screening
         self._active: np.ndarray | None = None       # per row above the last level: solves since active
-        self._held: tuple | None = None     # (row indices, their read-only equality marks) of the last screened QP
+        self._held: tuple | None = None     # (mask bytes, row indices, read-only eq marks) of the last screened QP
         self.backup = make_backend(backup) if backup is not None and backup != self.backend.name else None
         self.backup_solves = 0       # QPs the main backend failed on and the backup solved (counted, logged)
         self._shape_memo = None
@@ -541,7 +545,7 @@ class HQPSolver:
         # a bound beyond its infinity as none, Clarabel's cones skip them)
         L, b = last.A, last.lb
         self._solves = 0
-        if normal is not None and factor is not None:
+        if normal is not None and factor is not None and self.backend.least_distance:
             # least-distance form: u = R x, so ½xᵀHx + fᵀx = ½‖u‖² + (R⁻ᵀf)ᵀu; _one maps rows and answer
             H = None
             f = normal[1].dot(factor)
@@ -598,17 +602,18 @@ class HQPSolver:
             use = age < SCREEN_HOLD
             use |= eq
         while True:
-            # the rows this QP holds are checked below, with the ones it leaves out
-            rows = use.nonzero()[0]              # one index array for the four row selections
-            # the held rows rarely change from one tick to the next: then their equality marks are
-            # the same read-only array as before, which a backend may key its setup on (DAQP's flags)
+            # the rows this QP holds are checked below, with the ones it leaves out. They rarely change
+            # from one tick to the next: then their index array and equality marks are the ones of
+            # before (the same read-only array, which a backend may key its setup on: DAQP's flags)
+            key = use.tobytes()
             last = self._held
-            if last is not None and last[0].shape == rows.shape and (last[0] == rows).all():
-                eq_rows = last[1]
+            if last is not None and last[0] == key:
+                rows, eq_rows = last[1], last[2]
             else:
+                rows = use.nonzero()[0]          # one index array for the four row selections
                 eq_rows = eq[rows]
                 eq_rows.flags.writeable = False
-                self._held = (rows, eq_rows)
+                self._held = (key, rows, eq_rows)
             sub = (H, f, A[rows], lb[rows], ub[rows], eq_rows)
             x = self._one(*sub, check=False, factor=factor)
             if x is None:           # a relaxation is infeasible: so is the whole QP
