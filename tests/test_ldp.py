@@ -68,15 +68,9 @@ def test_frame_jacobians_built_from_the_joints_give_pinocchios_rows(seed, spec_n
     whole = compile_spec(spec if spec_name == "robust" else c["classic_spec"], robot)
     assert built.flat.n_instructions() < whole.flat.n_instructions()
     assert not any(p.name.endswith("_J") and p.name != "J_com" for p in built.params)
-    q, v = random_state(robot, seed)
-    n = robot.n_actuated
-    refs = {"initial": (robot.posture("half_sitting")[7:], np.zeros(n))}
-    targets = {"target": (np.array([0.4, -0.3, 0.8]), np.eye(3))}
     got = []
     for compiled in (built, whole):
-        ti = TickInputs(compiled, robot)
-        ti.reset(q)
-        rows = ti.evaluate(q, v, {}, refs, targets)
+        _, rows = _tick(compiled, robot, seed, 1.0)
         got.append([(r.A.copy(), r.lb.copy(), r.ub.copy()) for r in rows])
     for a, b in zip(*got):
         for x, y in zip(a, b):
