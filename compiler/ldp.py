@@ -80,7 +80,6 @@ def inverse_cholesky_factor(H: ca.SX) -> ca.SX:
     return X
 
 
-
 #: a factor is used only while its smallest pivot R_jj² exceeds this times its largest (DAQP's zero
 #: tolerance: the test it applies to H when it factorises H itself)
 FACTOR_PIVOT_RATIO = 1e-11

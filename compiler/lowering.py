@@ -243,11 +243,18 @@ class LoweringContext:
     def model_h(self) -> ca.SX:
         return self.param("h", self.nv, 1, R.ModelTerm("h"), "bias forces h(q, v) = C v + g")
 
-    def moving_dofs(self, frame: str) -> set[int]:
-        """Indices in v of the dofs that move ``frame``: those of the joints on its chain from the root."""
+    def joint_jacobians(self) -> ca.SX:
+        """Torque mode: the joints' world Jacobians (6 × nv; column k the spatial velocity at the
+        world origin, linear then angular, per unit v_k), pinocchio's data.J."""
+        return self.param("J_joints", 6, self.nv, R.ModelTerm("J_joints"),
+                          "joint Jacobian columns, world (spatial velocity at the world origin per unit v_k)")
+
+    def moving_dofs(self, joint: int) -> set[int]:
+        """Indices in v of the dofs that move pinocchio joint ``joint``'s body (and the frames on it):
+        those of the joints on its chain from the root."""
         model = self.robot.model
         moving = set()
-        for j in model.supports[model.frames[self.robot.frame_id(frame)].parentJoint]:
+        for j in model.supports[joint]:
             if j > 0:
                 moving.update(range(model.joints[j].idx_v, model.joints[j].idx_v + model.joints[j].nv))
         return moving
@@ -260,10 +267,9 @@ class LoweringContext:
         others, which do not move it — so the rows never multiply them, and the Cholesky factor of
         an objective built on them (:mod:`lexstack.compiler.ldp`) has no fill there. Both inputs are
         read in place, where pinocchio keeps them."""
-        Jw = self.param("J_joints", 6, self.nv, R.ModelTerm("J_joints"),
-                        "joint Jacobian columns, world (spatial velocity at the world origin per unit v_k)")
+        Jw = self.joint_jacobians()
         p = self.param(f"frame_{frame}_p", 3, 1, R.FrameQuantity(frame, "p"), f"position of {frame}, world, m")
-        moving = self.moving_dofs(frame)
+        moving = self.moving_dofs(self.robot.model.frames[self.robot.frame_id(frame)].parentJoint)
         columns = []
         for c in range(self.nv):
             if c in moving:

@@ -27,6 +27,7 @@ from lexstack.dsl import spec as S
 from lexstack.dsl.errors import LexstackError, Reporter, SpecError
 from lexstack.dsl.writer import to_text
 
+from .ldp import factor_check, inverse_cholesky_factor
 from .lowering import LoweringContext, LoweringError, ParamSlot, Rows, Variable, weighted
 from .records import TargetPose, record_from_json
 from .resolve import _reporter_for, resolve
@@ -643,7 +644,6 @@ def _flat_function(syms: list[ca.SX], outs: list[ca.SX], n_levels: int, normal: 
         matrices += block
         pieces_out += block
         if factor_damping is not None:
-            from .ldp import inverse_cholesky_factor
             n = LtL.size1()
             X = inverse_cholesky_factor(LtL + factor_damping * ca.SX.eye(n))
             pieces_out.append(ca.vec(ca.densify(X.T)))
@@ -655,7 +655,6 @@ def _flat_function(syms: list[ca.SX], outs: list[ca.SX], n_levels: int, normal: 
     pieces_out += [ca.sum1(ca.vertcat(*matrices)),
                    every_bound.numel() - ca.sum1(ca.fabs(every_bound) <= ca.inf)]
     if X is not None:
-        from .ldp import factor_check
         pieces_out.append(factor_check(X))
     entries = ca.densify(ca.vertcat(*pieces_out)).nonzeros()
     variable = np.array([not e.is_constant() for e in entries], dtype=bool)

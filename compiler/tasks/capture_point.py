@@ -201,17 +201,12 @@ class UncertainLinkSet:
 
     def _motion(self, ctx: LoweringContext, joints: tuple[int, ...], dv_reference: ca.SX | None) -> None:
         """Link velocities, and accelerations at v̇ = ``dv_reference`` (None: 0), world."""
-        model = ctx.robot.model
         nv = ctx.nv
         mask = np.zeros((nv, self.L))           # dof k moves link l
         for li, j in enumerate(joints):
-            for s in model.supports[j]:
-                if s > 0:
-                    iv, n = model.joints[s].idx_v, model.joints[s].nv
-                    mask[iv: iv + n, li] = 1.0
+            mask[sorted(ctx.moving_dofs(j)), li] = 1.0
         self.mask = mask
-        Jw = ctx.param("J_joints", 6, nv, R.ModelTerm("J_joints"),
-                       "joint Jacobian columns, world (spatial velocity at the world origin per unit v_k)")
+        Jw = ctx.joint_jacobians()
         dJw = ctx.param("dJ_joints", 6, nv, R.ModelTerm("dJ_joints"), "time variation of J_joints, world")
         self.Jw = Jw
         vm = ca.DM(mask) * ca.repmat(ctx.v, 1, self.L)                                  # nv×L
