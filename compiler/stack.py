@@ -35,10 +35,11 @@ from .robots import RobotModel, inertia_hash
 from .skin import SkinCell, SkinError, expand_sensors
 from .tasks import FAMILIES, LOWERINGS
 
-FORMAT_VERSION = 10     # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
+FORMAT_VERSION = 11     # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
 #                         7: a planned reference's ahead; 8: contacts held as one wrench; 9: an input per parameter;
 #                         10: the inverse Cholesky factor of the last level's objective, and a flat
-#                         function of the rows' non-constant entries only
+#                         function of the rows' non-constant entries only; 11: the least-distance
+#                         linear term −R⁻ᵀLᵀb
 #: the compiled function returns the inverse Cholesky factor of the last level's objective from this
 #: many decision variables on (a humanoid's 50: the solver's own factorisation is most of its setup;
 #: an arm's 6: nothing to save)
@@ -184,8 +185,8 @@ class CompiledStack:
             off += n * (n + 1)
         self._factor_layout = None
         if emits_factor(levels, n, damping):
-            self._factor_layout = (off, off + n * n)
-            off += n * n
+            self._factor_layout = (off, off + n * n, off + n * (n + 1))
+            off += n * (n + 1)
         # the checks of the evaluated rows (see _flat_function): the matrices' sum, the bounds' NaN
         # count, and whether the factor is usable
         self._checks_at = off
@@ -532,9 +533,13 @@ class RowsEvaluator:
         #: damping (:mod:`lexstack.compiler.ldp`); None unless :func:`emits_factor`. Not part of
         #: :meth:`rows_finite`: use it only where :meth:`factor_usable`
         self.factor = None
+        #: with :attr:`factor`, the linear term −R⁻ᵀLᵀb (n,) of the last level's objective in
+        #: least-distance form (u = R x: ½‖u‖² + that term · u)
+        self.factor_linear = None
         if stack._factor_layout is not None:
-            a0, a1 = stack._factor_layout
+            a0, a1, b1 = stack._factor_layout
             self.factor = out[a0:a1].reshape((n, n))
+            self.factor_linear = out[a1:b1]
         self._checks = out[stack._checks_at:]
 
     def slot_view(self, index: int) -> np.ndarray:
@@ -616,7 +621,7 @@ def _flat_function(syms: list[ca.SX], outs: list[ca.SX], n_levels: int, normal: 
     read column-major): vec of every level's A stacked (column-major), every lb, every ub, then the
     torque map's (A, b) if any, then — with ``normal`` — the last level's LᵀL (column-major) and
     Lᵀb, for its rows L x = lb, then — with ``factor_damping`` ε — R⁻¹ for LᵀL + ε I = RᵀR, row by
-    row (vec of R⁻ᵀ).
+    row (vec of R⁻ᵀ), and −R⁻ᵀLᵀb; then the checks (below).
 
     Most of that vector is constant (on Talos 14,294 of 18,590 entries: the structural zeros of
     the rows, the selection rows of the posture): the function returns only the rest, as one
@@ -640,13 +645,14 @@ def _flat_function(syms: list[ca.SX], outs: list[ca.SX], n_levels: int, normal: 
         # on the sparse L, so the products of its structural zeros are never formed
         L, b = ca.sparsify(level_outs[-3]), level_outs[-2]
         LtL = ca.mtimes(L.T, L)
-        block = [ca.vec(ca.densify(LtL)), ca.densify(ca.mtimes(L.T, b))]
+        Ltb = ca.mtimes(L.T, b)
+        block = [ca.vec(ca.densify(LtL)), ca.densify(Ltb)]
         matrices += block
         pieces_out += block
         if factor_damping is not None:
             n = LtL.size1()
             X = inverse_cholesky_factor(LtL + factor_damping * ca.SX.eye(n))
-            pieces_out.append(ca.vec(ca.densify(X.T)))
+            pieces_out += [ca.vec(ca.densify(X.T)), ca.densify(-ca.mtimes(X.T, Ltb))]
     # the checks RowsEvaluator.rows_finite and factor_usable read: the sum of every matrix entry
     # (not finite when an entry is not, or when it overflows), the number of NaN bounds (±inf is
     # a bound that bounds nothing) and the factor's check — a few thousand additions in the

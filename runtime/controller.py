@@ -286,7 +286,7 @@ class Controller:
         # the compiled factor is of the stack's damping: a solver given another ε factorises itself,
         # as it does when the factor fails its check (pivots too far apart: see compiler/ldp.py)
         factor = ev.factor if self.solver.damping == c.damping and ev.factor_usable() else None
-        result = self.solver.solve(rows, c.n, ev.stacked, ev.normal, factor)
+        result = self.solver.solve(rows, c.n, ev.stacked, ev.normal, factor, ev.factor_linear)
         t_solve = time.perf_counter()
         if result.x is None:
             self.counters["solver_failures"] += 1

@@ -31,6 +31,14 @@ row a x is (a R⁻¹) u, the same value. A dense active-set solver then has no f
 own to do (DAQP on the humanoid's screened QP: 42 -> 16 µs); the rows it holds are mapped, its
 answer u mapped back, and every row is still checked in x.
 
+Warm start (that screened QP): the backend starts from the working set of the last solve. DAQP
+keeps its model while the QP holds the same rows and updates the data in place (on least-distance
+problems), else starts from the held rows' last multipliers. On the humanoid the active set
+barely moves between ticks: DAQP's iterations go from 10 to 1 a tick on Talos balance, and its
+setup is saved. No row ever starts at an infinite bound (DAQP ends anywhere from there: NaN or a
+wrong x, with exit flag 1) — a bound that went from finite to infinite starts that QP afresh —
+and a started solve that does not end at a finite optimum is solved again from nothing.
+
 Backends (same interface, :class:`QPBackend`): DAQP (dense active set, default) and
 Clarabel (interior point, reference).
 """
@@ -91,6 +99,29 @@ class HQPResult:
     reason: str | None = None
 
 
+class WarmStart:
+    """Where a QP's next solve starts: the multipliers ``duals`` (one per row, DAQP's sign: > 0 at
+    the upper bound, < 0 at the lower, 0 inactive; None: no guess) of the rows ``rows`` (the
+    caller's index of them, or None) at the last solve. A backend reads ``duals`` as its guess
+    and leaves its answer's there."""
+
+    __slots__ = ("rows", "duals")
+
+    def __init__(self, rows: np.ndarray | None = None, duals: np.ndarray | None = None):
+        self.rows = rows
+        self.duals = duals
+
+
+def _moved(start: WarmStart | None, rows: np.ndarray, m: int) -> np.ndarray | None:
+    """The multipliers of ``start`` (a solve over other rows of the same m) put on ``rows``: 0 for
+    the rows it did not hold; None without any."""
+    if start is None or start.duals is None or start.rows is None:
+        return None
+    every = np.zeros(m)
+    every[start.rows] = start.duals
+    return every[rows]
+
+
 class QPError(LexstackError, RuntimeError):
     """The QP backend reported a failure other than infeasibility."""
 
@@ -107,15 +138,22 @@ class QPBackend(abc.ABC):
     least_distance = False
 
     @abc.abstractmethod
-    def solve(self, H, f, A, lb, ub, eq, definite: bool = True, check: bool = True) -> tuple[np.ndarray | None, bool]:
+    def solve(self, H, f, A, lb, ub, eq, definite: bool = True, check: bool = True,
+              start: WarmStart | None = None) -> tuple[np.ndarray | None, bool]:
         """Solve one dense QP (see the class docstring); ``definite`` False: H is only semidefinite.
         ``check`` False: the caller checks the answer against the rows itself and calls again with
-        ``check`` True when it misses one (a backend that checks nothing may ignore it)."""
+        ``check`` True when it misses one (a backend that checks nothing may ignore it).
+        ``start`` — optionally a :class:`WarmStart` of these rows: its ``duals`` are read as a
+        guess of the answer's multipliers, and replaced by the answer's (None from a backend that
+        reports none). An active-set backend starts from the rows the guess names, or from its own
+        working set of the last call on the same rows (DAQP's least-distance problems). The
+        start changes how fast the answer comes, not the answer."""
 
-    def solve_ldp(self, f, A, lb, ub, eq, check: bool = True) -> tuple[np.ndarray | None, bool]:
+    def solve_ldp(self, f, A, lb, ub, eq, check: bool = True,
+                  start: WarmStart | None = None) -> tuple[np.ndarray | None, bool]:
         """The least-distance QP min ½‖u‖² + fᵀu s.t. lb ≤ A u ≤ ub (H = I), as :meth:`solve`.
         A backend whose setup factorises H may skip that here."""
-        return self.solve(np.eye(f.shape[0]), f, A, lb, ub, eq, True, check)
+        return self.solve(np.eye(f.shape[0]), f, A, lb, ub, eq, True, check, start)
 
 
 class DaqpBackend(QPBackend):
@@ -139,6 +177,9 @@ class DaqpBackend(QPBackend):
         self._daqp = daqp
         self._structure = None      # (eq, least-distance, sense, settings) of the last read-only eq array seen
         self._eye = np.eye(0)       # the identity H of least-distance problems, of the last size asked
+        # (read-only eq marks, A's shape, its infinite bounds, daqp.Model) of the last least-distance
+        # problem: see _kept_solve
+        self._kept: tuple | None = None
 
     def _settings(self, eq: np.ndarray, ldp: bool) -> tuple[np.ndarray, dict]:
         """DAQP's sense flags and settings for these equality marks. A compiled stack passes the
@@ -158,17 +199,26 @@ class DaqpBackend(QPBackend):
             self._structure = (eq, ldp, sense, settings)
         return sense, settings
 
-    def solve_ldp(self, f, A, lb, ub, eq, check=True):
+    def solve_ldp(self, f, A, lb, ub, eq, check=True, start=None):
         # H = I: DAQP sees a diagonal H and skips its Cholesky factorisation
         n = f.shape[0]
         if self._eye.shape[0] != n:
             self._eye = np.eye(n)
-        return self._solve(self._eye, f, A, lb, ub, eq, True, check, True)
+        if start is not None and not eq.flags.writeable:
+            # the fast path of a tick: the kept model (see _kept_solve)
+            x, flag, lam = self._kept_solve(f, A, lb, ub, eq, start)
+            if flag in (1, 2) and (meets_rows(x, A, lb, ub, ACCEPT_TOL) if check else finite(x)):
+                start.duals = lam
+                return x, True
+            # a started solve can end nowhere, "infeasible" included: solved again from nothing
+            self._kept = None
+            start.duals = None
+        return self._solve(self._eye, f, A, lb, ub, eq, True, check, True, start)
 
-    def solve(self, H, f, A, lb, ub, eq, definite=True, check=True):
-        return self._solve(H, f, A, lb, ub, eq, definite, check, False)
+    def solve(self, H, f, A, lb, ub, eq, definite=True, check=True, start=None):
+        return self._solve(H, f, A, lb, ub, eq, definite, check, False, start)
 
-    def _solve(self, H, f, A, lb, ub, eq, definite, check, ldp):
+    def _solve(self, H, f, A, lb, ub, eq, definite, check, ldp, start=None):
         n = H.shape[0]
         if A.shape[0] == 0:
             A = np.zeros((0, n))
@@ -176,35 +226,78 @@ class DaqpBackend(QPBackend):
         # as no bound (tests/test_hqp.py checks that against clamped bounds)
         sense, settings = self._settings(eq, ldp)
         fc, Ac = np.ascontiguousarray(f), np.ascontiguousarray(A)
+        lam = None
         if definite:
-            x, _, flag, _ = self._daqp.solve(np.ascontiguousarray(H), fc, Ac, ub, lb, sense, **settings)
-            if flag not in (1, 2, -1):
-                x, flag = self._attempts(self._DEFINITE[1:], H, fc, Ac, ub, lb, sense, settings)
+            # a start from a working set: the kept model's (least-distance problems on the same
+            # rows as the last call), else the rows a guess of the multipliers marks (DAQP's
+            # dual_start). The other attempts start from nothing
+            guess = start.duals if start is not None else None
+            if guess is not None:
+                x, _, flag, info = self._daqp.solve(np.ascontiguousarray(H), fc, Ac, ub, lb, sense,
+                                                    dual_start=_startable(guess, lb, ub), **settings)
+            else:
+                x, _, flag, info = self._daqp.solve(np.ascontiguousarray(H), fc, Ac, ub, lb, sense, **settings)
+            lam = info["lam"]
+            if guess is not None and not (flag in (1, 2) and finite(x)):
+                # a started solve can end nowhere, "infeasible" included: solved again from nothing
+                x, flag, lam = self._attempts(self._DEFINITE, H, fc, Ac, ub, lb, sense, settings)
+            elif flag not in (1, 2, -1):
+                x, flag, lam = self._attempts(self._DEFINITE[1:], H, fc, Ac, ub, lb, sense, settings)
         elif n <= PROXIMAL_MAX_VARIABLES:
-            x, flag = self._attempts(self._PROX + self._TIKHONOV, H, fc, Ac, ub, lb, sense, settings)
+            x, flag, lam = self._attempts(self._PROX + self._TIKHONOV, H, fc, Ac, ub, lb, sense, settings)
         else:
-            x, flag = self._attempts(self._TIKHONOV + self._PROX[:1], H, fc, Ac, ub, lb, sense, settings)
-        if flag == -1:
-            return None, False
+            x, flag, lam = self._attempts(self._TIKHONOV + self._PROX[:1], H, fc, Ac, ub, lb, sense, settings)
         if flag > 0 and (meets_rows(x, A, lb, ub, ACCEPT_TOL) if check else finite(x)):
             # any success flag (DAQP: > 0; 1 optimal, 2 soft optimal) whose answer meets every row
+            _report(start, lam)
             return x, True
         if flag > 0:
             # a "success" outside a row: once more with a small Tikhonov term, then refused
-            x, flag = self._attempts(self._DEFINITE[1:] if definite else self._TIKHONOV[1:],
-                                     H, fc, Ac, ub, lb, sense, settings)
-            if flag == -1:
-                return None, False
+            x, flag, lam = self._attempts(self._DEFINITE[1:] if definite else self._TIKHONOV[1:],
+                                          H, fc, Ac, ub, lb, sense, settings)
             if flag > 0 and meets_rows(x, A, lb, ub, ACCEPT_TOL):
+                _report(start, lam)
                 return x, True
             if flag > 0 and finite(x):
                 y = A.dot(x)
                 raise QPError(f"DAQP ended {np.maximum(y - ub, lb - y).max():.1e} outside a row with exit flag {flag}")
+        _report(start, None)
+        if flag == -1:
+            return None, False
         raise QPError(f"DAQP exit flag {flag}")
+
+    def _kept_solve(self, f, A, lb, ub, eq, start):
+        """A least-distance problem on a daqp.Model kept from one call to the next while its rows
+        are the same (the same read-only ``eq`` array, as a screened QP passes while it holds the
+        same rows, and the same shape): its data are updated in place and it starts from the last
+        solve's working set, which saves DAQP's setup and most of its iterations (Talos balance:
+        10 -> 1 a tick). A new structure starts a new model from ``start``'s guess. Returns
+        (x, exit flag, multipliers).
+
+        No row may start at an infinite bound: DAQP then returns NaN, or on ~1 % of random QPs a
+        wrong x, with exit flag 1 (a bound that goes infinite: a skin cell that stops seeing, a
+        support polygon with fewer edges). The model's working set held finite bounds at its last
+        solve, so the model is kept only while the same bounds are infinite."""
+        infinite = (ub >= INF).tobytes() + (lb <= -INF).tobytes()
+        kept = self._kept
+        fc, Ac = np.ascontiguousarray(f), np.ascontiguousarray(A)
+        if kept is not None and kept[0] is eq and kept[1] == A.shape and kept[2] == infinite:
+            model = kept[3]
+            # DAQP's update ignores an array of another shape: the shape is part of the key above
+            model.update(f=fc, A=Ac, bupper=ub, blower=lb)
+        else:
+            sense, settings = self._settings(eq, True)
+            model = self._daqp.Model()
+            model.settings = settings
+            guess = None if start.duals is None else _startable(start.duals, lb, ub)
+            model.setup(self._eye, fc, Ac, ub, lb, sense, dual_start=guess)
+            self._kept = (eq, A.shape, infinite, model)
+        x, _, flag, info = model.solve()
+        return x, flag, info["lam"]
 
     def _attempts(self, attempts, H, f, A, ub, lb, sense, settings):
         """Try (Tikhonov factor ρ or 0, proximal settings) in order until one ends optimal or
-        infeasible; returns the last (x, exit flag)."""
+        infeasible; returns the last (x, exit flag, multipliers)."""
         n = H.shape[0]
         for rho, extra in attempts:
             if rho:
@@ -212,10 +305,25 @@ class DaqpBackend(QPBackend):
                 Hk.flat[::n + 1] += rho * max(1.0, float(np.trace(H)) / max(n, 1))
             else:
                 Hk = np.ascontiguousarray(H)
-            x, _, flag, _ = self._daqp.solve(Hk, f, A, ub, lb, sense, **{**settings, **extra})
+            x, _, flag, info = self._daqp.solve(Hk, f, A, ub, lb, sense, **{**settings, **extra})
             if flag in (1, 2, -1):
                 break
-        return x, flag
+        return x, flag, info["lam"]
+
+
+def _startable(duals: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
+    """A copy of the guess ``duals`` without the rows it would start at an infinite (or NaN)
+    bound: positive names the upper bound, negative the lower (a NaN guess starts nothing)."""
+    guess = np.array(duals, dtype=float)
+    guess[(guess > 0) & ~(ub < INF)] = 0.0
+    guess[(guess < 0) & ~(lb > -INF)] = 0.0
+    return guess
+
+
+def _report(start: WarmStart | None, lam: np.ndarray | None) -> None:
+    """Leave a solve's multipliers in the caller's warm start (None when there are none)."""
+    if start is not None:
+        start.duals = lam
 
 
 class ClarabelBackend(QPBackend):
@@ -227,7 +335,8 @@ class ClarabelBackend(QPBackend):
         self._clarabel = clarabel
         self._sparse = sparse
 
-    def solve(self, H, f, A, lb, ub, eq, definite=True, check=True):
+    def solve(self, H, f, A, lb, ub, eq, definite=True, check=True, start=None):
+        _report(start, None)           # takes no guess, reports no working set
         cl = self._clarabel
         rows_eq = np.where(eq)[0]
         up = np.where(~eq & (ub < INF))[0]
@@ -449,6 +558,7 @@ class HQPSolver:
         #: solve the one-QP path with the previous tick's active rows first (module docstring)
         self.screening = screening
         self._active: np.ndarray | None = None       # per row above the last level: solves since active
+        self._warm: WarmStart | None = None          # the rows the last screened QP held, and their multipliers
         self._held: tuple | None = None     # (mask bytes, row indices, read-only eq marks) of the last screened QP
         self.backup = make_backend(backup) if backup is not None and backup != self.backend.name else None
         self.backup_solves = 0       # QPs the main backend failed on and the backup solved (counted, logged)
@@ -459,7 +569,8 @@ class HQPSolver:
         return self.backend.name
 
 
-    def solve(self, levels: list[LevelProblem], n: int, stacked=None, normal=None, factor=None) -> HQPResult:
+    def solve(self, levels: list[LevelProblem], n: int, stacked=None, normal=None, factor=None,
+              factor_linear=None) -> HQPResult:
         """The hierarchy's solution. ``stacked`` — optionally (A, lb, ub, eq) of every level's rows
         one after the other, of which ``levels`` are consecutive row blocks (what a compiled stack
         evaluates to): the one-QP path then reads the rows above the last level without copying.
@@ -468,11 +579,12 @@ class HQPSolver:
         ``factor`` — optionally, with ``normal``, R⁻¹ (n×n upper triangular) for LᵀL + ε I = RᵀR,
         ε this solver's :attr:`damping` (a compiled stack's evaluator's ``factor``, where its
         ``factor_usable``; :func:`lexstack.compiler.ldp.factor_usable` tests another): the one-QP
-        path is then solved in least-distance form u = R x (module docstring)."""
+        path is then solved in least-distance form u = R x (module docstring); ``factor_linear``
+        — optionally its linear term −R⁻ᵀLᵀb, already computed (the evaluator's)."""
         t0 = time.perf_counter()
         self._solves = 0
         if self.optimistic:
-            fast = self._single_qp(levels, n, t0, stacked, normal, factor)
+            fast = self._single_qp(levels, n, t0, stacked, normal, factor, factor_linear)
             if fast is not None:
                 return fast
         try:
@@ -508,7 +620,7 @@ class HQPSolver:
         return HQPResult(x, status, viols, self._solves, time.perf_counter() - t0, msg, stalled)
 
     def _single_qp(self, levels: list[LevelProblem], n: int, t0: float, stacked=None,
-                   normal=None, factor=None) -> HQPResult | None:
+                   normal=None, factor=None, factor_linear=None) -> HQPResult | None:
         """The common case in one QP: the last level holds only equalities, every soft level above
         it only inequalities, and they can all be met — then they (and the hard levels) are
         constraints of the last level's least-squares QP. Returns None (go through the cascade)
@@ -548,8 +660,11 @@ class HQPSolver:
         if normal is not None and factor is not None and self.backend.least_distance:
             # least-distance form: u = R x, so ½xᵀHx + fᵀx = ½‖u‖² + (R⁻ᵀf)ᵀu; _one maps rows and answer
             H = None
-            f = normal[1].dot(factor)
-            np.negative(f, out=f)
+            if factor_linear is not None:
+                f = factor_linear
+            else:
+                f = normal[1].dot(factor)
+                np.negative(f, out=f)
         elif normal is not None:
             factor = None
             H = np.add(normal[0], memo.damping)
@@ -577,25 +692,28 @@ class HQPSolver:
         viols.append(float(w.dot(w)))
         return HQPResult(x, "ok", viols, self._solves, time.perf_counter() - t0)
 
-    def _one(self, H, f, A, lb, ub, eq, check: bool = True, factor=None) -> np.ndarray | None:
+    def _one(self, H, f, A, lb, ub, eq, check: bool = True, factor=None, start=None) -> np.ndarray | None:
         """One QP's x, None if infeasible. With ``factor`` R⁻¹ the QP is in least-distance form
-        (H is I and ``f`` is already R⁻ᵀf): its rows are A R⁻¹ u, the same values as A x."""
+        (H is I and ``f`` is already R⁻ᵀf): its rows are A R⁻¹ u, the same values as A x.
+        ``start``: the backend's warm start, as :meth:`QPBackend.solve`."""
         self._solves += 1
         if factor is None:
-            x, ok = self.backend.solve(H, f, A, lb, ub, eq, check=check)
+            x, ok = self.backend.solve(H, f, A, lb, ub, eq, check=check, start=start)
             return x if ok else None
-        u, ok = self.backend.solve_ldp(f, A.dot(factor), lb, ub, eq, check=check)
+        u, ok = self.backend.solve_ldp(f, A.dot(factor), lb, ub, eq, check=check, start=start)
         return factor.dot(u) if ok else None
 
     def _screened(self, H, f, A, lb, ub, eq, inequality, factor=None) -> np.ndarray | None:
         """The QP's solution from the equalities and the rows active at a recent solve, adding the
         rows it violates until it meets them all (see the module docstring); None if infeasible.
-        ``inequality`` is ~eq; ``factor`` as in :meth:`_one`. Rows that come and go (a foot
-        corner's friction rows) stay in for SCREEN_HOLD solves."""
+        ``inequality`` is ~eq; ``factor`` as in :meth:`_one`. The backend starts from the last
+        solve's multipliers. Rows that come and go (a foot corner's friction rows) stay in for
+        SCREEN_HOLD solves."""
         m = A.shape[0]
         age = self._active
-        if age is None or age.shape != (m,):        # no history: every row
+        if age is None or age.shape != (m,):        # no history: every row, and no guess of the multipliers
             age = self._active = np.full(m, SCREEN_HOLD)
+            self._warm = None
             use = np.ones(m, dtype=bool)
         else:
             # rows that bound nothing (both bounds infinite) are never active, so they age out too
@@ -615,7 +733,12 @@ class HQPSolver:
                 eq_rows.flags.writeable = False
                 self._held = (key, rows, eq_rows)
             sub = (H, f, A[rows], lb[rows], ub[rows], eq_rows)
-            x = self._one(*sub, check=False, factor=factor)
+            # the warm start: the last solve's, on the same rows (the same index array), else its
+            # multipliers put on these rows (zero for the ones it did not hold)
+            start = self._warm
+            if start is None or start.rows is not rows:
+                start = self._warm = WarmStart(rows, _moved(start, rows, m))
+            x = self._one(*sub, check=False, factor=factor, start=start)
             if x is None:           # a relaxation is infeasible: so is the whole QP
                 self._active = None
                 return None
@@ -634,7 +757,7 @@ class HQPSolver:
             if (over[use] > ACCEPT_TOL * scale[use]).any():
                 # the backend's answer misses a row it was given: solve again the checked way
                 # (DAQP: one regularised retry, then QPError)
-                x = self._one(*sub, factor=factor)
+                x = self._one(*sub, factor=factor, start=start)
                 if x is None:
                     self._active = None
                     return None

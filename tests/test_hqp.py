@@ -188,7 +188,7 @@ def test_an_unlisted_positive_daqp_flag_is_taken_only_when_its_answer_meets_the_
     class FlagFour:
         @staticmethod
         def solve(*args, **kwargs):
-            return x, 0.0, 4, {}
+            return x, 0.0, 4, {"lam": np.zeros(args[2].shape[0])}
     backend = DaqpBackend()
     backend._daqp = FlagFour
     A, lb, ub, eq = np.array([[1.0, 1.0]]), np.array([-np.inf]), np.array([1.0]), np.zeros(1, bool)
@@ -210,7 +210,7 @@ class _ScriptedDaqp:
     def solve(self, *args, **kwargs):
         x, flag = self.answers[min(self.calls, len(self.answers) - 1)]
         self.calls += 1
-        return np.asarray(x, float), 0.0, flag, {}
+        return np.asarray(x, float), 0.0, flag, {"lam": np.zeros(args[2].shape[0])}
 
 
 def test_a_daqp_success_outside_a_row_is_retried_then_refused_and_the_backup_solves_it():
@@ -309,3 +309,129 @@ def test_a_screened_qp_checks_the_rows_it_holds_too():
     result = solver.solve(levels, n)
     assert result.status == "ok" and solver.backup_solves == 1
     np.testing.assert_allclose(result.x, inside_x, atol=1e-6)
+
+
+def _kkt_residuals(H, f, A, lb, ub, eq, x, lam):
+    """How far (x, λ) is from the KKT point of min ½xᵀHx + fᵀx s.t. lb ≤ A x ≤ ub (DAQP's sign
+    convention: λ > 0 holds the upper bound, λ < 0 the lower): stationarity, and the largest
+    multiplier on a row away from the bound its sign names (complementarity)."""
+    y = A @ x
+    stationarity = np.abs(H @ x + f + A.T @ lam).max()
+    scale = 1.0 + np.abs(y)
+    off_upper = (lam > 0) & ~eq & (ub - y > 1e-7 * scale)
+    off_lower = (lam < 0) & ~eq & (y - lb > 1e-7 * scale)
+    return stationarity, np.abs(lam[off_upper | off_lower]).max(initial=0.0)
+
+
+@settings(max_examples=80, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(2, 14), m=st.integers(1, 30), n_eq=st.integers(0, 3),
+       guess=st.sampled_from(["none", "zeros", "answer", "random", "every_row", "wrong_sides"]),
+       least_distance=st.booleans())
+def test_a_guess_of_the_multipliers_changes_no_answer(seed, n, m, n_eq, guess, least_distance):
+    """DAQP started from a guessed working set (``duals``) ends at the same x as from nothing, and
+    writes multipliers that make x a KKT point — for guesses that are right, empty, random, that
+    hold every row (more than n, infeasible together) or name the wrong bound of each row,
+    infinite ones included (DAQP itself ends anywhere from a row held at an infinite bound)."""
+    from lexstack.runtime.hqp import DaqpBackend, WarmStart
+    rng = np.random.default_rng(seed)
+    n_eq = min(n_eq, n - 1, m)
+    if least_distance:
+        H = np.eye(n)
+    else:
+        G = rng.normal(size=(n, n))
+        H = G @ G.T + 0.1 * np.eye(n)
+    f = rng.normal(size=n) * 5
+    A = rng.normal(size=(m, n))
+    centre = A @ rng.normal(size=n)                      # a point inside every row: feasible
+    lb, ub = centre - rng.random(m), centre + rng.random(m)
+    lb[rng.random(m) < 0.3] = -np.inf
+    eq = np.zeros(m, bool)
+    eq[:n_eq] = True
+    lb[eq] = ub[eq] = centre[eq]
+    solve = (lambda B, w: B.solve_ldp(f, A, lb, ub, eq, start=w)) if least_distance else \
+        (lambda B, w: B.solve(H, f, A, lb, ub, eq, start=w))
+    cold = WarmStart()
+    x0, ok0 = solve(DaqpBackend(), cold)
+    assert ok0
+    answer = cold.duals
+    duals = {"none": None, "zeros": np.zeros(m), "answer": answer.copy(), "random": rng.normal(size=m),
+             "every_row": np.ones(m), "wrong_sides": -answer}[guess]
+    warm = WarmStart(None, duals)
+    x, ok = solve(DaqpBackend(), warm)
+    assert ok
+    np.testing.assert_allclose(x, x0, atol=1e-8 * (1 + np.abs(x0).max()))
+    for lam in (answer, warm.duals):
+        stationarity, misplaced = _kkt_residuals(H, f, A, lb, ub, eq, x, lam)
+        assert stationarity <= 1e-7 * (1 + np.abs(f).max() + np.abs(H @ x).max())
+        assert misplaced <= 1e-9
+    # a backend that takes no guess (Clarabel) reports none
+    from lexstack.runtime.hqp import ClarabelBackend
+    none = WarmStart(None, np.ones(m))
+    ClarabelBackend().solve(H, f, A, lb, ub, eq, start=none)
+    assert none.duals is None
+
+
+def test_a_kept_daqp_model_follows_its_data():
+    """Least-distance problems on the same read-only equality marks go to one daqp.Model that is
+    updated in place and starts from its last working set: each answer must be the one a fresh
+    solve gives, while f, A and both bounds drift, through an infeasible problem and back, and
+    when the bounds the working set holds go infinite (a row that stops bounding: DAQP would
+    return NaN or a wrong x from that working set) and come back."""
+    from lexstack.runtime.hqp import DaqpBackend, WarmStart
+    rng = np.random.default_rng(3)
+    n, m = 12, 20
+    eq = np.zeros(m, bool)
+    eq[:2] = True
+    eq.flags.writeable = False
+    kept, models = DaqpBackend(), []
+    start = WarmStart(None, np.zeros(m))
+    A0, f0, x_in = rng.normal(size=(m, n)), rng.normal(size=n) * 4, rng.normal(size=n)
+    for tick in range(30):
+        A = A0 + 0.05 * np.sin(tick + np.arange(m * n)).reshape(m, n)
+        f = f0 + np.cos(0.7 * tick) * rng.normal(size=n)
+        centre = A @ x_in
+        lb, ub = centre - 0.3 - 0.2 * np.sin(tick + np.arange(m)), centre + 0.1 + 0.1 * np.cos(tick + np.arange(m))
+        lb[eq] = ub[eq] = centre[eq]
+        infeasible = tick == 17
+        if infeasible:                  # two rows that cannot both hold
+            A[5], lb[5], ub[5] = A[4], ub[4] + 1.0, ub[4] + 2.0
+        if tick in (8, 24):             # every bound the last solve held, gone
+            ub[(start.duals > 0) & ~eq] = np.inf
+            lb[(start.duals < 0) & ~eq] = -np.inf
+        x, ok = kept.solve_ldp(f, A, lb, ub, eq, start=start)
+        x_fresh, ok_fresh = DaqpBackend().solve_ldp(f, A, lb, ub, eq.copy())
+        assert ok == ok_fresh == (not infeasible)
+        if ok:
+            np.testing.assert_allclose(x, x_fresh, atol=1e-9 * (1 + np.abs(x_fresh).max()))
+            stationarity, misplaced = _kkt_residuals(np.eye(n), f, A, lb, ub, eq, x, start.duals)
+            assert stationarity <= 1e-8 * (1 + np.abs(f).max()) and misplaced <= 1e-9
+            if not models or models[-1] is not kept._kept[3]:
+                models.append(kept._kept[3])
+        else:
+            assert kept._kept is None and start.duals is None
+            start.duals = np.zeros(m)
+    # a model until tick 8, from 8, from 9 (the bounds back), from 18 (after the infeasible one), 24, 25
+    assert len(models) == 6
+
+
+def test_a_guess_that_names_infinite_bounds_is_not_started_there():
+    """From a working set that holds a row at an infinite bound DAQP ends anywhere — NaN, and on
+    about 1 % of these random QPs a finite wrong x with exit flag 1. The backend never starts a
+    row there: each of 1,000 random guesses (a third of the lower bounds infinite) gives the
+    answer from nothing."""
+    from lexstack.runtime.hqp import DaqpBackend, WarmStart
+    backend = DaqpBackend()
+    for seed in range(1000):
+        rng = np.random.default_rng(seed)
+        n, m = int(rng.integers(2, 15)), int(rng.integers(1, 31))
+        G = rng.normal(size=(n, n))
+        H = G @ G.T + 0.1 * np.eye(n) if seed % 2 else np.eye(n)
+        f, A = rng.normal(size=n) * 5, rng.normal(size=(m, n))
+        centre = A @ rng.normal(size=n)
+        lb, ub = centre - rng.random(m), centre + rng.random(m)
+        lb[rng.random(m) < 0.3] = -np.inf
+        eq = np.zeros(m, bool)
+        x0, ok0 = backend.solve(H, f, A, lb, ub, eq)
+        x, ok = backend.solve(H, f, A, lb, ub, eq, start=WarmStart(None, rng.normal(size=m)))
+        assert ok and ok0
+        np.testing.assert_allclose(x, x0, atol=1e-8 * (1 + np.abs(x0).max()), err_msg=f"seed {seed}")

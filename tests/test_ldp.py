@@ -218,3 +218,51 @@ def test_the_flat_functions_runs_and_constants_are_the_named_functions_rows(spec
             np.testing.assert_array_equal(r.A, np.asarray(named[3 * k]))
             np.testing.assert_array_equal(r.lb, np.asarray(named[3 * k + 1]).ravel())
             np.testing.assert_array_equal(r.ub, np.asarray(named[3 * k + 2]).ravel())
+
+
+@pytest.mark.parametrize("spec_name", ["robust", "classic"])
+def test_the_warm_started_solve_follows_a_drifting_state(spec_name):
+    """One solver over 25 ticks of a drifting Talos state (the least-distance form, its daqp.Model
+    kept from tick to tick and started from its last working set) gives each tick the x of a
+    fresh solver on H, and the multipliers it keeps per row make x a KKT point of the rows above
+    the last level: (LᵀL + εI) x − Lᵀb + Aᵀλ = 0, λ > 0 only at an upper bound, λ < 0 at a lower."""
+    c = stacks()
+    compiled, robot = c[spec_name], c["robot"]
+    q0, v0 = random_state(robot, 11)
+    v0 *= 0.1
+    n_act = robot.n_actuated
+    refs = {"initial": (robot.posture("half_sitting")[7:], np.zeros(n_act))}
+    targets = {"target": (np.array([0.4, -0.3, 0.8]), np.eye(3))}
+    ti = TickInputs(compiled, robot)
+    ti.reset(q0)
+    eps = compiled.damping
+    warm = HQPSolver("daqp", damping=eps, backup=None)
+    kept, checked = 0, 0
+    for k in range(25):
+        q, v = q0.copy(), v0.copy()
+        q[7:] += 0.004 * k * np.sin(np.arange(n_act))
+        v[6:] += 0.05 * np.cos(0.4 * k + np.arange(n_act))
+        rows = ti.evaluate(q, v, {}, refs, targets)
+        ev = ti.rows
+        model = warm.backend._kept[3] if warm.backend._kept is not None else None
+        a = warm.solve(rows, compiled.n, ev.stacked, ev.normal, ev.factor, ev.factor_linear)
+        b = HQPSolver("daqp", damping=eps, backup=None).solve(rows, compiled.n, ev.stacked, ev.normal)
+        assert a.status == b.status
+        np.testing.assert_allclose(a.x, b.x, atol=1e-6 * (1 + np.abs(b.x).max()))
+        kept += model is not None and warm.backend._kept is not None and warm.backend._kept[3] is model
+        if a.status != "ok" or warm._warm is None or warm._warm.duals is None:
+            continue
+        L, target = rows[-1].A, rows[-1].lb
+        above = ev.stacked[0].shape[0] - L.shape[0]          # the rows above the last level
+        A, lb, ub, eq = (r[:above] for r in ev.stacked)
+        lam, x = np.zeros(above), a.x
+        lam[warm._warm.rows] = warm._warm.duals
+        residual = (L.T @ (L @ x - target) + eps * x + A.T @ lam)
+        assert np.abs(residual).max() <= 1e-6 * (1 + np.abs(L.T @ target).max())
+        y = A @ x
+        scale = 1.0 + np.abs(y)
+        assert not ((lam > 0) & ~eq & (ub - y > 1e-6 * scale)).any()
+        assert not ((lam < 0) & ~eq & (y - lb > 1e-6 * scale)).any()
+        checked += 1
+    assert kept >= 10, "the model must be kept across ticks for this test to mean anything"
+    assert checked >= 10
