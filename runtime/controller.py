@@ -327,6 +327,8 @@ class Controller:
 
     def _validated_sensors(self, sensors: dict | None) -> tuple[dict[str, np.ndarray], list[SensorFault]]:
         """Readings per sensor as the compiled rows expect them, and every fault found."""
+        if not sensors and not self._sensor_cells:          # a stack that reads no sensor, given none
+            return {}, []
         sensors = sensors or {}
         unknown = sensors.keys() - self._sensor_cells.keys()
         if unknown:

@@ -62,7 +62,7 @@ PROXIMAL_MAX_VARIABLES = 24   # semidefinite QPs up to this size are solved exac
 EQ_REDUCTION_MIN_ROWS = 6
 FREEZE_TOL = 1e-7   # widening of frozen inequality bounds (absolute, plus relative to the slack)
 SCREEN_TOL = 1e-9   # a row left out of a screened QP counts as met within this (absolute + relative)
-ACTIVE_TOL = 1e-6   # ... and as active within this of a bound
+ACTIVE_TOL = 1e-6   # ... and as active within this of a bound (absolute: which rows it holds next, not what it answers)
 # DAQP can report success (exit flag 1) from a point outside a row: 6.8e-5 after 241 active-set
 # iterations on a random 40-variable QP of 96 rows. Its answers are checked against this
 # (absolute + relative), retried once regularised, and refused (QPError) if still outside
@@ -543,7 +543,6 @@ class _OneQPShape(NamedTuple):
     shape_ok: bool
     screen: bool
     rows_above: tuple | None        # (A, lb, ub, eq) of the rows above the last level, views of ``stacked``
-    inequality: np.ndarray | None   # ~eq of ``rows_above``
     damping: np.ndarray
 
 
@@ -640,7 +639,7 @@ class HQPSolver:
             memo = self._shape_memo = _OneQPShape(
                 levels, stacked, shape_ok,
                 screen=self.screening and n >= SCREEN_MIN_VARIABLES and r >= SCREEN_MIN_ROWS,
-                rows_above=rows_above, inequality=~rows_above[3] if rows_above is not None else None,
+                rows_above=rows_above,
                 damping=np.diag(np.full(n, self.damping)))      # ε I, added to the last level's normal matrix
         if not memo.shape_ok:
             return None
@@ -678,8 +677,7 @@ class HQPSolver:
             np.negative(f, out=f)
         try:
             if memo.screen:
-                x = self._screened(H, f, A, lb, ub, eq, memo.inequality if memo.rows_above is not None else ~eq,
-                                   factor)
+                x = self._screened(H, f, A, lb, ub, eq, factor)
             else:
                 x = self._one(H, f, A, lb, ub, eq, factor=factor)
         except QPError:
@@ -703,10 +701,10 @@ class HQPSolver:
         u, ok = self.backend.solve_ldp(f, A.dot(factor), lb, ub, eq, check=check, start=start)
         return factor.dot(u) if ok else None
 
-    def _screened(self, H, f, A, lb, ub, eq, inequality, factor=None) -> np.ndarray | None:
+    def _screened(self, H, f, A, lb, ub, eq, factor=None) -> np.ndarray | None:
         """The QP's solution from the equalities and the rows active at a recent solve, adding the
         rows it violates until it meets them all (see the module docstring); None if infeasible.
-        ``inequality`` is ~eq; ``factor`` as in :meth:`_one`. The backend starts from the last
+        ``factor`` as in :meth:`_one`. The backend starts from the last
         solve's multipliers. Rows that come and go (a foot corner's friction rows) stay in for
         SCREEN_HOLD solves."""
         m = A.shape[0]
@@ -732,7 +730,7 @@ class HQPSolver:
                 eq_rows = eq[rows]
                 eq_rows.flags.writeable = False
                 self._held = (key, rows, eq_rows)
-            sub = (H, f, A[rows], lb[rows], ub[rows], eq_rows)
+            sub = (H, f, A.take(rows, axis=0), lb[rows], ub[rows], eq_rows)
             # the warm start: the last solve's, on the same rows (the same index array), else its
             # multipliers put on these rows (zero for the ones it did not hold)
             start = self._warm
@@ -747,7 +745,6 @@ class HQPSolver:
             # an answer no row misses by SCREEN_TOL itself needs no row-by-row look (the usual case:
             # then no row misses it relative to 1 + |A x| either)
             if over.max() <= SCREEN_TOL:
-                scale = None
                 break
             scale = np.abs(y)
             scale += 1.0
@@ -770,13 +767,10 @@ class HQPSolver:
             if not missed.any():
                 break
             use = use | missed
-        # rows within ACTIVE_TOL (relative to 1 + |A x|) of a bound, equalities aside, are active now
-        if scale is None:
-            scale = np.abs(y)
-            scale += 1.0
-        scale *= -ACTIVE_TOL
-        now = over >= scale
-        now &= inequality
+        # rows within ACTIVE_TOL of a bound are active now (the equalities too, which are held
+        # anyway). Only which rows the next QP holds depends on it, never its answer: a row left
+        # out that the answer misses is added and the QP solved again
+        now = over >= -ACTIVE_TOL
         age += 1
         age[now] = 0
         return x

@@ -168,9 +168,12 @@ class References:
         return self.compiled.target_frames().get(target)
 
     def joint_refs(self, t: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        """(q_ref [rad], v_ref [rad/s]) of every joint reference at time t [s]."""
+        """(q_ref [rad], v_ref [rad/s]) of every joint reference at time t [s] (a dict to read, not
+        to change: without trajectories it is the same one every tick)."""
         if self._still is None or self._still[0] is not self.constants:
             self._still = (self.constants, {name: (q, np.zeros_like(q)) for name, q in self.constants.items()})
+        if not self.trajectories:
+            return self._still[1]
         out = {name: seq(t) for name, seq in self.trajectories.items()}
         out.update(self._still[1])
         return out
