@@ -3,7 +3,9 @@
 Times reported per control tick, in microseconds: ``evaluate`` (filling the
 parameters and evaluating the compiled function), ``solve`` (the hierarchy), and
 ``total`` (both plus applying the command; physics excluded), as median and p99,
-plus the raw QP backend time and the overhead ratio total / raw solver time.
+plus the raw QP backend time and the overhead ratio total / raw solver time, and the time of
+one backend call on the tick's whole QP from nothing (every row, H, no screening or warm start:
+the problem as a user would hand it to the solver) with the ratio total / that.
 """
 from __future__ import annotations
 
@@ -50,14 +52,19 @@ def bench_stack(spec_path: str, scenario_path: str | None = None, ticks: int | N
         report[f"{name}_median_us"] = round(float(np.median(a)), 2)
         report[f"{name}_p99_us"] = round(float(np.percentile(a, 99)), 2)
     report["qp_solves_per_tick"] = round(float(np.mean(np.concatenate(qp_solves))), 3)
-    raw = _raw_qp_time(compiled, robot, scenario, backend)
+    raw = _qp_call_time(compiled, robot, scenario, backend)
     report["raw_qp_median_us"] = round(raw * 1e6, 2)
     report["overhead_ratio"] = round(report["total_median_us"] / max(raw * 1e6, 1e-9), 2)
+    whole = _qp_call_time(compiled, robot, scenario, backend, whole=True)
+    report["whole_qp_median_us"] = round(whole * 1e6, 2)
+    report["whole_qp_ratio"] = round(report["total_median_us"] / max(whole * 1e6, 1e-9), 2)
     return report
 
 
-def _raw_qp_time(compiled, robot, scenario, backend: str) -> float:
-    """Median time of the backend QP calls alone, on the problems of a short replay."""
+def _qp_call_time(compiled, robot, scenario, backend: str, whole: bool = False) -> float:
+    """Median time of the backend QP calls alone, on the problems of a short replay: the tick's
+    own calls, or with ``whole`` its one QP whole and from nothing (every row above the last level,
+    H = LᵀL + εI: no screening, no least-distance form, no warm start)."""
     from lexstack.runtime import hqp
     from lexstack.runtime.loop import RunOptions, Simulation
 
@@ -78,7 +85,11 @@ def _raw_qp_time(compiled, robot, scenario, backend: str) -> float:
             return out
 
     sim = Simulation(compiled, robot, scenario, RunOptions(backend=backend, clearance=False))
-    sim.controller.solver.backend = Timed()
+    timed = Timed()
+    if whole:
+        timed.least_distance = False
+        sim.controller.solver.screening = False
+    sim.controller.solver.backend = timed
     sim.run(min(scenario.duration if scenario else 2.0, 400 * compiled.dt))
     if not calls:
         return float("nan")

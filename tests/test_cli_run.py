@@ -107,5 +107,5 @@ def test_bench_json(capsys):
     assert main(["bench", UR5, "--ticks", "100", "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
     for key in ("evaluate_median_us", "evaluate_p99_us", "solve_median_us", "solve_p99_us", "total_median_us",
-                "total_p99_us", "overhead_ratio"):
+                "total_p99_us", "overhead_ratio", "whole_qp_median_us", "whole_qp_ratio"):
         assert r[key] > 0
