@@ -704,8 +704,8 @@ class HQPSolver:
     def _screened(self, H, f, A, lb, ub, eq, factor=None) -> np.ndarray | None:
         """The QP's solution from the equalities and the rows active at a recent solve, adding the
         rows it violates until it meets them all (see the module docstring); None if infeasible.
-        ``factor`` as in :meth:`_one`. The backend starts from the last
-        solve's multipliers. Rows that come and go (a foot corner's friction rows) stay in for
+        ``factor`` as in :meth:`_one`. The backend starts from the last solve's working set
+        (:class:`WarmStart`). Rows that come and go (a foot corner's friction rows) stay in for
         SCREEN_HOLD solves."""
         m = A.shape[0]
         age = self._active
