@@ -259,16 +259,16 @@ class LoweringContext:
                 moving.update(range(model.joints[j].idx_v, model.joints[j].idx_v + model.joints[j].nv))
         return moving
 
-    def frame_jacobian(self, frame: str) -> ca.SX:
+    def frame_jacobian(self, frame: str, p: ca.SX) -> ca.SX:
         """Torque mode: the frame's Jacobian (6 × nv; linear, angular; world-aligned at the frame's
         origin, pinocchio's LOCAL_WORLD_ALIGNED) from the joints' world Jacobians (``J_joints``:
-        pinocchio's data.J, which the tick's CRBA fills) and the frame's position p: column k is
+        pinocchio's data.J, which the tick's CRBA fills) and the frame's position ``p`` (3, world,
+        the caller's parameter of it): column k is
         (J_lin,k + J_ang,k × p, J_ang,k) for a dof on the frame's chain and a structural zero for the
         others, which do not move it — so the rows never multiply them, and the Cholesky factor of
         an objective built on them (:mod:`lexstack.compiler.ldp`) has no fill there. Both inputs are
         read in place, where pinocchio keeps them."""
         Jw = self.joint_jacobians()
-        p = self.param(f"frame_{frame}_p", 3, 1, R.FrameQuantity(frame, "p"), f"position of {frame}, world, m")
         moving = self.moving_dofs(self.robot.model.frames[self.robot.frame_id(frame)].parentJoint)
         columns = []
         for c in range(self.nv):
@@ -282,10 +282,11 @@ class LoweringContext:
     def contact_terms(self, name: str):
         """(J6 (6×nv), dJ6v (6), R (3×3 world from contact frame), p (3)) of a contact frame."""
         frame = self.spec.contact(name).frame
-        return (self.frame_jacobian(frame),
+        p = self.param(f"{name}_p", 3, 1, R.FrameQuantity(frame, "p"), f"position of {name}, world, m")
+        return (self.frame_jacobian(frame, p),
                 self.param(f"{name}_dJv", 6, 1, R.FrameQuantity(frame, "dJv"), f"J̇v of {name}, world-aligned"),
                 self.param(f"{name}_R", 3, 3, R.FrameQuantity(frame, "R"), f"rotation of {name}"),
-                self.param(f"{name}_p", 3, 1, R.FrameQuantity(frame, "p"), f"position of {name}, world, m"))
+                p)
 
     def contact_pose_at_start(self, name: str):
         """(p0 (3), R0 (3×3)) of a contact frame at reset, world."""
@@ -320,9 +321,10 @@ class LoweringContext:
 
     def frame_terms(self, frame: str):
         """Torque mode frame quantities from the runtime: (p, R, J6, dJ6v), world-aligned."""
-        return (self.param(f"frame_{frame}_p", 3, 1, R.FrameQuantity(frame, "p"), f"position of {frame}, world, m"),
+        p = self.param(f"frame_{frame}_p", 3, 1, R.FrameQuantity(frame, "p"), f"position of {frame}, world, m")
+        return (p,
                 self.param(f"frame_{frame}_R", 3, 3, R.FrameQuantity(frame, "R"), f"rotation of {frame}"),
-                self.frame_jacobian(frame),
+                self.frame_jacobian(frame, p),
                 self.param(f"frame_{frame}_dJv", 6, 1, R.FrameQuantity(frame, "dJv"), f"J̇v of {frame}"))
 
     def com_terms(self):

@@ -349,7 +349,6 @@ def test_every_torque_mode_parameter_is_what_computeAllTerms_gives(seed):
             "J_joints": data.J}
     for side in ("left_sole", "right_sole"):
         fid = robot.frame_id(f"{side}_link")
-        want[f"frame_{side}_link_p"] = data.oMf[fid].translation
         want[f"{side}_dJv"] = pin.getFrameClassicalAcceleration(model, rates, fid, pin.LOCAL_WORLD_ALIGNED).vector
         want[f"{side}_p"] = data.oMf[fid].translation
         want[f"{side}_R"] = data.oMf[fid].rotation

@@ -49,7 +49,7 @@ def test_a_non_square_matrix_is_refused():
 
 def _pinocchios_frame_jacobians(monkeypatch):
     """Frame Jacobians read whole from pinocchio's getFrameJacobian (a parameter per frame)."""
-    def read(self, frame):
+    def read(self, frame, p):           # p unused: pinocchio's Jacobian is whole
         return self.param(f"frame_{frame}_J", 6, self.nv, records.FrameQuantity(frame, "J"), f"Jacobian of {frame}")
     monkeypatch.setattr(lowering.LoweringContext, "frame_jacobian", read)
 
