@@ -17,6 +17,7 @@ import importlib.metadata as _md
 from lexstack.dsl import LexstackError, SpecError, SpecWarning, load_scenario, load_spec
 from lexstack.runtime.controller import (Controller, InputError, InputInfo, RobotState, SensorFault, Step,
                                          StepStatus, Timings, load)
+from lexstack.runtime.planning import PlanningOptions
 from lexstack.runtime.threads import limit_blas_threads
 
 try:
@@ -24,6 +25,6 @@ try:
 except _md.PackageNotFoundError:  # pragma: no cover - running from an uninstalled tree
     __version__ = "0+unknown"
 
-__all__ = ["Controller", "InputError", "InputInfo", "LexstackError", "RobotState", "SensorFault", "SpecError",
-           "SpecWarning", "Step", "StepStatus", "Timings", "limit_blas_threads", "load", "load_scenario", "load_spec",
-           "__version__"]
+__all__ = ["Controller", "InputError", "InputInfo", "LexstackError", "PlanningOptions", "RobotState", "SensorFault",
+           "SpecError", "SpecWarning", "Step", "StepStatus", "Timings", "limit_blas_threads", "load", "load_scenario",
+           "load_spec", "__version__"]

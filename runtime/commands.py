@@ -43,6 +43,10 @@ def _progress_bar(total: int, enabled: bool, desc: str):
     return bar, update
 
 
+#: without --log, --plot or a video, ``lexstack run`` keeps only this many ticks of the per-tick log
+RING_TICKS = 6000
+
+
 def cmd_run(args) -> int:
     from lexstack.runtime import video as V
     V.check_mujoco_gl()                 # with a MUJOCO_GL that cannot load, MuJoCo cannot even be imported
@@ -57,7 +61,10 @@ def cmd_run(args) -> int:
             raise UsageError("--video and --viewer cannot be combined: record the run, or watch it")
         video = V.check_request(args.video, args.video_size, args.video_fps)     # before any work is done
     spec, scenario, robot, compiled = prepare(args.spec, args.scenario, args.disable, args.codegen)
-    options = RunOptions(backend=args.solver)
+    options = RunOptions(backend=args.solver, plan_clock=args.plan_clock, plan_worker=args.plan_worker,
+                         realtime=args.realtime)
+    if not (args.log or args.plot or args.video or args.viewer):
+        options.log_ticks = RING_TICKS          # nothing reads the per-tick log: keep a bounded ring
     options.mass_errors, options.com_errors = scenario_model_errors(robot, scenario)
     sim = Simulation(compiled, robot, scenario, options)
     if args.viewer:
@@ -230,6 +237,14 @@ def register(sub) -> None:
     r.add_argument("--video-size", default="480x360", metavar="WxH", help="video frame size in pixels")
     r.add_argument("--video-fps", type=float, default=25.0, metavar="FPS",
                    help="video frames per second of simulated time (a whole number of ticks per frame)")
+    r.add_argument("--plan-clock", default="modelled", choices=("modelled", "measured"),
+                   help="when a planning query's answer reaches the simulated robot: after its state checks at "
+                        "10,000 a second (modelled: runs repeat), or after the wall time it took (measured)")
+    r.add_argument("--plan-worker", default="process", choices=("process", "thread"),
+                   help="where planning queries run beside the loop")
+    r.add_argument("--realtime", action="store_true",
+                   help="pace the simulation to the wall clock, the planner really beside it; reports the ticks "
+                        "that missed their period")
     r.add_argument("--no-progress", action="store_true")
     r.set_defaults(func=cmd_run)
 

@@ -48,7 +48,7 @@ from lexstack.dsl import scenario as SC
 from lexstack.dsl.errors import LexstackError
 
 from .hqp import HQPSolver
-from .planning import damper_active, damper_rows
+from .planning import PlanningOptions, damper_active, damper_rows
 from .references import References
 
 log = logging.getLogger("lexstack.runtime")
@@ -152,8 +152,11 @@ class Controller:
     :func:`lexstack.load` or :meth:`Controller.from_compiled`."""
 
     def __init__(self, compiled: CompiledStack, robot: RobotModel, *, scenario: SC.Scenario | None = None,
-                 solver: str = "daqp", model: pin.Model | None = None):
+                 solver: str = "daqp", model: pin.Model | None = None, planning: PlanningOptions | None = None):
         self.compiled = compiled
+        #: where planned references' queries run and when their answers count (default: a worker
+        #: process, answers used when they arrive)
+        self.planning = planning if planning is not None else PlanningOptions()
         self.robot = robot
         self.scenario = scenario
         #: the model the controller believes (dynamics terms, robust polytopes' centres)
@@ -238,12 +241,26 @@ class Controller:
         are cleared."""
         q = self._checked_vector(state.q, self.robot.nq, "q")
         self.tick_inputs.reset(q)
-        self.references = References(self.compiled, self.robot, self.scenario, q)
+        if self.references is not None:
+            self.references.close()
+        self.references = References(self.compiled, self.robot, self.scenario, q, self.planning)
         self.counters = dict.fromkeys(COUNTERS, 0)
         self._last_torque = None
         self._tick = 0
         self._logged = 0
         self._joint_overrides = {}
+
+    def close(self) -> None:
+        """Stop the planning workers of planned references (a controller without any has none; a
+        closed controller starts them again at its next :meth:`reset`)."""
+        if self.references is not None:
+            self.references.close()
+
+    def __enter__(self) -> "Controller":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
     # -- the tick -----------------------------------------------------------------------------
     def step(self, state: RobotState, sensors: dict | None = None, references: dict | None = None, *,
@@ -252,10 +269,17 @@ class Controller:
         ``references`` maps reference names to joint references (q_ref or (q_ref, v_ref)) for this
         tick, or frame-target names to new targets (position, or (position, rotation)), kept until
         changed. ``time_s`` is the references' time [s] (default: ticks since :meth:`reset` × dt).
-        The first step resets the controller if :meth:`reset` was not called."""
-        tick0 = time.perf_counter()
+        The first step resets the controller if :meth:`reset` was not called.
+
+        With a simulated planning clock (``planning.clock`` ``modelled`` or ``measured``) the step first
+        waits until it is known whether a planning query in flight has answered by ``time_s``; that
+        wait is the simulation's, outside the tick's timings. With ``arrival`` (the default) it never
+        waits."""
         if self.references is None:
             self.reset(state)
+        if self.references.planned and self.planning.clock != "arrival":
+            self.references.settle(time_s if time_s is not None else self._tick * self.dt)
+        tick0 = time.perf_counter()
         q = self._checked_vector(state.q, self._nq, "q")
         v = self._checked_vector(state.v, self._nv, "v")
         t = time_s if time_s is not None else self._tick * self.dt
@@ -412,15 +436,17 @@ class Controller:
 
 
 def load(spec, scenario=None, *, codegen: bool = False, solver: str = "daqp", model: pin.Model | None = None,
-         disable: tuple[str, ...] = ()) -> Controller:
+         disable: tuple[str, ...] = (), planning: PlanningOptions | None = None) -> Controller:
     """A :class:`Controller` for ``spec`` — a path, spec text (either form) or a ``Spec`` — optionally
     with a scenario (path or ``Scenario``) whose overrides, references, targets and model errors
     apply. ``model`` replaces the controller's model (e.g. your identified inertias);
-    ``codegen`` compiles the rows to C (cached); ``disable`` leaves tasks out by label or kind."""
+    ``codegen`` compiles the rows to C (cached); ``disable`` leaves tasks out by label or kind;
+    ``planning`` says where planned references' queries run and when their answers count
+    (:class:`~lexstack.runtime.planning.PlanningOptions`: a worker process, used on arrival)."""
     from .loading import prepare, scenario_model_errors
     spec, scenario, robot, compiled = prepare(spec, scenario, disable, codegen)
     if model is None:
         me, ce = scenario_model_errors(robot, scenario)
         if me is not None:
             model = perturbed_model(robot, me, ce)
-    return Controller(compiled, robot, scenario=scenario, solver=solver, model=model)
+    return Controller(compiled, robot, scenario=scenario, solver=solver, model=model, planning=planning)

@@ -10,6 +10,7 @@ two ticks — into NaN, which the controller treats as a sensor fault.
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,6 +23,7 @@ from lexstack.dsl import scenario as SC
 
 from .controller import Controller, RobotState, Step, StepStatus
 from .loading import sample_model_errors  # noqa: F401  (re-exported for older callers)
+from .planning import PlanningOptions
 from .sensing import SkinSensing
 from .world import World, build_world
 
@@ -49,6 +51,14 @@ class RunOptions:
     detailed_log: bool = True               # CoM / capture point traces (plots); sweeps turn it off
     mass_errors: np.ndarray | None = None   # per body relative errors of the controller's model
     com_errors: np.ndarray | None = None    # per body CoM offsets (body frame, m)
+    #: when a planning query's answer reaches the robot (plan_worker.CLOCKS; ``realtime`` uses arrival)
+    plan_clock: str = "modelled"
+    plan_worker: str = "process"            # where queries run (plan_worker.WORKERS)
+    #: pace the loop to the wall clock (one tick per control period) with the planner really beside it
+    realtime: bool = False
+    #: keep only the last this many ticks of the per-tick log (the summary still covers every tick);
+    #: None: the whole run
+    log_ticks: int | None = None
 
 
 @dataclass
@@ -82,7 +92,10 @@ class Simulation:
             model = None
             if self.options.mass_errors is not None or self.options.com_errors is not None:
                 model = perturbed_model(robot, self.options.mass_errors, self.options.com_errors)
-            controller = Controller(compiled, robot, scenario=scenario, solver=self.options.backend, model=model)
+            o = self.options
+            planning = PlanningOptions("arrival" if o.realtime else o.plan_clock, o.plan_worker)
+            controller = Controller(compiled, robot, scenario=scenario, solver=o.backend, model=model,
+                                    planning=planning)
         self.controller = controller
         self.torque = compiled.mode == "torque"
         self._body_ids: dict[str, int] = {}
@@ -117,27 +130,39 @@ class Simulation:
         self._support_z = 0.0
         reach = self._reach_task()
         L = _Log(ticks, self.robot.n_actuated, {g: len(cells) for g, cells in c.cells.items()},
-                 {key: sum(t.stop - t.start for _, t in rows) for key, rows in monitored.items()})
+                 {key: sum(t.stop - t.start for _, t in rows) for key, rows in monitored.items()},
+                 self.options.log_ticks, self._phases())
         watch = _Watch(self, reach)
         pushes = self._pushes()
         n_done = 0
         rss_every = int(round(RSS_EVERY_S / c.dt))
         self._peak_rss = {}
-        for k in range(ticks):
-            t = k * c.dt
-            q, v = w.state()
-            distances, raw = sensing.read(t, k)
-            step = self.controller.step(RobotState(q, v), distances, time_s=t)
-            w.apply(step.command)
-            L.record(k, t, self.robot.joint_positions(q), step, raw, self._joint_reference(t), monitored)
-            w.step(t, pushes)
-            n_done = k + 1
-            if watch.after_physics(L, k, t, q, v):
-                break
-            if progress is not None:
-                progress(k + 1, ticks)
-            if (k + 1) % rss_every == 0:
-                self._peak_rss[f"{(k + 1) * c.dt:g} s"] = _peak_rss_mb()
+        pace = _Pacer(c.dt) if self.options.realtime else None
+        self._wall0 = time.monotonic()
+        try:
+            for k in range(ticks):
+                t = k * c.dt
+                q, v = w.state()
+                distances, raw = sensing.read(t, k)
+                cpu0 = time.thread_time()
+                step = self.controller.step(RobotState(q, v), distances, time_s=t)
+                L.cpu[k] = time.thread_time() - cpu0
+                w.apply(step.command)
+                L.record(k, t, self.robot.joint_positions(q), step, raw, self._joint_reference(t), monitored)
+                w.step(t, pushes)
+                n_done = k + 1
+                if watch.after_physics(L, k, t, q, v):
+                    break
+                if progress is not None:
+                    progress(k + 1, ticks)
+                if (k + 1) % rss_every == 0:
+                    self._peak_rss[f"{(k + 1) * c.dt:g} s"] = _peak_rss_mb()
+                if pace is not None:
+                    pace.wait()
+        finally:
+            if self.controller.references is not None:
+                self.controller.references.close()          # the planning workers stop with the run
+        self._missed = pace.missed if pace is not None else None
         L.trim(n_done)
         if self.torque and w.floating:
             L.support_polygon = self._support_points(q0)
@@ -229,19 +254,14 @@ class Simulation:
         dt = c.dt
         s: dict = {"ticks": int(n), "sim_time_s": round(n * dt, 6), "mode": c.mode, "robot": c.robot,
                    "solver": self.controller.solver.name}
-        dmins = []
-        for g, arr in L.dist.items():
-            a = arr[:n]
-            rng = c.cells[g][0].range if c.cells[g] else np.inf
-            valid = np.where((a >= 0) & np.isfinite(a), a, rng)
-            dmins.append(valid.min() if valid.size else rng)
+        dmins = [min(L.dist_min[g], c.cells[g][0].range if c.cells[g] else np.inf) for g in L.dist]
         s["min_distance_m"] = float(min(dmins)) if dmins else None
         s["contacts"] = int(watch.contact_ticks)
         s["min_clearance_m"] = float(watch.min_clearance) if np.isfinite(watch.min_clearance) else None
         refs = self.controller.references
         goal = refs.goal()
         if goal is not None and n:
-            err = L.q[n - 1] - goal
+            err = L.last_q - goal
             cont = self.robot.continuous
             err[cont] = np.arctan2(np.sin(err[cont]), np.cos(err[cont]))     # continuous joints: shortest way
             s["final_joint_error_rad"] = float(np.abs(err).max())
@@ -258,26 +278,48 @@ class Simulation:
         if cycling:
             s["cycles"] = sum(r.cycles for r in cycling)
             s["held_s"] = round(sum(r.held_s for r in cycling), 3)
-        planners = {name: r.replanner for name, r in refs.planned.items() if r.replanner is not None}
+        planners = refs.replanners
         if planners:
+            events = [e for p in planners.values() for e in p.events]
+            s["plan_clock"] = self.controller.planning.clock
+            s["plan_worker"] = self.controller.planning.worker
             s["replans"] = sum(p.replans for p in planners.values())
             s["plan_failures"] = sum(p.plan_failures for p in planners.values())
-            s["replans_ahead"] = sum(e.reason == "ok" and e.trigger == "ahead" for p in planners.values()
-                                     for e in p.events)
+            s["replans_ahead"] = sum(e.outcome == "applied" and e.trigger == "ahead" for e in events)
+            for outcome in ("dropped", "stale", "abandoned"):
+                s[f"plans_{outcome}"] = sum(p.outcomes(outcome) for p in planners.values())
+            latency = np.array([e.latency_s for e in events if e.outcome not in ("stale", "abandoned")])
+            if latency.size:
+                s["plan_latency_p50_s"] = round(float(np.median(latency)), 4)
+                s["plan_latency_p99_s"] = round(float(np.percentile(latency, 99)), 4)
+                s["plan_latency_max_s"] = round(float(latency.max()), 4)
+            s["plan_in_flight_s"] = round(sum(p.in_flight_s for p in planners.values()), 3)
+            s["plan_wait_s"] = round(sum(p.wait_s for p in planners.values()), 3)
             s["planning_s"] = round(sum(p.planning_s for p in planners.values()), 4)
             s["sensed_points"] = sum(len(p.sensed) for p in planners.values())
             s["plan_events"] = [dict(e.as_dict(), reference=name) for name, p in planners.items() for e in p.events]
-        for key in L.rate:
+        for key, value in L.viol_max.items():
             if L.rate[key].shape[1] and n:
-                viol = np.maximum(L.rate[key][:n] - L.bound[key][:n], 0)
-                s[f"{key}_max_violation_mps"] = float(viol.max())
+                s[f"{key}_max_violation_mps"] = value
         for name, arr in (("evaluate", L.t_eval), ("solve", L.t_solve), ("total", L.t_total)):
-            a = arr[:n] * 1e6
+            a = arr[:n].astype(float) * 1e6
             if a.size:
                 s[f"{name}_median_us"] = round(float(np.median(a)), 2)
                 s[f"{name}_p99_us"] = round(float(np.percentile(a, 99)), 2)
-        if self.scenario is not None and self.scenario.phases:
-            s["phases"] = [self._phase_summary(L, ph, n) for ph in self.scenario.phases]
+        if n:
+            # the controller's tick: wall time (Step.timings.total) and this thread's CPU time, every tick
+            wall, cpu = L.t_total[:n].astype(float) * 1e6, L.cpu[:n].astype(float) * 1e6
+            s["tick_us"] = {"p50": round(float(np.median(wall)), 1), "p99": round(float(np.percentile(wall, 99)), 1),
+                            "max": round(float(wall.max()), 1)}
+            s["tick_cpu_us"] = {"p50": round(float(np.median(cpu)), 1),
+                                "p99": round(float(np.percentile(cpu, 99)), 1), "max": round(float(cpu.max()), 1)}
+            s["ticks_over_period"] = int((L.t_total[:n] > dt).sum())
+        if self._missed is not None:
+            s["realtime"] = True
+            s["missed_periods"] = int(self._missed)
+            s["wall_s"] = round(time.monotonic() - self._wall0, 3)
+        if L.phase_acc:
+            s["phases"] = [self._phase_summary(ph, acc, L) for ph, acc in L.phase_acc]
         if c.mode == "torque":
             s["fell"] = bool(watch.fell)
             s["fall_time_s"] = watch.fall_time
@@ -288,16 +330,17 @@ class Simulation:
                 s["task_error_mm"] = err
         return s
 
-    def _phase_summary(self, L, ph, n) -> dict:
-        t = L.t[:n]
-        m = (t >= ph.start) & (t < ph.end)
-        out = {"name": ph.name, "ticks": int(m.sum()), "relaxed_ticks": int((L.status[:n][m] == STATUS_RELAXED).sum()),
-               "fallback_ticks": int((L.status[:n][m] == STATUS_FALLBACK).sum())}
-        for key in L.rate:
-            if L.rate[key].shape[1] and m.any():
-                viol = np.maximum(L.rate[key][:n][m] - L.bound[key][:n][m], 0)
-                out[f"{key}_max_violation_mps"] = float(viol.max())
+    @staticmethod
+    def _phase_summary(ph, acc: dict, L) -> dict:
+        out = {"name": ph.name, "ticks": acc["ticks"], "relaxed_ticks": acc["relaxed"],
+               "fallback_ticks": acc["fallback"]}
+        for key, value in acc["viol"].items():
+            if L.rate[key].shape[1] and acc["ticks"]:
+                out[f"{key}_max_violation_mps"] = value
         return out
+
+    def _phases(self) -> tuple:
+        return self.scenario.phases if self.scenario is not None else ()
 
 
 def _task_metrics(t: np.ndarray, pos: np.ndarray, target: np.ndarray, settle_speed=0.01, settle_time=0.25):
@@ -354,38 +397,63 @@ class _Watch:
 
 
 class _Log:
-    def __init__(self, ticks: int, n: int, groups: dict[str, int], monitored_rows: dict[str, int]):
-        self.t = np.zeros(ticks)
-        self.q = np.zeros((ticks, n))
-        self.q_ref = np.full((ticks, n), np.nan)
-        self.cmd = np.zeros((ticks, n))
-        self.dist = {g: np.full((ticks, m), -1.0) for g, m in groups.items()}
+    """The per-tick log of a run, and what the summary needs of every tick.
+
+    The arrays hold the whole run, or with ``keep`` the last ``keep`` ticks in a ring (a long run then
+    stays in bounded memory); whatever the arrays keep, the summary's figures cover every tick: the
+    smallest readings, the largest monitored-row violations and the phases are accumulated as the
+    ticks come, and the timings and statuses of every tick are kept (13 bytes a tick)."""
+
+    def __init__(self, ticks: int, n: int, groups: dict[str, int], monitored_rows: dict[str, int],
+                 keep: int | None = None, phases=(), ranges: dict[str, float] | None = None):
+        cap = ticks if keep is None else max(1, min(ticks, int(keep)))
+        self.capacity = cap
+        self.t = np.zeros(cap)
+        self.q = np.zeros((cap, n))
+        self.q_ref = np.full((cap, n), np.nan)
+        self.cmd = np.zeros((cap, n))
+        self.dist = {g: np.full((cap, m), -1.0) for g, m in groups.items()}
         #: per MONITOR key of the task families: the rows' rates A x and bounds ub
-        self.rate = {key: np.zeros((ticks, m)) for key, m in monitored_rows.items()}
-        self.bound = {key: np.zeros((ticks, m)) for key, m in monitored_rows.items()}
+        self.rate = {key: np.zeros((cap, m)) for key, m in monitored_rows.items()}
+        self.bound = {key: np.zeros((cap, m)) for key, m in monitored_rows.items()}
+        self.contacts = np.zeros(cap, dtype=np.int32)
+        self.clearance = np.full(cap, np.nan)
+        self.reach_pos = np.full((cap, 3), np.nan)
+        self.com_est = np.full((cap, 2), np.nan)
+        self.com_true = np.full((cap, 2), np.nan)
+        self.cp_est = np.full((cap, 2), np.nan)
+        self.cp_true = np.full((cap, 2), np.nan)
+        self.t_pack = np.zeros(cap)
+        self.qp_solves = np.zeros(cap, dtype=np.int16)
+        # every tick of the run, whatever the ring keeps
         self.status = np.zeros(ticks, dtype=np.int8)
-        self.contacts = np.zeros(ticks, dtype=np.int32)
-        self.clearance = np.full(ticks, np.nan)
-        self.reach_pos = np.full((ticks, 3), np.nan)
-        self.com_est = np.full((ticks, 2), np.nan)
-        self.com_true = np.full((ticks, 2), np.nan)
-        self.cp_est = np.full((ticks, 2), np.nan)
-        self.cp_true = np.full((ticks, 2), np.nan)
-        self.t_eval = np.zeros(ticks)
-        self.t_pack = np.zeros(ticks)
-        self.t_solve = np.zeros(ticks)
-        self.t_total = np.zeros(ticks)
-        self.qp_solves = np.zeros(ticks, dtype=np.int16)
+        self.t_eval = np.zeros(ticks, dtype=np.float32)
+        self.t_solve = np.zeros(ticks, dtype=np.float32)
+        self.t_total = np.zeros(ticks, dtype=np.float32)
+        self.cpu = np.zeros(ticks, dtype=np.float32)          # the step's CPU time (this thread) [s]
+        self._ranges = ranges or {}
+        self.dist_min = {g: np.inf for g in groups}            # smallest valid reading per sensor [m]
+        self.viol_max = {key: 0.0 for key in monitored_rows}    # largest A x − ub per MONITOR key
+        self.phase_acc = [(ph, {"ticks": 0, "relaxed": 0, "fallback": 0, "viol": dict.fromkeys(monitored_rows, 0.0)})
+                          for ph in phases]
+        self.last_q = np.zeros(n)
+        self.n = 0
 
     def record(self, k: int, t: float, q_joints: np.ndarray, step: Step, raw: dict, q_ref, monitored) -> None:
         """One tick's entries: state, command, status, readings, monitored rows, timings."""
-        self.t[k] = t
-        self.q[k] = q_joints
-        self.cmd[k] = step.command
-        if q_ref is not None:
-            self.q_ref[k] = q_ref
+        i = k % self.capacity
+        self.t[i] = t
+        self.q[i] = q_joints
+        self.last_q = q_joints
+        self.cmd[i] = step.command
+        self.q_ref[i] = q_ref if q_ref is not None else np.nan
         for g, d in raw.items():
-            self.dist[g][k] = d
+            self.dist[g][i] = d
+            if d.size:
+                valid = d[(d >= 0) & np.isfinite(d)]
+                if valid.size:
+                    self.dist_min[g] = min(self.dist_min[g], float(valid.min()))
+        viol = {}
         if step.x is not None:
             for key, rows in monitored.items():
                 rate, bound = [], []
@@ -393,28 +461,73 @@ class _Log:
                     r = step.levels[li]
                     rate.append(r.A[task.start:task.stop] @ step.x)
                     bound.append(r.ub[task.start:task.stop])
-                self.rate[key][k] = np.concatenate(rate)
-                self.bound[key][k] = np.concatenate(bound)
-        self.status[k] = STATUS_CODES[step.status]
+                self.rate[key][i] = rate = np.concatenate(rate)
+                self.bound[key][i] = bound = np.concatenate(bound)
+                if rate.size:
+                    viol[key] = max(0.0, float((rate - bound).max()))
+                    self.viol_max[key] = max(self.viol_max[key], viol[key])
+        code = STATUS_CODES[step.status]
+        self.status[k] = code
+        for ph, acc in self.phase_acc:
+            if ph.start <= t < ph.end:
+                acc["ticks"] += 1
+                acc["relaxed"] += code == STATUS_RELAXED
+                acc["fallback"] += code == STATUS_FALLBACK
+                for key, value in viol.items():
+                    acc["viol"][key] = max(acc["viol"][key], value)
         tm = step.timings
-        self.t_pack[k] = tm.pack
+        self.t_pack[i] = tm.pack
         self.t_eval[k] = tm.pack + tm.evaluate
         self.t_solve[k] = tm.solve
         self.t_total[k] = tm.total
-        self.qp_solves[k] = step.qp_solves
+        self.qp_solves[i] = step.qp_solves
+        self.n = k + 1
 
     def trim(self, n: int) -> None:
+        """Keep the first n ticks (the run ended there); a ring is put in time order."""
+        kept = min(n, self.capacity)
+        shift = n - kept if n > self.capacity else 0
+
+        def cut(a: np.ndarray) -> np.ndarray:
+            if len(a) != self.capacity or a is self.status:
+                return a[:n]
+            return np.roll(a, -(shift % self.capacity), axis=0)[:kept] if shift else a[:kept]
         for k, v in list(vars(self).items()):
-            if isinstance(v, np.ndarray):
-                setattr(self, k, v[:n])
-        self.dist = {g: a[:n] for g, a in self.dist.items()}
-        self.rate = {key: a[:n] for key, a in self.rate.items()}
-        self.bound = {key: a[:n] for key, a in self.bound.items()}
+            if isinstance(v, np.ndarray) and k not in ("last_q",):
+                setattr(self, k, v[:n] if k in ("status", "t_eval", "t_solve", "t_total", "cpu") else cut(v))
+        self.dist = {g: cut(a) for g, a in self.dist.items()}
+        self.rate = {key: cut(a) for key, a in self.rate.items()}
+        self.bound = {key: cut(a) for key, a in self.bound.items()}
+        self.n = n
 
     def as_dict(self) -> dict:
-        out = {k: v for k, v in vars(self).items() if isinstance(v, np.ndarray)}
+        """The kept ticks' arrays (the timings and statuses of every tick)."""
+        out = {k: v for k, v in vars(self).items() if isinstance(v, np.ndarray) and k != "last_q"}
+        if len(self.t) < len(self.status):            # a ring: its per-tick series are the last ticks'
+            m = len(self.t)
+            for k in ("status", "t_eval", "t_solve", "t_total", "cpu"):
+                out[k] = out[k][-m:]
         for g, a in self.dist.items():
             out[f"dist_{g}"] = a
         for key in self.rate:
             out[f"{key}_rate"], out[f"{key}_bound"] = self.rate[key], self.bound[key]
         return out
+
+
+class _Pacer:
+    """Paces a loop to the wall clock: one tick per ``period`` [s]. A tick whose work ends after its
+    period is missed (counted); the next period then starts from that moment."""
+
+    def __init__(self, period: float):
+        self.period = period
+        self.missed = 0
+        self._deadline = time.monotonic() + period
+
+    def wait(self) -> None:
+        now = time.monotonic()
+        if now > self._deadline:
+            self.missed += 1
+            self._deadline = now + self.period
+            return
+        time.sleep(self._deadline - now)
+        self._deadline += self.period

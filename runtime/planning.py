@@ -66,10 +66,10 @@ from lexstack.compiler.robots import RobotModel
 from lexstack.compiler.skin import SkinCell, mesh_vertices
 from lexstack.dsl.errors import LexstackError
 
+from .plan_worker import ABANDON_AFTER, STATES_PER_SECOND, PlanClock, PlanQuery, PlanWorker, QueryProgress
+
 log = logging.getLogger("lexstack.runtime")
 
-#: a query's ``budget`` of one second buys this many state checks (one takes ~100 µs on the UR5)
-STATES_PER_SECOND = 10_000
 #: grid on which sensed points are merged [m]
 SENSED_VOXEL = 0.01
 #: an obstacle seen along a ray is assumed to fill the ray this far behind the hit [m]
@@ -110,7 +110,8 @@ class SensedObstacles:
         self.memory = memory
         self._keys = np.zeros(0, dtype=np.int64)      # sorted
         self._points = np.zeros((0, 3))
-        self._seen = np.zeros(0)
+        self._seen = np.zeros(0)                      # when each point was last seen [s]
+        self._first = np.zeros(0)                     # and first seen (since it was last forgotten) [s]
 
     def _key(self, P: np.ndarray) -> np.ndarray:
         ijk = np.floor(P / self.voxel).astype(np.int64) + self._OFFSET
@@ -133,6 +134,7 @@ class SensedObstacles:
             self._keys = keys_all[order]
             self._points = np.vstack([self._points, P[first[fresh]]])[order]
             self._seen = np.concatenate([self._seen, np.full(int(fresh.sum()), t)])[order]
+            self._first = np.concatenate([self._first, np.full(int(fresh.sum()), t)])[order]
         return int(fresh.sum())
 
     def forget(self, t: float) -> int:
@@ -142,13 +144,18 @@ class SensedObstacles:
         keep = t - self._seen <= self.memory
         dropped = int((~keep).sum())
         if dropped:
-            self._keys, self._points, self._seen = self._keys[keep], self._points[keep], self._seen[keep]
+            self._keys, self._points = self._keys[keep], self._points[keep]
+            self._seen, self._first = self._seen[keep], self._first[keep]
         return dropped
 
     @property
     def points(self) -> np.ndarray:
         """(N, 3) world points [m]."""
         return self._points
+
+    def points_since(self, t: float) -> np.ndarray:
+        """(k, 3) world points [m] first seen at or after t [s] (since they were last forgotten)."""
+        return self._points[self._first >= t]
 
     def __len__(self) -> int:
         return len(self._keys)
@@ -341,17 +348,23 @@ class JointPlanner:
         self._factories = {"rrt_connect": og.RRTConnect, "rrt": og.RRT, "rrt_star": og.RRTstar}
 
     def plan(self, start: np.ndarray, goal: np.ndarray, points: np.ndarray, clearance: float, budget: float,
-             seed: int) -> PlanResult:
-        """A path from ``start`` to ``goal`` (actuated joints [rad]) keeping ``clearance`` [m] from ``points``."""
+             seed: int, progress: QueryProgress | None = None) -> PlanResult:
+        """A path from ``start`` to ``goal`` (actuated joints [rad]) keeping ``clearance`` [m] from ``points``.
+        ``progress`` (a worker's) is told every state check and may abandon the query: every check then
+        fails and the result is ``abandoned``."""
         t0 = time.perf_counter()
         robot, hulls = self.robot, self.hulls
         checked = [0]
+        progress = progress if progress is not None else QueryProgress.local()
 
         start = np.asarray(start, dtype=float)
         escape = [clearance]          # the clearance allowed near the start (see ESCAPE_RADIUS)
 
         def valid_q(joints) -> bool:
             checked[0] += 1
+            progress.checks = checked[0]
+            if progress.cancelled:
+                return False
             joints = np.asarray(joints, dtype=float)
             near_start = escape[0] < clearance and np.abs(joints - start).max() <= ESCAPE_RADIUS
             return hulls.clear(robot.configuration(joints), points, escape[0] if near_start else clearance)
@@ -368,22 +381,24 @@ class JointPlanner:
                 return PlanResult(None, "start_blocked", time.perf_counter() - t0, checked[0])
         reason, searched = "no_path", []
         for margin in SEARCH_MARGINS:
+            if progress.cancelled:
+                return PlanResult(None, "abandoned", time.perf_counter() - t0, checked[0])
             lo = np.maximum(self.lower, np.minimum(start, goal) - margin)
             hi = np.minimum(self.upper, np.maximum(start, goal) + margin)
             if any(np.array_equal(lo, a) and np.array_equal(hi, b) for a, b in searched):
                 continue            # the joint limits cut it to a box already searched, with the same seed
             searched.append((lo, hi))
-            waypoints = self._search(start, goal, lo, hi, valid_q, checked, budget, seed)
+            waypoints = self._search(start, goal, lo, hi, valid_q, checked, budget, seed, progress)
             if waypoints is None:
                 continue
             waypoints[0], waypoints[-1] = start, goal
             if self.path_clear(waypoints, valid_q):
                 return PlanResult(waypoints, "ok", time.perf_counter() - t0, checked[0])
             reason = "path_invalid"
-        return PlanResult(None, reason, time.perf_counter() - t0, checked[0])
+        return PlanResult(None, "abandoned" if progress.cancelled else reason, time.perf_counter() - t0, checked[0])
 
     def _search(self, start: np.ndarray, goal: np.ndarray, lo: np.ndarray, hi: np.ndarray, valid_q, checked: list,
-                budget: float, seed: int) -> np.ndarray | None:
+                budget: float, seed: int, progress: QueryProgress) -> np.ndarray | None:
         """OMPL's simplified path (k, n) [rad] from start to goal inside the box [lo, hi] (n,) [rad], or None
         when the search finds none within ``budget`` (state checks, counted in ``checked[0]``)."""
         ob, og, ou = self._ob, self._og, self._ou
@@ -416,7 +431,7 @@ class JointPlanner:
             # the budget is counted in state checks, not seconds, so a query's outcome does not depend
             # on how fast (or how loaded) the machine is
             limit = checked[0] + int(budget * STATES_PER_SECOND)
-            solved = setup.solve(ob.PlannerTerminationCondition(lambda: checked[0] >= limit))
+            solved = setup.solve(ob.PlannerTerminationCondition(lambda: checked[0] >= limit or progress.cancelled))
             if not (solved and setup.haveExactSolutionPath()):
                 return None
             setup.simplifySolution()
@@ -513,19 +528,29 @@ class PathFollower:
 
 @dataclass
 class PlanEvent:
-    """One planning query (a stall, or a blocked path ahead) and what the planner made of it."""
+    """One planning query (a stall, or a blocked path ahead) and what became of it.
 
-    time: float            # s, reference time
+    ``result`` is the planner's (:class:`PlanResult` reason); ``outcome`` what the reference did with
+    it: ``applied`` (the path replaced the reference), ``no_path`` (the planner found none),
+    ``dropped`` (a path that no longer kept its clearance from what the skin sensed while the query
+    ran), ``stale`` (the leg it was planned for ended first) or ``abandoned`` (it outlived its
+    budget). ``latency_s`` is the time from the query's tick to its answer in the controller's time
+    (the clock's: see :mod:`lexstack.runtime.plan_worker`)."""
+
+    time: float            # s, reference time of the tick that started the query
     reason: str            # PlanResult.reason
-    wall_s: float
-    sensed_points: int
+    wall_s: float          # the query's wall-clock time in its worker [s]
+    sensed_points: int     # points in the query's snapshot
     waypoints: int
     states_checked: int
     trigger: str = "stall"  # "stall" or "ahead"
+    outcome: str = "applied"
+    latency_s: float = 0.0
 
     def as_dict(self) -> dict:
         return {"time_s": round(self.time, 6), "trigger": self.trigger, "result": self.reason,
-                "wall_s": round(self.wall_s, 4), "sensed_points": self.sensed_points, "waypoints": self.waypoints,
+                "outcome": self.outcome, "latency_s": round(self.latency_s, 6), "wall_s": round(self.wall_s, 4),
+                "sensed_points": self.sensed_points, "waypoints": self.waypoints,
                 "states_checked": self.states_checked}
 
 
@@ -562,33 +587,85 @@ class PlanSettings:
     ahead: float = 0.0          # rad of path checked ahead (0: replan on a stall only)
 
 
-class Replanner:
-    """What the skin saw, the stall monitor and the planner of one reference (module docstring)."""
+@dataclass(frozen=True)
+class PlanningOptions:
+    """Where a controller's planning queries run and when their answers count
+    (:mod:`lexstack.runtime.plan_worker`): ``clock`` one of CLOCKS, ``worker`` one of WORKERS."""
 
-    def __init__(self, name: str, robot: RobotModel, cells: dict, settings: PlanSettings):
+    clock: str = "arrival"
+    worker: str = "process"
+
+
+@dataclass(frozen=True)
+class JointPlannerFactory:
+    """Builds a :class:`JointPlanner` for a robot inside a planning worker (pickles with the robot)."""
+
+    robot: RobotModel
+    planner: str = "rrt_connect"
+
+    def __call__(self) -> JointPlanner:
+        return JointPlanner(self.robot, LinkHulls(self.robot), self.planner)
+
+
+@dataclass
+class _Flight:
+    query: PlanQuery
+    trigger: str
+    target: np.ndarray
+    query_time: float       # reference time of the tick that started the query [s]
+
+
+class Replanner:
+    """What the skin saw, the stall monitor and the planning queries of one reference (module
+    docstring). Queries run in a :class:`~lexstack.runtime.plan_worker.PlanWorker`, one at a time;
+    the tick that starts one goes on with the current reference."""
+
+    def __init__(self, name: str, robot: RobotModel, cells: dict, settings: PlanSettings,
+                 options: PlanningOptions | None = None, factory=None):
         self.name, self.robot, self.settings = name, robot, settings
+        self.options = options if options is not None else PlanningOptions()
         self.sensed = SensedObstacles(memory=settings.memory)
         self.hits = SkinHits(robot, cells)
         self.monitor = StallMonitor(settings.stall, settings.progress)
         self.events: list[PlanEvent] = []
         self.planning_s = 0.0
-        self._planner: JointPlanner | None = None
+        self.in_flight_s = 0.0          # time a query was in flight [s]
+        self.wait_s = 0.0               # of it, time the tracking was held back or stalled [s]
+        self.worker = PlanWorker(factory if factory is not None else JointPlannerFactory(robot, settings.planner),
+                                 self.options.worker)
+        self.clock = PlanClock(self.options.clock)
+        self._flight: _Flight | None = None
+        self._queries = 0
+        self._hulls: LinkHulls | None = None
         self._next_look = -math.inf     # the next time the path ahead is checked
         self._look_after = -math.inf    # a failed query holds the check off until then
 
     @property
-    def planner(self) -> JointPlanner:
-        if self._planner is None:
-            self._planner = JointPlanner(self.robot, LinkHulls(self.robot), self.settings.planner)
-        return self._planner
+    def hulls(self) -> LinkHulls:
+        """The robot's link hulls, for the checks the loop itself makes (the path ahead, the switch)."""
+        if self._hulls is None:
+            self._hulls = LinkHulls(self.robot)
+        return self._hulls
+
+    @property
+    def busy(self) -> bool:
+        """Whether a query is in flight."""
+        return self._flight is not None
 
     @property
     def replans(self) -> int:
-        return sum(e.reason == "ok" for e in self.events)
+        return sum(e.outcome == "applied" for e in self.events)
 
     @property
     def plan_failures(self) -> int:
-        return sum(e.reason != "ok" for e in self.events)
+        return sum(e.outcome == "no_path" for e in self.events)
+
+    def outcomes(self, outcome: str) -> int:
+        return sum(e.outcome == outcome for e in self.events)
+
+    def close(self) -> None:
+        """Stop the planning worker."""
+        self.worker.close()
 
     def see(self, t: float, q: np.ndarray, distances: dict[str, np.ndarray]) -> None:
         seen = self.hits.points(q, distances)
@@ -596,8 +673,21 @@ class Replanner:
             self.sensed.add(seen, t)
 
     def restart(self, t: float, joints: np.ndarray, target: np.ndarray) -> None:
-        """A new target (or path): the stall window starts again."""
+        """A new target (or path): the stall window starts again, and a query for the old one is stale."""
         self.monitor.restart(t, float(np.linalg.norm(joints - target)))
+        if self._flight is not None and not np.array_equal(self._flight.target, target):
+            self.worker.abandon()
+            self._record(self._flight, None, "stale", t)
+
+    def settle(self, t: float) -> None:
+        """Before the tick at t: with a simulated clock, wait (wall time) until it is known whether the
+        query in flight has answered by t (see :class:`~lexstack.runtime.plan_worker.PlanClock`)."""
+        if self._flight is not None:
+            self.clock.settle(self.worker, t - self._flight.query_time, self._abandon_after)
+
+    @property
+    def _abandon_after(self) -> float:
+        return ABANDON_AFTER * self.settings.budget * len(SEARCH_MARGINS)
 
     def blocked_ahead(self, t: float, path: np.ndarray) -> bool:
         """Whether a sensed point is within the clearance of the next ``ahead`` of ``path`` (k, n), the
@@ -611,14 +701,21 @@ class Replanner:
         points = self.sensed.points
         if not len(points):
             return False
-        hulls, robot = self.planner.hulls, self.robot
+        hulls, robot = self.hulls, self.robot
         return any(not hulls.clear(robot.configuration(joints), points, cfg.clearance)
                    for joints in path_ahead(path, cfg.ahead))
 
     def replan(self, t: float, joints: np.ndarray, target: np.ndarray, damper_active: bool,
-               path: np.ndarray | None = None) -> np.ndarray | None:
-        """A path (k, n) from ``joints`` to ``target`` when the tracking has stalled, or when the rest of
-        the current ``path`` (k, n) is blocked ahead, and one is found."""
+               path: np.ndarray | None = None, held: bool = False, dt: float = 0.0) -> np.ndarray | None:
+        """After a tick at t: the path (k, n) to follow from ``joints`` to ``target`` when a query's answer
+        has become available and still holds, else None. Starts a query when none is in flight and the
+        tracking has stalled or the rest of the current ``path`` (k, n) is blocked ahead. ``held``: the
+        reference point waits for the robot this tick (``dt`` long), for the time spent waiting."""
+        if self._flight is not None:
+            self.in_flight_s += dt
+            if held or damper_active:
+                self.wait_s += dt
+            return self._collect(t, joints)
         distance = float(np.linalg.norm(joints - target))
         if distance <= GOAL_TOLERANCE:
             return None
@@ -630,23 +727,98 @@ class Replanner:
             return None
         cfg = self.settings
         self.sensed.forget(t)
-        result = self.planner.plan(joints, target, self.sensed.points, cfg.clearance, cfg.budget,
-                                   cfg.seed + len(self.events))
-        self.planning_s += result.wall_s
-        self.events.append(PlanEvent(t, result.reason, result.wall_s, len(self.sensed),
-                                     0 if result.path is None else len(result.path), result.states_checked,
-                                     trigger))
-        why = "stalled" if trigger == "stall" else "is blocked ahead"
-        if result.path is not None:
-            log.info("t=%.3f s: reference '%s' %s; planned a path of %d waypoints around %d sensed points "
-                     "in %.3f s", t, self.name, why, len(result.path), len(self.sensed), result.wall_s)
-        else:
-            log.warning("t=%.3f s: reference '%s' %s; no path (%s) around %d sensed points after %.3f s: "
-                        "keeping the current reference", t, self.name, why, result.reason, len(self.sensed),
-                        result.wall_s)
-            self._look_after = t + cfg.stall
+        query = PlanQuery(self._queries, np.array(joints, dtype=float), np.array(target, dtype=float),
+                          self.sensed.points.copy(), cfg.clearance, cfg.budget, cfg.seed + self._queries)
+        self._queries += 1
+        self.worker.submit(query)
+        self._flight = _Flight(query, trigger, np.array(target, dtype=float), t)
         self.monitor.restart(t, distance)
-        return result.path
+        return None
+
+    def _collect(self, t: float, joints: np.ndarray) -> np.ndarray | None:
+        """The in-flight query's path once its answer is available at t and still keeps its clearance."""
+        flight = self._flight
+        elapsed = t - flight.query_time
+        answer = self.worker.answer()
+        if answer is None:
+            if self.clock.accrued(self.worker) > self._abandon_after:
+                self.worker.abandon()
+                self._record(flight, None, "abandoned", t)
+                self._look_after = t + self.settings.stall
+            return None
+        latency = self.clock.latency(answer, self.worker, elapsed)
+        if latency > elapsed + 1e-9:
+            return None                 # the answer is not there yet in the controller's time
+        self.worker.release()
+        result = answer.result
+        self.planning_s += answer.wall_s
+        why = "stalled" if flight.trigger == "stall" else "is blocked ahead"
+        if result.path is None:
+            self._record(flight, answer, "no_path", t, latency)
+            self._look_after = t + self.settings.stall
+            log.warning("t=%.3f s: reference '%s' %s at %.3f s; no path (%s) around %d sensed points (latency "
+                        "%.3f s): keeping the current reference", t, self.name, why, flight.query_time,
+                        result.reason, len(flight.query.points), latency)
+            return None
+        spliced = self._splice(joints, result.path)
+        if not self._still_clear(spliced, joints, flight.query_time, t):
+            self._record(flight, answer, "dropped", t, latency)
+            self._look_after = t + LOOKAHEAD_PERIOD
+            log.info("t=%.3f s: reference '%s': the path planned at %.3f s no longer keeps its clearance from "
+                     "what the skin sensed since: dropped", t, self.name, flight.query_time)
+            return None
+        self._record(flight, answer, "applied", t, latency)
+        log.info("t=%.3f s: reference '%s' %s at %.3f s; follows a path of %d waypoints around %d sensed points "
+                 "(latency %.3f s)", t, self.name, why, flight.query_time, len(spliced), len(flight.query.points),
+                 latency)
+        self.monitor.restart(t, float(np.linalg.norm(joints - flight.target)))
+        return spliced
+
+    def _record(self, flight: _Flight, answer, outcome: str, t: float, latency: float | None = None) -> None:
+        result = answer.result if answer is not None else None
+        self.events.append(PlanEvent(
+            flight.query_time, result.reason if result is not None else outcome,
+            answer.wall_s if answer is not None else 0.0, len(flight.query.points),
+            0 if result is None or result.path is None else len(result.path),
+            result.states_checked if result is not None else 0, flight.trigger, outcome,
+            latency if latency is not None else t - flight.query_time))
+        self._flight = None
+
+    @staticmethod
+    def _splice(joints: np.ndarray, path: np.ndarray) -> np.ndarray:
+        """The planned path (k, n) joined from where the robot is now: from ``joints`` straight to the
+        nearest of the path's points (sampled every LOOKAHEAD_STEP, largest joint), then on along it."""
+        best, where = math.inf, (0, 0.0)
+        for k, (a, b) in enumerate(zip(path[:-1], path[1:])):
+            steps = max(1, int(math.ceil(np.abs(b - a).max() / LOOKAHEAD_STEP)))
+            for s in np.linspace(0.0, 1.0, steps + 1):
+                gap = float(np.abs(a + s * (b - a) - joints).max())
+                if gap < best:
+                    best, where = gap, (k, s)
+        k, s = where
+        join = path[k] + s * (path[k + 1] - path[k]) if len(path) > 1 else path[0]
+        out = [np.asarray(joints, dtype=float), join] + list(path[k + 1:])
+        keep = [out[0]] + [p for prev, p in zip(out[:-1], out[1:]) if np.abs(p - prev).max() > 1e-12]
+        return np.array(keep if len(keep) > 1 else [out[0], out[0]])
+
+    def _still_clear(self, path: np.ndarray, joints: np.ndarray, since: float, now: float) -> bool:
+        """Whether ``path`` (k, n) keeps the clearance, every LOOKAHEAD_STEP, from the points first sensed
+        at or after ``since`` (the query planned around the others) and, on its first segment (the
+        join from where the robot is now), from every sensed point. Near the robot's present
+        configuration the path keeps the distance the robot has, less ESCAPE_SLACK, as the planner's."""
+        cfg, hulls, robot = self.settings, self.hulls, self.robot
+        self.sensed.forget(now)
+        checks = ((path[:2], self.sensed.points), (path[1:], self.sensed.points_since(since)))
+        for polyline, points in checks:
+            if not len(points) or len(polyline) < 1:
+                continue
+            here = hulls.distance_bound(robot.configuration(joints), points, cutoff=cfg.clearance)
+            near = min(cfg.clearance, here - ESCAPE_SLACK)
+            for q in path_ahead(polyline, math.inf):
+                allowed = near if np.abs(q - joints).max() <= ESCAPE_RADIUS else cfg.clearance
+                if not hulls.clear(robot.configuration(q), points, allowed):
+                    return False
+        return True
 
 
 @dataclass
@@ -665,9 +837,10 @@ class PlannedReference:
     settings: PlanSettings = field(default_factory=PlanSettings)
     speed: float = 0.3
     lead: float = 0.05
+    options: PlanningOptions | None = None
 
     def __post_init__(self) -> None:
-        self.replanner = Replanner(self.name, self.robot, self.cells, self.settings)
+        self.replanner = Replanner(self.name, self.robot, self.cells, self.settings, self.options)
         self.follower: PathFollower | None = None
 
     # the sequencer interface
@@ -695,12 +868,14 @@ class PlannedReference:
 
     def observe(self, t: float, q: np.ndarray, distances: dict[str, np.ndarray], damper_active: bool) -> None:
         """After a solved tick at reference time t [s]: remember what the skin saw, move the path point,
-        and replan when the tracking has stalled or the path ahead is blocked."""
+        start a query when the tracking has stalled or the path ahead is blocked, and follow a query's
+        path once its answer is available."""
         self.replanner.see(t, q, distances)
         joints = self.robot.joint_positions(q)
         if self.follower is not None:
             self.follower.advance(joints, self.dt)
-        path = self.replanner.replan(t, joints, self.goal_q, damper_active, self._rest(t))
+        held = self.follower is not None and not self.follower.moving
+        path = self.replanner.replan(t, joints, self.goal_q, damper_active, self._rest(t), held, self.dt)
         if path is not None:
             self.follower = PathFollower(path, self.speed, self.lead)
 
@@ -710,7 +885,8 @@ class CycleReference:
     """Waypoints visited in a loop, for ever: a point moves from each waypoint to the next at ``speed``
     and waits whenever the robot trails it by more than ``lead``; the next leg starts once the robot is
     within ``tolerance`` (largest joint) of the waypoint. Each return to the first waypoint completes a
-    cycle. With ``settings`` it also replans a leg on a stall, as a planned reference does.
+    cycle. With ``settings`` it also replans a leg on a stall, as a planned reference does (a query
+    still in flight when its leg ends is stale).
 
     ``held_s``: the time the point spent waiting for the robot (stopped, slowed or held back)."""
 
@@ -723,12 +899,13 @@ class CycleReference:
     lead: float = 0.05
     tolerance: float = 0.01
     settings: PlanSettings | None = None
+    options: PlanningOptions | None = None
 
     def __post_init__(self) -> None:
         self.leg = 0                    # heading for waypoint leg + 1
         self.cycles = 0
         self.held_s = 0.0
-        self.replanner = (Replanner(self.name, self.robot, self.cells, self.settings)
+        self.replanner = (Replanner(self.name, self.robot, self.cells, self.settings, self.options)
                           if self.settings is not None else None)
         self.follower = PathFollower(self.waypoints[:2], self.speed, self.lead)
 
@@ -765,7 +942,8 @@ class CycleReference:
             return
         if self.replanner is not None:
             rest = self.follower.remaining() if self.settings.ahead > 0.0 else None
-            path = self.replanner.replan(t, joints, self.target, damper_active, rest)
+            path = self.replanner.replan(t, joints, self.target, damper_active, rest, not self.follower.moving,
+                                         self.dt)
             if path is not None:
                 self.follower = PathFollower(path, self.speed, self.lead)
 

@@ -101,7 +101,9 @@ def _rpy_matrix(rpy) -> np.ndarray:
 class References:
     """Every reference and target a compiled stack reads, for a given scenario."""
 
-    def __init__(self, compiled: CompiledStack, robot: RobotModel, scenario: SC.Scenario | None, q0: np.ndarray):
+    def __init__(self, compiled: CompiledStack, robot: RobotModel, scenario: SC.Scenario | None, q0: np.ndarray,
+                 planning=None):
+        """``planning``: the :class:`~lexstack.runtime.planning.PlanningOptions` of planned references."""
         self.compiled = compiled
         self.trajectories: dict[str, JointTrajectorySequencer] = {}
         #: the cycle and planned references among them (they also watch the tick: :meth:`observe`)
@@ -131,7 +133,7 @@ class References:
                     waypoints = [_W(initial, (), 0.0)]
                 sequencer = JointTrajectorySequencer.from_waypoints(waypoints, robot, initial)
                 if kind in ("cycle", "planned"):
-                    sequencer = _follower(name, kind, ref, sequencer, robot, compiled, cycling)
+                    sequencer = _follower(name, kind, ref, sequencer, robot, compiled, cycling, planning)
                     self.planned[name] = sequencer
                 self.trajectories[name] = sequencer
             elif kind == "joint_posture":
@@ -183,6 +185,22 @@ class References:
         for ref in self.planned.values():
             ref.observe(t, q, distances, damper_active)
 
+    @property
+    def replanners(self) -> dict:
+        """The replanners of the planned references, by reference name."""
+        return {name: r.replanner for name, r in self.planned.items() if r.replanner is not None}
+
+    def settle(self, t: float) -> None:
+        """Before the tick at t: every planning query's answer is known to be available or not
+        (a simulated planning clock may wait for its worker; see plan_worker.PlanClock)."""
+        for replanner in self.replanners.values():
+            replanner.settle(t)
+
+    def close(self) -> None:
+        """Stop every planning worker."""
+        for replanner in self.replanners.values():
+            replanner.close()
+
     def goal(self) -> np.ndarray | None:
         """The joint goal for the final joint error: the first trajectory's last waypoint, else the
         first joint posture other than the initial one; None when there is neither."""
@@ -195,7 +213,7 @@ class References:
 
 
 def _follower(name: str, kind: str, ref: dict, sequencer: JointTrajectorySequencer, robot: RobotModel,
-              compiled: CompiledStack, cycling: bool):
+              compiled: CompiledStack, cycling: bool, planning):
     """The runtime object of a cycle or planned reference."""
     from .planning import CycleReference, PlannedReference, PlanSettings
     settings = None
@@ -206,10 +224,10 @@ def _follower(name: str, kind: str, ref: dict, sequencer: JointTrajectorySequenc
                                 ahead=ref["ahead"])
     if cycling:
         return CycleReference(name, sequencer.points.copy(), robot, compiled.cells, compiled.dt, speed=ref["speed"],
-                              lead=ref["lead"], tolerance=ref["tolerance"], settings=settings)
+                              lead=ref["lead"], tolerance=ref["tolerance"], settings=settings, options=planning)
     goal = np.asarray(ref["goal"], dtype=float) if ref["goal"] else sequencer.goal
     return PlannedReference(name, sequencer, goal, robot, compiled.cells, compiled.dt, settings=settings,
-                            speed=ref["speed"], lead=ref["lead"])
+                            speed=ref["speed"], lead=ref["lead"], options=planning)
 
 
 @dataclass

@@ -92,6 +92,8 @@ def plot_run(path: str | Path, log: dict, joint_names: list[str], summary: dict,
     # planned, red where none was found (the legend names the first of each kind)
     labelled = set()
     for event in summary.get("plan_events", ()):
+        if event.get("outcome") in ("stale", "abandoned", "dropped"):
+            continue                      # drawn: the queries whose answer was used or found no path
         planned = event["result"] == "ok"
         why = "blocked ahead" if event.get("trigger") == "ahead" else "stall"
         label = None
@@ -118,13 +120,16 @@ def format_summary(summary: dict) -> str:
     """A short human-readable summary."""
     keys = ["ticks", "sim_time_s", "min_distance_m", "min_clearance_m", "contacts", "final_joint_error_rad",
             "fell", "fall_time_s", "task_time_s", "task_error_mm", "cycles", "held_s", "replans", "replans_ahead",
-            "plan_failures", "planning_s", "solver_failures", "fallback_ticks",
-            "relaxed_ticks", "sensor_faults", "evaluate_median_us", "solve_median_us", "total_median_us",
-            "total_p99_us"]
+            "plan_failures", "plans_dropped", "plans_stale", "plans_abandoned", "plan_latency_p50_s",
+            "plan_latency_p99_s", "plan_in_flight_s", "plan_wait_s", "planning_s", "solver_failures",
+            "fallback_ticks", "relaxed_ticks", "sensor_faults", "evaluate_median_us", "solve_median_us",
+            "total_median_us", "total_p99_us", "tick_us", "tick_cpu_us", "ticks_over_period", "missed_periods"]
     lines = []
     for k in keys:
         if k in summary and summary[k] is not None:
             v = summary[k]
+            if isinstance(v, dict):
+                v = ", ".join(f"{a} {b:g}" for a, b in v.items())
             lines.append(f"  {k:24s} {v:.6g}" if isinstance(v, float) else f"  {k:24s} {v}")
     for ph in summary.get("phases", []):
         lines.append(f"  phase {ph['name']}: " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"

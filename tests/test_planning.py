@@ -17,8 +17,9 @@ from lexstack.dsl.errors import Reporter, SourceText
 from lexstack.dsl.scenario import parse_scenario
 from lexstack.runtime.loading import prepare
 from lexstack.runtime.loop import RunOptions, Simulation
-from lexstack.runtime.planning import (LOOKAHEAD_PERIOD, JointPlanner, LinkHulls, PathFollower, SensedObstacles,
-                                       StallMonitor, damper_active, damper_rows, path_ahead, shape_points)
+from lexstack.runtime.plan_worker import STATES_PER_SECOND
+from lexstack.runtime.planning import (LOOKAHEAD_PERIOD, JointPlanner, LinkHulls, PathFollower, PlanningOptions,
+                                       SensedObstacles, StallMonitor, damper_active, damper_rows, path_ahead, shape_points)
 from lexstack.runtime.world import build_world
 
 from conftest import SPECS
@@ -362,19 +363,31 @@ def _looking(robot, compiled, kind: str, ahead: float, points: np.ndarray):
     from lexstack.runtime.planning import CycleReference, PlannedReference, PlanSettings
     from lexstack.runtime.references import JointTrajectorySequencer
     cfg = PlanSettings(clearance=0.04, budget=5.0, seed=3, stall=1.0, ahead=ahead)
+    options = PlanningOptions(clock="modelled", worker="thread")
     if kind == "cycle":
         ref = CycleReference("trajectory", np.array([START, LEG_END]), robot, compiled.cells, compiled.dt,
-                             speed=0.5, lead=0.05, settings=cfg)
+                             speed=0.5, lead=0.05, settings=cfg, options=options)
     else:
         ref = PlannedReference("trajectory", JointTrajectorySequencer(np.array([0.0, 4.0]), np.array([START, LEG_END])),
-                               LEG_END, robot, compiled.cells, compiled.dt, settings=cfg, speed=0.5, lead=0.05)
+                               LEG_END, robot, compiled.cells, compiled.dt, settings=cfg, speed=0.5, lead=0.05,
+                               options=options)
     ref.replanner.sensed.add(points, 0.0)
     return ref
 
 
-def _observe(ref, robot, compiled, t: float) -> None:
+def _observe(ref, robot, compiled, t: float) -> float:
+    """The reference observes a tick at t; a query it starts is answered and taken at the tick its modelled
+    latency has passed (the robot still at START). Returns that tick's time (t when no query started)."""
     quiet = {group: np.full(len(cells), np.inf) for group, cells in compiled.cells.items()}
     ref.observe(t, robot.configuration(START), quiet, False)      # no damper row active: never a stall
+    replanner = ref.replanner
+    if not replanner.busy:
+        return t
+    answer = replanner.worker.answer(timeout=300)
+    done = t + answer.result.states_checked / STATES_PER_SECOND
+    ref.observe(done, robot.configuration(START), quiet, False)
+    assert not replanner.busy
+    return done
 
 
 @pytest.mark.parametrize("kind", ["cycle", "planned"])
@@ -408,12 +421,12 @@ def test_a_failed_lookahead_query_holds_the_check_off_for_the_stall_time(ur5, pr
     w.set_state(robot.configuration(LEG_END))
     at_goal = w.data.geom_xpos[moving][2]                      # inside a link at the leg's end: no path
     ref = _looking(robot, compiled, "cycle", math.radians(100), np.vstack([_wall(robot), at_goal]))
-    _observe(ref, robot, compiled, 0.0)
+    answered = _observe(ref, robot, compiled, 0.0)
     assert [(e.trigger, e.reason) for e in ref.replanner.events] == [("ahead", "goal_blocked")]
     for t in np.arange(0.05, 1.0, 0.05):                       # the path is still blocked, but held off
         _observe(ref, robot, compiled, float(t))
     assert len(ref.replanner.events) == 1
-    _observe(ref, robot, compiled, 1.0)
+    _observe(ref, robot, compiled, answered + 1.0)             # `stall` after the answer
     assert [(e.trigger, e.reason) for e in ref.replanner.events] == [("ahead", "goal_blocked")] * 2
     # and between two checks, LOOKAHEAD_PERIOD apart, nothing is looked at
     ref = _looking(robot, compiled, "cycle", math.radians(100), np.vstack([_wall(robot), at_goal]))

@@ -1,0 +1,323 @@
+"""Planning beside the control loop: a worker that answers one query at a time, and the clock that
+decides when its answer reaches the robot.
+
+A query (:class:`PlanQuery`: start, goal, a snapshot of the sensed points, clearance, budget, seed)
+is handed to a :class:`PlanWorker` and the tick that asked goes on at once; the control loop keeps
+its period on the current reference while the worker searches. At most one query is in flight per
+worker. The worker runs in its own process by default (``"process"``: OMPL's Python binding calls
+back into Python for every state check, so a thread would take the interpreter's lock from the
+control loop for most of a query) or in a thread (``"thread"``, cheaper to start, measured in
+docs/experiments.md).
+
+When an answer is *available* depends on the clock (:data:`CLOCKS`):
+
+* ``arrival`` — on a robot: the answer is used at the first tick after it arrived; its latency is the
+  controller time from the query's tick to that tick.
+* ``modelled`` — in simulation, the default: the answer is available ``states_checked /
+  STATES_PER_SECOND`` simulated seconds after the query's tick, never earlier, whatever the machine
+  does meanwhile, so runs repeat bit for bit. The simulation waits (in wall time, never in simulated
+  time) only when its clock would otherwise pass a query whose outcome it does not know yet.
+* ``measured`` — in simulation: the answer is available after the wall time the query really took.
+
+A query whose latency passes ``ABANDON_AFTER`` times its search budget (all its boxes) is abandoned:
+the worker is told to stop, its answer is thrown away, and the worker is free for the next query
+(a process that does not stop within WORKER_STOP_S is ended and started again).
+"""
+from __future__ import annotations
+
+import logging
+import math
+import multiprocessing
+import queue
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from lexstack.dsl.errors import LexstackError
+
+log = logging.getLogger("lexstack.runtime")
+
+#: a query's ``budget`` of one second buys this many state checks (one takes ~100 µs on the UR5); the
+#: ``modelled`` clock takes the same rate for a query's latency
+STATES_PER_SECOND = 10_000
+#: when an answer becomes available: see the module docstring
+CLOCKS = ("arrival", "modelled", "measured")
+#: where a query runs: see the module docstring
+WORKERS = ("process", "thread")
+#: a query is abandoned once its latency passes this many times its whole budget (every search box)
+ABANDON_AFTER = 2.0
+#: an abandoned query's process that has not stopped after this long [s] is ended and restarted
+WORKER_STOP_S = 2.0
+#: how long the simulation sleeps between two looks at a query it waits to decide on [s]
+SETTLE_POLL_S = 0.0005
+
+
+class PlanWorkerError(LexstackError, RuntimeError):
+    """The planning worker could not be started or died."""
+
+
+@dataclass(frozen=True)
+class PlanQuery:
+    """One planning query, as the worker receives it."""
+
+    number: int             # the query's number within its reference (0, 1, ...)
+    start: np.ndarray       # (n,) actuated joints [rad] at the query's tick
+    goal: np.ndarray        # (n,) actuated joints [rad]
+    points: np.ndarray      # (N, 3) sensed points, world frame [m]: the snapshot the query plans around
+    clearance: float        # m
+    budget: float           # s of search per box, counted in state checks (STATES_PER_SECOND)
+    seed: int
+
+
+@dataclass(frozen=True)
+class PlanAnswer:
+    """What the worker made of a query: the planner's result and the wall time it took."""
+
+    number: int
+    result: object          # planning.PlanResult
+    wall_s: float           # from the worker taking the query to its answer [s]
+    finished: float         # time.monotonic() at the answer (one clock for every process of the machine)
+    cancelled: bool = False
+
+
+class QueryProgress:
+    """Shared between the worker and the loop: the running query's state checks so far, and whether
+    it has been abandoned (the planner stops at its next check). Backed by shared memory for a
+    process worker, by plain attributes for a thread."""
+
+    def __init__(self, checks, cancel):
+        self._checks, self._cancel = checks, cancel
+
+    @classmethod
+    def local(cls) -> "QueryProgress":
+        return cls(_Cell(0), _Cell(0))
+
+    @property
+    def checks(self) -> int:
+        return int(self._checks.value)
+
+    @checks.setter
+    def checks(self, value: int) -> None:
+        self._checks.value = value
+
+    @property
+    def cancelled(self) -> bool:
+        return bool(self._cancel.value)
+
+    def cancel(self) -> None:
+        self._cancel.value = 1
+
+    def clear(self) -> None:
+        self._checks.value = 0
+        self._cancel.value = 0
+
+
+class _Cell:
+    def __init__(self, value: int):
+        self.value = value
+
+
+def _answer(planner, q: PlanQuery, progress: QueryProgress) -> PlanAnswer:
+    t0 = time.perf_counter()
+    result = planner.plan(q.start, q.goal, q.points, q.clearance, q.budget, q.seed, progress=progress)
+    return PlanAnswer(q.number, result, time.perf_counter() - t0, time.monotonic(), progress.cancelled)
+
+
+def _serve(factory, inbox, outbox, progress: QueryProgress) -> None:
+    """The worker's loop: build the planner once, then answer queries until told to stop (None)."""
+    logging.getLogger("lexstack.runtime").setLevel(logging.ERROR)
+    planner = factory()
+    outbox.put(("ready", None))
+    while True:
+        q = inbox.get()
+        if q is None:
+            return
+        try:
+            outbox.put(("answer", _answer(planner, q, progress)))
+        except Exception as exc:            # a planner bug must reach the loop, not hang it
+            outbox.put(("error", f"{type(exc).__name__}: {exc}"))
+
+
+def _serve_process(factory, conn, checks, cancel) -> None:
+    class _Pipe:
+        def get(self):
+            return conn.recv()
+
+        def put(self, item):
+            conn.send(item)
+    _serve(factory, _Pipe(), _Pipe(), QueryProgress(checks, cancel))
+
+
+class PlanWorker:
+    """One planning worker (module docstring). ``factory()`` builds the planner inside the worker: an
+    object with ``plan(start, goal, points, clearance, budget, seed, progress=) -> PlanResult``; for a
+    process worker it must pickle."""
+
+    def __init__(self, factory, kind: str = "process"):
+        if kind not in WORKERS:
+            raise PlanWorkerError(f"unknown planning worker '{kind}' (choose from {', '.join(WORKERS)})")
+        self.kind = kind
+        self._factory = factory
+        self._started = False
+        self.in_flight: PlanQuery | None = None
+        self.submitted_wall = 0.0       # time.monotonic() when the query in flight was handed over
+        self._ready: PlanAnswer | None = None
+        self.restarts = 0
+
+    # -- lifecycle ------------------------------------------------------------------------------
+    def start(self) -> None:
+        """Start the worker (a query also starts it); returns at once."""
+        if self._started:
+            return
+        if self.kind == "process":
+            ctx = multiprocessing.get_context("spawn")
+            self._conn, child = ctx.Pipe()
+            self.progress = QueryProgress(ctx.RawValue("q", 0), ctx.RawValue("b", 0))
+            self._proc = ctx.Process(target=_serve_process, name="lexstack-planner", daemon=True,
+                                     args=(self._factory, child, self.progress._checks, self.progress._cancel))
+            self._proc.start()
+            child.close()
+        else:
+            self.progress = QueryProgress.local()
+            self._inbox, self._outbox = queue.Queue(), queue.Queue()
+            self._thread = threading.Thread(target=_serve, name="lexstack-planner", daemon=True,
+                                            args=(self._factory, self._inbox, self._outbox, self.progress))
+            self._thread.start()
+        self._started = True
+        self._up = False
+
+    def close(self) -> None:
+        """Stop the worker (an abandoned query in it is cancelled first)."""
+        if not self._started:
+            return
+        self.progress.cancel()
+        if self.kind == "process":
+            try:
+                self._conn.send(None)
+            except (BrokenPipeError, OSError):
+                pass
+            self._proc.join(WORKER_STOP_S)
+            if self._proc.is_alive():
+                self._proc.kill()
+                self._proc.join()
+            self._conn.close()
+        else:
+            self._inbox.put(None)
+        self._started = False
+        self.in_flight, self._ready = None, None
+
+    def __del__(self):               # a dropped controller must not leave its worker behind
+        try:
+            self.close()
+        except Exception:
+            pass
+
+    # -- queries ----------------------------------------------------------------------------------
+    @property
+    def busy(self) -> bool:
+        return self.in_flight is not None
+
+    def submit(self, q: PlanQuery) -> None:
+        if self.in_flight is not None:
+            raise PlanWorkerError("a query is already in flight: at most one at a time")
+        self.start()
+        self.progress.clear()
+        self.in_flight, self._ready = q, None
+        self.submitted_wall = time.monotonic()
+        if self.kind == "process":
+            self._conn.send(q)
+        else:
+            self._inbox.put(q)
+
+    def _receive(self, timeout: float) -> tuple | None:
+        """The worker's next message, waiting up to ``timeout`` seconds; None when there is none."""
+        if self.kind == "process":
+            if not self._conn.poll(timeout):
+                if not self._proc.is_alive():
+                    raise PlanWorkerError(f"the planning process died (exit code {self._proc.exitcode})")
+                return None
+            try:
+                return self._conn.recv()
+            except EOFError:
+                raise PlanWorkerError("the planning process closed its pipe") from None
+        try:
+            return self._outbox.get(timeout=timeout) if timeout > 0 else self._outbox.get_nowait()
+        except queue.Empty:
+            return None
+
+    def answer(self, timeout: float = 0.0) -> PlanAnswer | None:
+        """The in-flight query's answer once the worker has given it (kept until :meth:`release`),
+        waiting up to ``timeout`` seconds for it."""
+        if self._ready is not None or self.in_flight is None:
+            return self._ready
+        deadline = time.monotonic() + timeout
+        while True:
+            msg = self._receive(max(0.0, deadline - time.monotonic()))
+            if msg is None:
+                return None
+            kind, body = msg
+            if kind == "ready":
+                continue
+            if kind == "error":
+                self.in_flight = None
+                raise PlanWorkerError(f"the planner failed: {body}")
+            if body.number == self.in_flight.number:
+                self._ready = body
+                return body
+            # an answer to an abandoned query that finished anyway: dropped
+
+    def release(self) -> None:
+        """The in-flight query is done with (its answer used or dropped): the worker is free."""
+        self.in_flight, self._ready = None, None
+
+    def abandon(self) -> None:
+        """Stop the in-flight query: the worker is told to stop searching and is free again once it
+        has (a process that does not stop within WORKER_STOP_S is restarted)."""
+        if self.in_flight is None:
+            return
+        self.progress.cancel()
+        if self.answer(WORKER_STOP_S) is None and self.kind == "process":
+            log.warning("the planning process did not stop an abandoned query within %.1f s: restarting it",
+                        WORKER_STOP_S)
+            self._proc.kill()
+            self._proc.join()
+            self._started = False
+            self.restarts += 1
+            self.start()
+        self.release()
+
+
+class PlanClock:
+    """When a query's answer is available, in the controller's time (module docstring)."""
+
+    def __init__(self, mode: str = "arrival"):
+        if mode not in CLOCKS:
+            raise PlanWorkerError(f"unknown planning clock '{mode}' (choose from {', '.join(CLOCKS)})")
+        self.mode = mode
+
+    def latency(self, answer: PlanAnswer, worker: PlanWorker, elapsed: float) -> float:
+        """The answer's latency [s]: its state checks at STATES_PER_SECOND (modelled), the wall time
+        from its submission to its answer (measured), or the time elapsed when it arrived (arrival)."""
+        if self.mode == "modelled":
+            return answer.result.states_checked / STATES_PER_SECOND
+        if self.mode == "measured":
+            return max(0.0, answer.finished - worker.submitted_wall)
+        return elapsed
+
+    def accrued(self, worker: PlanWorker) -> float:
+        """A lower bound of the in-flight query's latency so far [s]."""
+        if self.mode == "modelled":
+            return worker.progress.checks / STATES_PER_SECOND
+        return time.monotonic() - worker.submitted_wall
+
+    def settle(self, worker: PlanWorker, elapsed: float, limit: float = math.inf) -> None:
+        """Wait until it is known whether the in-flight query's answer is available ``elapsed`` seconds
+        after its tick: it has arrived, or its latency so far already passes ``elapsed`` (or
+        ``limit``, past which it is abandoned). Never waits with the ``arrival`` clock."""
+        if self.mode == "arrival" or worker.in_flight is None:
+            return
+        horizon = min(elapsed, limit)
+        while worker.answer() is None and self.accrued(worker) <= horizon:
+            worker.answer(SETTLE_POLL_S)
