@@ -164,6 +164,7 @@ class PlanWorker:
         self.in_flight: PlanQuery | None = None
         self.submitted_wall = 0.0       # time.monotonic() when the query in flight was handed over
         self._ready: PlanAnswer | None = None
+        self._draining, self._drain_since = False, 0.0      # an abandoned query not yet stopped
         self.restarts = 0
 
     # -- lifecycle ------------------------------------------------------------------------------
@@ -206,7 +207,7 @@ class PlanWorker:
         else:
             self._inbox.put(None)
         self._started = False
-        self.in_flight, self._ready = None, None
+        self.in_flight, self._ready, self._draining = None, None, False
 
     def __del__(self):               # a dropped controller must not leave its worker behind
         try:
@@ -215,12 +216,8 @@ class PlanWorker:
             pass
 
     # -- queries ----------------------------------------------------------------------------------
-    @property
-    def busy(self) -> bool:
-        return self.in_flight is not None
-
     def submit(self, q: PlanQuery) -> None:
-        if self.in_flight is not None:
+        if not self.free():
             raise PlanWorkerError("a query is already in flight: at most one at a time")
         self.start()
         self.progress.clear()
@@ -272,21 +269,46 @@ class PlanWorker:
         """The in-flight query is done with (its answer used or dropped): the worker is free."""
         self.in_flight, self._ready = None, None
 
-    def abandon(self) -> None:
-        """Stop the in-flight query: the worker is told to stop searching and is free again once it
-        has (a process that does not stop within WORKER_STOP_S is restarted)."""
+    def abandon(self, wait: bool = True) -> None:
+        """Stop the in-flight query: the worker is told to stop searching and is free again once it has.
+        With ``wait`` this returns then (a simulated clock: the next query's start must not depend on
+        the machine); without, at once, and :meth:`free` says when the worker can take the next query.
+        A process that does not stop within WORKER_STOP_S is ended and started again."""
         if self.in_flight is None:
             return
         self.progress.cancel()
-        if self.answer(WORKER_STOP_S) is None and self.kind == "process":
+        self._draining, self._drain_since = True, time.monotonic()
+        if wait:
+            self.answer(WORKER_STOP_S)
+            self.free()
+            if self._draining:
+                self._restart()
+
+    def free(self) -> bool:
+        """Whether the worker can take a query: nothing in flight, and an abandoned query has stopped
+        (a process that has not stopped within WORKER_STOP_S is restarted)."""
+        if not self._draining:
+            return self.in_flight is None
+        if self.answer() is not None:
+            self._draining = False
+            self.release()
+        elif time.monotonic() - self._drain_since > WORKER_STOP_S:
+            self._restart()
+        return not self._draining
+
+    def _restart(self) -> None:
+        if self.kind == "process":
             log.warning("the planning process did not stop an abandoned query within %.1f s: restarting it",
                         WORKER_STOP_S)
             self._proc.kill()
             self._proc.join()
+            self._conn.close()
             self._started = False
             self.restarts += 1
+            self.release()
+            self._draining = False
             self.start()
-        self.release()
+        # a thread cannot be ended: it stays busy until its planner returns
 
 
 class PlanClock:

@@ -676,7 +676,7 @@ class Replanner:
         """A new target (or path): the stall window starts again, and a query for the old one is stale."""
         self.monitor.restart(t, float(np.linalg.norm(joints - target)))
         if self._flight is not None and not np.array_equal(self._flight.target, target):
-            self.worker.abandon()
+            self.worker.abandon(wait=self.clock.mode != "arrival")
             self._record(self._flight, None, "stale", t)
 
     def settle(self, t: float) -> None:
@@ -717,8 +717,8 @@ class Replanner:
                 self.wait_s += dt
             return self._collect(t, joints)
         distance = float(np.linalg.norm(joints - target))
-        if distance <= GOAL_TOLERANCE:
-            return None
+        if distance <= GOAL_TOLERANCE or not self.worker.free():
+            return None             # at the goal, or the worker still stopping an abandoned query
         if path is not None and self.blocked_ahead(t, path):
             trigger = "ahead"
         elif self.monitor.stalled(t, distance, damper_active):
@@ -742,7 +742,7 @@ class Replanner:
         answer = self.worker.answer()
         if answer is None:
             if self.clock.accrued(self.worker) > self._abandon_after:
-                self.worker.abandon()
+                self.worker.abandon(wait=self.clock.mode != "arrival")
                 self._record(flight, None, "abandoned", t)
                 self._look_after = t + self.settings.stall
             return None

@@ -19,7 +19,8 @@ from lexstack.runtime.loading import prepare
 from lexstack.runtime.loop import RunOptions, Simulation
 from lexstack.runtime.plan_worker import STATES_PER_SECOND
 from lexstack.runtime.planning import (LOOKAHEAD_PERIOD, JointPlanner, LinkHulls, PathFollower, PlanningOptions,
-                                       SensedObstacles, StallMonitor, damper_active, damper_rows, path_ahead, shape_points)
+                                       SensedObstacles, StallMonitor, damper_active, damper_rows, path_ahead,
+                                       shape_points)
 from lexstack.runtime.world import build_world
 
 from conftest import SPECS
