@@ -127,7 +127,6 @@ def _answer(planner, q: PlanQuery, progress: QueryProgress) -> PlanAnswer:
 
 def _serve(factory, inbox, outbox, progress: QueryProgress) -> None:
     """The worker's loop: build the planner once, then answer queries until told to stop (None)."""
-    logging.getLogger("lexstack.runtime").setLevel(logging.ERROR)
     planner = factory()
     outbox.put(("ready", None))
     while True:
@@ -141,6 +140,7 @@ def _serve(factory, inbox, outbox, progress: QueryProgress) -> None:
 
 
 def _serve_process(factory, conn, checks, cancel) -> None:
+    logging.getLogger("lexstack.runtime").setLevel(logging.ERROR)       # the loop logs what a query did
     class _Pipe:
         def get(self):
             return conn.recv()

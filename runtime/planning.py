@@ -740,15 +740,15 @@ class Replanner:
         flight = self._flight
         elapsed = t - flight.query_time
         answer = self.worker.answer()
-        if answer is None:
-            if self.clock.accrued(self.worker) > self._abandon_after:
+        latency = self.clock.latency(answer, self.worker, elapsed) if answer is not None else math.inf
+        if latency > elapsed + 1e-9:    # the answer is not there yet in the controller's time
+            if elapsed >= self._abandon_after:
                 self.worker.abandon(wait=self.clock.mode != "arrival")
                 self._record(flight, None, "abandoned", t)
                 self._look_after = t + self.settings.stall
+                log.warning("t=%.3f s: reference '%s': the query started at %.3f s outlived its budget: abandoned",
+                            t, self.name, flight.query_time)
             return None
-        latency = self.clock.latency(answer, self.worker, elapsed)
-        if latency > elapsed + 1e-9:
-            return None                 # the answer is not there yet in the controller's time
         self.worker.release()
         result = answer.result
         self.planning_s += answer.wall_s
