@@ -63,8 +63,10 @@ def cmd_run(args) -> int:
     spec, scenario, robot, compiled = prepare(args.spec, args.scenario, args.disable, args.codegen)
     options = RunOptions(backend=args.solver, plan_clock=args.plan_clock, plan_worker=args.plan_worker,
                          realtime=args.realtime)
-    if not (args.log or args.plot or args.video or args.viewer):
-        options.log_ticks = RING_TICKS          # nothing reads the per-tick log: keep a bounded ring
+    if not (args.log or args.plot or args.video or args.viewer) and compiled.mode == "velocity":
+        # nothing reads the per-tick log: keep a bounded ring (a balance run's task time reads its whole
+        # hand trace, and balance runs are seconds long)
+        options.log_ticks = RING_TICKS
     options.mass_errors, options.com_errors = scenario_model_errors(robot, scenario)
     sim = Simulation(compiled, robot, scenario, options)
     if args.viewer:

@@ -144,6 +144,9 @@ class Simulation:
                 t = k * c.dt
                 q, v = w.state()
                 distances, raw = sensing.read(t, k)
+                refs = self.controller.references
+                if refs.planned and self.controller.planning.clock != "arrival":
+                    refs.settle(t)              # the simulation's wait for a query's outcome: not the tick's
                 cpu0 = time.thread_time()
                 step = self.controller.step(RobotState(q, v), distances, time_s=t)
                 L.cpu[k] = time.thread_time() - cpu0
@@ -229,9 +232,10 @@ class Simulation:
         pin.centerOfMass(true_model, td, q, v)
         c_true, vc_true = np.array(td.com[0]), np.array(td.vcom[0])
         z = self._support_z
+        i = L.slot(k)
         for name, c, vc in (("est", c_est, vc_est), ("true", c_true, vc_true)):
-            getattr(L, f"com_{name}")[k] = c[:2]
-            getattr(L, f"cp_{name}")[k] = capture_point(c, vc, z)
+            getattr(L, f"com_{name}")[i] = c[:2]
+            getattr(L, f"cp_{name}")[i] = capture_point(c, vc, z)
 
     def _fallen(self) -> str | None:
         """Fall test (docs/balance.md): base too low, a sole tilted, or another body on the floor."""
@@ -377,14 +381,15 @@ class _Watch:
         """Log tick k's observations; True when the run should stop (a fall, if so configured)."""
         sim, w = self.sim, self.sim.world
         ncon = w.robot_obstacle_contacts()
-        L.contacts[k] = ncon
+        i = L.slot(k)
+        L.contacts[i] = ncon
         self.contact_ticks += ncon > 0
         if sim.options.clearance and w.obstacle_geoms.size:
             cl = w.clearance()
-            L.clearance[k] = cl
+            L.clearance[i] = cl
             self.min_clearance = min(self.min_clearance, cl)
         if self.reach is not None:
-            L.reach_pos[k] = sim._frame_position(self.reach[0])
+            L.reach_pos[i] = sim._frame_position(self.reach[0])
         if not (sim.torque and w.floating):
             return False
         if sim.options.detailed_log:
@@ -438,6 +443,10 @@ class _Log:
                           for ph in phases]
         self.last_q = np.zeros(n)
         self.n = 0
+
+    def slot(self, k: int) -> int:
+        """Where tick k's entries go in the kept arrays."""
+        return k % self.capacity
 
     def record(self, k: int, t: float, q_joints: np.ndarray, step: Step, raw: dict, q_ref, monitored) -> None:
         """One tick's entries: state, command, status, readings, monitored rows, timings."""

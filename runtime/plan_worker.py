@@ -27,11 +27,18 @@ from __future__ import annotations
 
 import logging
 import math
-import multiprocessing
+import mmap
+import os
+import pickle
 import queue
+import struct
+import subprocess
+import sys
+import tempfile
 import threading
 import time
 from dataclasses import dataclass
+from multiprocessing.connection import Connection
 
 import numpy as np
 
@@ -119,6 +126,27 @@ class _Cell:
         self.value = value
 
 
+class _MappedCell:
+    """One int64 in a memory map both processes have open."""
+
+    def __init__(self, buffer: mmap.mmap, offset: int):
+        self._buffer, self._offset = buffer, offset
+
+    @property
+    def value(self) -> int:
+        return struct.unpack_from("q", self._buffer, self._offset)[0]
+
+    @value.setter
+    def value(self, v: int) -> None:
+        struct.pack_into("q", self._buffer, self._offset, int(v))
+
+
+def _mapped_progress(path: str) -> tuple[QueryProgress, mmap.mmap]:
+    with open(path, "r+b") as f:
+        buffer = mmap.mmap(f.fileno(), 16)
+    return QueryProgress(_MappedCell(buffer, 0), _MappedCell(buffer, 8)), buffer
+
+
 def _answer(planner, q: PlanQuery, progress: QueryProgress) -> PlanAnswer:
     t0 = time.perf_counter()
     result = planner.plan(q.start, q.goal, q.points, q.clearance, q.budget, q.seed, progress=progress)
@@ -139,15 +167,34 @@ def _serve(factory, inbox, outbox, progress: QueryProgress) -> None:
             outbox.put(("error", f"{type(exc).__name__}: {exc}"))
 
 
-def _serve_process(factory, conn, checks, cancel) -> None:
-    logging.getLogger("lexstack.runtime").setLevel(logging.ERROR)       # the loop logs what a query did
-    class _Pipe:
-        def get(self):
-            return conn.recv()
+class _Pipe:
+    """Pickled messages over one end of a pipe (a file descriptor)."""
 
-        def put(self, item):
-            conn.send(item)
-    _serve(factory, _Pipe(), _Pipe(), QueryProgress(checks, cancel))
+    def __init__(self, conn: Connection):
+        self.conn = conn
+
+    def get(self):
+        return self.conn.recv()
+
+    def put(self, item) -> None:
+        self.conn.send(item)
+
+
+def _worker_main(argv: list[str]) -> int:
+    """A planning process (``python -m lexstack.runtime.plan_worker INBOX OUTBOX PROGRESS``): the parent
+    sends its import path and the pickled factory first, then queries; the process ends when told to
+    (None) or when the parent's end of the pipe closes (the parent died)."""
+    inbox, outbox = Connection(int(argv[0]), writable=False), Connection(int(argv[1]), readable=False)
+    progress, _buffer = _mapped_progress(argv[2])
+    logging.getLogger("lexstack.runtime").setLevel(logging.ERROR)       # the loop logs what a query did
+    try:
+        path, factory = inbox.recv_bytes(), None
+        sys.path[:] = pickle.loads(path)
+        factory = pickle.loads(inbox.recv_bytes())
+        _serve(factory, _Pipe(inbox), _Pipe(outbox), progress)
+    except (EOFError, OSError):
+        pass
+    return 0
 
 
 class PlanWorker:
@@ -173,13 +220,36 @@ class PlanWorker:
         if self._started:
             return
         if self.kind == "process":
-            ctx = multiprocessing.get_context("spawn")
-            self._conn, child = ctx.Pipe()
-            self.progress = QueryProgress(ctx.RawValue("q", 0), ctx.RawValue("b", 0))
-            self._proc = ctx.Process(target=_serve_process, name="lexstack-planner", daemon=True,
-                                     args=(self._factory, child, self.progress._checks, self.progress._cancel))
-            self._proc.start()
-            child.close()
+            # a plain interpreter running this module, not multiprocessing: nothing of the user's main
+            # script runs again in it
+            with tempfile.NamedTemporaryFile(prefix="lexstack-plan-", dir=_shared_dir(), delete=False) as f:
+                f.write(bytes(16))
+                progress_path = f.name
+            self.progress, self._buffer = _mapped_progress(progress_path)
+            to_child, from_parent = os.pipe()
+            to_parent, from_child = os.pipe()
+            try:
+                self._proc = subprocess.Popen(
+                    [sys.executable, "-m", "lexstack.runtime.plan_worker", str(to_child), str(from_child),
+                     progress_path], pass_fds=(to_child, from_child), stdin=subprocess.DEVNULL, close_fds=True)
+            except OSError as exc:
+                raise PlanWorkerError(f"cannot start the planning process: {exc}") from None
+            finally:
+                os.close(to_child)
+                os.close(from_child)
+            self._send = Connection(from_parent, readable=False)
+            self._conn = Connection(to_parent, writable=False)
+            self._progress_path = progress_path
+            self._outgoing: queue.Queue = queue.Queue()
+            self._sender = threading.Thread(target=self._hand_over, name="lexstack-planner-send", daemon=True,
+                                            args=(self._outgoing, self._send))
+            self._sender.start()
+            try:
+                self._send.send_bytes(pickle.dumps(sys.path))
+                self._send.send_bytes(pickle.dumps(self._factory))
+            except (OSError, pickle.PicklingError) as exc:
+                self._kill()
+                raise PlanWorkerError(f"cannot hand the planner to its process: {exc}") from None
         else:
             self.progress = QueryProgress.local()
             self._inbox, self._outbox = queue.Queue(), queue.Queue()
@@ -187,7 +257,6 @@ class PlanWorker:
                                             args=(self._factory, self._inbox, self._outbox, self.progress))
             self._thread.start()
         self._started = True
-        self._up = False
 
     def close(self) -> None:
         """Stop the worker (an abandoned query in it is cancelled first)."""
@@ -195,19 +264,44 @@ class PlanWorker:
             return
         self.progress.cancel()
         if self.kind == "process":
+            self._outgoing.put(None)
+            self._sender.join(WORKER_STOP_S)
             try:
-                self._conn.send(None)
-            except (BrokenPipeError, OSError):
+                self._proc.wait(WORKER_STOP_S)
+            except subprocess.TimeoutExpired:
                 pass
-            self._proc.join(WORKER_STOP_S)
-            if self._proc.is_alive():
-                self._proc.kill()
-                self._proc.join()
-            self._conn.close()
+            self._kill()
         else:
             self._inbox.put(None)
         self._started = False
         self.in_flight, self._ready, self._draining = None, None, False
+
+    @staticmethod
+    def _hand_over(outgoing: queue.Queue, send: Connection) -> None:
+        """The sender thread: queries (and the final None) to the process, in order."""
+        while True:
+            q = outgoing.get()
+            try:
+                send.send(q)
+            except OSError:
+                return                  # the process is gone: the loop finds out from its end of the pipe
+            if q is None:
+                return
+
+    def _kill(self) -> None:
+        """End the process (by its PID) and free its pipes and progress map."""
+        if self._proc.poll() is None:
+            self._proc.kill()
+            self._proc.wait()
+        for end in (self._send, self._conn):
+            try:
+                end.close()
+            except OSError:
+                pass
+        try:
+            os.unlink(self._progress_path)
+        except OSError:
+            pass
 
     def __del__(self):               # a dropped controller must not leave its worker behind
         try:
@@ -224,21 +318,22 @@ class PlanWorker:
         self.in_flight, self._ready = q, None
         self.submitted_wall = time.monotonic()
         if self.kind == "process":
-            self._conn.send(q)
+            # a query with thousands of sensed points fills the pipe: a thread hands it over, not the tick
+            self._outgoing.put(q)
         else:
             self._inbox.put(q)
 
     def _receive(self, timeout: float) -> tuple | None:
         """The worker's next message, waiting up to ``timeout`` seconds; None when there is none."""
         if self.kind == "process":
-            if not self._conn.poll(timeout):
-                if not self._proc.is_alive():
-                    raise PlanWorkerError(f"the planning process died (exit code {self._proc.exitcode})")
-                return None
             try:
+                if not self._conn.poll(timeout):
+                    if self._proc.poll() is not None:
+                        raise PlanWorkerError(f"the planning process died (exit code {self._proc.returncode})")
+                    return None
                 return self._conn.recv()
-            except EOFError:
-                raise PlanWorkerError("the planning process closed its pipe") from None
+            except (EOFError, OSError):
+                raise PlanWorkerError(f"the planning process closed its pipe (exit code {self._proc.poll()})") from None
         try:
             return self._outbox.get(timeout=timeout) if timeout > 0 else self._outbox.get_nowait()
         except queue.Empty:
@@ -300,9 +395,7 @@ class PlanWorker:
         if self.kind == "process":
             log.warning("the planning process did not stop an abandoned query within %.1f s: restarting it",
                         WORKER_STOP_S)
-            self._proc.kill()
-            self._proc.join()
-            self._conn.close()
+            self._kill()
             self._started = False
             self.restarts += 1
             self.release()
@@ -343,3 +436,14 @@ class PlanClock:
         horizon = min(elapsed, limit)
         while worker.answer() is None and self.accrued(worker) <= horizon:
             worker.answer(SETTLE_POLL_S)
+
+
+def _shared_dir() -> str | None:
+    """Where the progress map lives: memory (/dev/shm) when the machine has it."""
+    return "/dev/shm" if os.path.isdir("/dev/shm") and os.access("/dev/shm", os.W_OK) else None
+
+
+if __name__ == "__main__":
+    # run the package's own copy of this module, so that what the process sends pickles under its real name
+    from lexstack.runtime.plan_worker import _worker_main as _main
+    sys.exit(_main(sys.argv[1:]))

@@ -45,12 +45,14 @@ goal. A planned reference watches for that and asks a global planner for a way a
   a sensed point, or nothing within the ``budget``) keeps the current reference and is tried
   again after the next stall window; every query is counted and logged.
 
-Planning runs inside the tick that detects the stall; in simulation the physics waits for
-it. The search's ``budget`` is counted in state checks (STATES_PER_SECOND per second of
-budget), not in wall-clock time, and each query reseeds OMPL with the reference's ``seed``
-plus the query's number, so runs repeat whatever the machine's load. A ``cycle`` reference
-(:class:`CycleReference`) visits waypoints in a loop with the same path follower, and
-replans each leg the same way when it is planned.
+Planning runs beside the loop, in a :class:`~lexstack.runtime.plan_worker.PlanWorker`: the tick
+that starts a query hands it a snapshot and goes on; the answer replaces the reference when the
+planning clock says it has arrived and, checked again then, the path still keeps its clearance
+from what the skin sensed meanwhile (:meth:`Replanner._still_clear`). The search's ``budget`` is
+counted in state checks (STATES_PER_SECOND per second of budget), not in wall-clock time, and each
+query seeds OMPL with the reference's ``seed`` plus the query's number, so a query's answer does not
+depend on the machine's load. A ``cycle`` reference (:class:`CycleReference`) visits waypoints in a
+loop with the same path follower, and replans each leg the same way when it is planned.
 """
 from __future__ import annotations
 
@@ -66,7 +68,8 @@ from lexstack.compiler.robots import RobotModel
 from lexstack.compiler.skin import SkinCell, mesh_vertices
 from lexstack.dsl.errors import LexstackError
 
-from .plan_worker import ABANDON_AFTER, STATES_PER_SECOND, PlanClock, PlanQuery, PlanWorker, QueryProgress
+from .plan_worker import (ABANDON_AFTER, STATES_PER_SECOND, PlanClock, PlanQuery, PlanWorker, PlanWorkerError,
+                          QueryProgress)
 
 log = logging.getLogger("lexstack.runtime")
 
@@ -80,6 +83,9 @@ ESCAPE_SLACK = 0.005
 ESCAPE_RADIUS = 0.2
 #: largest joint step between two configurations OMPL checks along a motion [rad]
 MOTION_STEP = 0.01
+#: largest joint step between two configurations OMPL checks while it searches [rad]; what it finds is
+#: checked again every MOTION_STEP before it is used
+SEARCH_STEP = 0.02
 #: the search boxes a query tries in turn: this far beyond the start and the goal on each joint [rad]
 SEARCH_MARGINS = (0.5, math.pi / 2)
 #: the goal counts as reached within this joint distance [rad]
@@ -153,9 +159,9 @@ class SensedObstacles:
         """(N, 3) world points [m]."""
         return self._points
 
-    def points_since(self, t: float) -> np.ndarray:
-        """(k, 3) world points [m] first seen at or after t [s] (since they were last forgotten)."""
-        return self._points[self._first >= t]
+    def points_after(self, t: float) -> np.ndarray:
+        """(k, 3) world points [m] first seen after t [s] (since they were last forgotten)."""
+        return self._points[self._first > t]
 
     def __len__(self) -> int:
         return len(self._keys)
@@ -249,6 +255,8 @@ class _Hull:
     planes: np.ndarray          # (k, 4): unit outward normal (joint frame) and offset, n·x + b ≤ 0 inside
     centre: np.ndarray          # (3,) bounding sphere centre, joint frame [m]
     radius: float               # bounding sphere radius [m]
+    box_low: np.ndarray         # (3,) the hull's bounding box, joint frame [m]: its axis-aligned facets
+    box_high: np.ndarray
 
 
 class LinkHulls:
@@ -280,7 +288,7 @@ class LinkHulls:
             planes = np.hstack([directions, -(P @ directions.T).max(axis=0)[:, None]])
             centre = 0.5 * (P.min(axis=0) + P.max(axis=0))
             self.hulls.append(_Hull(joint, names[joint], planes, centre,
-                                    float(np.linalg.norm(P - centre, axis=1).max())))
+                                    float(np.linalg.norm(P - centre, axis=1).max()), P.min(axis=0), P.max(axis=0)))
         self._centres = np.array([h.centre for h in self.hulls]).reshape(-1, 3)
         self._squared: tuple | None = None
         self._radii = np.array([h.radius for h in self.hulls])
@@ -311,8 +319,13 @@ class LinkHulls:
         for k in np.nonzero(near.any(axis=0))[0]:
             h = self.hulls[k]
             local = (points[near[:, k]] - T[k]) @ R[k]                              # world -> joint frame
-            signed = (local @ h.planes[:, :3].T + h.planes[:, 3]).max(axis=1)
-            best = min(best, float(signed.min()))
+            # the box planes are among the facets, so a point's box distance is at most its facet distance:
+            # a point whose box distance is not below the best so far cannot lower it (the same result)
+            box = np.maximum(local - h.box_high, h.box_low - local).max(axis=1)
+            candidates = box < best
+            if candidates.any():
+                signed = (local[candidates] @ h.planes[:, :3].T + h.planes[:, 3]).max(axis=1)
+                best = min(best, float(signed.min()))
         return best
 
     def clear(self, q: np.ndarray, points: np.ndarray, clearance: float) -> bool:
@@ -420,9 +433,9 @@ class JointPlanner:
 
             setup.setStateValidityChecker(valid_state)
             info = setup.getSpaceInformation()
-            # OMPL's resolution is a fraction of the space's extent (Euclidean); MOTION_STEP in it
-            # is at most MOTION_STEP on the largest joint
-            info.setStateValidityCheckingResolution(MOTION_STEP / space.getMaximumExtent())
+            # OMPL's resolution is a fraction of the space's extent (Euclidean); SEARCH_STEP in it
+            # is at most SEARCH_STEP on the largest joint
+            info.setStateValidityCheckingResolution(SEARCH_STEP / space.getMaximumExtent())
             a, b = space.allocState(), space.allocState()
             for i in range(n):
                 a[i], b[i] = float(start[i]), float(goal[i])
@@ -636,7 +649,9 @@ class Replanner:
         self.clock = PlanClock(self.options.clock)
         self._flight: _Flight | None = None
         self._queries = 0
-        self._hulls: LinkHulls | None = None
+        # built now, not in the first tick that looks ahead (~30 ms on the UR5); the worker starts too
+        self._hulls: LinkHulls | None = LinkHulls(robot)
+        self.worker.start()
         self._next_look = -math.inf     # the next time the path ahead is checked
         self._look_after = -math.inf    # a failed query holds the check off until then
 
@@ -683,7 +698,26 @@ class Replanner:
         """Before the tick at t: with a simulated clock, wait (wall time) until it is known whether the
         query in flight has answered by t (see :class:`~lexstack.runtime.plan_worker.PlanClock`)."""
         if self._flight is not None:
-            self.clock.settle(self.worker, t - self._flight.query_time, self._abandon_after)
+            try:
+                self.clock.settle(self.worker, t - self._flight.query_time, self._abandon_after)
+            except PlanWorkerError as exc:
+                self._worker_failed(t, exc)
+
+    def _worker_failed(self, t: float, exc: PlanWorkerError) -> None:
+        """The worker died or failed: the query is lost (``worker_failed``), the reference goes on as it
+        was, and the worker is started again for the next query."""
+        log.error("t=%.3f s: reference '%s': %s; the query is lost and the planning worker restarted", t,
+                  self.name, exc)
+        if self._flight is not None:
+            self._record(self._flight, None, "worker_failed", t)
+        self._look_after = t + self.settings.stall
+        self.worker.close()
+        self.worker.restarts += 1
+        try:
+            self.worker.start()
+        except PlanWorkerError as again:
+            log.error("reference '%s': the planning worker cannot be restarted (%s): it is tried again at the "
+                      "next query", self.name, again)
 
     @property
     def _abandon_after(self) -> float:
@@ -715,7 +749,11 @@ class Replanner:
             self.in_flight_s += dt
             if held or damper_active:
                 self.wait_s += dt
-            return self._collect(t, joints)
+            try:
+                return self._collect(t, joints, path)
+            except PlanWorkerError as exc:
+                self._worker_failed(t, exc)
+                return None
         distance = float(np.linalg.norm(joints - target))
         if distance <= GOAL_TOLERANCE or not self.worker.free():
             return None             # at the goal, or the worker still stopping an abandoned query
@@ -730,13 +768,17 @@ class Replanner:
         query = PlanQuery(self._queries, np.array(joints, dtype=float), np.array(target, dtype=float),
                           self.sensed.points.copy(), cfg.clearance, cfg.budget, cfg.seed + self._queries)
         self._queries += 1
-        self.worker.submit(query)
         self._flight = _Flight(query, trigger, np.array(target, dtype=float), t)
+        try:
+            self.worker.submit(query)
+        except PlanWorkerError as exc:
+            self._worker_failed(t, exc)
         self.monitor.restart(t, distance)
         return None
 
-    def _collect(self, t: float, joints: np.ndarray) -> np.ndarray | None:
-        """The in-flight query's path once its answer is available at t and still keeps its clearance."""
+    def _collect(self, t: float, joints: np.ndarray, current: np.ndarray | None) -> np.ndarray | None:
+        """The in-flight query's path once its answer is available at t and may replace the ``current``
+        path (k, n; None when the reference does not look ahead) (see :meth:`_still_clear`)."""
         flight = self._flight
         elapsed = t - flight.query_time
         answer = self.worker.answer()
@@ -761,7 +803,7 @@ class Replanner:
                         result.reason, len(flight.query.points), latency)
             return None
         spliced = self._splice(joints, result.path)
-        if not self._still_clear(spliced, joints, flight.query_time, t):
+        if not self._still_clear(spliced, joints, flight.query_time, t, current):
             self._record(flight, answer, "dropped", t, latency)
             self._look_after = t + LOOKAHEAD_PERIOD
             log.info("t=%.3f s: reference '%s': the path planned at %.3f s no longer keeps its clearance from "
@@ -801,24 +843,48 @@ class Replanner:
         keep = [out[0]] + [p for prev, p in zip(out[:-1], out[1:]) if np.abs(p - prev).max() > 1e-12]
         return np.array(keep if len(keep) > 1 else [out[0], out[0]])
 
-    def _still_clear(self, path: np.ndarray, joints: np.ndarray, since: float, now: float) -> bool:
-        """Whether ``path`` (k, n) keeps the clearance, every LOOKAHEAD_STEP, from the points first sensed
-        at or after ``since`` (the query planned around the others) and, on its first segment (the
-        join from where the robot is now), from every sensed point. Near the robot's present
-        configuration the path keeps the distance the robot has, less ESCAPE_SLACK, as the planner's."""
-        cfg, hulls, robot = self.settings, self.hulls, self.robot
+    def _still_clear(self, path: np.ndarray, joints: np.ndarray, since: float, now: float,
+                     current: np.ndarray | None = None) -> bool:
+        """Whether the planned ``path`` (k, n), joined from ``joints``, may replace the reference at switch
+        time. Its first segment (the join from where the robot is now) must keep the clearance from
+        every sensed point. Then: with ``ahead`` 0 the whole path must keep it from the points first
+        sensed after ``since`` (the query planned around the others); with ``ahead``, the next ``ahead``
+        of it must, or else run further before it comes within the clearance of one of them than the
+        ``current`` path (k, n) the reference follows does — the rest of both is checked as the robot
+        goes, by the look ahead that started the query. Checked every LOOKAHEAD_STEP; near the robot's
+        present configuration a path keeps the distance the robot has, less ESCAPE_SLACK, as the
+        planner's paths do."""
         self.sensed.forget(now)
-        checks = ((path[:2], self.sensed.points), (path[1:], self.sensed.points_since(since)))
-        for polyline, points in checks:
-            if not len(points) or len(polyline) < 1:
-                continue
-            here = hulls.distance_bound(robot.configuration(joints), points, cutoff=cfg.clearance)
-            near = min(cfg.clearance, here - ESCAPE_SLACK)
-            for q in path_ahead(polyline, math.inf):
-                allowed = near if np.abs(q - joints).max() <= ESCAPE_RADIUS else cfg.clearance
-                if not hulls.clear(robot.configuration(q), points, allowed):
-                    return False
-        return True
+        if self._blocked_at(path[:2], joints, self.sensed.points, math.inf) is not None:
+            return False
+        points = self.sensed.points_after(since)
+        horizon = self.settings.ahead if self.settings.ahead > 0.0 else math.inf
+        blocked = self._blocked_at(path[1:], joints, points, horizon)
+        if blocked is None:
+            return True
+        if current is None or not math.isfinite(horizon):
+            return False
+        blocked_now = self._blocked_at(current, joints, points, blocked)
+        return blocked_now is not None and blocked_now < blocked
+
+    def _blocked_at(self, polyline: np.ndarray, joints: np.ndarray, points: np.ndarray,
+                    length: float) -> float | None:
+        """How far along ``polyline`` (k, n) [rad, largest joint per segment] the first configuration
+        nearer than the clearance to one of ``points`` lies, sampled every LOOKAHEAD_STEP up to ``length``
+        (near ``joints`` the distance the robot has now, less ESCAPE_SLACK, is allowed); None when there
+        is none."""
+        cfg, hulls, robot = self.settings, self.hulls, self.robot
+        if not len(points):
+            return None
+        here = hulls.distance_bound(robot.configuration(joints), points, cutoff=cfg.clearance)
+        near = min(cfg.clearance, here - ESCAPE_SLACK)
+        samples = path_ahead(polyline, length)
+        along = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(samples, axis=0)).max(axis=1))])
+        for q, s in zip(samples, along):
+            allowed = near if np.abs(q - joints).max() <= ESCAPE_RADIUS else cfg.clearance
+            if not hulls.clear(robot.configuration(q), points, allowed):
+                return float(s)
+        return None
 
 
 @dataclass

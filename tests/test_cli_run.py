@@ -109,3 +109,28 @@ def test_bench_json(capsys):
     for key in ("evaluate_median_us", "evaluate_p99_us", "solve_median_us", "solve_p99_us", "total_median_us",
                 "total_p99_us", "overhead_ratio", "whole_qp_median_us", "whole_qp_ratio"):
         assert r[key] > 0
+
+
+TIMING_KEYS = ("evaluate_", "solve_", "total_", "tick_", "peak_rss")
+
+
+def test_a_ring_log_keeps_the_last_ticks_and_the_summary_of_every_tick():
+    from lexstack.runtime.loading import prepare
+    from lexstack.runtime.loop import RunOptions, Simulation
+    infeasible = str(SPECS / "scenarios" / "ur5-infeasible.yaml")
+    _, scenario, robot, compiled = prepare(UR5, infeasible)
+    runs = {}
+    for keep in (None, 37):
+        result = Simulation(compiled, robot, scenario, RunOptions(log_ticks=keep)).run(14.0)
+        runs[keep] = result
+    full, ring = runs[None], runs[37]
+    # the same run: every figure of the summary but the timings, though the ring kept 37 of 1,400 ticks
+    same = {k: v for k, v in full.summary.items() if not k.startswith(TIMING_KEYS) and k != "ticks_over_period"}
+    assert {k: ring.summary[k] for k in same} == same
+    assert full.summary["relaxed_ticks"] > 0 and full.summary["damper_max_violation_mps"] > 0    # phase 2
+    assert [p["relaxed_ticks"] for p in full.summary["phases"]] == [p["relaxed_ticks"] for p in ring.summary["phases"]]
+    assert len(full.log["t"]) == 1400 and len(ring.log["t"]) == 37
+    for key, arr in ring.log.items():
+        if key in ("t_pack", "t_eval", "t_solve", "t_total", "cpu"):
+            continue                                      # timed again: not equal from run to run
+        assert np.array_equal(arr, full.log[key][-37:], equal_nan=True), key

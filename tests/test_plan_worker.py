@@ -249,3 +249,22 @@ def test_the_modelled_clock_counts_state_checks_and_never_waits_past_what_it_mus
     assert w.progress.checks == before
     with pytest.raises(PlanWorkerError, match="unknown planning clock"):
         PlanClock("wall")
+
+
+def test_a_planning_process_that_dies_loses_its_query_and_is_restarted(arm):
+    ref = _reference(arm, StraightPlanner(20_000, sleep=3.0), worker="process", clock="arrival")
+    rp = ref.replanner
+    k = 0
+    while not rp.busy:
+        _tick(ref, arm, k * DT)
+        k += 1
+    rp.worker._proc.kill()                  # the planning process dies mid-query
+    rp.worker._proc.wait()
+    for _ in range(50):
+        _tick(ref, arm, k * DT)             # the tick goes on, and never raises
+        k += 1
+        if rp.events:
+            break
+    assert [e.outcome for e in rp.events] == ["worker_failed"] and rp.worker.restarts == 1
+    assert rp.worker._proc.poll() is None   # a new process, ready for the next query
+    rp.close()

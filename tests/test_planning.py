@@ -479,3 +479,41 @@ def test_a_query_searches_near_the_straight_way_first_and_the_wide_box_when_that
     result = planner.plan(START, LEG_END, _wall(robot), 0.04, 1.0, seed=3)
     assert result.reason == "ok" and result.states_checked > planning.STATES_PER_SECOND
     assert np.max(np.maximum(lo - result.path, result.path - hi)) > 0.5
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(st.integers(0, 2**31 - 1), st.sampled_from([0.01, 0.04, 0.2, math.inf]))
+def test_the_distance_bound_is_the_smallest_facet_distance_of_the_points_near_each_hull(ur5, seed, cutoff):
+    """Against a brute force over every point and every facet plane (the box prefilter must not change it)."""
+    robot, _ = ur5
+    hulls = LinkHulls(robot)
+    rng = np.random.default_rng(seed)
+    lo, hi = robot.position_limits()
+    q = robot.configuration(rng.uniform(np.maximum(lo, -3), np.minimum(hi, 3)))
+    points = rng.uniform([-0.9, -0.9, -0.2], [0.9, 0.9, 1.0], size=(int(rng.integers(1, 400)), 3))
+    import pinocchio as pin
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, q)
+    expected = cutoff
+    for h in hulls.hulls:
+        M = data.oMi[h.joint]
+        local = (points - M.translation) @ M.rotation
+        near = np.linalg.norm(local - h.centre, axis=1) < h.radius + min(cutoff, 1e3)
+        if near.any():
+            signed = (local[near] @ h.planes[:, :3].T + h.planes[:, 3]).max(axis=1)
+            expected = min(expected, float(signed.min()))
+    assert hulls.distance_bound(q, points, cutoff) == pytest.approx(expected, abs=1e-12)
+
+
+def test_a_query_gets_the_same_answer_whatever_the_worker_answered_before(ur5):
+    """OMPL is seeded before each query: what a planner answered before does not change the next answer."""
+    robot, _ = ur5
+    points = _wall(robot)
+    start, goal = np.radians([-45, -20, 40, -110, -90, 0]), np.radians([45, -20, 40, -110, -90, 0])
+    used = JointPlanner(robot, LinkHulls(robot))
+    used.plan(start, goal, points, 0.04, 1.0, seed=3)
+    used.plan(goal, start, points + [0.0, 0.02, 0.0], 0.04, 1.0, seed=8)
+    after = used.plan(start, goal, points, 0.04, 1.0, seed=5)
+    fresh = JointPlanner(robot, LinkHulls(robot)).plan(start, goal, points, 0.04, 1.0, seed=5)
+    assert after.reason == fresh.reason and after.states_checked == fresh.states_checked
+    assert (after.path is None and fresh.path is None) or np.array_equal(after.path, fresh.path)
