@@ -268,3 +268,15 @@ def test_a_planning_process_that_dies_loses_its_query_and_is_restarted(arm):
     assert [e.outcome for e in rp.events] == ["worker_failed"] and rp.worker.restarts == 1
     assert rp.worker._proc.poll() is None   # a new process, ready for the next query
     rp.close()
+
+
+def test_a_controller_with_a_planned_reference_starts_its_worker_at_reset_and_stops_it_on_close():
+    import lexstack
+    with lexstack.load(str(SPECS / "ur5_skin_replan.stack"), str(SPECS / "scenarios" / "ur5-detour.yaml")) as c:
+        assert c.planning == PlanningOptions("arrival", "process")
+        state = lexstack.RobotState(np.radians([-45, -20, 40, -110, -90, 0]), np.zeros(6))
+        step = c.step(state, {"skin": np.full(8, math.inf)})
+        (replanner,) = c.references.replanners.values()
+        proc = replanner.worker._proc
+        assert step.ok and proc.poll() is None                   # started with the controller, idle
+    assert proc.poll() is not None                               # stopped with it (by its PID)
