@@ -50,9 +50,7 @@ RING_TICKS = 6000
 def cmd_run(args) -> int:
     from lexstack.runtime import video as V
     V.check_mujoco_gl()                 # with a MUJOCO_GL that cannot load, MuJoCo cannot even be imported
-    from lexstack.runtime.loading import scenario_model_errors
-    from lexstack.runtime.loop import RunOptions, Simulation
-    from lexstack.runtime.report import format_summary, plot_run, save_log
+    from lexstack.runtime.loop import RunOptions
 
     video = None
     if args.video:
@@ -63,10 +61,31 @@ def cmd_run(args) -> int:
     spec, scenario, robot, compiled = prepare(args.spec, args.scenario, args.disable, args.codegen)
     options = RunOptions(backend=args.solver, plan_clock=args.plan_clock, plan_worker=args.plan_worker,
                          realtime=args.realtime)
-    if not (args.log or args.plot or args.video or args.viewer) and compiled.mode == "velocity":
+    stream = None
+    if (args.log or args.plot) and not (args.video or args.viewer):
+        # the log is written (or drawn) at the end: the ring's ticks go to files beside it as the run goes
+        import tempfile
+        where = Path(args.log or args.plot).resolve().parent
+        where.mkdir(parents=True, exist_ok=True)
+        stream = tempfile.mkdtemp(prefix=".lexstack-log-", dir=where)
+        options.log_ticks, options.log_stream = RING_TICKS, stream
+    elif not (args.video or args.viewer) and compiled.mode == "velocity":
         # nothing reads the per-tick log: keep a bounded ring (a balance run's task time reads its whole
         # hand trace, and balance runs are seconds long)
         options.log_ticks = RING_TICKS
+    try:
+        return _run(args, spec, scenario, robot, compiled, options, video)
+    finally:
+        if stream is not None:
+            import shutil
+            shutil.rmtree(stream, ignore_errors=True)
+
+
+def _run(args, spec, scenario, robot, compiled, options, video) -> int:
+    from lexstack.runtime import video as V
+    from lexstack.runtime.loading import scenario_model_errors
+    from lexstack.runtime.loop import Simulation
+    from lexstack.runtime.report import format_summary, plot_run, save_log
     options.mass_errors, options.com_errors = scenario_model_errors(robot, scenario)
     sim = Simulation(compiled, robot, scenario, options)
     if args.viewer:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -59,6 +60,9 @@ class RunOptions:
     #: keep only the last this many ticks of the per-tick log (the summary still covers every tick);
     #: None: the whole run
     log_ticks: int | None = None
+    #: a directory the kept ticks are appended to whenever the ring is full, so that the run's whole log
+    #: is there at the end (read back as memory maps) while memory stays bounded; needs ``log_ticks``
+    log_stream: str | None = None
 
 
 @dataclass
@@ -131,7 +135,7 @@ class Simulation:
         reach = self._reach_task()
         L = _Log(ticks, self.robot.n_actuated, {g: len(cells) for g, cells in c.cells.items()},
                  {key: sum(t.stop - t.start for _, t in rows) for key, rows in monitored.items()},
-                 self.options.log_ticks, self._phases())
+                 self.options.log_ticks, self._phases(), self.options.log_stream)
         watch = _Watch(self, reach)
         pushes = self._pushes()
         n_done = 0
@@ -409,10 +413,16 @@ class _Log:
     smallest readings, the largest monitored-row violations and the phases are accumulated as the
     ticks come, and the timings and statuses of every tick are kept (13 bytes a tick)."""
 
+    #: the per-tick arrays the ring keeps (and a stream appends), besides the readings and monitored rows
+    RING = ("t", "q", "q_ref", "cmd", "contacts", "clearance", "reach_pos", "com_est", "com_true", "cp_est",
+            "cp_true", "t_pack", "qp_solves")
+
     def __init__(self, ticks: int, n: int, groups: dict[str, int], monitored_rows: dict[str, int],
-                 keep: int | None = None, phases=(), ranges: dict[str, float] | None = None):
+                 keep: int | None = None, phases=(), stream: str | None = None):
         cap = ticks if keep is None else max(1, min(ticks, int(keep)))
         self.capacity = cap
+        self._stream = Path(stream) if stream is not None else None
+        self._flushed = 0                   # ticks appended to the stream so far
         self.t = np.zeros(cap)
         self.q = np.zeros((cap, n))
         self.q_ref = np.full((cap, n), np.nan)
@@ -436,7 +446,6 @@ class _Log:
         self.t_solve = np.zeros(ticks, dtype=np.float32)
         self.t_total = np.zeros(ticks, dtype=np.float32)
         self.cpu = np.zeros(ticks, dtype=np.float32)          # the step's CPU time (this thread) [s]
-        self._ranges = ranges or {}
         self.dist_min = {g: np.inf for g in groups}            # smallest valid reading per sensor [m]
         self.viol_max = {key: 0.0 for key in monitored_rows}    # largest A x − ub per MONITOR key
         self.phase_acc = [(ph, {"ticks": 0, "relaxed": 0, "fallback": 0, "viol": dict.fromkeys(monitored_rows, 0.0)})
@@ -451,6 +460,8 @@ class _Log:
     def record(self, k: int, t: float, q_joints: np.ndarray, step: Step, raw: dict, q_ref, monitored) -> None:
         """One tick's entries: state, command, status, readings, monitored rows, timings."""
         i = k % self.capacity
+        if i == 0 and k and self._stream is not None:
+            self._flush(k)                  # the ring is full: its ticks go to the stream before slot 0 is reused
         self.t[i] = t
         self.q[i] = q_joints
         self.last_q = q_joints
@@ -492,8 +503,46 @@ class _Log:
         self.qp_solves[i] = step.qp_solves
         self.n = k + 1
 
+    def _ring(self) -> dict[str, np.ndarray]:
+        out = {name: getattr(self, name) for name in self.RING}
+        out.update({f"dist_{g}": a for g, a in self.dist.items()})
+        for key in self.rate:
+            out[f"{key}_rate"], out[f"{key}_bound"] = self.rate[key], self.bound[key]
+        return out
+
+    def _flush(self, upto: int) -> None:
+        """Append ticks [flushed, upto) — ring slots 0 … upto − flushed − 1 — to the stream's files."""
+        m = upto - self._flushed
+        for name, a in self._ring().items():
+            with open(self._stream / f"{name}.bin", "ab") as f:
+                np.ascontiguousarray(a[:m]).tofile(f)
+        self._flushed = upto
+
+    def _streamed(self, n: int) -> None:
+        """After the last tick: the stream holds ticks 0 … n − 1; the ring's arrays become maps of it."""
+        self._flush(n)
+        for name, a in self._ring().items():
+            path = self._stream / f"{name}.bin"
+            whole = (np.memmap(path, dtype=a.dtype, mode="r", shape=(n,) + a.shape[1:]) if n
+                     else np.zeros((0,) + a.shape[1:], dtype=a.dtype))
+            if name.startswith("dist_"):
+                self.dist[name[5:]] = whole
+            elif name.endswith("_rate"):
+                self.rate[name[:-5]] = whole
+            elif name.endswith("_bound"):
+                self.bound[name[:-6]] = whole
+            else:
+                setattr(self, name, whole)
+        self.capacity = max(n, 1)
+        for k in ("status", "t_eval", "t_solve", "t_total", "cpu"):
+            setattr(self, k, getattr(self, k)[:n])
+        self.n = n
+
     def trim(self, n: int) -> None:
-        """Keep the first n ticks (the run ended there); a ring is put in time order."""
+        """Keep the first n ticks (the run ended there); a ring is put in time order, a stream read back."""
+        if self._stream is not None:
+            self._streamed(n)
+            return
         kept = min(n, self.capacity)
         shift = n - kept if n > self.capacity else 0
 

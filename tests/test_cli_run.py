@@ -134,3 +134,19 @@ def test_a_ring_log_keeps_the_last_ticks_and_the_summary_of_every_tick():
         if key in ("t_pack", "t_eval", "t_solve", "t_total", "cpu"):
             continue                                      # timed again: not equal from run to run
         assert np.array_equal(arr, full.log[key][-37:], equal_nan=True), key
+
+
+def test_a_streamed_log_is_the_whole_runs_log_in_bounded_memory(tmp_path):
+    from lexstack.runtime.loading import prepare
+    from lexstack.runtime.loop import RunOptions, Simulation
+    infeasible = str(SPECS / "scenarios" / "ur5-infeasible.yaml")
+    _, scenario, robot, compiled = prepare(UR5, infeasible)
+    full = Simulation(compiled, robot, scenario, RunOptions()).run(3.05)
+    streamed = Simulation(compiled, robot, scenario, RunOptions(log_ticks=40, log_stream=str(tmp_path))).run(3.05)
+    assert set(streamed.log) == set(full.log) and len(streamed.log["t"]) == 305      # 7 rings and a part
+    for key, arr in full.log.items():
+        if key in ("t_pack", "t_eval", "t_solve", "t_total", "cpu"):
+            assert len(streamed.log[key]) == 305
+            continue
+        assert np.array_equal(streamed.log[key], arr, equal_nan=True), key
+    assert sorted(p.name for p in tmp_path.iterdir())[0].endswith(".bin")
