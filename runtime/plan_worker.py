@@ -19,14 +19,16 @@ When an answer is *available* depends on the clock (:data:`CLOCKS`):
   time) only when its clock would otherwise pass a query whose outcome it does not know yet.
 * ``measured`` — in simulation: the answer is available after the wall time the query really took.
 
-A query whose latency passes ``ABANDON_AFTER`` times its search budget (all its boxes) is abandoned:
-the worker is told to stop, its answer is thrown away, and the worker is free for the next query
-(a process that does not stop within WORKER_STOP_S is ended and started again).
+A query still without an available answer when the controller's clock passes ``ABANDON_AFTER`` times
+its search budget (all its boxes) is abandoned: the worker is told to stop, its answer is thrown
+away, and the worker is free for the next query once it has stopped (a process that does not stop
+within WORKER_STOP_S is ended by its PID and started again). A process worker is a plain interpreter
+running this module (``python -m lexstack.runtime.plan_worker``), not a ``multiprocessing`` child, so
+nothing of the user's own main script runs again in it; it ends when its parent's pipe closes.
 """
 from __future__ import annotations
 
 import logging
-import math
 import mmap
 import os
 import pickle
@@ -53,7 +55,8 @@ STATES_PER_SECOND = 10_000
 CLOCKS = ("arrival", "modelled", "measured")
 #: where a query runs: see the module docstring
 WORKERS = ("process", "thread")
-#: a query is abandoned once its latency passes this many times its whole budget (every search box)
+#: a query is abandoned once the controller's clock passes this many times its whole budget (every
+#: search box) after its tick without its answer
 ABANDON_AFTER = 2.0
 #: an abandoned query's process that has not stopped after this long [s] is ended and restarted
 WORKER_STOP_S = 2.0
@@ -427,14 +430,13 @@ class PlanClock:
             return worker.progress.checks / STATES_PER_SECOND
         return time.monotonic() - worker.submitted_wall
 
-    def settle(self, worker: PlanWorker, elapsed: float, limit: float = math.inf) -> None:
+    def settle(self, worker: PlanWorker, elapsed: float) -> None:
         """Wait until it is known whether the in-flight query's answer is available ``elapsed`` seconds
-        after its tick: it has arrived, or its latency so far already passes ``elapsed`` (or
-        ``limit``, past which it is abandoned). Never waits with the ``arrival`` clock."""
+        after its tick: it has arrived, or its latency so far already passes ``elapsed``. Never waits
+        with the ``arrival`` clock."""
         if self.mode == "arrival" or worker.in_flight is None:
             return
-        horizon = min(elapsed, limit)
-        while worker.answer() is None and self.accrued(worker) <= horizon:
+        while worker.answer() is None and self.accrued(worker) <= elapsed:
             worker.answer(SETTLE_POLL_S)
 
 

@@ -699,7 +699,7 @@ class Replanner:
         query in flight has answered by t (see :class:`~lexstack.runtime.plan_worker.PlanClock`)."""
         if self._flight is not None:
             try:
-                self.clock.settle(self.worker, t - self._flight.query_time, self._abandon_after)
+                self.clock.settle(self.worker, t - self._flight.query_time)
             except PlanWorkerError as exc:
                 self._worker_failed(t, exc)
 
