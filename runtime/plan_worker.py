@@ -28,6 +28,7 @@ nothing of the user's own main script runs again in it; it ends when its parent'
 """
 from __future__ import annotations
 
+import atexit
 import logging
 import mmap
 import os
@@ -39,6 +40,7 @@ import sys
 import tempfile
 import threading
 import time
+import weakref
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 
@@ -260,6 +262,7 @@ class PlanWorker:
                                             args=(self._factory, self._inbox, self._outbox, self.progress))
             self._thread.start()
         self._started = True
+        _LIVE.add(self)
 
     def close(self) -> None:
         """Stop the worker (an abandoned query in it is cancelled first)."""
@@ -276,8 +279,10 @@ class PlanWorker:
             self._kill()
         else:
             self._inbox.put(None)
+            self._thread.join(WORKER_STOP_S)        # a thread left in native code at exit can abort the process
         self._started = False
         self.in_flight, self._ready, self._draining = None, None, False
+        _LIVE.discard(self)
 
     @staticmethod
     def _hand_over(outgoing: queue.Queue, send: Connection) -> None:
@@ -438,6 +443,16 @@ class PlanClock:
             return
         while worker.answer() is None and self.accrued(worker) <= elapsed:
             worker.answer(SETTLE_POLL_S)
+
+
+#: the started workers, stopped when the interpreter exits
+_LIVE: "weakref.WeakSet[PlanWorker]" = weakref.WeakSet()
+
+
+@atexit.register
+def _close_all() -> None:
+    for worker in list(_LIVE):
+        worker.close()
 
 
 def _shared_dir() -> str | None:

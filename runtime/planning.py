@@ -94,6 +94,9 @@ GOAL_TOLERANCE = 1e-3
 LOOKAHEAD_PERIOD = 0.05
 #: largest joint step between two configurations checked along the path ahead [rad]
 LOOKAHEAD_STEP = 0.03
+#: configurations the loop checks against the sensed points in one tick (the path ahead, a path at
+#: switch time); a check of more goes on over the next ticks, so that no tick takes much longer
+SCAN_SAMPLES_PER_TICK = 4
 #: a damper row counts as active when its rate is within this of its bound [row units]
 ACTIVE_TOL = 1e-6
 
@@ -652,8 +655,10 @@ class Replanner:
         # built now, not in the first tick that looks ahead (~30 ms on the UR5); the worker starts too
         self._hulls: LinkHulls | None = LinkHulls(robot)
         self.worker.start()
-        self._next_look = -math.inf     # the next time the path ahead is checked
+        self._next_look = -math.inf     # the next time a check of the path ahead starts
         self._look_after = -math.inf    # a failed query holds the check off until then
+        self._look = None               # the check of the path ahead under way (a _scan generator)
+        self._switch = None             # the switch-time check of an answer under way
 
     @property
     def hulls(self) -> LinkHulls:
@@ -725,19 +730,31 @@ class Replanner:
 
     def blocked_ahead(self, t: float, path: np.ndarray) -> bool:
         """Whether a sensed point is within the clearance of the next ``ahead`` of ``path`` (k, n), the
-        rest of the path the reference follows; checked every LOOKAHEAD_PERIOD, never while a failed
-        query holds the check off (module docstring)."""
+        rest of the path the reference follows. A check starts every LOOKAHEAD_PERIOD, never while a
+        failed query holds it off, and goes on over the next ticks, SCAN_SAMPLES_PER_TICK configurations
+        a tick, on the path and the points it started with (module docstring); True at the tick it
+        finds one."""
         cfg = self.settings
-        if cfg.ahead <= 0.0 or t < self._next_look or t < self._look_after:
+        if cfg.ahead <= 0.0 or t < self._look_after:
+            self._look = None
             return False
-        self._next_look = t + LOOKAHEAD_PERIOD
-        self.sensed.forget(t)
-        points = self.sensed.points
-        if not len(points):
-            return False
-        hulls, robot = self.hulls, self.robot
-        return any(not hulls.clear(robot.configuration(joints), points, cfg.clearance)
-                   for joints in path_ahead(path, cfg.ahead))
+        if self._look is None:
+            if t < self._next_look:
+                return False
+            self._next_look = t + LOOKAHEAD_PERIOD
+            self.sensed.forget(t)
+            if not len(self.sensed.points):
+                return False
+            self._look = self._scan(path, path[0], self.sensed.points, cfg.ahead, escape=False)
+        done, blocked = _advance(self._look, SCAN_SAMPLES_PER_TICK)
+        if done:
+            self._look = None
+        return done and blocked is not None
+
+    @property
+    def scanning(self) -> bool:
+        """Whether a check of the path ahead or of a path at switch time is under way."""
+        return self._look is not None or self._switch is not None
 
     def replan(self, t: float, joints: np.ndarray, target: np.ndarray, damper_active: bool,
                path: np.ndarray | None = None, held: bool = False, dt: float = 0.0) -> np.ndarray | None:
@@ -749,6 +766,8 @@ class Replanner:
             self.in_flight_s += dt
             if held or damper_active:
                 self.wait_s += dt
+            if self._switch is not None:
+                return self._switch_step(t)
             try:
                 return self._collect(t, joints, path)
             except PlanWorkerError as exc:
@@ -768,6 +787,7 @@ class Replanner:
         query = PlanQuery(self._queries, np.array(joints, dtype=float), np.array(target, dtype=float),
                           self.sensed.points.copy(), cfg.clearance, cfg.budget, cfg.seed + self._queries)
         self._queries += 1
+        self._look = None
         self._flight = _Flight(query, trigger, np.array(target, dtype=float), t)
         try:
             self.worker.submit(query)
@@ -803,7 +823,20 @@ class Replanner:
                         result.reason, len(flight.query.points), latency)
             return None
         spliced = self._splice(joints, result.path)
-        if not self._still_clear(spliced, joints, flight.query_time, t, current):
+        self._switch = (self._still_clear(spliced, joints, flight.query_time, t, current), spliced, answer,
+                        latency, joints)
+        return self._switch_step(t)
+
+    def _switch_step(self, t: float) -> np.ndarray | None:
+        """Go on with the switch-time check of an answer's path (SCAN_SAMPLES_PER_TICK configurations a
+        tick); the path once it has passed, None while under way or when it is dropped."""
+        check, spliced, answer, latency, joints = self._switch
+        done, clear = _advance(check, SCAN_SAMPLES_PER_TICK)
+        if not done:
+            return None
+        self._switch = None
+        flight = self._flight
+        if not clear:
             self._record(flight, answer, "dropped", t, latency)
             self._look_after = t + LOOKAHEAD_PERIOD
             log.info("t=%.3f s: reference '%s': the path planned at %.3f s no longer keeps its clearance from "
@@ -811,8 +844,8 @@ class Replanner:
             return None
         self._record(flight, answer, "applied", t, latency)
         log.info("t=%.3f s: reference '%s' %s at %.3f s; follows a path of %d waypoints around %d sensed points "
-                 "(latency %.3f s)", t, self.name, why, flight.query_time, len(spliced), len(flight.query.points),
-                 latency)
+                 "(latency %.3f s)", t, self.name, "stalled" if flight.trigger == "stall" else "is blocked ahead",
+                 flight.query_time, len(spliced), len(flight.query.points), latency)
         self.monitor.restart(t, float(np.linalg.norm(joints - flight.target)))
         return spliced
 
@@ -824,7 +857,7 @@ class Replanner:
             0 if result is None or result.path is None else len(result.path),
             result.states_checked if result is not None else 0, flight.trigger, outcome,
             latency if latency is not None else t - flight.query_time))
-        self._flight = None
+        self._flight, self._switch = None, None
 
     @staticmethod
     def _splice(joints: np.ndarray, path: np.ndarray) -> np.ndarray:
@@ -844,47 +877,63 @@ class Replanner:
         return np.array(keep if len(keep) > 1 else [out[0], out[0]])
 
     def _still_clear(self, path: np.ndarray, joints: np.ndarray, since: float, now: float,
-                     current: np.ndarray | None = None) -> bool:
+                     current: np.ndarray | None = None):
         """Whether the planned ``path`` (k, n), joined from ``joints``, may replace the reference at switch
-        time. Its first segment (the join from where the robot is now) must keep the clearance from
-        every sensed point. Then: with ``ahead`` 0 the whole path must keep it from the points first
-        sensed after ``since`` (the query planned around the others); with ``ahead``, the next ``ahead``
-        of it must, or else run further before it comes within the clearance of one of them than the
-        ``current`` path (k, n) the reference follows does — the rest of both is checked as the robot
-        goes, by the look ahead that started the query. Checked every LOOKAHEAD_STEP; near the robot's
-        present configuration a path keeps the distance the robot has, less ESCAPE_SLACK, as the
-        planner's paths do."""
+        time: a generator that checks one configuration per step (driven by :func:`_advance`) and
+        returns the answer. The path's first segment (the join from where the robot is now) must keep
+        the clearance from every sensed point. Then: with ``ahead`` 0 the whole path must keep it from
+        the points first sensed after ``since`` (the query planned around the others); with ``ahead``,
+        the next ``ahead`` of it must, or else run further before it comes within the clearance of one
+        of them than the ``current`` path (k, n) the reference follows does — the rest of both is
+        checked as the robot goes, by the look ahead that started the query. Checked every
+        LOOKAHEAD_STEP; near the robot's present configuration a path keeps the distance the robot
+        has, less ESCAPE_SLACK, as the planner's paths do."""
         self.sensed.forget(now)
-        if self._blocked_at(path[:2], joints, self.sensed.points, math.inf) is not None:
+        if (yield from self._scan(path[:2], joints, self.sensed.points, math.inf)) is not None:
             return False
         points = self.sensed.points_after(since)
         horizon = self.settings.ahead if self.settings.ahead > 0.0 else math.inf
-        blocked = self._blocked_at(path[1:], joints, points, horizon)
+        blocked = yield from self._scan(path[1:], joints, points, horizon)
         if blocked is None:
             return True
         if current is None or not math.isfinite(horizon):
             return False
-        blocked_now = self._blocked_at(current, joints, points, blocked)
+        blocked_now = yield from self._scan(current, joints, points, blocked)
         return blocked_now is not None and blocked_now < blocked
 
-    def _blocked_at(self, polyline: np.ndarray, joints: np.ndarray, points: np.ndarray,
-                    length: float) -> float | None:
+    def _scan(self, polyline: np.ndarray, joints: np.ndarray, points: np.ndarray, length: float,
+              escape: bool = True):
         """How far along ``polyline`` (k, n) [rad, largest joint per segment] the first configuration
         nearer than the clearance to one of ``points`` lies, sampled every LOOKAHEAD_STEP up to ``length``
-        (near ``joints`` the distance the robot has now, less ESCAPE_SLACK, is allowed); None when there
-        is none."""
+        (None when there is none): a generator that checks one configuration per step. With ``escape``,
+        near ``joints`` the distance the robot has there, less ESCAPE_SLACK, is allowed."""
         cfg, hulls, robot = self.settings, self.hulls, self.robot
         if not len(points):
             return None
-        here = hulls.distance_bound(robot.configuration(joints), points, cutoff=cfg.clearance)
-        near = min(cfg.clearance, here - ESCAPE_SLACK)
+        near = cfg.clearance
+        if escape:
+            near = min(cfg.clearance, hulls.distance_bound(robot.configuration(joints), points, cfg.clearance)
+                       - ESCAPE_SLACK)
+            yield
         samples = path_ahead(polyline, length)
         along = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(samples, axis=0)).max(axis=1))])
         for q, s in zip(samples, along):
             allowed = near if np.abs(q - joints).max() <= ESCAPE_RADIUS else cfg.clearance
             if not hulls.clear(robot.configuration(q), points, allowed):
                 return float(s)
+            yield
         return None
+
+
+def _advance(check, steps: int):
+    """Drive a check generator (:meth:`Replanner._scan`, :meth:`Replanner._still_clear`) by up to ``steps``
+    configurations: (True, its answer) once it has one, else (False, None)."""
+    try:
+        for _ in range(steps):
+            next(check)
+    except StopIteration as stop:
+        return True, stop.value
+    return False, None
 
 
 @dataclass

@@ -280,3 +280,30 @@ def test_a_controller_with_a_planned_reference_starts_its_worker_at_reset_and_st
         proc = replanner.worker._proc
         assert step.ok and proc.poll() is None                   # started with the controller, idle
     assert proc.poll() is not None                               # stopped with it (by its PID)
+
+
+def test_the_loop_checks_a_few_configurations_a_tick_and_finishes_the_check_over_the_next_ticks(arm):
+    from lexstack.runtime.planning import LOOKAHEAD_STEP, SCAN_SAMPLES_PER_TICK
+    robot, _ = arm
+    ref = _reference(arm, StraightPlanner(100), kind="cycle", ahead=math.radians(90), clock="modelled")
+    rp = ref.replanner
+    hulls = rp.hulls
+    far = np.array([[3.0, 3.0, 3.0]])                              # sensed, but nowhere near the path
+    rp.sensed.add(far, 0.0)
+    calls, per_tick = [0], []
+    original = hulls.distance_bound
+
+    def counted(*a, **k):
+        calls[0] += 1
+        return original(*a, **k)
+    hulls.distance_bound = counted
+    for k in range(20):
+        calls[0] = 0
+        _tick(ref, arm, k * DT, stalled=False)
+        per_tick.append(calls[0])
+    rp.close()
+    samples = math.ceil(math.radians(90) / LOOKAHEAD_STEP) + 1    # the whole 90 deg, clear: every sample
+    full, rest = divmod(samples, SCAN_SAMPLES_PER_TICK)
+    first = [SCAN_SAMPLES_PER_TICK] * full + ([rest] if rest else [])
+    assert max(per_tick) <= SCAN_SAMPLES_PER_TICK and per_tick[:len(first)] == first   # one check, spread
+    assert rp.events == [] and not rp.busy

@@ -380,14 +380,17 @@ def _observe(ref, robot, compiled, t: float) -> float:
     """The reference observes a tick at t; a query it starts is answered and taken at the tick its modelled
     latency has passed (the robot still at START). Returns that tick's time (t when no query started)."""
     quiet = {group: np.full(len(cells), np.inf) for group, cells in compiled.cells.items()}
-    ref.observe(t, robot.configuration(START), quiet, False)      # no damper row active: never a stall
     replanner = ref.replanner
+    ref.observe(t, robot.configuration(START), quiet, False)      # no damper row active: never a stall
+    while replanner.scanning and not replanner.busy:              # the check of the path ahead goes on
+        ref.observe(t, robot.configuration(START), quiet, False)
     if not replanner.busy:
         return t
     answer = replanner.worker.answer(timeout=300)
     done = t + answer.result.states_checked / STATES_PER_SECOND
     ref.observe(done, robot.configuration(START), quiet, False)
-    assert not replanner.busy
+    while replanner.busy:                                         # the switch-time check goes on
+        ref.observe(done, robot.configuration(START), quiet, False)
     return done
 
 
