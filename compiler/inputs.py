@@ -11,7 +11,7 @@ import numpy as np
 import pinocchio as pin
 
 from .records import TickState
-from .robots import RobotModel
+from .robots import RobotModel, check_controller_model
 from .stack import CompiledStack
 
 
@@ -36,6 +36,7 @@ class TickInputs:
         self.compiled = compiled
         self.robot = robot
         self.model = model if model is not None else robot.model
+        check_controller_model(robot, self.model)
         compiled.check_controller_model(self.model)
         self.data = self.model.createData()
         self.torque = compiled.mode == "torque"
@@ -73,7 +74,10 @@ class TickInputs:
         """Use another controller model (e.g. one with inertial errors for a trial).
 
         Raises :class:`~lexstack.compiler.stack.ModelMismatchError` when the stack baked the
-        inertias of another model into its rows at compile time."""
+        inertias of another model into its rows at compile time, and
+        :class:`~lexstack.compiler.robots.ControllerModelError` when it is not a model of the robot or
+        has inertial values no body can have."""
+        check_controller_model(self.robot, model)
         self.compiled.check_controller_model(model)
         self.model = model
         self.data = model.createData()

@@ -10,6 +10,7 @@ velocity [m/s] in the base frame, base angular velocity [rad/s], joints...).
 from __future__ import annotations
 
 import importlib.metadata
+import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from functools import lru_cache
@@ -49,6 +50,40 @@ ASSETS: dict[str, RobotAsset] = {
 
 class RobotDataError(LexstackError, RuntimeError):
     """The example-robot-data package or one of its files cannot be found."""
+
+
+class ControllerModelError(LexstackError, ValueError):
+    """A model given to the controller is not of its robot, or has inertial values no body can have."""
+
+
+def check_controller_model(robot: "RobotModel", model: pin.Model) -> None:
+    """Refuse a controller model (``pinocchio.Model``) that is not a model of ``robot`` — other joints,
+    in name, order or size — or in which a moving body has a non-finite or negative mass, a zero mass
+    where the robot file's body has one, a non-finite centre of mass, or a rotational inertia (about
+    its centre of mass, body frame) that is not finite and positive semi-definite."""
+    if model is robot.model:
+        return
+    ours = robot.model
+    if (model.nq, model.nv, tuple(model.names)) != (ours.nq, ours.nv, tuple(ours.names)):
+        diff = next((f"joint {j} is '{a}' where the robot's is '{b}'" for j, (a, b) in
+                     enumerate(zip(model.names, ours.names)) if a != b), None)
+        raise ControllerModelError(
+            f"the controller model is not a model of robot '{robot.name}': {model.njoints - 1} joints, nq "
+            f"{model.nq}, nv {model.nv} where the robot has {ours.njoints - 1}, nq {ours.nq}, nv {ours.nv}"
+            + (f"; {diff}" if diff else ""))
+    for j in range(1, model.njoints):
+        inertia, own = model.inertias[j], ours.inertias[j]
+        mass, lever, rot = float(inertia.mass), np.asarray(inertia.lever), np.asarray(inertia.inertia)
+        where = f"the controller model's body of joint '{model.names[j]}'"
+        if not math.isfinite(mass) or mass < 0.0 or (mass == 0.0 and own.mass > 0.0):
+            raise ControllerModelError(f"{where} has mass {mass:g} kg (the robot file's: {own.mass:g} kg): a "
+                                       f"body's mass must be finite and positive")
+        if not np.isfinite(lever).all():
+            raise ControllerModelError(f"{where} has its centre of mass at {lever.tolist()}: it must be finite")
+        if not np.isfinite(rot).all() or np.linalg.eigvalsh(0.5 * (rot + rot.T)).min() < -1e-12 * max(
+                1.0, float(np.abs(rot).max())):
+            raise ControllerModelError(f"{where} has rotational inertia {np.round(rot, 6).tolist()} kg m²: it "
+                                       f"must be finite and positive semi-definite")
 
 
 @lru_cache(maxsize=1)

@@ -652,20 +652,14 @@ class Replanner:
         self.clock = PlanClock(self.options.clock)
         self._flight: _Flight | None = None
         self._queries = 0
-        # built now, not in the first tick that looks ahead (~30 ms on the UR5); the worker starts too
-        self._hulls: LinkHulls | None = LinkHulls(robot)
+        #: the robot's link hulls for the checks the loop itself makes (the path ahead, the switch): built
+        #: now, not in the first tick that looks ahead (~30 ms on the UR5); the worker starts now too
+        self.hulls = LinkHulls(robot)
         self.worker.start()
         self._next_look = -math.inf     # the next time a check of the path ahead starts
         self._look_after = -math.inf    # a failed query holds the check off until then
         self._look = None               # the check of the path ahead under way (a _scan generator)
         self._switch = None             # the switch-time check of an answer under way
-
-    @property
-    def hulls(self) -> LinkHulls:
-        """The robot's link hulls, for the checks the loop itself makes (the path ahead, the switch)."""
-        if self._hulls is None:
-            self._hulls = LinkHulls(self.robot)
-        return self._hulls
 
     @property
     def busy(self) -> bool:
