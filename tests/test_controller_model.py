@@ -29,7 +29,8 @@ def _with(model: pin.Model, joint: str, mass=None, lever=None, rotational=None) 
     j = out.getJointId(joint)
     old = out.inertias[j]
     new = pin.Inertia(old.mass if mass is None else mass,
-                      np.asarray(old.lever) if lever is None else np.asarray(lever, dtype=float), np.asarray(old.inertia))
+                      np.asarray(old.lever) if lever is None else np.asarray(lever, dtype=float),
+                      np.asarray(old.inertia))
     if rotational is not None:
         new.inertia = np.asarray(rotational, dtype=float)     # set afterwards: the constructor checks it itself
     out.inertias[j] = new
