@@ -91,6 +91,11 @@ def _run(args, spec, scenario, robot, compiled, options, video) -> int:
     if args.viewer:
         return _run_with_viewer(sim, args)
     duration = args.duration if args.duration is not None else (scenario.duration if scenario else 5.0)
+    if scenario is not None and duration > scenario.duration and any(getattr(ob, "path", ()) for ob in
+                                                                     scenario.obstacles):
+        print(f"warning: --duration {duration:g} s is longer than scenario '{scenario.name}' ({scenario.duration:g} "
+              f"s): its moving obstacles' paths end there and they stand still after it (crossings are drawn over "
+              f"the scenario's own duration: give the scenario a longer one)", file=sys.stderr)
     recorder = V.VideoRecorder(sim, *video) if video else None      # opens the OpenGL context: fails early
     bar, update = _progress_bar(int(round(duration / compiled.dt)), not args.no_progress, Path(args.spec).name)
     progress = update

@@ -23,8 +23,8 @@ A query still without an available answer when the controller's clock passes ``A
 its search budget (all its boxes) is abandoned: the worker is told to stop, its answer is thrown
 away, and the worker is free for the next query once it has stopped (a process that does not stop
 within WORKER_STOP_S is ended by its PID and started again). A process worker is a plain interpreter
-running this module (``python -m lexstack.runtime.plan_worker``), not a ``multiprocessing`` child, so
-nothing of the user's own main script runs again in it; it ends when its parent's pipe closes.
+that imports this module (``python -c``), not a ``multiprocessing`` child, so nothing of the user's own
+main script runs again in it; it ends when its parent's pipe closes.
 """
 from __future__ import annotations
 
@@ -185,8 +185,13 @@ class _Pipe:
         self.conn.send(item)
 
 
+#: what a planning process runs (``python -c _CHILD INBOX OUTBOX PROGRESS``): this module imported under its
+#: own name, so that what the process sends unpickles in the parent
+_CHILD = "import sys; from lexstack.runtime.plan_worker import _worker_main; sys.exit(_worker_main(sys.argv[1:]))"
+
+
 def _worker_main(argv: list[str]) -> int:
-    """A planning process (``python -m lexstack.runtime.plan_worker INBOX OUTBOX PROGRESS``): the parent
+    """A planning process (:data:`_CHILD` ``INBOX OUTBOX PROGRESS``, file descriptors and a path): the parent
     sends its import path and the pickled factory first, then queries; the process ends when told to
     (None) or when the parent's end of the pipe closes (the parent died)."""
     inbox, outbox = Connection(int(argv[0]), writable=False), Connection(int(argv[1]), readable=False)
@@ -235,8 +240,8 @@ class PlanWorker:
             to_parent, from_child = os.pipe()
             try:
                 self._proc = subprocess.Popen(
-                    [sys.executable, "-m", "lexstack.runtime.plan_worker", str(to_child), str(from_child),
-                     progress_path], pass_fds=(to_child, from_child), stdin=subprocess.DEVNULL, close_fds=True)
+                    [sys.executable, "-c", _CHILD, str(to_child), str(from_child), progress_path],
+                    pass_fds=(to_child, from_child), stdin=subprocess.DEVNULL, close_fds=True)
             except OSError as exc:
                 raise PlanWorkerError(f"cannot start the planning process: {exc}") from None
             finally:
@@ -459,8 +464,3 @@ def _shared_dir() -> str | None:
     """Where the progress map lives: memory (/dev/shm) when the machine has it."""
     return "/dev/shm" if os.path.isdir("/dev/shm") and os.access("/dev/shm", os.W_OK) else None
 
-
-if __name__ == "__main__":
-    # run the package's own copy of this module, so that what the process sends pickles under its real name
-    from lexstack.runtime.plan_worker import _worker_main as _main
-    sys.exit(_main(sys.argv[1:]))
