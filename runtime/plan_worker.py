@@ -62,6 +62,9 @@ WORKERS = ("process", "thread")
 ABANDON_AFTER = 2.0
 #: an abandoned query's process that has not stopped after this long [s] is ended and restarted
 WORKER_STOP_S = 2.0
+#: an answer whose latency is within this of the time elapsed since its query's tick counts as there [s]
+#: (a latency of a whole number of ticks, e.g. 2,500 checks, may differ from the ticks' time by rounding)
+LATENCY_TOL = 1e-9
 #: how long the simulation sleeps between two looks at a query it waits to decide on [s]
 SETTLE_POLL_S = 0.0005
 
@@ -440,13 +443,18 @@ class PlanClock:
             return worker.progress.checks / STATES_PER_SECOND
         return time.monotonic() - worker.submitted_wall
 
+    def available(self, answer: PlanAnswer | None, worker: PlanWorker, elapsed: float) -> bool:
+        """Whether ``answer`` (None: not arrived) counts as there ``elapsed`` seconds after its query's tick."""
+        return answer is not None and self.latency(answer, worker, elapsed) <= elapsed + LATENCY_TOL
+
     def settle(self, worker: PlanWorker, elapsed: float) -> None:
         """Wait until it is known whether the in-flight query's answer is available ``elapsed`` seconds
-        after its tick: it has arrived, or its latency so far already passes ``elapsed``. Never waits
-        with the ``arrival`` clock."""
+        after its tick: it has arrived, or its latency so far already passes ``elapsed`` by more than
+        LATENCY_TOL (the same rule as :meth:`available`, so that the answer is never decided by when
+        it happens to arrive). Never waits with the ``arrival`` clock."""
         if self.mode == "arrival" or worker.in_flight is None:
             return
-        while worker.answer() is None and self.accrued(worker) <= elapsed:
+        while worker.answer() is None and self.accrued(worker) <= elapsed + LATENCY_TOL:
             worker.answer(SETTLE_POLL_S)
 
 

@@ -796,8 +796,7 @@ class Replanner:
         flight = self._flight
         elapsed = t - flight.query_time
         answer = self.worker.answer()
-        latency = self.clock.latency(answer, self.worker, elapsed) if answer is not None else math.inf
-        if latency > elapsed + 1e-9:    # the answer is not there yet in the controller's time
+        if not self.clock.available(answer, self.worker, elapsed):    # not there yet in the controller's time
             if elapsed >= self._abandon_after:
                 self.worker.abandon(wait=self.clock.mode != "arrival")
                 self._record(flight, None, "abandoned", t)
@@ -805,6 +804,7 @@ class Replanner:
                 log.warning("t=%.3f s: reference '%s': the query started at %.3f s outlived its budget: abandoned",
                             t, self.name, flight.query_time)
             return None
+        latency = self.clock.latency(answer, self.worker, elapsed)
         self.worker.release()
         result = answer.result
         self.planning_s += answer.wall_s

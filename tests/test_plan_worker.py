@@ -30,8 +30,9 @@ class StraightPlanner:
     when abandoned (it sleeps ``sleep`` seconds instead)."""
 
     def __init__(self, checks: int = 5000, hold: threading.Event | None = None, sleep: float = 0.0,
-                 ignore_cancel: bool = False):
+                 ignore_cancel: bool = False, linger: float = 0.0):
         self.checks, self.hold, self.sleep, self.ignore_cancel = checks, hold, sleep, ignore_cancel
+        self.linger = linger                # seconds between its last check and its answer
         self.calls = 0
 
     def __call__(self):                    # the worker's factory: the planner is itself
@@ -49,6 +50,7 @@ class StraightPlanner:
                 time.sleep(self.sleep / self.checks)
         if self.ignore_cancel:
             time.sleep(self.sleep)
+        time.sleep(self.linger)
         return PlanResult(np.array([start, goal]), "ok", 0.0, self.checks)
 
 
@@ -103,6 +105,21 @@ def test_an_answer_is_never_used_before_its_modelled_latency_has_passed(arm, wor
     (event,) = rp.events
     assert event.outcome == "applied" and event.latency_s == pytest.approx(latency)
     assert rp.in_flight_s == pytest.approx(switched - started, abs=1e-9)
+
+
+def test_an_answer_due_on_a_tick_is_used_on_that_tick_however_late_the_worker_sends_it(arm):
+    """A latency of a whole number of ticks may exceed the ticks' time by rounding: the clock waits for
+    the answer then, rather than decide by when it happens to arrive."""
+    started = 20 * DT                                        # the stall window ends on tick 20
+    m = next(m for m in range(10, 80) if (20 + m) * DT - started < m * DT)     # elapsed rounds below m ticks
+    ref = _reference(arm, StraightPlanner(int(round(m * DT * STATES_PER_SECOND)), linger=0.3))
+    rp = ref.replanner
+    for k in range(200):
+        _tick(ref, arm, k * DT)
+        if ref.follower is not None:
+            break
+    rp.close()
+    assert k == 20 + m
 
 
 def test_a_measured_answer_waits_for_the_wall_time_the_query_took(arm):
