@@ -83,6 +83,16 @@ def _tick(ref, arm, t, joints=START, stalled=True):
     ref.observe(t, robot.configuration(joints), quiet, stalled)     # a damper row held: the stall window runs
 
 
+def _tick_until_switched(ref, arm, ticks: int = 200) -> int:
+    """Tick (the robot at START, a damper row held) until the reference follows a planned path; that tick."""
+    for k in range(ticks):
+        _tick(ref, arm, k * DT)
+        if ref.follower is not None:
+            break
+    ref.replanner.close()
+    return k
+
+
 @pytest.mark.parametrize("worker", ["thread", "process"])
 def test_an_answer_is_never_used_before_its_modelled_latency_has_passed(arm, worker):
     checks = 3456                       # 0.3456 s at STATES_PER_SECOND
@@ -113,24 +123,13 @@ def test_an_answer_due_on_a_tick_is_used_on_that_tick_however_late_the_worker_se
     started = 20 * DT                                        # the stall window ends on tick 20
     m = next(m for m in range(10, 80) if (20 + m) * DT - started < m * DT)     # elapsed rounds below m ticks
     ref = _reference(arm, StraightPlanner(int(round(m * DT * STATES_PER_SECOND)), linger=0.3))
-    rp = ref.replanner
-    for k in range(200):
-        _tick(ref, arm, k * DT)
-        if ref.follower is not None:
-            break
-    rp.close()
-    assert k == 20 + m
+    assert _tick_until_switched(ref, arm) == 20 + m
 
 
 def test_a_measured_answer_waits_for_the_wall_time_the_query_took(arm):
     ref = _reference(arm, StraightPlanner(200, sleep=0.25), clock="measured")
-    rp = ref.replanner
-    for k in range(200):
-        _tick(ref, arm, k * DT)
-        if ref.follower is not None:
-            break
-    rp.close()
-    (event,) = rp.events
+    k = _tick_until_switched(ref, arm)
+    (event,) = ref.replanner.events
     assert event.latency_s >= 0.25 and event.wall_s >= 0.25
     assert k * DT - event.time >= event.latency_s - 1e-9
 
