@@ -380,6 +380,7 @@ def validate(spec: S.Spec, rep: Reporter) -> None:
         "reference": {r.name: r for r in spec.references},
     }
     has_eom = False
+    used: set[str] = set()                  # the uncertainties some task names
     for li, level in enumerate(spec.levels):
         for t in level.tasks:
             loc = t.loc_of("name") if t.name is not None else t.loc
@@ -400,9 +401,17 @@ def validate(spec: S.Spec, rep: Reporter) -> None:
                     rep.error(t.loc, "contacts in equations_of_motion need a floating-base robot")
             _check_gains(rep, t, mode)
             _check_modes(rep, t, mode)
-            t.check(level, _check_refs(rep, t, names), rep)
+            refs = _check_refs(rep, t, names)
+            used.update(node.name for nodes in refs.values() for node in nodes
+                        if isinstance(node, S.UNCERTAINTY_KINDS))
+            t.check(level, refs, rep)
     if mode == "torque" and spec.levels and not has_eom:
         rep.error(spec.levels[0].loc, "a torque-mode stack needs equations_of_motion in a hard level")
+    for u in (spec.uncertainties if not rep.diagnostics else ()):      # a spec with errors: those first
+        if u.name not in used:
+            rep.warn(u.loc_of("name"), f"uncertainty '{u.name}' is declared but no task uses it: it bounds nothing, "
+                     f"and the controller is not robust to it",
+                     hint=f"name it in a capture-point task's 'robust [{u.name}]' or 'chance [{u.name}]', or remove it")
 
 
 #: words of the text form that cannot name anything (a declaration, task or level)

@@ -83,3 +83,25 @@ def test_console_script_never_prints_a_traceback(tmp_path):
     proc = subprocess.run(["lexstack", "check", str(bad)], capture_output=True, text=True)
     assert proc.returncode == 1
     assert "Traceback" not in proc.stderr and f"{bad}:" in proc.stderr
+
+
+def test_an_uncertainty_no_task_uses_is_a_warning_at_its_name_and_check_still_passes(tmp_path, capsys):
+    robust = (SPECS / "talos_robust.stack.yaml").read_text()
+    unused = tmp_path / "unused.stack.yaml"
+    unused.write_text(robust.replace(", robust: [links]", ""))         # the polytope stays declared
+    arm = tmp_path / "arm.stack"
+    arm.write_text('robot ur5\ncontrol velocity, dt 10 ms\nuncertainty arm = polytope(["*"], mass 10 %)\n'
+                   'level joint_limits(gain 0.2 /s)\n')
+    for path, name, line in ((unused, "links", 25), (arm, "arm", 3)):
+        assert main(["check", str(path)]) == 0
+        err = capsys.readouterr().err
+        assert f"{path}:{line}:" in err and f"warning: uncertainty '{name}' is declared but no task uses it" in err
+        assert f"'robust [{name}]'" in err
+    # the bundled specs use every uncertainty they declare: no warning
+    import warnings
+    from lexstack.dsl import SpecWarning
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SpecWarning)
+        for p in BUNDLED:
+            if ".stack" in p:
+                load_spec(p)
