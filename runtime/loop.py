@@ -416,6 +416,8 @@ class _Log:
     #: the per-tick arrays the ring keeps (and a stream appends), besides the readings and monitored rows
     RING = ("t", "q", "q_ref", "cmd", "contacts", "clearance", "reach_pos", "com_est", "com_true", "cp_est",
             "cp_true", "t_pack", "qp_solves")
+    #: the per-tick arrays of every tick of the run, whatever the ring keeps
+    EVERY_TICK = ("status", "t_eval", "t_solve", "t_total", "cpu")
 
     def __init__(self, ticks: int, n: int, groups: dict[str, int], monitored_rows: dict[str, int],
                  keep: int | None = None, phases=(), stream: str | None = None):
@@ -518,52 +520,44 @@ class _Log:
                 np.ascontiguousarray(a[:m]).tofile(f)
         self._flushed = upto
 
-    def _streamed(self, n: int) -> None:
-        """After the last tick: the stream holds ticks 0 … n − 1; the ring's arrays become maps of it."""
-        self._flush(n)
-        for name, a in self._ring().items():
-            path = self._stream / f"{name}.bin"
-            whole = (np.memmap(path, dtype=a.dtype, mode="r", shape=(n,) + a.shape[1:]) if n
-                     else np.zeros((0,) + a.shape[1:], dtype=a.dtype))
-            if name.startswith("dist_"):
-                self.dist[name[5:]] = whole
-            elif name.endswith("_rate"):
-                self.rate[name[:-5]] = whole
-            elif name.endswith("_bound"):
-                self.bound[name[:-6]] = whole
-            else:
-                setattr(self, name, whole)
-        self.capacity = max(n, 1)
-        for k in ("status", "t_eval", "t_solve", "t_total", "cpu"):
-            setattr(self, k, getattr(self, k)[:n])
-        self.n = n
-
     def trim(self, n: int) -> None:
-        """Keep the first n ticks (the run ended there); a ring is put in time order, a stream read back."""
+        """Keep the first n ticks (the run ended there): a ring in time order, a stream read back from its
+        files as memory maps."""
         if self._stream is not None:
-            self._streamed(n)
-            return
-        kept = min(n, self.capacity)
-        shift = n - kept if n > self.capacity else 0
-
-        def cut(a: np.ndarray) -> np.ndarray:
-            if len(a) != self.capacity or a is self.status:
-                return a[:n]
-            return np.roll(a, -(shift % self.capacity), axis=0)[:kept] if shift else a[:kept]
-        for k, v in list(vars(self).items()):
-            if isinstance(v, np.ndarray) and k not in ("last_q",):
-                setattr(self, k, v[:n] if k in ("status", "t_eval", "t_solve", "t_total", "cpu") else cut(v))
-        self.dist = {g: cut(a) for g, a in self.dist.items()}
-        self.rate = {key: cut(a) for key, a in self.rate.items()}
-        self.bound = {key: cut(a) for key, a in self.bound.items()}
+            self._flush(n)
+        for name, a in self._ring().items():
+            self._put(name, self._kept(name, a, n))
+        for name in self.EVERY_TICK:
+            setattr(self, name, getattr(self, name)[:n])
+        if self._stream is not None:
+            self.capacity = max(n, 1)
         self.n = n
+
+    def _kept(self, name: str, a: np.ndarray, n: int) -> np.ndarray:
+        """Ticks 0 … n − 1 of one ring array (its last ``capacity`` of them when it wrapped)."""
+        if self._stream is not None:
+            return (np.memmap(self._stream / f"{name}.bin", dtype=a.dtype, mode="r", shape=(n,) + a.shape[1:])
+                    if n else np.zeros((0,) + a.shape[1:], dtype=a.dtype))
+        if n <= self.capacity:
+            return a[:n]
+        return np.roll(a, -(n % self.capacity), axis=0)       # the oldest kept tick sits at slot n % capacity
+
+    def _put(self, name: str, a: np.ndarray) -> None:
+        if name.startswith("dist_"):
+            self.dist[name[5:]] = a
+        elif name.endswith("_rate"):
+            self.rate[name[:-5]] = a
+        elif name.endswith("_bound"):
+            self.bound[name[:-6]] = a
+        else:
+            setattr(self, name, a)
 
     def as_dict(self) -> dict:
         """The kept ticks' arrays (the timings and statuses of every tick)."""
         out = {k: v for k, v in vars(self).items() if isinstance(v, np.ndarray) and k != "last_q"}
         if len(self.t) < len(self.status):            # a ring: its per-tick series are the last ticks'
             m = len(self.t)
-            for k in ("status", "t_eval", "t_solve", "t_total", "cpu"):
+            for k in self.EVERY_TICK:
                 out[k] = out[k][-m:]
         for g, a in self.dist.items():
             out[f"dist_{g}"] = a

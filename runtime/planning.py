@@ -668,13 +668,14 @@ class Replanner:
 
     @property
     def replans(self) -> int:
-        return sum(e.outcome == "applied" for e in self.events)
+        return self.outcomes("applied")
 
     @property
     def plan_failures(self) -> int:
-        return sum(e.outcome == "no_path" for e in self.events)
+        return self.outcomes("no_path")
 
     def outcomes(self, outcome: str) -> int:
+        """How many queries ended with ``outcome`` (see :class:`PlanEvent`)."""
         return sum(e.outcome == outcome for e in self.events)
 
     def close(self) -> None:

@@ -92,7 +92,7 @@ def plot_run(path: str | Path, log: dict, joint_names: list[str], summary: dict,
     # planned, red where none was found (the legend names the first of each kind)
     labelled = set()
     for event in summary.get("plan_events", ()):
-        if event.get("outcome") in ("stale", "abandoned", "dropped"):
+        if event.get("outcome") in ("stale", "abandoned", "dropped", "worker_failed"):
             continue                      # drawn: the queries whose answer was used or found no path
         planned = event["result"] == "ok"
         why = "blocked ahead" if event.get("trigger") == "ahead" else "stall"
