@@ -201,8 +201,7 @@ def _worker_main(argv: list[str]) -> int:
     progress, _buffer = _mapped_progress(argv[2])
     logging.getLogger("lexstack.runtime").setLevel(logging.ERROR)       # the loop logs what a query did
     try:
-        path, factory = inbox.recv_bytes(), None
-        sys.path[:] = pickle.loads(path)
+        sys.path[:] = pickle.loads(inbox.recv_bytes())        # so that the factory's modules import here
         factory = pickle.loads(inbox.recv_bytes())
         _serve(factory, _Pipe(inbox), _Pipe(outbox), progress)
     except (EOFError, OSError):
@@ -233,25 +232,25 @@ class PlanWorker:
         if self._started:
             return
         if self.kind == "process":
-            # a plain interpreter running this module, not multiprocessing: nothing of the user's main
+            # a plain interpreter importing this module, not multiprocessing: nothing of the user's main
             # script runs again in it
             with tempfile.NamedTemporaryFile(prefix="lexstack-plan-", dir=_shared_dir(), delete=False) as f:
                 f.write(bytes(16))
                 progress_path = f.name
             self.progress, self._buffer = _mapped_progress(progress_path)
-            to_child, from_parent = os.pipe()
-            to_parent, from_child = os.pipe()
+            child_reads, parent_writes = os.pipe()
+            parent_reads, child_writes = os.pipe()
             try:
                 self._proc = subprocess.Popen(
-                    [sys.executable, "-c", _CHILD, str(to_child), str(from_child), progress_path],
-                    pass_fds=(to_child, from_child), stdin=subprocess.DEVNULL, close_fds=True)
+                    [sys.executable, "-c", _CHILD, str(child_reads), str(child_writes), progress_path],
+                    pass_fds=(child_reads, child_writes), stdin=subprocess.DEVNULL, close_fds=True)
             except OSError as exc:
                 raise PlanWorkerError(f"cannot start the planning process: {exc}") from None
             finally:
-                os.close(to_child)
-                os.close(from_child)
-            self._send = Connection(from_parent, readable=False)
-            self._conn = Connection(to_parent, writable=False)
+                os.close(child_reads)
+                os.close(child_writes)
+            self._send = Connection(parent_writes, readable=False)
+            self._conn = Connection(parent_reads, writable=False)
             self._progress_path = progress_path
             self._outgoing: queue.Queue = queue.Queue()
             self._sender = threading.Thread(target=self._hand_over, name="lexstack-planner-send", daemon=True,
