@@ -118,7 +118,7 @@ def wrench_contact(spec: S.Spec, name: str) -> bool:
         return False
     for _, task in spec.tasks():
         if isinstance(task, S.FrictionCone) and name in task.contacts:
-            if len(wrench_cone(corners, c.mu, task.faces)) > (task.faces + 1) * len(corners):
+            if len(wrench_cone(corners, task.pyramid_mu(c.mu), task.faces)) > (task.faces + 1) * len(corners):
                 return False
     return True
 

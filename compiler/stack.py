@@ -35,11 +35,11 @@ from .robots import RobotModel, inertia_hash
 from .skin import SkinCell, SkinError, expand_sensors
 from .tasks import FAMILIES, LOWERINGS
 
-FORMAT_VERSION = 11     # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
+FORMAT_VERSION = 12     # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
 #                         7: a planned reference's ahead; 8: contacts held as one wrench; 9: an input per parameter;
 #                         10: the inverse Cholesky factor of the last level's objective, and a flat
 #                         function of the rows' non-constant entries only; 11: the least-distance
-#                         linear term −R⁻ᵀLᵀb
+#                         linear term −R⁻ᵀLᵀb; 12: the monitored rows of a task and their unit
 #: the compiled function returns the inverse Cholesky factor of the last level's objective from this
 #: many decision variables on (a humanoid's 50: the solver's own factorisation is most of its setup;
 #: an arm's 6: nothing to save)
@@ -84,6 +84,10 @@ class TaskRows:
     #: the family declares DAMPER: its rows hold the robot back from an obstacle (a planned
     #: reference's stall monitor watches whether one of them is active)
     damper: bool = False
+    #: which of the task's rows are monitored (offsets from ``start``; all of them when the family
+    #: declares no MONITOR_ROWS) and the unit of their violation in the summary key
+    monitor_rows: tuple[int, ...] = ()
+    monitor_unit: str = "mps"
 
 
 @dataclass(frozen=True)
@@ -346,7 +350,8 @@ class CompiledStack:
         if meta.get("format") != FORMAT_VERSION:
             raise CompiledStackError(f"{d} was compiled by an incompatible lexstack (format {meta.get('format')}, "
                                      f"this one reads {FORMAT_VERSION}): compile the spec again")
-        levels = [LevelInfo(lv["name"], lv["hard"], tuple(TaskRows(**t) for t in lv["tasks"]), tuple(lv["row_names"]),
+        levels = [LevelInfo(lv["name"], lv["hard"], tuple(TaskRows(**dict(t, monitor_rows=tuple(t["monitor_rows"])))
+                                                               for t in lv["tasks"]), tuple(lv["row_names"]),
                             tuple(lv["eq"])) for lv in meta["levels"]]
         flat_source = ca.Function.load(str(d / "rows_flat.casadi"))
         flat = flat_source
@@ -426,8 +431,11 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
         start = 0
         for t, r in rows:
             family = FAMILIES[type(t)]
+            watched = getattr(family, "MONITOR_ROWS", None)
+            monitor_rows = tuple(i for i, name in enumerate(r.names) if watched is None or watched(name))
             tasks.append(TaskRows(t.label, t.KIND, start, start + r.m, t.weight, r.eq,
-                                  getattr(family, "MONITOR", None), bool(getattr(family, "DAMPER", False))))
+                                  getattr(family, "MONITOR", None), bool(getattr(family, "DAMPER", False)),
+                                  monitor_rows, getattr(family, "MONITOR_UNIT", "mps")))
             start += r.m
             names += r.names
             eqs += [r.eq] * r.m

@@ -226,6 +226,16 @@ class Fall(Node):
 
 
 @dataclass(frozen=True)
+class Floor(Node):
+    """The simulated floor of a floating-base robot."""
+
+    KIND = "floor"
+    friction: float | None = param("quantity", "Coulomb friction between the floor and the soles (default: each "
+                                   "contact's own mu from the spec, so the controller's cone is the simulated one)",
+                                   minimum=0.0, exclusive_minimum=True, maximum=10.0, default=None)
+
+
+@dataclass(frozen=True)
 class Phase(Node):
     """A named time window reported separately in the run summary."""
 
@@ -254,6 +264,7 @@ class Scenario(Node):
     sensor_faults: tuple[SensorFault, ...] = ()
     model_errors: ModelErrors | None = None
     fall: Fall = Fall()
+    floor: Floor = Floor()
     phases: tuple[Phase, ...] = ()
     overrides: tuple["Override", ...] = ()
 

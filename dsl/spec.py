@@ -9,6 +9,8 @@ link's frame (the pinocchio/URDF body frame); targets are in the world frame.
 """
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -584,9 +586,12 @@ class CapturePoint(Task):
 
 @dataclass(frozen=True)
 class FrictionCone(Task):
-    """Contact forces inside the friction cone, linearised as a pyramid of ``faces`` faces tangent
-    to it: along its edges it admits a tangential force up to μ/cos(π/faces) (41 % beyond μ at
-    4 faces, 8 % at 8, 2 % at 16); a contact's ``mu`` times cos(π/faces) makes it inscribed."""
+    """Contact forces inside the friction cone, linearised as a pyramid of ``faces`` faces.
+    ``fit inscribed`` (the default) puts the pyramid's edges on the cone: every admitted force has
+    ‖f_t‖ ≤ μ f_n, and along a face's middle it gives up cos(π/faces) of μ (29 % at 4 faces, 8 %
+    at 8, 2 % at 16). ``fit circumscribed`` makes the faces tangent to the cone: it admits every
+    force of the cone and, along its edges, tangential forces up to μ/cos(π/faces) (41 % beyond
+    μ at 4 faces) that the contact cannot hold."""
 
     KIND = "friction_cone"
     MODES = ("torque",)
@@ -600,6 +605,13 @@ class FrictionCone(Task):
                                   "write 'model pyramid' with more faces: 'faces 8' admits at most 8 % more "
                                   "tangential force than μ, 'faces 16' 2 %"),))
     faces: int = param("int", "faces of the pyramid", minimum=3, maximum=64, default=4)
+    fit: str = param("choice", "the pyramid inside the cone (never admits a force the contact cannot hold) or "
+                     "around it (admits every force the cone does, and some beyond it)",
+                     choices=("inscribed", "circumscribed"), default="inscribed")
+
+    def pyramid_mu(self, mu: float) -> float:
+        """The friction coefficient of the pyramid's faces for a contact of friction ``mu``."""
+        return mu * math.cos(math.pi / self.faces) if self.fit == "inscribed" else mu
 
 
 @dataclass(frozen=True)

@@ -126,15 +126,11 @@ class Simulation:
         w.set_state(q0)
         self.controller.reset(RobotState(q0, np.zeros(self.robot.nv)))
         sensing = SkinSensing(w, {g: len(cells) for g, cells in c.cells.items()}, sc)
-        monitored: dict[str, list] = {}
-        for li, lv in enumerate(c.levels):
-            for t in lv.tasks:
-                if t.monitor is not None:
-                    monitored.setdefault(t.monitor, []).append((li, t))
+        monitored = watched_rows(c)
         self._support_z = 0.0
         reach = self._reach_task()
         L = _Log(ticks, self.robot.n_actuated, {g: len(cells) for g, cells in c.cells.items()},
-                 {key: sum(t.stop - t.start for _, t in rows) for key, rows in monitored.items()},
+                 {key: sum(len(rows) for _, rows in parts) for key, parts in monitored.items()},
                  self.options.log_ticks, self._phases(), self.options.log_stream)
         watch = _Watch(self, reach)
         pushes = self._pushes()
@@ -308,7 +304,8 @@ class Simulation:
             s["plan_events"] = [dict(e.as_dict(), reference=name) for name, p in planners.items() for e in p.events]
         for key, value in L.viol_max.items():
             if L.rate[key].shape[1] and n:
-                s[f"{key}_max_violation_mps"] = value
+                s[f"{key}_max_violation_{self._monitor_units[key]}"] = value
+                s[f"{key}_violated_ticks"] = int(L.violated[key])
         for name, arr in (("evaluate", L.t_eval), ("solve", L.t_solve), ("total", L.t_total)):
             a = arr[:n].astype(float) * 1e6
             if a.size:
@@ -328,6 +325,9 @@ class Simulation:
             s["wall_s"] = round(time.monotonic() - self._wall0, 3)
         if L.phase_acc:
             s["phases"] = [self._phase_summary(ph, acc, L) for ph, acc in L.phase_acc]
+        if c.mode == "torque" and self.world.sole_geoms.size:
+            s["sole_slip_mm"] = round(watch.max_slip * 1000, 3)
+            s["slipped"] = bool(watch.max_slip > SLIP_M)
         if c.mode == "torque":
             s["fell"] = bool(watch.fell)
             s["fall_time_s"] = watch.fall_time
@@ -338,17 +338,37 @@ class Simulation:
                 s["task_error_mm"] = err
         return s
 
-    @staticmethod
-    def _phase_summary(ph, acc: dict, L) -> dict:
+    def _phase_summary(self, ph, acc: dict, L) -> dict:
         out = {"name": ph.name, "ticks": acc["ticks"], "relaxed_ticks": acc["relaxed"],
                "fallback_ticks": acc["fallback"]}
         for key, value in acc["viol"].items():
             if L.rate[key].shape[1] and acc["ticks"]:
-                out[f"{key}_max_violation_mps"] = value
+                out[f"{key}_max_violation_{self._monitor_units[key]}"] = value
         return out
+
+    @property
+    def _monitor_units(self) -> dict[str, str]:
+        return {t.monitor: t.monitor_unit for lv in self.compiled.levels for t in lv.tasks if t.monitor is not None}
 
     def _phases(self) -> tuple:
         return self.scenario.phases if self.scenario is not None else ()
+
+
+#: a sole that slid farther than this on the floor (before any fall) counts as a slip [m]
+SLIP_M = 0.005
+#: a monitored row counts as violated on a tick beyond this (row units: m/s for dampers, m for
+#: capture points); the HQP's own tolerance for a relaxed level is 1e-10 on squared slacks
+VIOLATED_TOL = 1e-6
+
+
+def watched_rows(compiled) -> dict[str, list[tuple[int, np.ndarray]]]:
+    """Per MONITOR key: (level index, row indices in that level) of the rows the runtime watches."""
+    out: dict[str, list] = {}
+    for li, lv in enumerate(compiled.levels):
+        for t in lv.tasks:
+            if t.monitor is not None and t.monitor_rows:
+                out.setdefault(t.monitor, []).append((li, t.start + np.asarray(t.monitor_rows, dtype=int)))
+    return out
 
 
 def _task_metrics(t: np.ndarray, pos: np.ndarray, target: np.ndarray, settle_speed=0.01, settle_time=0.25):
@@ -380,6 +400,25 @@ class _Watch:
         self.contact_ticks = 0
         self.min_clearance = np.inf
         self.fell, self.fall_time, self.fall_reason = False, None, None
+        self._corners0: np.ndarray | None = None
+        #: the largest horizontal slip of a sole so far [m] (until a fall; see :meth:`_sole_slip`)
+        self.max_slip = 0.0
+
+    def _sole_slip(self) -> float:
+        """How far the soles have slid on the floor since the first tick [m], world xy: per sole the
+        smallest displacement of its four bottom corners (a sole that pivots about an edge keeps
+        that edge in place and has not slid), the largest over the soles."""
+        w = self.sim.world
+        g = w.sole_geoms
+        size = w.model.geom_size[g]                                                      # (S, 3) half sizes
+        signs = np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]], dtype=float)
+        local = np.concatenate([signs[None] * size[:, None, :2], np.broadcast_to(-size[:, None, 2:3], (len(g), 4, 1))],
+                               axis=2)                                                   # (S, 4, 3), geom frame
+        R = w.data.geom_xmat[g].reshape(-1, 3, 3)
+        corners = (np.einsum("sij,skj->ski", R, local) + w.data.geom_xpos[g][:, None, :])[..., :2]
+        if self._corners0 is None:
+            self._corners0 = corners
+        return float(np.linalg.norm(corners - self._corners0, axis=2).min(axis=1).max())
 
     def after_physics(self, L: "_Log", k: int, t: float, q: np.ndarray, v: np.ndarray) -> bool:
         """Log tick k's observations; True when the run should stop (a fall, if so configured)."""
@@ -398,6 +437,8 @@ class _Watch:
             return False
         if sim.options.detailed_log:
             sim._log_balance(L, k, q, v)
+        if not self.fell and w.sole_geoms.size:
+            self.max_slip = max(self.max_slip, self._sole_slip())
         why = sim._fallen()
         if why is not None and not self.fell:
             self.fell, self.fall_time, self.fall_reason = True, t + sim.compiled.dt, why
@@ -450,6 +491,7 @@ class _Log:
         self.cpu = np.zeros(ticks, dtype=np.float32)          # the step's CPU time (this thread) [s]
         self.dist_min = {g: np.inf for g in groups}            # smallest valid reading per sensor [m]
         self.viol_max = {key: 0.0 for key in monitored_rows}    # largest A x − ub per MONITOR key
+        self.violated = {key: 0 for key in monitored_rows}      # ticks with A x − ub > VIOLATED_TOL
         self.phase_acc = [(ph, {"ticks": 0, "relaxed": 0, "fallback": 0, "viol": dict.fromkeys(monitored_rows, 0.0)})
                           for ph in phases]
         self.last_q = np.zeros(n)
@@ -479,15 +521,16 @@ class _Log:
         if step.x is not None:
             for key, rows in monitored.items():
                 rate, bound = [], []
-                for li, task in rows:
+                for li, idx in rows:
                     r = step.levels[li]
-                    rate.append(r.A[task.start:task.stop] @ step.x)
-                    bound.append(r.ub[task.start:task.stop])
+                    rate.append(r.A[idx] @ step.x)
+                    bound.append(r.ub[idx])
                 self.rate[key][i] = rate = np.concatenate(rate)
                 self.bound[key][i] = bound = np.concatenate(bound)
                 if rate.size:
                     viol[key] = max(0.0, float((rate - bound).max()))
                     self.viol_max[key] = max(self.viol_max[key], viol[key])
+                    self.violated[key] += viol[key] > VIOLATED_TOL
         code = STATUS_CODES[step.status]
         self.status[k] = code
         for ph, acc in self.phase_acc:

@@ -40,7 +40,9 @@ DEFAULT_CONTROLLERS = ("classic", "robust")
 CHANCE_RISK = 0.01
 CSV_FIELDS = ("trial", "seed", "controller", "mass_error", "com_error", "fell", "fall_time_s", "fall_reason",
               "task_time_s", "task_error_mm", "solver_failures", "fallback_ticks", "relaxed_ticks", "ticks",
-              "wall_s", "inputs")
+              "cp_violated_ticks", "cp_max_violation_mm", "sole_slip_mm", "slipped", "wall_s", "inputs")
+#: fields a row of an older lexstack lacks: such a row is measured again by ``reproduce --resume``
+_NEWER_FIELDS = ("cp_violated_ticks", "cp_max_violation_mm", "sole_slip_mm", "slipped")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -190,6 +192,9 @@ def run_trial(cfg: SweepConfig, trial: int, base_seed: int, controller: str) -> 
             "fall_reason": s.get("fall_reason"), "task_time_s": s.get("task_time_s"),
             "task_error_mm": s.get("task_error_mm"), "solver_failures": s["solver_failures"],
             "fallback_ticks": s["fallback_ticks"], "relaxed_ticks": s["relaxed_ticks"], "ticks": s["ticks"],
+            "cp_violated_ticks": s["capture_point_violated_ticks"],
+            "cp_max_violation_mm": round(s["capture_point_max_violation_m"] * 1000, 3),
+            "sole_slip_mm": s["sole_slip_mm"], "slipped": s["slipped"],
             "wall_s": round(time.perf_counter() - t0, 3)}
 
 
@@ -249,14 +254,24 @@ def sweep(cfg: SweepConfig, trials: int, seed: int = 0, workers: int | None = No
     return rows
 
 
+def bound_held(row: dict) -> bool:
+    """Whether a trial's capture-point bound held on every tick: no command relaxed a capture-point
+    row (beyond 1 µm) and no tick fell back to the safe command (which obeys no row)."""
+    return row["cp_violated_ticks"] == 0 and row["fallback_ticks"] == 0
+
+
 def summarize(rows: list[dict]) -> dict:
-    """Per controller: falls [%], mean task time [s] and task error [mm] of the trials that did not fall."""
+    """Per controller: falls [%], mean task time [s] and task error [mm] of the trials that did not
+    fall; the share of all ticks on which the command relaxed a capture-point row [%] and the
+    largest such violation [mm]; the trials in which the bound held throughout (:func:`bound_held`);
+    the trials in which a sole slid more than 5 mm before any fall."""
     out = {}
     for c in dict.fromkeys(r["controller"] for r in rows):
         rs = [r for r in rows if r["controller"] == c]
         if not rs:
             continue
         ok = [r for r in rs if not r["fell"]]
+        ticks = sum(r["ticks"] for r in rs)
         out[c] = {
             "trials": len(rs),
             "falls_pct": round(100.0 * sum(r["fell"] for r in rs) / len(rs), 2),
@@ -264,6 +279,11 @@ def summarize(rows: list[dict]) -> dict:
             "task_error_mm": round(float(np.mean([r["task_error_mm"] for r in ok])), 2) if ok else None,
             "solver_failures": int(sum(r["solver_failures"] for r in rs)),
             "fallback_ticks": int(sum(r["fallback_ticks"] for r in rs)),
+            "cp_violated_pct": round(100.0 * sum(r["cp_violated_ticks"] for r in rs) / ticks, 2) if ticks else None,
+            "cp_max_violation_mm": round(max(r["cp_max_violation_mm"] for r in rs), 2),
+            "bound_held_trials": sum(bound_held(r) for r in rs),
+            "slips": sum(bool(r["slipped"]) for r in rs),
+            "max_slip_mm": round(max(r["sole_slip_mm"] for r in rs), 2),
         }
     return out
 
@@ -294,6 +314,28 @@ def table_rows(results: list[tuple], controllers: tuple[str, ...] = DEFAULT_CONT
     return "\n".join(lines)
 
 
+def bound_table_rows(results: list[tuple], controllers: tuple[str, ...] = DEFAULT_CONTROLLERS) -> str:
+    """Markdown, one row per (test, mass error, CoM error) as :func:`table_rows`, and per controller
+    what its capture-point bound held: ticks with a relaxed row [% of all ticks], the largest
+    violation [mm], trials with the bound held throughout, and trials with a slip."""
+    with_test = any(r[0] is not None for r in results)
+    head = (["test"] if with_test else []) + ["max mass error", "max CoM error"]
+    for c in controllers:
+        head += [f"{c} relaxed ticks", f"{c} max viol. mm", f"{c} held", f"{c} slips"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for test, mass, com, s, _ in results:
+        cells = ([str(test)] if with_test else []) + [f"{mass * 100:g} %", f"{com * 1000:g} mm"]
+        for c in controllers:
+            r = s.get(c)
+            if r is None:
+                cells += ["—"] * 4
+                continue
+            cells += [f"{r['cp_violated_pct']:.1f} %", f"{r['cp_max_violation_mm']:.1f}",
+                      f"{r['bound_held_trials']}/{r['trials']}", str(r["slips"])]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def write_csv(path: str | Path, rows: list[dict]) -> None:
     with Path(path).open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=CSV_FIELDS)
@@ -302,8 +344,9 @@ def write_csv(path: str | Path, rows: list[dict]) -> None:
             w.writerow({k: r.get(k) for k in CSV_FIELDS})
 
 
-_CSV_INT = ("trial", "seed", "solver_failures", "fallback_ticks", "relaxed_ticks", "ticks")
-_CSV_FLOAT = ("mass_error", "com_error", "fall_time_s", "task_time_s", "task_error_mm", "wall_s")
+_CSV_INT = ("trial", "seed", "solver_failures", "fallback_ticks", "relaxed_ticks", "ticks", "cp_violated_ticks")
+_CSV_FLOAT = ("mass_error", "com_error", "fall_time_s", "task_time_s", "task_error_mm", "wall_s",
+              "cp_max_violation_mm", "sole_slip_mm")
 
 
 def read_csv(path: str | Path) -> list[dict]:
@@ -320,7 +363,7 @@ def read_csv(path: str | Path) -> list[dict]:
                     row[k] = int(v)
                 elif k in _CSV_FLOAT:
                     row[k] = float(v)
-                elif k == "fell":
+                elif k in ("fell", "slipped"):
                     row[k] = v == "True"
                 else:
                     row[k] = v
@@ -348,7 +391,8 @@ def finished_rows(path: Path, trials: int, seed: int, mass_error: float, com_err
         expected = {(i, trial_seed(seed, i)) for i in range(trials)}
         if (len(rs) == trials and {(r["trial"], r["seed"]) for r in rs} == expected
                 and all(r["inputs"] == inputs and math.isclose(r["mass_error"], mass_error)
-                        and math.isclose(r["com_error"], com_error) for r in rs)):
+                        and math.isclose(r["com_error"], com_error)
+                        and all(r[k] is not None for k in _NEWER_FIELDS) for r in rs)):
             out[c] = rs
     return out
 
@@ -433,6 +477,8 @@ def cmd_sweep(args) -> int:
         print(f"{args.trials} trials of {Path(args.scenario).stem}, controllers {', '.join(controllers)}, "
               f"in {wall:.1f} s")
         print(table_rows([(None, args.mass_error, args.com_error, s, None)], controllers))
+        print()
+        print(bound_table_rows([(None, args.mass_error, args.com_error, s, None)], controllers))
     return 0
 
 
@@ -493,7 +539,16 @@ def cmd_reproduce(args) -> int:
             + f". {tables}. Each row: {args.trials} trials, the same sampled errors for every controller; "
             "falls in % of the trials, task time [s] and task error [mm] averaged over the trials that did not "
             f"fall; wall: the row's time with {args.workers or os.cpu_count()} worker(s), all controllers.", "",
-            table_rows(results, controllers), ""]
+            table_rows(results, controllers), "",
+            "## What the capture-point bound held", "",
+            "Per controller: the ticks on which the command relaxed a capture-point row (the balance level "
+            "had no solution that kept every row, so the hierarchy kept the least violation), in % of all "
+            "ticks of the row's trials; the largest violation of a row by a command [mm of capture point]; "
+            "the trials in which the bound held on every tick (no relaxed row, no fallback); the trials in "
+            "which a sole slid more than 5 mm on the floor before any fall (the floor's friction is each "
+            "sole's mu). A trial that did not fall with relaxed rows was not kept up by its bound: it stood "
+            "because the truth had more room than the relaxed rows.", "",
+            bound_table_rows(results, controllers), ""]
     md = out_dir / "balance-tables.md"
     md.write_text("\n".join(text), encoding="utf-8")
     print(f"tables written to {md}")

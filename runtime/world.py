@@ -18,7 +18,9 @@
   such as the UR5's speedj interface).
 * Torque mode: one ``motor`` per joint, bounded by the model's effort limits; a free
   joint for a floating base; box soles matching each contact's corner points (the
-  foot meshes do not touch the floor); a floor plane.
+  foot meshes do not touch the floor); a floor plane. Soles slip at each contact's
+  ``mu`` (or the scenario's ``floor: {friction}``), so the controller's friction cone
+  is the simulated one.
 * Obstacles: boxes, spheres and capsules; those with a path are mocap bodies moved
   by linear interpolation every physics step. A ``crossings`` hand with ``halt`` > 0 is
   cautious: it follows its schedule at most at its fastest speed and waits rather than
@@ -359,8 +361,9 @@ def build_world(robot: RobotModel, compiled: CompiledStack, scenario: SC.Scenari
                     ", ".join(replaced[:4]) + (", ..." if len(replaced) > 4 else ""))
     _set_options(spec, physics_dt or (compiled.dt if torque else 0.002), torque)
     robot_bodies = _prepare_robot(spec, robot, torque)
-    sole_names = _add_soles(spec, compiled) if torque else []
-    has_floor = robot.floating and _add_floor(spec)
+    floor = scenario.floor.friction if scenario is not None else None
+    sole_names = _add_soles(spec, compiled, floor) if torque else []
+    has_floor = robot.floating and _add_floor(spec, floor if floor is not None else _softest_sole(compiled))
     sensor_names = _add_skin(spec, compiled)
     moving_specs = _add_obstacles(spec, scenario)
     _add_actuators(spec, robot, torque)
@@ -405,8 +408,20 @@ def _prepare_robot(spec: "mujoco.MjSpec", robot: RobotModel, torque: bool) -> li
     return robot_bodies
 
 
-def _add_soles(spec: "mujoco.MjSpec", compiled: CompiledStack) -> list[str]:
-    """A box sole per contact matching its corner points (the foot meshes stop touching)."""
+#: MuJoCo's torsional and rolling friction of the soles and the floor
+SPIN_ROLL_FRICTION = (0.005, 0.0001)
+
+
+def _softest_sole(compiled: CompiledStack) -> float:
+    """The smallest contact ``mu`` of the spec (1.0 without contacts)."""
+    return min((float(c["mu"]) for c in compiled.contacts.values()), default=1.0)
+
+
+def _add_soles(spec: "mujoco.MjSpec", compiled: CompiledStack, floor_friction: float | None) -> list[str]:
+    """A box sole per contact matching its corner points (the foot meshes stop touching). MuJoCo
+    takes the larger friction of two touching geoms: each sole gets its contact's ``mu`` (or the
+    scenario's floor friction) and the floor the smallest of them, so a sole slips on the floor
+    at the friction its controller assumes."""
     names = []
     for name, c in compiled.contacts.items():
         body = spec.body(c["frame"])
@@ -420,15 +435,17 @@ def _add_soles(spec: "mujoco.MjSpec", compiled: CompiledStack) -> list[str]:
                           size=[(hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2, SOLE_THICKNESS / 2],
                           pos=[(hi[0] + lo[0]) / 2, (hi[1] + lo[1]) / 2, lo[2] + SOLE_THICKNESS / 2],
                           rgba=[0.3, 0.3, 0.3, 0.0], contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY,
-                          friction=[1.0, 0.005, 0.0001], mass=0.0)
+                          friction=[floor_friction if floor_friction is not None else float(c["mu"]),
+                                    *SPIN_ROLL_FRICTION], mass=0.0)
         g.group = 3
         names.append(g.name)
     return names
 
 
-def _add_floor(spec: "mujoco.MjSpec") -> bool:
+def _add_floor(spec: "mujoco.MjSpec", friction: float) -> bool:
     spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[5, 5, 0.1], rgba=[0.8, 0.8, 0.8, 1],
-                            contype=WORLD_CONTYPE, conaffinity=WORLD_CONAFFINITY, friction=[1.0, 0.005, 0.0001],
+                            contype=WORLD_CONTYPE, conaffinity=WORLD_CONAFFINITY,
+                            friction=[friction, *SPIN_ROLL_FRICTION],
                             solref=list(FLOOR_SOLREF), solimp=list(FLOOR_SOLIMP))
     return True
 

@@ -3,7 +3,10 @@
 A family module declares ``TASK`` (the spec node class it lowers) and ``lower(task, ctx) ->
 Rows``; see :mod:`lexstack.compiler.lowering` for the decision variables and parameters.
 Optionally ``MONITOR`` names a per-run summary key: the runtime then logs the task's row
-rates A x and bounds ub every tick and reports their largest violation under that key.
+rates A x and bounds ub every tick and reports their largest violation under that key
+(``{key}_max_violation_{MONITOR_UNIT}``, unit ``mps`` unless the family names another) and the
+ticks on which one was violated (``{key}_violated_ticks``); ``MONITOR_ROWS(row_name) -> bool``
+picks the rows when only some of the task's rows share that unit.
 ``DAMPER = True`` marks rows that hold the robot back from an obstacle: a planned reference
 replans when the tracking stalls while one of them is active.
 Every module in this package is discovered: adding a kind needs no edit here.

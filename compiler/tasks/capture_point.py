@@ -38,6 +38,16 @@ from ..resolve import uncertain_links
 
 #: the spec node this family lowers
 TASK = S.CapturePoint
+#: the edge rows (in metres of capture point) are logged per tick as capture_point_rate and
+#: capture_point_bound and summarised as capture_point_max_violation_m and
+#: capture_point_violated_ticks: a command that relaxes the balance level shows there
+MONITOR = "capture_point"
+MONITOR_UNIT = "m"
+
+
+def MONITOR_ROWS(row_name: str) -> bool:
+    """The edge rows; not the ``terms all`` step rows on v̇ (rad/s², another unit)."""
+    return "[edge" in row_name
 
 GRAVITY = 9.81
 REFINEMENT_STEPS = 3

@@ -3,9 +3,11 @@
 For each corner force f (world frame), with the contact normal n and tangents t1, t2
 (columns of the contact rotation R), ``faces`` half-planes at angles θ_j = 2πj/faces:
 
-    (cos θ_j t1 + sin θ_j t2)ᵀ f − μ nᵀ f ≤ 0,     nᵀ f ≥ f_min.
+    (cos θ_j t1 + sin θ_j t2)ᵀ f − μ' nᵀ f ≤ 0,     nᵀ f ≥ f_min,
 
-With 4 faces this is the usual pyramid |t1ᵀf| ≤ μ nᵀf, |t2ᵀf| ≤ μ nᵀf.
+μ' = μ cos(π/faces) for the inscribed pyramid (the default: its edges lie on the cone, so no
+admitted force has ‖f_t‖ > μ f_n) or μ' = μ for the circumscribed one (faces tangent to the cone).
+With 4 faces this is the pyramid |t1ᵀf| ≤ μ' nᵀf, |t2ᵀf| ≤ μ' nᵀf.
 
 A contact held as one wrench (:func:`~lexstack.compiler.lowering.wrench_contact`) gets instead
 the faces C w ≤ 0 of the cone of wrenches those corner forces make (contact frame,
@@ -30,10 +32,11 @@ def lower(task: S.FrictionCone, ctx: LoweringContext) -> Rows:
     rows, lb, ub, names = [], [], [], []
     for name in task.contacts:
         info = ctx.contacts[name]
+        mu = task.pyramid_mu(info.mu)
         _, _, R, _ = ctx.contact_terms(name)
         if info.wrench:
             # the faces of the cone its corner forces would make, on the wrench in the contact frame
-            C = ca.DM(wrench_cone(info.corners, info.mu, task.faces))
+            C = ca.DM(wrench_cone(info.corners, mu, task.faces))
             F, Mo = ctx.contact_wrench(name)
             rows.append(C[:, :3] @ (R.T @ F) + C[:, 3:] @ (R.T @ Mo))
             m = C.shape[0]
@@ -48,7 +51,7 @@ def lower(task: S.FrictionCone, ctx: LoweringContext) -> Rows:
             for j in range(task.faces):
                 th = 2 * math.pi * j / task.faces
                 d = math.cos(th) * t1 + math.sin(th) * t2
-                rows.append((d - info.mu * n).T @ Fk)
+                rows.append((d - mu * n).T @ Fk)
                 lb.append(-ca.inf)
                 ub.append(0.0)
                 names.append(f"{task.label}[{name}:{k}:face{j}]")
