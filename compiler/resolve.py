@@ -7,7 +7,10 @@ patterns, and the shapes of user expressions.
 from __future__ import annotations
 
 import fnmatch
+import itertools
 from pathlib import Path
+
+import numpy as np
 
 from lexstack.dsl import expr as ex
 from lexstack.dsl import spec as S
@@ -81,6 +84,71 @@ def uncertain_links(spec: S.Spec, robot: RobotModel) -> dict[str, list[str]]:
     links = moving_links(robot)
     return {p.name: [link for link in links if any(fnmatch.fnmatchcase(link, pat) for pat in p.links)]
             for p in spec.uncertainties}
+
+
+def truth_mass_bound(mass_error: float) -> float:
+    """The relative distance X / (1 − X) of the true mass from an estimate that is off by at most
+    ``mass_error`` = X of the true mass (est = true (1 + u), |u| ≤ X): what a polytope centred on
+    the estimate needs to contain the truth."""
+    return mass_error / (1.0 - mass_error)
+
+
+def _box_in_vertices(half: float, vertices) -> bool:
+    """Whether the ±``half`` box (per axis) lies in the convex hull of ``vertices`` (k × 3)."""
+    from scipy.optimize import linprog
+    V = np.asarray(vertices, dtype=float).reshape(-1, 3)
+    for corner in half * np.array(list(itertools.product((-1.0, 1.0), repeat=3))):
+        # corner = Vᵀ λ, λ ≥ 0, Σ λ = 1
+        res = linprog(np.zeros(len(V)), A_eq=np.vstack([V.T, np.ones(len(V))]), b_eq=np.r_[corner, 1.0],
+                      bounds=(0, None), method="highs")
+        if res.status != 0:
+            return False
+    return True
+
+
+def errors_outside_polytopes(spec: S.Spec, robot: RobotModel, mass_error: float,
+                             com_error: float) -> list[tuple[str, str, str]]:
+    """Why model errors of up to ``mass_error`` (relative to the true mass) and ``com_error`` per
+    axis [m] on every link with mass put the truth outside the polytopes a robust or chance
+    capture-point task of ``spec`` bounds: (field — ``mass`` or ``com`` —, message, hint) per
+    reason, [] when every such task's guarantee covers them. A spec without such a task gives []
+    (a classic bound promises nothing about model errors)."""
+    polys = {p.name: p for p in spec.uncertainties}
+    covered = uncertain_links(spec, robot)
+    massive = {name for name, j in moving_links(robot).items() if robot.model.inertias[j].mass > 0}
+    out: list[tuple[str, str, str]] = []
+    need_mass = truth_mass_bound(mass_error) if mass_error < 1.0 else float("inf")
+    for _, task in spec.tasks():
+        if not isinstance(task, S.CapturePoint) or not (task.robust or task.chance):
+            continue
+        names = task.robust or task.chance
+        if mass_error > 0 or com_error > 0:
+            bare = sorted(massive - {link for n in names for link in covered.get(n, ())})
+            if bare:
+                out.append(("mass" if mass_error > 0 else "com",
+                            f"capture_point '{task.label}': {len(bare)} link(s) with mass ({', '.join(bare[:3])}"
+                            f"{', ...' if len(bare) > 3 else ''}) are in none of its polytopes "
+                            f"({', '.join(names)}), so their errors are outside its bound",
+                            "cover every link (polytope([\"*\"], ...)), or give the scenario no model errors"))
+        for n in names:
+            poly = polys.get(n)
+            if poly is None:
+                continue
+            if need_mass > poly.mass + 1e-12:
+                out.append(("mass", f"a mass error of {mass_error:.3g} ({mass_error:.2%}) of the true mass puts the "
+                            f"truth up to {need_mass:.2%} from the controller's estimate, outside polytope '{n}' "
+                            f"(±{poly.mass:.2%}) of capture_point '{task.label}'",
+                            f"a mass error of at most {poly.mass / (1 + poly.mass):.2%} fits ±{poly.mass:.0%}; or "
+                            f"widen the polytope to mass {need_mass:.2%}"))
+            inside = (_box_in_vertices(com_error, poly.vertices) if poly.vertices
+                      else com_error <= poly.com + 1e-12)
+            if com_error > 0 and not inside:
+                what = "its vertices" if poly.vertices else f"±{poly.com * 1000:g} mm"
+                out.append(("com", f"a CoM error of {com_error * 1000:g} mm per axis is outside polytope '{n}' "
+                            f"({what}) of capture_point '{task.label}'",
+                            f"give at most {poly.com * 1000:g} mm, or widen the polytope" if not poly.vertices
+                            else "give a CoM error inside the vertices, or add vertices"))
+    return list(dict.fromkeys(out))
 
 
 def resolve(spec: S.Spec, rep: Reporter | None = None) -> RobotModel:
@@ -330,6 +398,11 @@ def check_scenario_against(scenario, spec: S.Spec | None, robot: RobotModel | No
             rep.error(p.loc_of("body"), f"unknown link '{p.body}'", choices=sorted(links), near=p.body)
     if spec is None:
         return
+    me = scenario.model_errors
+    if me is not None and not me.outside_polytopes:
+        for field, message, hint in errors_outside_polytopes(spec, robot, me.mass, me.com):
+            rep.error(me.loc_of(field), message, hint=hint + " (or write 'outside_polytopes: true' to run "
+                      "outside the guarantee on purpose: the summary then says so)")
     sensors = {s.name: s for s in spec.sensors}
     syn = scenario.synthetic_distances
     refs = {r.name: r for r in spec.references}

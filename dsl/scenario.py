@@ -212,6 +212,9 @@ class ModelErrors(Node):
     com: float = param("quantity", "max CoM error per axis per link (uniform)", dim=u.LENGTH, minimum=0.0,
                        default=0.0)
     seed: int = param("int", "seed of the sampled errors", minimum=0, default=0)
+    outside_polytopes: bool = param("bool", "run even though the errors leave the spec's robust or chance "
+                                    "polytopes (checked and refused otherwise); the run's summary says "
+                                    "outside_guarantee", default=False)
 
 
 @dataclass(frozen=True)

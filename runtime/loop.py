@@ -106,7 +106,12 @@ class Simulation:
 
     # -- setup -----------------------------------------------------------------------------
     def initial_configuration(self) -> np.ndarray:
-        robot, sc = self.robot, self.scenario
+        return self.initial_configuration_of(self.robot, self.scenario)
+
+    @staticmethod
+    def initial_configuration_of(robot: RobotModel, sc: SC.Scenario | None) -> np.ndarray:
+        """Where a run of ``sc`` starts (pinocchio q): its initial posture or q, its trajectory's
+        first waypoint, or the robot's neutral configuration."""
         if sc is not None and sc.initial is not None:
             if sc.initial.state is not None:
                 return robot.posture(sc.initial.state)
@@ -325,6 +330,12 @@ class Simulation:
             s["wall_s"] = round(time.monotonic() - self._wall0, 3)
         if L.phase_acc:
             s["phases"] = [self._phase_summary(ph, acc, L) for ph, acc in L.phase_acc]
+        me = self.scenario.model_errors if self.scenario is not None else None
+        if me is not None and me.outside_polytopes:
+            from lexstack.compiler.resolve import errors_outside_polytopes
+            from lexstack.runtime.loading import load_any_spec
+            s["outside_guarantee"] = bool(errors_outside_polytopes(load_any_spec(self.compiled.spec_text), self.robot,
+                                                                   me.mass, me.com))
         if c.mode == "torque" and self.world.sole_geoms.size:
             s["sole_slip_mm"] = round(watch.max_slip * 1000, 3)
             s["slipped"] = bool(watch.max_slip > SLIP_M)

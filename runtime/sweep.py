@@ -161,6 +161,43 @@ def _prepared(cfg: SweepConfig):
     return _WORKER_CACHE[key]
 
 
+def check_sweep(cfg: SweepConfig) -> None:
+    """Refuse a sweep row that cannot say anything about its bounds (:class:`SweepError`):
+    errors a controller's polytopes do not cover (links in no polytope, CoM errors outside a
+    polytope given by vertices), or polytopes so wide that a controller's capture-point rows
+    cannot be kept at the scenario's initial state with the true model — its first tick, from
+    standing still, already relaxes them (at 45 % mass error the polytope is ±82 %)."""
+    from lexstack.compiler.resolve import errors_outside_polytopes
+    from lexstack.dsl.errors import read_source
+    from lexstack.dsl.scenario import apply_overrides, load_scenario
+    from lexstack.runtime.controller import Controller, RobotState, StepStatus
+    from lexstack.runtime.loading import find_file, load_any_spec
+    from lexstack.runtime.loop import Simulation
+    scenario, robot, compiled = _prepared(cfg)
+    path = find_file(cfg.scenario)
+    spec = apply_overrides(load_any_spec(cfg.spec), load_scenario(path), read_source(path))
+    specs = controller_specs(spec, cfg.mass_error, cfg.com_error, cfg.controllers)
+    for name in cfg.controllers:
+        if name == "classic":
+            continue
+        outside = errors_outside_polytopes(specs[name], robot, cfg.mass_error, cfg.com_error)
+        if outside:
+            raise SweepError(f"controller '{name}': {outside[0][1]}")
+        q0 = Simulation.initial_configuration_of(robot, scenario)
+        with Controller(compiled[name], robot, scenario=scenario, solver=cfg.backend) as ctl:
+            step = ctl.step(RobotState(q0, np.zeros(robot.nv)))
+        cp = {t.label for lv in compiled[name].levels for t in lv.tasks if t.kind == "capture_point"}
+        broken = [r for r in step.relaxed_rows if r.split("[")[0] in cp and "[edge" in r]
+        if broken or step.status in (StepStatus.FAILED, StepStatus.FALLBACK):
+            bound = polytope_mass_bound(cfg.mass_error)
+            raise SweepError(
+                f"controller '{name}' at mass error {cfg.mass_error:.1%}, CoM error {cfg.com_error * 1000:g} mm: "
+                f"its polytopes (±{bound:.0%} mass around the estimate) make the capture-point rows "
+                f"unsatisfiable at the initial state with the true model — the first tick, standing still, "
+                f"{'relaxes ' + ', '.join(broken[:3]) if broken else 'is ' + step.status.value} — so every trial "
+                f"would run without its bound; use smaller errors")
+
+
 def trial_seed(base_seed: int, trial: int) -> int:
     return (base_seed * 1_000_003 + trial * 7919) % (2**31 - 1)
 
@@ -221,6 +258,7 @@ def _run_trial_packed(packed):
 def sweep(cfg: SweepConfig, trials: int, seed: int = 0, workers: int | None = None, scheduler: str | None = None,
           progress=None, first_trial: int = 0) -> list[dict]:
     """All trials of every controller of ``cfg``; rows ordered by (trial, controller)."""
+    check_sweep(cfg)
     jobs = [(cfg, first_trial + i, seed, c) for i in range(trials) for c in cfg.controllers]
     rows: list[dict] = []
     if scheduler is not None:
