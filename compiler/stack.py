@@ -676,7 +676,9 @@ def _flat_function(syms: list[ca.SX], outs: list[ca.SX], n_levels: int, normal: 
     starts = np.flatnonzero(variable & ~np.r_[False, variable[:-1]])
     stops = np.flatnonzero(variable & ~np.r_[variable[1:], False]) + 1
     runs = [(int(a), int(b)) for a, b in zip(starts, stops)]
-    outputs = [ca.vertcat(*entries[a:b]) for a, b in runs]
+    # common subexpressions merged once over all outputs: SX graphs built link by link and edge by
+    # edge repeat many (the chance rows over the whole capture point: 494k → 230k instructions)
+    outputs = ca.cse([ca.vertcat(*entries[a:b]) for a, b in runs]) if runs else []
     function = ca.Function("rows_flat", list(syms), outputs, [f"p{i}" for i in range(len(syms))],
                            [f"r{k}" for k in range(len(runs))])
     return function, runs, constants

@@ -558,12 +558,17 @@ class CapturePoint(Task):
                                      "the CoM Jacobian's worst error over that change", dim=u.ANGULAR_ACCEL,
                                      minimum=0.0, exclusive_minimum=True, default=None, example="30 rad/s^2")
     chance: tuple[str, ...] = param("names", "uncertainty polytopes whose parameters are random (independent per "
-                                    "link, uniform in the polytope, mean at the controller's model): the bound of "
+                                    "link, as law says, mean at the controller's model): the bound of "
                                     "the terms chosen by terms holds with probability ≥ 1 − risk per support edge",
                                     default=(), refers="uncertainty")
     risk: float | None = param("quantity", "allowed probability that the true capture point passes an edge's chance "
                                "rows", dim=u.FRACTION,
                                minimum=0.0, exclusive_minimum=True, maximum=0.5, default=None, example="1 %")
+    law: str | None = param("choice", "what the chance rows assume of the random parameters (default uniform): "
+                            "uniform in the polytope (a rigorous sub-Gaussian tail), any law inside it with the "
+                            "model as mean (rigorous, wider: Hoeffding), or gaussian (the sum taken as normal with "
+                            "its uniform-law variance: a model, no guarantee)",
+                            choices=("uniform", "any", "gaussian"), default=None)
 
     def check(self, level, declared, rep) -> None:
         if self.terms != "position" and not (self.robust or self.chance):
@@ -582,6 +587,9 @@ class CapturePoint(Task):
         if self.risk is not None and not self.chance:
             rep.error(self.loc_of("risk"), "risk applies to chance rows only",
                       hint="name the polytopes with 'chance [links]', or drop risk")
+        if self.law is not None and not self.chance:
+            rep.error(self.loc_of("law"), "law applies to chance rows only",
+                      hint="name the polytopes with 'chance [links]', or drop law")
 
 
 @dataclass(frozen=True)

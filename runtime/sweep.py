@@ -12,7 +12,7 @@ controller of the sweep (``controllers``, from :data:`CONTROLLERS`):
   (the bound also covers the CoM velocity, drift and ω; and the CoM Jacobian on v̇);
 * **chance** — the same polytopes as random parameters, ``chance`` rows over the whole
   capture point (``terms all``, as robust-all) at risk :data:`CHANCE_RISK` per edge instead
-  of the worst case;
+  of the worst case, with the Gaussian model of the sum (:data:`CHANCE_LAW`);
 * **classic** — the same spec with the ``robust`` part of every capture-point task
   removed (eq. 3.2 instead of eqs. 3.3–3.6).
 
@@ -36,8 +36,9 @@ from lexstack.dsl.errors import LexstackError
 #: the controllers a sweep can compare, in table order
 CONTROLLERS = ("classic", "robust", "robust-velocity", "robust-all", "chance")
 DEFAULT_CONTROLLERS = ("classic", "robust")
-#: the risk per row of the ``chance`` controller
+#: the risk per row of the ``chance`` controller, and its law (as the bundled talos_chance spec)
 CHANCE_RISK = 0.01
+CHANCE_LAW = "gaussian"
 CSV_FIELDS = ("trial", "seed", "controller", "mass_error", "com_error", "fell", "fall_time_s", "fall_reason",
               "task_time_s", "task_error_mm", "solver_failures", "fallback_ticks", "relaxed_ticks", "ticks",
               "cp_violated_ticks", "cp_max_violation_mm", "sole_slip_mm", "slipped", "wall_s", "inputs")
@@ -132,7 +133,8 @@ def controller_specs(spec, mass_error: float, com_error: float,
         "robust-velocity": lambda: with_capture_point(polys, changes=lambda t: {"terms": "velocity"}),
         "robust-all": lambda: with_capture_point(polys, changes=lambda t: {"terms": "all"}),
         "chance": lambda: with_capture_point(polys, changes=lambda t: {"chance": t.robust, "robust": (),
-                                                                        "terms": "all", "risk": CHANCE_RISK}),
+                                                                        "terms": "all", "risk": CHANCE_RISK,
+                                                                        "law": CHANCE_LAW}),
     }
     return {name: variants[name]() for name in controllers}
 

@@ -1,5 +1,7 @@
 # Whole-body reaching while balancing with chance-constrained capture-point rows: the capture point stays
-# inside each edge with probability 99 % per tick when the links' parameters are random in their polytopes.
+# inside each edge with probability 99 % per tick when the links' parameters are random in their polytopes
+# (uniform, independent per link), the sum of the links' terms taken as normal (law gaussian: a model, not a
+# bound; 'law uniform' is the rigorous tail, 'law any' the one for errors of unknown law).
 # Identical to talos_robust.stack.yaml except for the capture-point bound (docs/balance.md).
 robot: {model: talos, base: floating}
 control: {mode: torque, dt: 2 ms}
@@ -44,7 +46,7 @@ stack:
       - friction_cone: {contacts: [left_sole, right_sole]}
   - level: balance        # below the physical constraints: a lost balance never asks for pulling feet
     tasks:
-      - capture_point: {support: [left_sole, right_sole], chance: [links], terms: all, risk: 1 %, margin: 2 mm}
+      - capture_point: {support: [left_sole, right_sole], chance: [links], terms: all, risk: 1 %, law: gaussian, margin: 2 mm}
   - level: tasks
     tasks:
       - frame_position: {name: reach, frame: gripper_right_base_link, target: target, kp: 10 /s^2, weight: 1}

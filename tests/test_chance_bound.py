@@ -10,6 +10,7 @@ row about half the time, so the sampler does see violations when a bound is too 
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import numpy as np
 import pinocchio as pin
@@ -279,3 +280,162 @@ def test_terms_apply_to_chance_rows_and_need_some_polytopes():
     with pytest.raises(SpecError) as err:
         parse_spec(SourceText("cp.stack", base + "level balance { capture_point(sole, terms velocity) }\n"), "stack")
     assert "terms velocity needs robust or chance" in str(err.value) and "cp.stack:6:" in str(err.value)
+
+
+# -- the laws, with the Jacobian's error over a full step box -----------------------------------
+#: the bundled specs' accel_step: the rows' slope carries d = v̇ − w to first order, the box only a
+#: remainder, so the bound must hold with the last tick's v̇ at the box's corners too
+WIDE_STEP = 30.0
+HORIZON = 0.05
+
+
+def sampled_capture_points_law(model, robot, q, v, dv, z, dt, mass, com, n, rng, law):
+    """As :func:`sampled_capture_points`, with every link at a random vertex of its box for law
+    ``vertex`` (the extreme zero-mean law inside the polytope, which only ``law any`` covers)."""
+    if law == "uniform":
+        return sampled_capture_points(model, robot, q, v, dv, z, dt, mass, com, n, rng)
+    corners = np.array(list(itertools.product((-1.0, 1.0), repeat=3)))
+    data = model.createData()
+    pin.forwardKinematics(model, data, q, v, dv)
+    uncertain = set(moving_links(robot).values())
+    N, D = np.zeros((3, n, 3)), np.zeros(n)
+    for j in range(1, model.njoints):
+        inertia = model.inertias[j]
+        lever = np.asarray(inertia.lever)
+        if j in uncertain:
+            m = inertia.mass * (1 + mass * rng.choice([-1.0, 1.0], n))
+            levers = lever + com * corners[rng.integers(0, 8, n)]
+        else:
+            m, levers = np.full(n, inertia.mass), np.tile(lever, (n, 1))
+        M, vel, acc = data.oMi[j], data.v[j], data.a[j]
+        w, al, R = vel.angular, acc.angular, M.rotation
+        vp = vel.linear + np.cross(w, levers)
+        ap = acc.linear + np.cross(al, levers) + np.cross(w, vp)
+        for k, f in enumerate((M.translation + levers @ R.T, vp @ R.T, ap @ R.T)):
+            N[k] += m[:, None] * f
+        D += m
+    c, cd, cdd = (N[k] / D[:, None] for k in range(3))
+    s = np.sqrt((c[:, 2:3] - z) / GRAVITY)
+    return c + (dt + s) * cd + s * dt * cdd
+
+
+@pytest.mark.parametrize("law, sampling, errors", [("uniform", "uniform", (0.25, 0.04)),
+                                                   ("any", "vertex", (0.1, 0.01))])
+def test_a_rigorous_law_holds_over_the_whole_step_box(law, sampling, errors):
+    """``law uniform`` under uniform errors and ``law any`` under the vertex law: the whole predicted
+    capture point passes an edge within the risk, with accel_step 30 rad/s² and the last tick's v̇
+    anywhere in the box — at its corners on odd seeds (where the row's first-order slope is furthest
+    from the truth)."""
+    c = stacks()
+    spec, robot = c["spec"], c["robot"]
+    mass, com = errors
+    # a 50 ms horizon (Δt of eq. 3.2) makes the Jacobian's error on v̇ − w (× s Δt) the largest part
+    # of the rows' uncertainty, so a slope or remainder too small shows as violations
+    chance = variant(spec, robot, mass, com, robust=(), chance=("links",), risk=RISK, terms="all",
+                     accel_step=WIDE_STEP, law=law, horizon=HORIZON)
+    classic = variant(spec, robot, 0.0, 0.0, robust=(), horizon=HORIZON)
+    rng = np.random.default_rng(5)
+    hits = trials = nominal_hits = 0
+    for seed in range(4):
+        model = controller_model(robot, seed)
+        q, v, dv = moving_state(robot, seed)
+        last_dv = dv + (WIDE_STEP * rng.choice([-1.0, 1.0], dv.shape) if seed % 2
+                        else rng.uniform(-WIDE_STEP, WIDE_STEP, dv.shape))
+        B, z, bound, _ = row_bounds(chance, robot, model, q, v, dv, last_dv)
+        _, _, nominal, _ = row_bounds(classic, robot, model, q, v, dv, None)
+        xi = sampled_capture_points_law(model, robot, q, v, dv, z, HORIZON, mass, com, 5000, rng, sampling)
+        proj = xi[:, :2] @ B.T
+        hits += int((proj > bound).sum())
+        nominal_hits += int((proj > nominal).sum())
+        trials += proj.size
+    print(f"law {law} under {sampling} errors {errors}: {hits} of {trials} past the bound")
+    assert_within_risk(hits, trials, nominal_hits)
+
+
+def test_the_uniform_law_is_broken_by_the_vertex_law_and_any_is_not():
+    """The oracle can tell the laws apart: at the corners of every link's box (zero-mean, inside the
+    polytope) the position rows of ``law uniform`` are passed far more often than the risk, those of
+    ``law any`` not at all more often."""
+    c = stacks()
+    spec, robot = c["spec"], c["robot"]
+    rates = {}
+    for law in ("uniform", "any"):
+        compiled = variant(spec, robot, 0.1, 0.01, robust=(), chance=("links",), risk=RISK, law=law)
+        hits = trials = 0
+        rng = np.random.default_rng(2)
+        for seed in range(4):
+            model = controller_model(robot, seed)
+            q, v = state(robot, seed)
+            B, bound = bound_of(compiled, robot, model, q, v)
+            z = 0.0
+            xi = sampled_capture_points_law(model, robot, q, 0 * v, 0 * v, z, compiled.dt, 0.1, 0.01, 5000, rng,
+                                            "vertex")
+            # position rows: the CoM, not the capture point (v = 0, v̇ = 0 makes them the same up to s)
+            proj = xi[:, :2] @ B.T
+            hits += int((proj > bound).sum())
+            trials += proj.size
+        rates[law] = hits / trials
+    assert rates["uniform"] > 2 * RISK and rates["any"] <= RISK / 2, rates
+
+
+def test_law_applies_to_chance_rows_only():
+    base = ("robot talos, base floating\ncontrol torque, dt 2 ms\n"
+            "contact sole = sole(frame left_sole_link, corners [[10, 5, 0], [-10, 5, 0], [-10, -5, 0]] cm, mu 0.3)\n"
+            "uncertainty links = polytope([\"*\"], mass 10 %, com 10 mm)\n"
+            "level hard dynamics { equations_of_motion(sole) }\n")
+    parse_spec(SourceText("cp.stack", base + "level balance { capture_point(sole, chance links, risk 1 %, law any) }\n"),
+               "stack")
+    for task, phrase in {"capture_point(sole, robust links, law gaussian)": "law applies to chance rows only",
+                         "capture_point(sole, chance links, risk 1 %, law normal)": "gaussian"}.items():
+        with pytest.raises(SpecError) as err:
+            parse_spec(SourceText("cp.stack", base + f"level balance {{ {task} }}\n"), "stack")
+        assert phrase in str(err.value) and "cp.stack:6:" in str(err.value)
+
+
+def test_the_linearised_slope_bounds_the_exact_fixed_point_over_the_box():
+    """The algebra of a chance row's slope (compiler/tasks/capture_point.py linearised_chance_slope),
+    against the exact root of its condition: for random link terms y_j(u) = y0_j − (u − u0) e_j and
+    F (a scale ‖y(u) + F d‖ that grows with d), u*(d) solves u = t + s0·d + (k/D) ‖y(u) + F d‖; the
+    affine u0 + c·d + R must lie above it at the box's corners and inside. Without the remainder R,
+    or with the nominal slope s0 alone, it falls below at some corner."""
+    import casadi as ca
+    from scipy.optimize import brentq
+    from lexstack.compiler.tasks.capture_point import linearised_chance_slope
+    rng = np.random.default_rng(3)
+    short_r = short_slope = 0
+    for trial in range(40):
+        links, n = int(rng.integers(3, 12)), int(rng.integers(2, 7))
+        D, k, step, t = float(rng.uniform(20, 90)), float(rng.uniform(1.5, 3.5)), float(rng.uniform(0.5, 30)), 0.0
+        e = rng.uniform(0, 0.1, links) * rng.uniform(1, 8, links)           # √c m X per link
+        a = rng.normal(scale=0.05, size=links)                               # per-link a_j
+        off = rng.normal(scale=0.02, size=(links, 3)) * rng.uniform(1, 8, links)[:, None]
+        Fm = rng.normal(scale=1e-3, size=(links, n)) * rng.uniform(0, 3)
+        Fo = rng.normal(scale=1e-3, size=(links, 3, n)) * rng.uniform(0, 3)
+        s0 = rng.normal(scale=2e-3, size=n)
+
+        def scale(u, d):
+            return np.sqrt(np.sum((e * (a - u) + Fm @ d) ** 2) + np.sum((off + Fo @ d) ** 2))
+
+        def root(d):
+            return brentq(lambda u: t + s0 @ d + k * scale(u, d) / D - u, -10, 10)
+        if k * np.linalg.norm(e) / D >= 0.9:
+            continue
+        u0 = root(np.zeros(n)) + 1e-12
+        y = np.concatenate([e * (a - u0), off.ravel()])
+        E = np.concatenate([e, np.zeros(3 * links)])
+        F = np.vstack([Fm, Fo.reshape(3 * links, n)])          # rows: the mass entries, then the offsets'
+        sums = (y @ y, E @ y, E @ E, (F.T @ y)[None, :], (E @ F)[None, :], np.sum(F * F, axis=0)[None, :])
+        c, R, valid = linearised_chance_slope(u0, *[ca.DM(v) for v in sums], ca.DM(s0[None, :]), k, D, step)
+        c, R = np.asarray(c).ravel(), float(R)
+        if not bool(valid):
+            continue
+        corners = step * np.array(list(itertools.product((-1.0, 1.0), repeat=n)))
+        inside = rng.uniform(-step, step, (20, n))
+        for d in np.vstack([corners, inside]):
+            exact = root(d)
+            assert u0 + c @ d + R >= exact - 1e-9, (trial, d, u0 + c @ d + R, exact)
+        exact_corners = np.array([root(d) for d in corners])
+        short_r += bool(np.any(u0 + corners @ c < exact_corners - 1e-9))
+        short_slope += bool(np.any(u0 + corners @ s0 < exact_corners - 1e-9))
+        assert R >= 0
+    assert short_r > 5 and short_slope > 5

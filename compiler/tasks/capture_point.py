@@ -25,6 +25,7 @@ from the robot the stack was compiled with); only the polytopes' shapes are comp
 """
 from __future__ import annotations
 
+import dataclasses
 import itertools
 
 import casadi as ca
@@ -97,7 +98,8 @@ def lower(task: S.CapturePoint, ctx: LoweringContext) -> Rows:
     beta = (dt / omega) * dJv[:2]
     if task.chance:
         links = UncertainLinkSet(ctx, task, c, polytopes=task.chance)
-        likely = ca.vertcat(*[links.chance_bound(ca.vertcat(B[i, 0], B[i, 1], 0), task.risk) for i in range(E)])
+        law = ChanceLaw.of(task)
+        likely = ca.vertcat(*[links.chance_bound(ca.vertcat(B[i, 0], B[i, 1], 0), task.risk, law) for i in range(E)])
         ub = b - B @ (alpha * cdot[:2] + beta) - likely
         return Rows(ctx.on_v(D), -ca.DM.inf(E, 1), ub, False, names)
     if not task.robust:
@@ -125,10 +127,12 @@ def robust_capture_point_rows(task: S.CapturePoint, ctx: LoweringContext, B, b, 
     this task too. With ``terms velocity`` (w = 0, no step rows) the v̇ term uses the
     controller's Ĵ.
 
-    With ``chance`` instead of ``robust`` the v̇-free part of each end is the chance bound
+    With ``chance`` instead of ``robust`` each end's bound is the chance bound
     (:meth:`UncertainLinkSet.chance_bound`) at risk/2, so the two ends of an edge together are
-    passed with probability ≤ risk; the ω range and the Jacobian reserve stay worst cases over
-    the polytopes, which hold with probability 1 since the distribution lives inside them."""
+    passed with probability ≤ risk; with ``terms all`` the Jacobian's error on v̇ − w enters that
+    bound as a tail term too (:meth:`UncertainLinkSet.jacobian_std`: ρ Σ_k σ_k instead of the
+    worst case ρ Σ_k γ_k). The ω range stays a worst case over the polytopes, which holds with
+    probability 1 since the distribution lives inside them."""
     c, J, _ = ctx.com_terms()
     full = task.terms == "all"
     nv = ctx.nv
@@ -141,6 +145,8 @@ def robust_capture_point_rows(task: S.CapturePoint, ctx: LoweringContext, B, b, 
     cz_lo = -links.bound(ca.DM([0, 0, -1]))
     E = B.shape[0]
     reserve = step * ca.sum2(links.jacobian_spread()) if full else 0.0
+    law = ChanceLaw.of(task) if task.chance else None
+    spread = step * ca.sum2(links.jacobian_std(law)) if full and law is not None else 0.0
     rows, ubs, names = [], [], []
     for end, cz in (("low", cz_lo), ("high", cz_hi)):
         s = ca.sqrt(ca.fmax(cz - z, 1e-3) / GRAVITY)
@@ -149,10 +155,17 @@ def robust_capture_point_rows(task: S.CapturePoint, ctx: LoweringContext, B, b, 
             Bi = ca.vertcat(B[i, 0], B[i, 1], 0)
             BJ = B[i, :] @ J[:2, :]
             rows.append(ctx.on_v(k2 * BJ))
-            bound = links.chance_bound(Bi, task.risk / 2, k1, k2) if task.chance else links.bound(Bi, k1, k2)
-            if full:
-                # the row holds k2 B_i Ĵ v̇; the bound has J(φ) w in it, and the step's worst case
-                bound = bound - k2 * (BJ @ w) + k2 * reserve
+            if law is not None and full:
+                slope, bound = links.chance_row(Bi, BJ, task.risk / 2, law, k1, k2, w, step, k2 * spread,
+                                                k2 * reserve)
+                rows[-1] = ctx.on_v(slope)
+            elif law is not None:
+                bound = links.chance_bound(Bi, task.risk / 2, law, k1, k2)
+            else:
+                bound = links.bound(Bi, k1, k2) + k2 * reserve
+                if full:
+                    # the row holds k2 B_i Ĵ v̇; the bound has J(φ) w in it, and the step's share
+                    bound = bound - k2 * (BJ @ w)
             ubs.append(b[i] - bound)
             names.append(f"{task.label}[edge{i}:omega_{end}]")
     A = ca.vertcat(*rows)
@@ -291,53 +304,154 @@ class UncertainLinkSet:
             return box * (ca.fabs(w[0]) + ca.fabs(w[1]) + ca.fabs(w[2])) if box > 0 else ca.SX(0)
         return ca.mmax(ca.DM(self.offsets[li]) @ w)
 
-    def chance_bound(self, Bi, risk: float, k1=None, k2=None) -> ca.SX:
+    def chance_bound(self, Bi, risk: float, law: "ChanceLaw", k1=None, k2=None, spread=0.0, reserve=0.0) -> ca.SX:
         """u with P(Biᵀ q(φ) > u) ≤ ``risk`` for q = c (k1, k2 None) or c + k1 ċ + k2 c̈₀ (as in
-        :meth:`bound`), for random parameters: per link, the mass factor
-        1 + x and the CoM offset δ independent of each other and of the other links', x uniform in
-        ±X_j and δ uniform in the ±com box (for a polytope given by vertices: δ any zero-mean
-        distribution on them); the means are the controller's model.
+        :meth:`bound`), for random parameters: per link, the mass factor 1 + x and the CoM offset δ
+        independent of the other links', with the controller's model as their mean, distributed as
+        ``law`` says (:class:`ChanceLaw`). ``spread`` [kg·m, like the proxies' square roots] is a
+        further zero-mean term's tail scale (the CoM Jacobian's error on v̇ − w, ``terms all``);
+        ``reserve`` [m] its worst case, which the worst-case alternative adds.
 
         With Y(u) = N(φ)ᵀBi − u D(φ) = Σ_j Y_j(u) + (certain links), Biᵀ q > u ⇔ Y(u) > 0. Y_j = m_j
         (1 + x)(s_j + w_j·δ), s_j = a_j − u and w_j = W_j as in :meth:`_row_terms`, has mean m_j
-        s_j, so E[Y(u)] = D̂ (t − u), t = Biᵀ q̂ of the controller's model. A uniform variable on ±a
-        is sub-Gaussian with variance proxy a²/3 (E e^{λU} = sinh(λa)/(λa) ≤ e^{λ²a²/6}), a
-        zero-mean one on [lo, hi] with ((hi − lo)/2)² (Hoeffding's lemma); conditioning on x, Y_j −
-        m_j s_j = m_j s_j x + m_j (1 + x) w_j·δ is sub-Gaussian with proxy σ_j² = m_j² (X_j² s_j²/3
-        + (1 + X_j)² v_j), v_j = ‖w_j‖² com²/3 for the box (((max − min)/2)² of w_j·δ over the
-        vertices otherwise). The links being independent, P(Y(u) > 0) ≤ risk once D̂ (t − u) +
-        sqrt(2 ℓ Σ_j σ_j²) ≤ 0, ℓ = ln(1/risk). The fixed point u = t + sqrt(2 ℓ Σ σ_j²)/D̂ is found
-        by iteration; the right side is Lipschitz in u with constant κ = sqrt(2ℓ/3) ‖m X‖₂ / D̂, so
-        u_K + κ/(1 − κ) |u_K − u_{K−1}| is above it (and every u above it qualifies). The row uses
-        the smaller of that and the worst-case :meth:`bound` (which holds with probability 1), and
-        the worst case alone when κ ≥ 0.9."""
+        s_j, so E[Y(u)] = D̂ (t − u), t = Biᵀ q̂ of the controller's model. Its centred part
+        m_j (s_j x + (1 + x) w_j·δ) has the scale σ_j² = m_j² (c_x X_j² s_j² + f(X_j) v_j) with the
+        law's constants (:class:`ChanceLaw`); the links being independent, the sum has the scale
+        σ² = Σ_j σ_j² and (Minkowski) the spread term adds to its square root. P(Y(u) > 0) ≤ risk
+        once D̂ (t − u) + k (sqrt(σ²) + spread) ≤ 0 with the law's tail factor k. The fixed point
+        u = t + k (sqrt(σ²(u)) + spread)/D̂ is found by iteration; the right side is Lipschitz in u
+        with constant κ = k sqrt(c_x) ‖m X‖₂ / D̂, so u_K + κ/(1 − κ) |u_K − u_{K−1}| is above it
+        (and every u above it qualifies). The row uses the smaller of that and the worst case
+        (:meth:`bound` plus ``reserve``, which holds with probability 1), and the worst case alone
+        when κ ≥ 0.9."""
+        safe, kappa = self._chance_fixed_point(Bi, risk, law, k1, k2, spread)[:2]
+        worst = self.bound(Bi, k1, k2) + reserve
+        return ca.if_else(kappa < 0.9, ca.fmin(safe, worst), worst)
+
+    def _chance_fixed_point(self, Bi, risk: float, law: "ChanceLaw", k1=None, k2=None, spread=0.0):
+        """(u_safe, κ, W, a, t, k) of :meth:`chance_bound` without its worst-case alternative."""
         L = self.L
         W, a_nominal, t = self._row_terms(Bi, k1, k2)
         var_offset = []
         for li in range(L):
             box = self.boxes[li]
             if box is not None:
-                var_offset.append(ca.sumsqr(W[:, li]) * box ** 2 / 3.0)
+                var_offset.append(law.box_scale(W[:, li], box))
             else:
                 reach = ca.DM(self.offsets[li]) @ W[:, li]
                 var_offset.append(((ca.mmax(reach) - ca.mmin(reach)) / 2) ** 2)
         var_offset = ca.horzcat(*var_offset)
         m, X = self.m, self.X
-        ell = float(np.log(1.0 / risk))
-        offset_part = ca.sum2(m ** 2 * (1 + X) ** 2 * var_offset)
+        k = law.tail(risk)
+        offset_part = ca.sum2(m ** 2 * law.factor_scale(X) * var_offset)
 
         def step(u):
             s = a_nominal - u
-            proxy = ca.sum2(m ** 2 * X ** 2 * s ** 2) / 3 + offset_part
-            return t + ca.sqrt(2 * ell * proxy) / self.D_total
+            proxy = law.mass_coefficient * ca.sum2(m ** 2 * X ** 2 * s ** 2) + offset_part
+            return t + k * (ca.sqrt(proxy) + spread) / self.D_total
 
         u_prev, u = t, step(t)
         for _ in range(CHANCE_ITERATIONS - 1):
             u_prev, u = u, step(u)
-        kappa = np.sqrt(2 * ell / 3) * ca.norm_2((m * X).T) / self.D_total
+        kappa = k * np.sqrt(law.mass_coefficient) * ca.norm_2((m * X).T) / self.D_total
         safe = u + kappa / (1 - ca.fmin(kappa, 0.9)) * ca.fabs(u - u_prev)
-        worst = self.bound(Bi, k1, k2)
-        return ca.if_else(kappa < 0.9, ca.fmin(safe, worst), worst)
+        return safe, kappa, W, a_nominal, t, k
+
+    def chance_row(self, Bi, BJ, risk: float, law: "ChanceLaw", k1, k2, w, step: float, spread, reserve):
+        """(c 1×nv, o): a chance row over the whole capture point at v̇ = w + d, |d_k| ≤ ``step``,
+        whose bound on Biᵀ ξ is U(d) = c v̇ + o (the row: c v̇ ≤ b_i − o): P(Biᵀ ξ(φ) > U(d)) ≤ risk
+        for every such d. ``BJ`` = Biᵀ Ĵ_com,xy (1×nv), ``spread``/``reserve`` the Jacobian's
+        tail scale and worst case over the step box (for the fallback, :meth:`chance_bound`).
+
+        Per link the scale of the centred Y_j(u) is a Euclidean norm of an affine function of
+        (u, d): ‖y_j(u) + F_j d‖ with y_j = (√c_x m_j X_j (a_j − u), √f m_j (com/√3) W_j) and F_j's
+        column k = k2 (√c_x m_j X_j Biᵀ g_jk, √f m_j (com/√3) R_jᵀ(Bi × ω_k)) (g_jk, ω_k: the
+        linear and angular velocity of link j's CoM point per unit v_k, 0 unless dof k moves it).
+        With u0 the safe fixed point at d = 0, y0 = y(u0) and e the unit-u direction (√c_x m_j X_j),
+        ‖a + b‖ ≤ ‖a‖ + aᵀb/‖a‖ + ‖b‖²/(2‖a‖) gives U(d) = u0 + cᵀd + R with the slope
+        c = (k2 Biᵀ Ĵ + (k/D̂) Fᵀy0/‖y0‖)/(1 + β), β = (k/D̂) eᵀy0/‖y0‖ (|β| ≤ κ), and R the smaller
+        root of α (ρS + R‖e‖)² = R (1 + β), α = k/(2 D̂ ‖y0‖), S = Σ_k ‖F_k − e c_k‖: the first-order
+        effect of d is in the row's slope, only a second-order remainder is kept for the box. When
+        that has no root (κ ≥ 0.9, a box too wide for the scale), the row is :meth:`chance_bound`'s
+        (slope k2 Biᵀ Ĵ, the Jacobian's tail added for the whole box) — as for the ``any`` law and
+        polytopes given by vertices, whose scales are not Euclidean norms."""
+        fallback = (k2 * BJ, self.chance_bound(Bi, risk, law, k1, k2, spread, reserve) - k2 * (BJ @ w))
+        if law.l1_box or any(box is None for box in self.boxes):
+            return fallback
+        u0, kappa, W, a_nominal, t, k = self._chance_fixed_point(Bi, risk, law, k1, k2)
+        m, X = self.m, self.X
+        cx = np.sqrt(law.mass_coefficient)
+        D = self.D_total
+        Jlin, Jang = self.Jw[:3, :], self.Jw[3:, :]
+        from ..kinematics import skew
+        y_norm2 = 0.0
+        Fy = ca.SX.zeros(1, self.ctx.nv)          # Fᵀ y0
+        eF = ca.SX.zeros(1, self.ctx.nv)          # eᵀ F_k
+        F2 = ca.SX.zeros(1, self.ctx.nv)          # ‖F_k‖²
+        e2 = 0.0
+        ey = 0.0
+        bx, by = Bi[0], Bi[1]
+        for li in range(self.L):
+            Xl, box = float(X[0, li]), self.boxes[li]
+            ml = m[0, li]
+            Rl = self.Rot[:, 3 * li: 3 * li + 3]
+            e_l = cx * ml * Xl
+            y_mass = e_l * (a_nominal[0, li] - u0)
+            d_scale = np.sqrt(float(law.factor_scale(Xl))) * box / np.sqrt(3.0)
+            wv = Rl @ W[:, li]                                                            # world
+            y_norm2 = y_norm2 + y_mass ** 2 + (d_scale * ml) ** 2 * ca.sumsqr(W[:, li])
+            e2, ey = e2 + e_l ** 2, ey + e_l * y_mass
+            dofs = np.nonzero(self.mask[:, li])[0]
+            if not dofs.size:
+                continue
+            pc = self.P[:, li] + Rl @ self.c[:, li]
+            cols = [int(kk) for kk in dofs]
+            Gl = Jlin[:, cols] - skew(pc) @ Jang[:, cols]                                   # 3×|dofs|
+            om = Jang[:, cols]
+            f_mass = k2 * e_l * (bx * Gl[0, :] + by * Gl[1, :])                             # 1×|dofs|
+            cross = ca.vertcat(by * om[2, :], -bx * om[2, :], bx * om[1, :] - by * om[0, :])  # Bi × ω_k, world
+            f_delta2 = (k2 * d_scale * ml) ** 2 * ca.sum1(cross * cross)
+            fy = f_mass * y_mass + (k2 * d_scale ** 2 * ml ** 2) * (wv.T @ cross)
+            for pos, kk in enumerate(cols):
+                Fy[0, kk] += fy[0, pos]
+                eF[0, kk] += e_l * f_mass[0, pos]
+                F2[0, kk] += f_mass[0, pos] ** 2 + f_delta2[0, pos]
+        c, R, valid = linearised_chance_slope(u0, y_norm2, ey, e2, Fy, eF, F2, k2 * BJ, k, D, step)
+        valid = ca.logic_and(valid, kappa < 0.9)
+        offset = u0 + R - c @ w
+        # the refined row where it exists and is not looser at v̇ = w than the fallback's
+        use = ca.logic_and(valid, u0 + R <= fallback[1] + k2 * (BJ @ w))
+        return (ca.if_else(use, c, fallback[0]), ca.if_else(use, offset, fallback[1]))
+
+    def jacobian_std(self, law: "ChanceLaw") -> ca.SX:
+        """σ (1×nv): for every horizontal unit Bi, the scale (as in :meth:`chance_bound`) of
+        Biᵀ (J_com(φ) − Ĵ_com)_k D(φ), the CoM Jacobian's error on v̇_k weighted by the mass.
+
+        Its numerator Σ_j m_j ((1 + x) (g_jk + J^ω_k × R_j δ) − Ĵ_k) − (Σ_j m_j x) Ĵ_k... is, per
+        link, m_j (x (g_jk − Ĵ_k) + (1 + x) J^ω_k × R_j δ) with g_jk the velocity of link j's CoM
+        point per unit v_k (0 unless dof k moves the link): scale² m_j² (c_x X_j² ‖(g_jk − Ĵ_k)_xy‖²
+        + f(X_j) e_j ‖J^ω_k‖²) with e_j the law's scale of a unit direction's reach over the CoM
+        polytope (Biᵀ(ω × Rδ) = (R_jᵀ(Bi × ω))·δ and ‖Bi × ω‖ ≤ ‖ω‖). Independent links: the squares
+        add. The row's v̇ − w lies in the ±ρ box, so its term's scale is at most ρ Σ_k σ_k
+        (Minkowski), the chance counterpart of :meth:`jacobian_spread`."""
+        Jlin, Jang = self.Jw[:3, :], self.Jw[3:, :]
+        _, Jc, _ = self.ctx.com_terms()
+        ang2 = ca.sum1(Jang * Jang)                                                        # 1×nv
+        total = ca.SX.zeros(1, self.ctx.nv)
+        from ..kinematics import skew
+        for li in range(self.L):
+            Rl = self.Rot[:, 3 * li: 3 * li + 3]
+            pc = self.P[:, li] + Rl @ self.c[:, li]
+            mrow = ca.DM(self.mask[:, li].reshape(1, -1))
+            G = (Jlin - skew(pc) @ Jang) * ca.repmat(mrow, 3, 1)
+            d = G[:2, :] - Jc[:2, :]
+            X = float(self.X[0, li])
+            box = self.boxes[li]
+            reach = (law.unit_box_scale(box) if box is not None
+                     else float(np.linalg.norm(self.offsets[li], axis=1).max()) ** 2)
+            total += self.m[0, li] ** 2 * (law.mass_coefficient * X ** 2 * ca.sum1(d * d)
+                                           + law.factor_scale(X) * reach * ang2 * mrow)
+        return ca.sqrt(total)
 
     def jacobian_spread(self) -> ca.SX:
         """γ (1×nv): for every φ in the polytopes and every horizontal unit Bi,
@@ -362,6 +476,87 @@ class UncertainLinkSet:
             X = float(self.X[0, li])
             total += self.m[0, li] * (X * spread + (1 + X) * rho * nang * mrow)
         return total / self.D_min
+
+
+def linearised_chance_slope(u0, y_norm2, ey, e2, Fy, eF, F2, slope0, k: float, D, step: float):
+    """(c, R, valid) of :meth:`UncertainLinkSet.chance_row`: for the condition
+    t + slope0·d + (k/D) ‖y0 − (u − u0) e + F d‖ ≤ u, which u0 meets at d = 0, the affine
+    u = u0 + c·d + R meets it for every |d_k| ≤ ``step`` where ``valid``. Given by the sums
+    ‖y0‖² (``y_norm2``), eᵀy0, ‖e‖², Fᵀy0 (1×n), eᵀF_k, ‖F_k‖² (1×n); CasADi expressions or numbers."""
+    y_norm = ca.sqrt(ca.fmax(y_norm2, 1e-30))
+    beta = (k / D) * ey / y_norm
+    c = (slope0 + (k / D) * Fy / y_norm) / (1 + beta)
+    G2 = ca.fmax(F2 - 2 * c * eF + c ** 2 * e2, 0)
+    S = ca.sum2(ca.sqrt(G2))
+    alpha = k / (2 * D * y_norm)
+    e_norm = ca.sqrt(e2)
+    p = (1 + beta) - 2 * alpha * step * S * e_norm
+    C = alpha * step ** 2 * S ** 2
+    disc = p ** 2 - 4 * alpha * e_norm ** 2 * C
+    R = 2 * C / ca.fmax(p + ca.sqrt(ca.fmax(disc, 0)), 1e-12)
+    valid = ca.logic_and(ca.logic_and(p > 0, disc >= 0), 1 + beta > 0)
+    return c, R, valid
+
+
+@dataclasses.dataclass(frozen=True)
+class ChanceLaw:
+    """What a chance row assumes of each link's random mass factor 1 + x (|x| ≤ X) and CoM offset δ
+    (in the link's polytope), independent across links, with the controller's model as the mean of
+    each link's mass and of its first moment m c; and how it turns a scale into a tail.
+
+    * ``uniform`` — x uniform in ±X, δ uniform in the ±com box, independent (for a polytope given
+      by vertices: any zero-mean law on them). Rigorous: a uniform variable on ±a is sub-Gaussian
+      with variance proxy a²/3 (its variance), a bounded zero-mean one with ((hi − lo)/2)²
+      (Hoeffding's lemma); the factor (1 + x) on δ's term is bounded by (1 + X)². Tail: P(Y > k σ)
+      ≤ e^{−k²/2}, k = sqrt(2 ln(1/risk)) (3.03 at 1 %).
+    * ``any`` — any law inside the polytope with those means (the vertex law too): Hoeffding's
+      lemma for every term — proxy X² for x, (com ‖w‖₁)² for w·δ over the box. Rigorous, wider.
+    * ``gaussian`` — the sum treated as normal with its exact variance under the uniform law
+      (variance X²/3 for x, ‖w‖² com²/3 for w·δ, E(1 + x)² = 1 + X²/3): k = Φ⁻¹(1 − risk) (2.33 at
+      1 %). A model, not a bound: it holds as far as the central limit theorem does for the
+      robot's few dozen links.
+    """
+
+    name: str
+    #: c_x: the scale of x per X², and whether the tail is Gaussian
+    mass_coefficient: float
+    gaussian: bool
+    #: whether δ's box term uses the ℓ1 reach (any law) or the uniform variance
+    l1_box: bool
+    #: whether (1 + x)² is bounded by (1 + X)² (sub-Gaussian proxies) or averaged (variance)
+    worst_factor: bool
+
+    @staticmethod
+    def of(task: S.CapturePoint) -> "ChanceLaw":
+        return CHANCE_LAWS[task.law or "uniform"]
+
+    def tail(self, risk: float) -> float:
+        """k with P(Y > k σ) ≤ risk for a sum Y of scale σ under this law."""
+        if self.gaussian:
+            from statistics import NormalDist
+            return NormalDist().inv_cdf(1.0 - risk)
+        return float(np.sqrt(2.0 * np.log(1.0 / risk)))
+
+    def factor_scale(self, X):
+        """The bound on (1 + x)² that multiplies δ's term (X a number or a 1×L row)."""
+        return (1 + X) ** 2 if self.worst_factor else 1 + X ** 2 / 3
+
+    def box_scale(self, w, box: float):
+        """The scale² of w·δ for δ in the ±``box`` box (w a 3-vector, link frame)."""
+        if self.l1_box:
+            return (box * (ca.fabs(w[0]) + ca.fabs(w[1]) + ca.fabs(w[2]))) ** 2
+        return ca.sumsqr(w) * box ** 2 / 3.0
+
+    def unit_box_scale(self, box: float) -> float:
+        """The largest scale² of u·δ over the ±``box`` box for a unit vector u (‖u‖₁ ≤ √3)."""
+        return 3.0 * box ** 2 if self.l1_box else box ** 2 / 3.0
+
+
+CHANCE_LAWS = {
+    "uniform": ChanceLaw("uniform", 1.0 / 3.0, gaussian=False, l1_box=False, worst_factor=True),
+    "any": ChanceLaw("any", 1.0, gaussian=False, l1_box=True, worst_factor=True),
+    "gaussian": ChanceLaw("gaussian", 1.0 / 3.0, gaussian=True, l1_box=False, worst_factor=False),
+}
 
 
 def uncertain_joints(ctx: LoweringContext, task: S.CapturePoint, names: tuple[str, ...],
