@@ -114,7 +114,7 @@ def scenario_schema() -> dict:
         props[key] = {"type": "array", "items": {"anyOf": items}}
     for key, cls in (("initial", SC.Initial), ("trajectory", SC.TrajectorySupply),
                      ("synthetic_distances", SC.SyntheticDistances), ("model_errors", SC.ModelErrors),
-                     ("fall", SC.Fall)):
+                     ("fall", SC.Fall), ("floor", SC.Floor)):
         props[key] = body(cls)
     props["targets"] = {"type": "object", "additionalProperties": body(SC.TargetSupply)}
     props["overrides"] = {"type": "object", "additionalProperties": {"type": "object"},

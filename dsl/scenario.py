@@ -283,7 +283,7 @@ class Override(Node):
 
 SECTIONS = ("scenario", "description", "robot", "duration", "seed", "timestep", "initial", "trajectory",
             "targets", "obstacles", "synthetic_distances", "perturbations", "sensor_faults", "model_errors",
-            "fall", "phases", "overrides")
+            "fall", "floor", "phases", "overrides")
 _SCALARS = ("scenario", "description", "robot", "duration", "seed", "timestep")
 
 
@@ -347,6 +347,7 @@ def parse_scenario(source: SourceText) -> Scenario:
     one("synthetic_distances", SyntheticDistances)
     one("model_errors", ModelErrors)
     one("fall", Fall)
+    one("floor", Floor)
     many("obstacles", OBSTACLE_KINDS, "obstacle")
     many("perturbations", (Push,), "perturbation")
     many("sensor_faults", (SensorFault,), "sensor fault")

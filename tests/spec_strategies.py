@@ -224,7 +224,7 @@ def _task(cls, mode, sensors, contacts, uncertainties, name):
         names = tuple(u.name for u in uncertainties)
         # one consistent reading of the polytopes: worst case (with its terms, and accel_step
         # only for terms all), chance (with a risk), or none at all
-        fixed.update(robust=names, chance=(), risk=None, accel_step=None)
+        fixed.update(robust=names, chance=(), risk=None, accel_step=None, law=None)
         if names:
             o["terms"] = st.sampled_from(["position", "velocity"])
         else:
@@ -245,6 +245,7 @@ def _capture_point_variant(draw, task):
         return dataclasses.replace(task, terms="all", accel_step=step)
     if how == "chance":
         risk = draw(st.floats(1e-4, 0.5, allow_nan=False))
-        return dataclasses.replace(task, robust=(), terms="position", chance=task.robust, risk=risk)
+        law = draw(st.sampled_from([None, "uniform", "any", "gaussian"]))
+        return dataclasses.replace(task, robust=(), terms="position", chance=task.robust, risk=risk, law=law)
     return task
 

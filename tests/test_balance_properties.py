@@ -3,6 +3,7 @@ the equations of motion hold at the solution."""
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pinocchio as pin
@@ -15,6 +16,9 @@ from lexstack.dsl import load_spec
 from lexstack.runtime.hqp import HQPSolver, LevelProblem, violation
 
 from conftest import SPECS
+
+#: the default friction pyramid's faces are μ cos(π/4): its edges lie on the cone (friction_cone fit inscribed)
+INSCRIBED = math.cos(math.pi / 4)
 
 _cache = {}
 
@@ -143,7 +147,7 @@ def test_friction_rows_admit_exactly_the_forces_in_the_pyramid(f, seed):
     A, lb, ub, ti = rows_of(compiled, robot, q, v, "friction_cone")
     info = compiled.contacts["left_sole"]
     assert not info["wrench"] and info["size"] == 12
-    mu = info["mu"]
+    mu = info["mu"] * INSCRIBED          # the pyramid's faces: inscribed in the cone by default
     x = np.zeros(compiled.n)
     x[info["force_start"]: info["force_start"] + 3] = f              # corner 0 of the left sole
     rows = slice(0, 5)                                               # its 4 faces and its normal row
@@ -153,6 +157,8 @@ def test_friction_rows_admit_exactly_the_forces_in_the_pyramid(f, seed):
     fl = R.T @ np.asarray(f)                                         # in the contact frame
     inside = abs(fl[0]) <= mu * fl[2] + 1e-9 and abs(fl[1]) <= mu * fl[2] + 1e-9 and fl[2] >= 5.0 - 1e-9
     assert inside_rows == inside
+    if inside_rows:                                                  # never beyond the true cone
+        assert np.hypot(fl[0], fl[1]) <= info["mu"] * fl[2] + 1e-9
 
 
 def corner_forces_make(wrench_local, corners, mu, forces=False, slack=0.0):
@@ -196,7 +202,7 @@ def test_a_wrench_contacts_friction_rows_admit_exactly_what_its_corner_forces_ma
     pin.framesForwardKinematics(robot.model, data, q)
     Rs = data.oMf[robot.frame_id("left_sole_link")].rotation
     corners = np.asarray(info["corners"])
-    G = generators(corners, info["mu"], 4)
+    G = generators(corners, info["mu"] * INSCRIBED, 4)
     picks = rng.choice(len(G), size=rng.integers(1, 7), replace=False)
     w_local = G[picks].T @ rng.uniform(0.1, 1.0, len(picks)) * 400.0
     direction = rng.normal(size=6)
@@ -210,7 +216,7 @@ def test_a_wrench_contacts_friction_rows_admit_exactly_what_its_corner_forces_ma
     assert np.all(A[16:32] @ x == 0)                                  # the right sole's rows do not see it
     if abs(slack) < 1e-6 * np.linalg.norm(w_local):
         return                                                        # on a face within round-off
-    assert (slack <= 0) == corner_forces_make(w_local, corners, info["mu"])
+    assert (slack <= 0) == corner_forces_make(w_local, corners, info["mu"] * INSCRIBED)
 
 
 @settings(max_examples=12, deadline=None)
@@ -255,7 +261,7 @@ def test_a_wrench_contact_solves_the_hierarchy_its_corner_forces_solve(seed):
         R = vw[f"{name}_R"]
         local = np.concatenate([R.T @ rw.x[s: s + 3], R.T @ rw.x[s + 3: s + 6]])
         # in the corners' cone: to round-off, for a solution on its faces
-        forces = corner_forces_make(local, np.asarray(info["corners"]), info["mu"], forces=True,
+        forces = corner_forces_make(local, np.asarray(info["corners"]), info["mu"] * INSCRIBED, forces=True,
                                     slack=1e-7 * (1 + np.abs(local).max()))
         assert forces is not None
         for k, f in enumerate(forces.reshape(-1, 3)):
