@@ -67,6 +67,8 @@ class TickInputs:
         #: the decision vector x of the last solved tick (the controller sets it; None after a reset
         #: or a tick that solved nothing) — what :class:`~lexstack.compiler.records.PreviousSolution` reads
         self.previous: np.ndarray | None = None
+        #: the last joint velocity commands sent, newest first (velocity mode; the controller keeps them)
+        self.commands: list[np.ndarray] | None = None
         #: what records keep from tick to tick within a run (e.g. the last skin readings); cleared at reset
         self._run: dict = {}
 
@@ -111,7 +113,7 @@ class TickInputs:
             pin.jacobianCenterOfMass(model, data, q, False)
             M = data.M
         return TickState(q, v, sensors, refs, targets, M, model, data, self._frame_ids, self.initial_pose,
-                         self.com_initial, self._memo, self.previous, self._run)
+                         self.com_initial, self._memo, self.previous, self._run, self.commands)
 
     def values(self, q: np.ndarray, v: np.ndarray, sensors: dict[str, np.ndarray],
                refs: dict[str, tuple[np.ndarray, np.ndarray]],

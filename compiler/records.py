@@ -26,10 +26,10 @@ class TickState:
     and data (kinematics and dynamics already computed), and what is fixed at reset."""
 
     __slots__ = ("q", "v", "sensors", "refs", "targets", "M", "model", "data", "frame_ids", "initial_pose",
-                 "com_initial", "cache", "memo", "previous", "run")
+                 "com_initial", "cache", "memo", "previous", "run", "commands")
 
     def __init__(self, q, v, sensors, refs, targets, M, model, data, frame_ids, initial_pose, com_initial, memo,
-                 previous=None, run=None):
+                 previous=None, run=None, commands=None):
         self.q, self.v, self.sensors, self.refs, self.targets, self.M = q, v, sensors, refs, targets, M
         self.model, self.data, self.frame_ids = model, data, frame_ids
         self.initial_pose, self.com_initial = initial_pose, com_initial
@@ -37,6 +37,7 @@ class TickState:
         self.memo = memo                # kept across ticks (reset with the controller model)
         self.previous = previous        # the decision vector x of the last solved tick, or None
         self.run = run if run is not None else {}   # kept across the ticks of one run (cleared at reset)
+        self.commands = commands        # the last joint commands sent, newest first (velocity mode), or None
 
 
 def frame_pose(t: TickState, fid: int) -> tuple[np.ndarray, np.ndarray]:
@@ -352,6 +353,22 @@ class PreviousSolution(TickInput):
 
 
 @dataclass(frozen=True)
+class LastCommand(TickInput):
+    """The joint velocity command sent ``back`` ticks ago (1: the last one) [rad/s], (n_act,):
+    what the robot received, the fallback's command included. The controller starts a run with
+    the joint velocities of its state at reset in their place (the robot's own motion continues
+    from there); without a controller keeping them, the state's joint velocities now."""
+
+    back: int
+    size: int
+
+    def value(self, t):
+        if t.commands is None or len(t.commands) < self.back:
+            return t.v[len(t.v) - self.size:]
+        return t.commands[self.back - 1]
+
+
+@dataclass(frozen=True)
 class ObstacleApproach(TickInput):
     """Per cell of a skin group, the rate [m/s] at which the obstacle it sees approaches by its own
     motion (≤ 0; 0 when it recedes or nothing is seen): the change of the reading since the last
@@ -401,7 +418,7 @@ class ObstacleApproach(TickInput):
 
 RECORDS = {cls.__name__: cls for cls in (StateInput, SensorReadings, JointReference, TargetPose, InitialCom,
                                          ModelTerm, FrameQuantity, SupportPolygon, UncertainLinks,
-                                         PreviousSolution, ObstacleApproach)}
+                                         PreviousSolution, LastCommand, ObstacleApproach)}
 
 
 def record_from_json(data: dict) -> TickInput:

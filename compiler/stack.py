@@ -35,11 +35,11 @@ from .robots import RobotModel, inertia_hash
 from .skin import SkinCell, SkinError, expand_sensors
 from .tasks import FAMILIES, LOWERINGS
 
-FORMAT_VERSION = 12     # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
+FORMAT_VERSION = 13     # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
 #                         7: a planned reference's ahead; 8: contacts held as one wrench; 9: an input per parameter;
 #                         10: the inverse Cholesky factor of the last level's objective, and a flat
 #                         function of the rows' non-constant entries only; 11: the least-distance
-#                         linear term −R⁻ᵀLᵀb; 12: the monitored rows of a task and their unit
+#                         linear term −R⁻ᵀLᵀb; 12: the monitored rows of a task and their unit; 13: command limits
 #: the compiled function returns the inverse Cholesky factor of the last level's objective from this
 #: many decision variables on (a humanoid's 50: the solver's own factorisation is most of its setup;
 #: an arm's 6: nothing to save)
@@ -138,8 +138,12 @@ class CompiledStack:
                  params: list[ParamSlot], function: ca.Function, flat: ca.Function, n_act: int,
                  cells: dict[str, list[SkinCell]], contacts: dict, references: dict,
                  model_hash: str, inertia_tasks: tuple[str, ...], flat_runs: list[tuple[int, int]],
-                 flat_constants: np.ndarray):
+                 flat_constants: np.ndarray, command_limits: dict | None = None):
         self.spec_text = spec_text
+        #: velocity mode: per actuated joint the tightest ``acceleration`` [rad/s²] and ``jerk``
+        #: [rad/s³] bounds the stack's acceleration_limits and jerk_limits tasks put on the command
+        #: (inf where none): what the fallback's braking obeys
+        self.command_limits = command_limits or {}
         #: content hash (:func:`~lexstack.compiler.robots.inertia_hash`) of the model compiled with
         self.model_hash = model_hash
         #: tasks whose rows hold that model's inertias as constants (e.g. a velocity-mode ``com``);
@@ -333,7 +337,7 @@ class CompiledStack:
             "params": [{"name": p.name, "rows": p.rows, "cols": p.cols, "input": p.input.to_json(), "doc": p.doc}
                        for p in self.params],
             "cells": {g: [asdict(c) for c in cs] for g, cs in self.cells.items()},
-            "contacts": self.contacts, "references": self.references,
+            "contacts": self.contacts, "references": self.references, "command_limits": self.command_limits,
             "codegen_library": self.codegen_library, "model_hash": self.model_hash,
             "inertia_tasks": list(self.inertia_tasks), "flat_runs": self.flat_runs, "flat_size": self.n_out,
             "flat_constants": {str(i): float(self.flat_constants[i]) for i in np.flatnonzero(self.flat_constants)},
@@ -369,6 +373,7 @@ class CompiledStack:
                     cells={g: [SkinCell(**{**c, "position": tuple(c["position"]), "normal": tuple(c["normal"])})
                                for c in cs] for g, cs in meta["cells"].items()},
                     contacts=meta["contacts"], references=meta["references"],
+                    command_limits=meta["command_limits"],
                     model_hash=meta["model_hash"], inertia_tasks=tuple(meta["inertia_tasks"]),
                     flat_runs=[tuple(r) for r in meta["flat_runs"]],
                     flat_constants=_constants_from_json(meta["flat_constants"], meta["flat_size"]))
@@ -473,8 +478,27 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
                   for name, c in ctx.contacts.items()},
         references=_references(spec), model_hash=inertia_hash(robot.model),
         inertia_tasks=tuple(inertia_tasks), flat_runs=flat_runs, flat_constants=flat_constants,
+        command_limits=_command_limits(spec, robot, ctx.mode),
     )
     return stack
+
+
+def _command_limits(spec: S.Spec, robot: RobotModel, mode: str) -> dict:
+    """Per actuated joint, the tightest acceleration and jerk bounds on a velocity command (see
+    :attr:`CompiledStack.command_limits`); {} in torque mode or without such tasks."""
+    if mode != "velocity":
+        return {}
+    import fnmatch
+    out: dict[str, list[float]] = {}
+    for _, task in spec.tasks():
+        kind = {S.AccelerationLimits: "acceleration", S.JerkLimits: "jerk"}.get(type(task))
+        if kind is None:
+            continue
+        bounds = out.setdefault(kind, [float("inf")] * robot.n_actuated)
+        for i, name in enumerate(robot.joints):
+            if any(fnmatch.fnmatchcase(name, p) for p in task.joints):
+                bounds[i] = min(bounds[i], float(task.max))
+    return out
 
 
 def _check_planned(spec: S.Spec, rep: Reporter) -> None:

@@ -360,12 +360,27 @@ class VelocityLimits(Task):
 
 @dataclass(frozen=True)
 class AccelerationLimits(Task):
-    """|v̇_j| ≤ max for the actuated joints (torque mode)."""
+    """|v̇_j| ≤ max for the actuated joints: in torque mode on the decision v̇; in velocity mode on
+    the change of the joint velocity command from the last one sent, |q̇ − q̇_last| ≤ max · dt."""
 
     KIND = "acceleration_limits"
-    MODES = ("torque",)
+    MODES = ("torque", "velocity")
     max: float = param("quantity", "joint acceleration bound", dim=u.ANGULAR_ACCEL, minimum=0.0,
                        exclusive_minimum=True, example="10 rad/s^2")
+    joints: tuple[str, ...] = param("strings", "joint name patterns (default all)", default=("*",),
+                                    refers="joint pattern")
+
+
+@dataclass(frozen=True)
+class JerkLimits(Task):
+    """The joint velocity command's second difference over the last two commands sent,
+    |q̇ − 2 q̇₁ + q̇₂| ≤ max · dt² (velocity mode): what a robot that rejects discontinuous
+    commands (acceleration or jerk beyond its limits) accepts."""
+
+    KIND = "jerk_limits"
+    MODES = ("velocity",)
+    max: float = param("quantity", "joint jerk bound", dim=u.ANGULAR_JERK, minimum=0.0,
+                       exclusive_minimum=True, example="5000 rad/s^3")
     joints: tuple[str, ...] = param("strings", "joint name patterns (default all)", default=("*",),
                                     refers="joint pattern")
 

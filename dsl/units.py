@@ -32,10 +32,11 @@ MASS = Dimension("mass", "kg", "a mass")
 SPEED = Dimension("speed", "m/s", "a speed")
 ANGULAR_SPEED = Dimension("angular_speed", "rad/s", "an angular speed")
 ANGULAR_ACCEL = Dimension("angular_accel", "rad/s^2", "an angular acceleration")
+ANGULAR_JERK = Dimension("angular_jerk", "rad/s^3", "an angular jerk")
 DIMENSIONLESS = Dimension("dimensionless", "", "a plain number")
 
 DIMENSIONS = {d.name: d for d in (LENGTH, ANGLE, TIME, RATE, STIFFNESS, FRACTION, FORCE, TORQUE,
-                                  MASS, SPEED, ANGULAR_SPEED, ANGULAR_ACCEL, DIMENSIONLESS)}
+                                  MASS, SPEED, ANGULAR_SPEED, ANGULAR_ACCEL, ANGULAR_JERK, DIMENSIONLESS)}
 
 # unit symbol -> (dimension, factor to SI)
 UNITS: dict[str, tuple[Dimension, float]] = {
@@ -64,6 +65,8 @@ UNITS: dict[str, tuple[Dimension, float]] = {
     "deg/s": (ANGULAR_SPEED, math.pi / 180.0),
     "rad/s^2": (ANGULAR_ACCEL, 1.0),
     "deg/s^2": (ANGULAR_ACCEL, math.pi / 180.0),
+    "rad/s^3": (ANGULAR_JERK, 1.0),
+    "deg/s^3": (ANGULAR_JERK, math.pi / 180.0),
 }
 
 

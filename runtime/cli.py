@@ -205,7 +205,9 @@ def cmd_schema(args) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(extra_commands=()) -> argparse.ArgumentParser:
+    """The parser of every command; ``extra_commands``: functions that add the commands of the
+    layers above the runtime (the drivers, see ``lexstack.cli``) to its subparsers."""
     p = argparse.ArgumentParser(prog="lexstack", description="Declarative prioritized robot control.")
     p.add_argument("--version", action="version", version=f"lexstack {_version()}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
@@ -230,12 +232,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     from lexstack.runtime import commands
     commands.register(sub)
+    for register in extra_commands:
+        register(sub)
 
     return p
 
 
 #: commands that run controllers: BLAS single-threaded in them (see lexstack.runtime.threads)
-COMPUTING_COMMANDS = ("run", "bench", "sweep", "reproduce")
+COMPUTING_COMMANDS = ("run", "bench", "sweep", "reproduce", "drive")
 
 
 class _SpecWarnings:
@@ -262,8 +266,8 @@ class _SpecWarnings:
             print(d.render(), file=sys.stderr)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+def main(argv: list[str] | None = None, extra_commands=()) -> int:
+    parser = build_parser(extra_commands)
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:

@@ -14,7 +14,9 @@ sensor readings and any reference updates, and
 
 Fallback policy (never a dropped row: a tick with a fault does not solve at all):
 
-* velocity mode — hold: zero joint velocity;
+* velocity mode — hold: zero joint velocity; with ``acceleration_limits`` or ``jerk_limits`` in
+  the stack, the fastest stop those limits allow from the last commands sent
+  (:func:`braking_command`), so a robot that rejects discontinuous commands accepts it;
 * torque mode — the last valid torque command, or gravity compensation of the
   controller's model when there is none yet.
 
@@ -235,10 +237,12 @@ class Controller:
         return tuple(out)
 
     # -- lifecycle --------------------------------------------------------------------------
-    def reset(self, state: RobotState) -> None:
+    def reset(self, state: RobotState, last_command: np.ndarray | None = None) -> None:
         """Start a run from ``state``: the references' time origin, relative targets and the
         initial CoM and contact poses are taken from it; counters and the fallback memory
-        are cleared."""
+        are cleared. Velocity mode: ``last_command`` (n_act, rad/s) is the joint velocity command
+        the robot follows now, held (as the last two commands sent, what acceleration and jerk rows
+        continue from); default the state's joint velocities."""
         q = self._checked_vector(state.q, self.robot.nq, "q")
         self.tick_inputs.reset(q)
         if self.references is not None:
@@ -246,6 +250,10 @@ class Controller:
         self.references = References(self.compiled, self.robot, self.scenario, q, self.planning)
         self.counters = dict.fromkeys(COUNTERS, 0)
         self._last_torque = None
+        if self.mode == "velocity":
+            v0 = (np.asarray(state.v, dtype=float)[self._base_nv:] if last_command is None
+                  else self._checked_vector(last_command, self.robot.n_actuated, "last_command")).copy()
+            self.tick_inputs.commands = [v0, v0.copy()]     # the robot's motion continues from there
         self._tick = 0
         self._logged = 0
         self._joint_overrides = {}
@@ -275,6 +283,13 @@ class Controller:
         waits until it is known whether a planning query in flight has answered by ``time_s``; that
         wait is the simulation's, outside the tick's timings. With ``arrival`` (the default) it never
         waits."""
+        out = self._step(state, sensors, references, time_s)
+        commands = self.tick_inputs.commands
+        if commands is not None:
+            self.tick_inputs.commands = [np.array(out.command, dtype=float), commands[0]]
+        return out
+
+    def _step(self, state: RobotState, sensors, references, time_s) -> Step:
         if self.references is None:
             self.reset(state)
         if self.references.planned and self.planning.clock != "arrival":
@@ -417,6 +432,12 @@ class Controller:
             qq = q if np.isfinite(q).all() else self.robot.neutral()
             g = pin.computeGeneralizedGravity(self.model, self.model.createData(), qq)
             return g[self.robot.base_nv:]
+        limits = self.compiled.command_limits
+        commands = self.tick_inputs.commands
+        if limits and commands is not None:
+            n = self.robot.n_actuated
+            return braking_command(commands[0], commands[1], np.asarray(limits.get("acceleration", [np.inf] * n)),
+                                   np.asarray(limits.get("jerk", [np.inf] * n)), self.dt)
         return np.zeros(self.robot.n_actuated)
 
     def _fallback(self, q, t, status: StepStatus, reason: str, tick0: float, *, faults=(), rows=None, stamps=None,
@@ -433,6 +454,26 @@ class Controller:
         timings = Timings(stamps[0] - tick0, stamps[1] - stamps[0], stamps[2] - stamps[1], tick1 - tick0)
         return Step(command, self.joints, self.mode, status, t, faults=tuple(faults), reason=reason,
                     qp_solves=qp_solves, timings=timings, levels=rows, problem=problem)
+
+
+def braking_command(last: np.ndarray, before: np.ndarray, accel: np.ndarray, jerk: np.ndarray,
+                    dt: float) -> np.ndarray:
+    """The next joint velocity command [rad/s] of a stop that keeps the command's acceleration
+    within ±``accel`` [rad/s²] and its change per tick within ±``jerk``·dt (``last``, ``before``:
+    the last two commands sent; inf: no bound). Per joint, with a the command's acceleration now
+    and v_end = v + a|a|/(2 jerk) the velocity it ends at if a is brought to 0 as fast as the jerk
+    bound allows, the acceleration is steered towards −sign(v_end) min(accel, sqrt(2 jerk |v_end|))
+    at the jerk bound (the time-optimal stop's switching law); a joint whose zero command is within
+    both bounds gets 0."""
+    last, before = np.asarray(last, dtype=float), np.asarray(before, dtype=float)
+    a_now = (last - before) / dt
+    with np.errstate(invalid="ignore"):
+        v_end = last + a_now * np.abs(a_now) / (2 * jerk)
+        target = -np.sign(v_end) * np.minimum(accel, np.sqrt(2 * jerk * np.abs(v_end)))
+    target = np.where(np.isfinite(target), target, -last / dt)            # no bound at all: stop now
+    a = np.clip(np.clip(target, a_now - jerk * dt, a_now + jerk * dt), -accel, accel)
+    stop = (np.abs(last / dt) <= accel) & (np.abs(-last / dt - a_now) <= jerk * dt)
+    return np.where(stop, 0.0, last + a * dt)
 
 
 def load(spec, scenario=None, *, codegen: bool = False, solver: str = "daqp", model: pin.Model | None = None,

@@ -1,0 +1,218 @@
+"""A Franka arm (FR3 or Panda) through libfranka's Python bindings (pylibfranka), at its 1 kHz.
+
+The robot runs the loop: every millisecond libfranka hands over the robot's state
+(``readOnce``) and expects the next command (``writeOnce``) before the next cycle; a command that
+comes late is a lost cycle for the robot, several in a row a ``communication_constraints_violation``
+reflex. The driver ticks the controller once per state, on the robot's clock: the references'
+time is the robot's own time (the sum of the cycles libfranka reports), so a cycle the client
+missed advances the references by two periods, never by the wall clock. The first cycle holds
+the velocity the robot was commanded last (``dq_d``; the robot differences every command against
+it), and the controller starts from it.
+
+Velocity specs run in joint velocity mode (``ControllerMode.JointImpedance``): the command is the
+controller's joint velocities as they are. libfranka rejects a joint velocity command whose
+acceleration or jerk exceeds the arm's limits (``joint_motion_generator_*_discontinuity``
+reflexes); the driver adds no filter: a stack meant for the robot keeps its commands within
+those limits itself (``acceleration_limits`` and ``jerk_limits``, e.g. specs/fr3_velocity.stack),
+and the controller's fallback then brakes within them too.
+
+At the end of the run (``duration``) the driver stops: the command goes to zero at the stack's
+acceleration and jerk limits (:func:`lexstack.runtime.controller.braking_command`, the fallback's
+braking), and the motion is finished with a zero command. Any libfranka exception (a reflex, a
+network fault) ends the run: the driver reports the reflex names and the robot's errors, and
+leaves the robot stopped; ``automatic_error_recovery`` is the user's call.
+
+Torque specs are not driven yet (:class:`DriverError`).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from urllib.parse import urlparse
+
+import numpy as np
+
+from lexstack.dsl.errors import LexstackError
+from lexstack.runtime.controller import Controller, RobotState, braking_command
+
+#: the period of libfranka's control loop [s]
+PERIOD = 0.001
+#: a spec's dt must be the period to this tolerance [s]
+PERIOD_TOL = 1e-9
+#: a commanded joint velocity below this counts as stopped at the end of a run [rad/s]
+STOPPED = 1e-9
+#: the longest stop the driver waits for before it finishes the motion anyway [s]
+STOP_WITHIN = 2.0
+
+
+class DriverError(LexstackError):
+    """A robot that cannot be driven with this spec, or a run the robot ended (reflex, network)."""
+
+
+@dataclasses.dataclass
+class DriveResult:
+    """What a run on the robot did (:meth:`FrankaDriver.run`)."""
+
+    #: cycles the controller ticked (one per state the robot sent)
+    ticks: int = 0
+    #: the robot's own time over the run [s] (libfranka's cycle durations summed)
+    robot_time_s: float = 0.0
+    #: the client's wall time over the run [s]
+    wall_s: float = 0.0
+    #: cycles the robot ran without a fresh command from us (a reported duration above one period)
+    missed_cycles: int = 0
+    #: the controller's step [µs]: p50, p99, max over every tick
+    tick_us: dict = dataclasses.field(default_factory=dict)
+    #: the read-to-write time of a cycle, the driver's own work included [µs]: p50, p99, max
+    cycle_us: dict = dataclasses.field(default_factory=dict)
+    #: ticks per status (ok, relaxed, fallback, failed), and the stop's ticks
+    statuses: dict = dataclasses.field(default_factory=dict)
+    stop_ticks: int = 0
+    #: the largest |q − goal| over joints at the end [rad] (None without a joint goal)
+    final_joint_error_rad: float | None = None
+    #: the commands' largest acceleration [rad/s²] and jerk [rad/s³] over the run, per the
+    #: commands' differences (what libfranka checks)
+    max_command_accel: float = 0.0
+    max_command_jerk: float = 0.0
+    #: None, or the libfranka exception that ended the run and the robot's errors then
+    error: str | None = None
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def parse_robot_url(url: str) -> str:
+    """The host of ``franka://HOST``; :class:`DriverError` for anything else."""
+    parsed = urlparse(url)
+    if parsed.scheme != "franka" or not parsed.hostname:
+        raise DriverError(f"robot '{url}': expected franka://HOST (the robot's or the simulator's address, "
+                          f"e.g. franka://172.16.0.2 or franka://127.0.0.1)")
+    if parsed.port is not None:
+        raise DriverError(f"robot '{url}': libfranka always connects to port 1337; give the host alone")
+    return parsed.hostname
+
+
+def _pylibfranka():
+    try:
+        import pylibfranka
+    except ImportError:
+        raise DriverError("the Franka driver needs libfranka's Python bindings: pip install 'lexstack[franka]' "
+                          "(pylibfranka)") from None
+    return pylibfranka
+
+
+def _stats(a) -> dict:
+    a = np.asarray(a, dtype=float) * 1e6
+    if not a.size:
+        return {}
+    return {"p50": round(float(np.median(a)), 1), "p99": round(float(np.percentile(a, 99)), 1),
+            "max": round(float(a.max()), 1)}
+
+
+class FrankaDriver:
+    """Runs ``controller`` on the Franka at ``host`` (see the module docstring).
+
+    ``realtime``: libfranka's realtime check — ``"ignore"`` (any kernel; the default) or
+    ``"enforce"`` (refuse to run without a realtime kernel, as on a robot's control PC)."""
+
+    def __init__(self, controller: Controller, host: str, *, realtime: str = "ignore"):
+        c = controller.compiled
+        if c.mode != "velocity":
+            raise DriverError(f"spec is in {c.mode} mode: the Franka driver runs velocity specs (joint velocity "
+                              f"mode) so far")
+        if abs(c.dt - PERIOD) > PERIOD_TOL:
+            raise DriverError(f"spec's control period dt is {c.dt * 1000:g} ms; libfranka runs at 1 kHz: "
+                              f"write 'control velocity, dt 1 ms'")
+        if controller.robot.n_actuated != 7:
+            raise DriverError(f"robot '{controller.robot.name}' has {controller.robot.n_actuated} joints; a Franka "
+                              f"arm has 7 (use specs/robots/fr3.xml or a Panda model)")
+        if realtime not in ("ignore", "enforce"):
+            raise DriverError(f"realtime '{realtime}': ignore or enforce")
+        self.controller = controller
+        self.host = host
+        self.realtime = realtime
+
+    def run(self, duration: float) -> DriveResult:
+        """Drive for ``duration`` seconds of robot time, then stop (module docstring)."""
+        plf = _pylibfranka()
+        ctl = self.controller
+        limits = ctl.compiled.command_limits
+        n = 7
+        accel = np.asarray(limits.get("acceleration", [math.inf] * n))
+        jerk = np.asarray(limits.get("jerk", [math.inf] * n))
+        config = plf.RealtimeConfig.kIgnore if self.realtime == "ignore" else plf.RealtimeConfig.kEnforce
+        out = DriveResult()
+        try:
+            robot = plf.Robot(self.host, config)
+        except RuntimeError as exc:                    # pylibfranka's exceptions derive from RuntimeError
+            raise DriverError(f"cannot connect to the Franka at {self.host}: {exc}") from None
+        ticks = int(round(duration / PERIOD))
+        step_s, cycle_s, commands = [], [], []
+        statuses: dict[str, int] = {}
+        wall0 = time.perf_counter()
+        robot_t = 0.0
+        motion = None
+        try:
+            motion = robot.start_joint_velocity_control(plf.ControllerMode.JointImpedance)
+            state, period = motion.readOnce()
+            # the motion starts from the velocity the robot was commanded last (dq_d), held for one
+            # cycle: the robot differences every command against it, with no acceleration before it
+            held = np.asarray(state.dq_d, dtype=float)
+            motion.writeOnce(plf.JointVelocities(held.tolist()))
+            commands.append(held)
+            state, period = motion.readOnce()
+            ctl.reset(RobotState(np.asarray(state.q), np.asarray(state.dq)), last_command=held)
+            last, before = held, held.copy()
+            stopping = 0
+            while True:
+                t0 = time.perf_counter()
+                dt_robot = period.to_sec()
+                robot_t += dt_robot
+                out.missed_cycles += max(0, int(round(dt_robot / PERIOD)) - 1)
+                q, v = np.asarray(state.q), np.asarray(state.dq)
+                if out.ticks < ticks:
+                    s0 = time.perf_counter()
+                    step = ctl.step(RobotState(q, v), time_s=robot_t - PERIOD)      # 0 at the first tick
+                    step_s.append(time.perf_counter() - s0)
+                    statuses[step.status.value] = statuses.get(step.status.value, 0) + 1
+                    command = np.asarray(step.command, dtype=float)
+                    done = False
+                else:
+                    command = braking_command(last, before, accel, jerk, PERIOD)
+                    stopping += 1
+                    done = bool(np.all(np.abs(command) < STOPPED)) or stopping * PERIOD > STOP_WITHIN
+                    if done:
+                        command = np.zeros(n)
+                cmd = plf.JointVelocities(command.tolist())
+                cmd.motion_finished = done
+                commands.append(command)
+                motion.writeOnce(cmd)
+                cycle_s.append(time.perf_counter() - t0)
+                before, last = last, command
+                out.ticks += 1
+                if done:
+                    break
+                state, period = motion.readOnce()
+        except RuntimeError as exc:
+            errors = ""
+            try:
+                errors = str(robot.read_once().last_motion_errors)
+            except RuntimeError:
+                pass
+            out.error = f"{type(exc).__name__}: {exc}" + (f" (robot errors: {errors})" if errors else "")
+        finally:
+            out.wall_s = round(time.perf_counter() - wall0, 3)
+        out.robot_time_s = round(robot_t, 6)
+        out.stop_ticks = max(0, out.ticks - ticks)
+        out.statuses = statuses
+        out.tick_us, out.cycle_us = _stats(step_s), _stats(cycle_s)
+        if len(commands) >= 3:
+            c = np.asarray(commands)
+            acc = np.diff(c, axis=0) / PERIOD
+            out.max_command_accel = round(float(np.abs(acc).max()), 4)
+            out.max_command_jerk = round(float(np.abs(np.diff(acc, axis=0)).max() / PERIOD), 2)
+        goal = ctl.references.goal() if ctl.references is not None else None
+        if goal is not None and out.ticks:
+            out.final_joint_error_rad = float(np.abs(np.asarray(state.q) - goal).max())
+        return out

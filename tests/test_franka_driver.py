@@ -1,0 +1,173 @@
+"""The Franka driver against the vendor's own driver stack: pylibfranka (libfranka's Python bindings) in
+this process, talking libfranka's network protocol on 127.0.0.1 to franka-sim, a MuJoCo server of the
+protocol, in a process and virtualenv of its own (it pins numpy and mujoco). The arm it simulates is the
+project's specs/robots/fr3.xml; the robot's motion limits and communication constraints are enforced,
+as on the real robot. Run under ``chrt -r 1`` when root; every process is stopped by its PID; the run is
+judged by the robot's clock and the client's."""
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import lexstack
+from lexstack.drivers.franka import DriverError, FrankaDriver, parse_robot_url
+
+from conftest import SPECS
+
+HERE = Path(__file__).resolve().parent
+FR3_VELOCITY = str(SPECS / "fr3_velocity.stack")
+FRANKA_SIM = "franka-sim==1.1.7"
+#: where the server's virtualenv is made once (LEXSTACK_FRANKA_SIM_VENV overrides)
+VENV = Path(os.environ.get("LEXSTACK_FRANKA_SIM_VENV",
+                           Path.home() / ".cache" / "lexstack" / "venv-franka-sim-1.1.7"))
+pylibfranka = pytest.importorskip("pylibfranka", reason="the test extras install pylibfranka")
+
+
+def server_python() -> Path:
+    """The server virtualenv's Python, made (python -m venv, pip install franka-sim) when missing."""
+    python = VENV / "bin" / "python"
+    ok = python.exists() and subprocess.run([str(python), "-c", "import franka_sim"], capture_output=True).returncode == 0
+    if not ok:
+        shutil.rmtree(VENV, ignore_errors=True)
+        VENV.parent.mkdir(parents=True, exist_ok=True)
+        subprocess.run([sys.executable, "-m", "venv", str(VENV)], check=True)
+        done = subprocess.run([str(python), "-m", "pip", "install", "-q", FRANKA_SIM], capture_output=True, text=True)
+        if done.returncode:
+            pytest.fail(f"cannot install {FRANKA_SIM} into {VENV}: {done.stderr[-2000:]}")
+    return python
+
+
+def _port_open(port: int) -> bool:
+    with socket.socket() as s:
+        s.settimeout(0.2)
+        return s.connect_ex(("127.0.0.1", port)) == 0
+
+
+def _realtime_prefix() -> list[str]:
+    return ["chrt", "-r", "1"] if os.geteuid() == 0 and shutil.which("chrt") else []
+
+
+@pytest.fixture()
+def franka_sim():
+    """A franka-sim server on 127.0.0.1:1337 for one test; stopped by its PID afterwards."""
+    if _port_open(1337):
+        pytest.fail("something already listens on 127.0.0.1:1337 (libfranka's port)")
+    python = server_python()
+    env = dict(os.environ, FR3_MJCF=str(SPECS / "robots" / "fr3.xml"))
+    proc = subprocess.Popen(_realtime_prefix() + [str(python), str(HERE / "franka_sim_server.py")], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not _port_open(1337):
+            if proc.poll() is not None or time.monotonic() > deadline:
+                out = proc.stdout.read() if proc.poll() is not None else ""
+                pytest.fail(f"franka-sim did not start: {out[-2000:]}")
+            time.sleep(0.1)
+        yield proc
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=5)
+
+
+class _RealtimeThread:
+    """SCHED_RR priority 1 for this thread while driving, when root (restored after)."""
+
+    def __enter__(self):
+        self.old = None
+        if os.geteuid() == 0 and hasattr(os, "sched_setscheduler"):
+            self.old = (os.sched_getscheduler(0), os.sched_getparam(0))
+            os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(1))
+        return self
+
+    def __exit__(self, *exc):
+        if self.old is not None:
+            os.sched_setscheduler(0, self.old[0], self.old[1])
+
+
+def test_the_fr3_follows_its_posture_within_the_robots_limits(franka_sim):
+    """3 s of robot time in joint velocity mode at 1 kHz: no reflex, every command within the stack's
+    acceleration and jerk limits (the robot's own checks enforce them too), the goal reached, the
+    stop at the end within the same limits; the robot's clock and the client's both reported."""
+    with lexstack.load(FR3_VELOCITY) as controller, _RealtimeThread():
+        result = FrankaDriver(controller, "127.0.0.1").run(3.0)
+    print(result.as_dict())
+    assert result.error is None
+    assert result.ticks >= 3000 and result.stop_ticks > 0
+    assert result.statuses.get("ok", 0) >= 0.99 * (result.ticks - result.stop_ticks)
+    assert result.max_command_accel <= 9.0 + 1e-6 and result.max_command_jerk <= 4500.0 * (1 + 1e-6)
+    assert result.final_joint_error_rad < 0.02
+    assert result.robot_time_s == pytest.approx((result.ticks + result.missed_cycles) * 1e-3, abs=1e-6)
+    assert result.wall_s > 0.9 * result.robot_time_s
+
+
+def test_without_the_limits_the_robot_refuses_the_commands(franka_sim, tmp_path):
+    """The same posture without acceleration and jerk rows: the first command jumps, and the robot
+    (libfranka's checks, enforced by the simulator as by the arm) aborts the motion with a reflex; the
+    driver says which and returns, it does not hang or raise a traceback."""
+    text = Path(FR3_VELOCITY).read_text()
+    bare = "\n".join(ln for ln in text.splitlines() if "acceleration_limits" not in ln and "jerk_limits" not in ln)
+    spec = tmp_path / "fr3_unlimited.stack"
+    spec.write_text(bare.replace('robot mjcf "robots/fr3.xml"', f'robot mjcf "{SPECS / "robots" / "fr3.xml"}"'))
+    with lexstack.load(str(spec)) as controller, _RealtimeThread():
+        result = FrankaDriver(controller, "127.0.0.1").run(1.0)
+    assert result.error is not None and "discontinuity" in result.error, result.error
+
+
+def test_a_spec_the_driver_cannot_run_is_refused_before_connecting(tmp_path):
+    text = Path(FR3_VELOCITY).read_text().replace("dt 1 ms", "dt 2 ms").replace(
+        'robot mjcf "robots/fr3.xml"', f'robot mjcf "{SPECS / "robots" / "fr3.xml"}"')
+    spec = tmp_path / "fr3_2ms.stack"
+    spec.write_text(text)
+    with lexstack.load(str(spec)) as controller, pytest.raises(DriverError, match="libfranka runs at 1 kHz"):
+        FrankaDriver(controller, "127.0.0.1")
+    with lexstack.load(str(SPECS / "talos_balance.stack.yaml")) as controller, \
+            pytest.raises(DriverError, match="torque mode"):
+        FrankaDriver(controller, "127.0.0.1")
+    for bad in ("127.0.0.1", "franka://127.0.0.1:1338", "ur://10.0.0.2"):
+        with pytest.raises(DriverError):
+            parse_robot_url(bad)
+    assert parse_robot_url("franka://172.16.0.2") == "172.16.0.2"
+
+
+def test_drive_without_a_robot_says_so(capsys):
+    from lexstack.cli import main
+    if _port_open(1337):
+        pytest.skip("a server listens on 1337")
+    assert main(["drive", FR3_VELOCITY, "--robot", "franka://127.0.0.1", "--duration", "0.1"]) == 1
+    err = capsys.readouterr().err
+    assert "cannot connect to the Franka at 127.0.0.1" in err and "Traceback" not in err
+
+
+def test_braking_stops_within_the_limits():
+    """The fallback's and the end-of-run stop (a velocity-mode spec with acceleration and jerk rows):
+    from any speed and acceleration inside the limits to exactly zero in bounded time, every step's
+    acceleration and jerk within them (what libfranka checks)."""
+    from lexstack.runtime.controller import braking_command
+    rng = np.random.default_rng(0)
+    accel, jerk, dt = np.full(7, 9.0), np.full(7, 4500.0), 1e-3
+    for _ in range(200):
+        last = rng.uniform(-2.3, 2.3, 7) * rng.choice([1.0, 1e-3, 0.0], 7)
+        before = last - rng.uniform(-9, 9, 7) * dt
+        seq = [before, last]
+        for _ in range(2000):
+            seq.append(braking_command(seq[-1], seq[-2], accel, jerk, dt))
+            if np.all(seq[-1] == 0):
+                break
+        c = np.array(seq)
+        a = np.diff(c, axis=0) / dt
+        assert np.all(c[-1] == 0), c[-1]
+        assert np.abs(a).max() <= 9.0 * (1 + 1e-9)
+        assert (np.abs(np.diff(a, axis=0)) / dt).max() <= 4500.0 * (1 + 1e-9)
+        assert len(c) * dt < 2.3 / 9 + 2 * 9 / 4500 + 0.05                        # no longer than the limits need
