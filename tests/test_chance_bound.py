@@ -383,8 +383,8 @@ def test_law_applies_to_chance_rows_only():
             "contact sole = sole(frame left_sole_link, corners [[10, 5, 0], [-10, 5, 0], [-10, -5, 0]] cm, mu 0.3)\n"
             "uncertainty links = polytope([\"*\"], mass 10 %, com 10 mm)\n"
             "level hard dynamics { equations_of_motion(sole) }\n")
-    parse_spec(SourceText("cp.stack", base + "level balance { capture_point(sole, chance links, risk 1 %, law any) }\n"),
-               "stack")
+    text = base + "level balance { capture_point(sole, chance links, risk 1 %, law any) }\n"
+    parse_spec(SourceText("cp.stack", text), "stack")
     for task, phrase in {"capture_point(sole, robust links, law gaussian)": "law applies to chance rows only",
                          "capture_point(sole, chance links, risk 1 %, law normal)": "gaussian"}.items():
         with pytest.raises(SpecError) as err:

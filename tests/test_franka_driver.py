@@ -34,7 +34,8 @@ pylibfranka = pytest.importorskip("pylibfranka", reason="the test extras install
 def server_python() -> Path:
     """The server virtualenv's Python, made (python -m venv, pip install franka-sim) when missing."""
     python = VENV / "bin" / "python"
-    ok = python.exists() and subprocess.run([str(python), "-c", "import franka_sim"], capture_output=True).returncode == 0
+    ok = (python.exists()
+          and subprocess.run([str(python), "-c", "import franka_sim"], capture_output=True).returncode == 0)
     if not ok:
         shutil.rmtree(VENV, ignore_errors=True)
         VENV.parent.mkdir(parents=True, exist_ok=True)
