@@ -694,10 +694,10 @@ spec-unknown-unit-inch.stack:
   column: 67
   message: "unknown unit 'inch'"
 spec-unknown-unit-cubed.stack:
-  desc: "'rad/s^3' (jerk)"
+  desc: "'rad/s^3' (a jerk) where an acceleration goes"
   line: 13
   column: 27
-  message: "unknown unit"
+  message: "is an angular jerk, but this parameter is an angular acceleration"
 spec-unknown-unit-capital.stack:
   desc: "units are case sensitive"
   line: 4
