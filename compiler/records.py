@@ -354,17 +354,18 @@ class PreviousSolution(TickInput):
 
 @dataclass(frozen=True)
 class LastCommand(TickInput):
-    """The joint velocity command sent ``back`` ticks ago (1: the last one) [rad/s], (n_act,):
-    what the robot received, the fallback's command included. The controller starts a run with
-    the joint velocities of its state at reset in their place (the robot's own motion continues
-    from there); without a controller keeping them, the state's joint velocities now."""
+    """The joint command sent ``back`` ticks ago (1: the last one), (n_act,): velocities [rad/s] in
+    velocity mode, torques [N m] in torque mode; what the robot received, the fallback's command
+    included. The controller starts a run with what the robot follows then (by default: the
+    state's joint velocities; the gravity torques of its model); without a controller keeping
+    them, the state's joint velocities now (velocity mode) or zeros (torque mode)."""
 
     back: int
     size: int
 
     def value(self, t):
         if t.commands is None or len(t.commands) < self.back:
-            return t.v[len(t.v) - self.size:]
+            return t.v[len(t.v) - self.size:] if t.M is None else np.zeros(self.size)
         return t.commands[self.back - 1]
 
 

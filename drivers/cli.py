@@ -15,11 +15,14 @@ def cmd_drive(args) -> int:
     if args.json:
         print(json.dumps(report, indent=2))
     else:
+        unit = ("Nm/s" if controller.compiled.mode == "torque"
+                else f"rad/s², jerk {result.max_command_jerk} rad/s³")
         print(f"{result.ticks} ticks ({result.stop_ticks} stopping) in {result.robot_time_s:.3f} s robot time, "
               f"{result.wall_s:.3f} s wall; missed cycles {result.missed_cycles}; statuses {result.statuses}; "
               f"controller step p50/p99/max {result.tick_us.get('p50')}/{result.tick_us.get('p99')}/"
-              f"{result.tick_us.get('max')} µs; largest command acceleration {result.max_command_accel} rad/s², "
-              f"jerk {result.max_command_jerk} rad/s³; final joint error {result.final_joint_error_rad}")
+              f"{result.tick_us.get('max')} µs; the command's largest rate {result.max_command_rate} "
+              f"{unit}; "
+              f"final joint error {result.final_joint_error_rad}")
         if result.error:
             print(f"the robot ended the run: {result.error}")
     return 1 if result.error else 0

@@ -10,19 +10,24 @@ the velocity the robot was commanded last (``dq_d``; the robot differences every
 it), and the controller starts from it.
 
 Velocity specs run in joint velocity mode (``ControllerMode.JointImpedance``): the command is the
-controller's joint velocities as they are. libfranka rejects a joint velocity command whose
+controller's joint velocities as they are. Torque specs run in torque mode: the robot adds its own
+gravity compensation, so the command is the controller's τ minus the gravity torques of the
+controller's model; libfranka rejects a torque command that changes faster than 1,000 Nm/s
+(``controller_torque_discontinuity``), which a stack for the robot keeps with
+``torque_rate_limits`` (specs/fr3_torque.stack). libfranka rejects a joint velocity command whose
 acceleration or jerk exceeds the arm's limits (``joint_motion_generator_*_discontinuity``
 reflexes); the driver adds no filter: a stack meant for the robot keeps its commands within
 those limits itself (``acceleration_limits`` and ``jerk_limits``, e.g. specs/fr3_velocity.stack),
 and the controller's fallback then brakes within them too.
 
-At the end of the run (``duration``) the driver stops: the command goes to zero at the stack's
-acceleration and jerk limits (:func:`lexstack.runtime.controller.braking_command`, the fallback's
-braking), and the motion is finished with a zero command. Any libfranka exception (a reflex, a
+At the end of the run (``duration``) the driver stops. Velocity mode: the command goes to zero at
+the stack's acceleration and jerk limits (:func:`lexstack.runtime.controller.braking_command`, the
+fallback's braking), and the motion is finished with a zero command. Torque mode: every joint
+reference holds the configuration at that moment and the hierarchy brings the arm to rest (its
+joints slower than ``AT_REST``), then the motion is finished with a zero torque command (the
+robot's gravity compensation alone). Any libfranka exception (a reflex, a
 network fault) ends the run: the driver reports the reflex names and the robot's errors, and
 leaves the robot stopped; ``automatic_error_recovery`` is the user's call.
-
-Torque specs are not driven yet (:class:`DriverError`).
 """
 from __future__ import annotations
 
@@ -44,6 +49,8 @@ PERIOD_TOL = 1e-9
 STOPPED = 1e-9
 #: the longest stop the driver waits for before it finishes the motion anyway [s]
 STOP_WITHIN = 2.0
+#: torque mode: joints slower than this are at rest, and the motion is finished [rad/s]
+AT_REST = 0.01
 
 
 class DriverError(LexstackError):
@@ -71,9 +78,10 @@ class DriveResult:
     stop_ticks: int = 0
     #: the largest |q − goal| over joints at the end [rad] (None without a joint goal)
     final_joint_error_rad: float | None = None
-    #: the commands' largest acceleration [rad/s²] and jerk [rad/s³] over the run, per the
-    #: commands' differences (what libfranka checks)
-    max_command_accel: float = 0.0
+    #: the command's largest change per second over the run, from the commands' differences (what
+    #: libfranka checks): rad/s² in velocity mode (its acceleration), Nm/s in torque mode
+    max_command_rate: float = 0.0
+    #: velocity mode: the command's largest jerk [rad/s³] (0 in torque mode)
     max_command_jerk: float = 0.0
     #: None, or the libfranka exception that ended the run and the robot's errors then
     error: str | None = None
@@ -118,12 +126,13 @@ class FrankaDriver:
 
     def __init__(self, controller: Controller, host: str, *, realtime: str = "ignore"):
         c = controller.compiled
-        if c.mode != "velocity":
-            raise DriverError(f"spec is in {c.mode} mode: the Franka driver runs velocity specs (joint velocity "
-                              f"mode) so far")
+        if c.mode not in ("velocity", "torque"):
+            raise DriverError(f"spec is in {c.mode} mode: the Franka driver runs velocity and torque specs")
+        if controller.robot.floating:
+            raise DriverError(f"robot '{controller.robot.name}' has a floating base: a Franka arm is fixed")
         if abs(c.dt - PERIOD) > PERIOD_TOL:
             raise DriverError(f"spec's control period dt is {c.dt * 1000:g} ms; libfranka runs at 1 kHz: "
-                              f"write 'control velocity, dt 1 ms'")
+                              f"write 'control {c.mode}, dt 1 ms'")
         if controller.robot.n_actuated != 7:
             raise DriverError(f"robot '{controller.robot.name}' has {controller.robot.n_actuated} joints; a Franka "
                               f"arm has 7 (use specs/robots/fr3.xml or a Panda model)")
@@ -132,6 +141,17 @@ class FrankaDriver:
         self.controller = controller
         self.host = host
         self.realtime = realtime
+        self._data = controller.model.createData()
+
+    def _gravity(self, q: np.ndarray) -> np.ndarray:
+        """The gravity torques of the controller's model at q [N m] (what the robot adds itself)."""
+        import pinocchio as pin
+        return pin.computeGeneralizedGravity(self.controller.model, self._data, q)
+
+    @staticmethod
+    def _at_rest(v: np.ndarray, stopping: int) -> bool:
+        """Torque mode's end: the joints slower than AT_REST, or the stop took STOP_WITHIN."""
+        return bool(np.abs(v).max() < AT_REST) or stopping * PERIOD > STOP_WITHIN
 
     def run(self, duration: float) -> DriveResult:
         """Drive for ``duration`` seconds of robot time, then stop (module docstring)."""
@@ -153,16 +173,27 @@ class FrankaDriver:
         wall0 = time.perf_counter()
         robot_t = 0.0
         motion = None
+        torque = ctl.compiled.mode == "torque"
+        hold: dict = {}
         try:
-            motion = robot.start_joint_velocity_control(plf.ControllerMode.JointImpedance)
-            state, period = motion.readOnce()
-            # the motion starts from the velocity the robot was commanded last (dq_d), held for one
-            # cycle: the robot differences every command against it, with no acceleration before it
-            held = np.asarray(state.dq_d, dtype=float)
-            motion.writeOnce(plf.JointVelocities(held.tolist()))
+            if torque:
+                motion = robot.start_torque_control()
+                state, period = motion.readOnce()
+                # the robot holds itself against gravity: a zero command continues what it does
+                held = np.zeros(n)
+                motion.writeOnce(plf.Torques(held.tolist()))
+            else:
+                motion = robot.start_joint_velocity_control(plf.ControllerMode.JointImpedance)
+                state, period = motion.readOnce()
+                # the motion starts from the velocity the robot was commanded last (dq_d), held for one
+                # cycle: the robot differences every command against it, with no acceleration before it
+                held = np.asarray(state.dq_d, dtype=float)
+                motion.writeOnce(plf.JointVelocities(held.tolist()))
             commands.append(held)
             state, period = motion.readOnce()
-            ctl.reset(RobotState(np.asarray(state.q), np.asarray(state.dq)), last_command=held)
+            q0 = np.asarray(state.q)
+            ctl.reset(RobotState(q0, np.asarray(state.dq)),
+                      last_command=self._gravity(q0) + held if torque else held)
             last, before = held, held.copy()
             stopping = 0
             while True:
@@ -171,20 +202,30 @@ class FrankaDriver:
                 robot_t += dt_robot
                 out.missed_cycles += max(0, int(round(dt_robot / PERIOD)) - 1)
                 q, v = np.asarray(state.q), np.asarray(state.dq)
-                if out.ticks < ticks:
+                if out.ticks < ticks or (torque and not self._at_rest(v, stopping)):
+                    if out.ticks == ticks:
+                        # torque mode stops through the hierarchy: every joint reference holds where
+                        # the arm is when the run's time is up, at rest
+                        hold = {name: (q.copy(), np.zeros(n)) for name in ctl.references.joint_refs(robot_t)}
+                    stopping += out.ticks >= ticks
                     s0 = time.perf_counter()
-                    step = ctl.step(RobotState(q, v), time_s=robot_t - PERIOD)      # 0 at the first tick
+                    step = ctl.step(RobotState(q, v), references=hold if out.ticks >= ticks else None,
+                                    time_s=robot_t - PERIOD)      # 0 at the first tick
                     step_s.append(time.perf_counter() - s0)
                     statuses[step.status.value] = statuses.get(step.status.value, 0) + 1
                     command = np.asarray(step.command, dtype=float)
+                    if torque:
+                        command = command - self._gravity(q)      # the robot adds its own gravity torques
                     done = False
+                elif torque:
+                    command, done = np.zeros(n), True
                 else:
                     command = braking_command(last, before, accel, jerk, PERIOD)
                     stopping += 1
                     done = bool(np.all(np.abs(command) < STOPPED)) or stopping * PERIOD > STOP_WITHIN
                     if done:
                         command = np.zeros(n)
-                cmd = plf.JointVelocities(command.tolist())
+                cmd = plf.Torques(command.tolist()) if torque else plf.JointVelocities(command.tolist())
                 cmd.motion_finished = done
                 commands.append(command)
                 motion.writeOnce(cmd)
@@ -209,9 +250,10 @@ class FrankaDriver:
         out.tick_us, out.cycle_us = _stats(step_s), _stats(cycle_s)
         if len(commands) >= 3:
             c = np.asarray(commands)
-            acc = np.diff(c, axis=0) / PERIOD
-            out.max_command_accel = round(float(np.abs(acc).max()), 4)
-            out.max_command_jerk = round(float(np.abs(np.diff(acc, axis=0)).max() / PERIOD), 2)
+            rate = np.diff(c, axis=0) / PERIOD
+            out.max_command_rate = round(float(np.abs(rate).max()), 4)
+            if not torque:
+                out.max_command_jerk = round(float(np.abs(np.diff(rate, axis=0)).max() / PERIOD), 2)
         goal = ctl.references.goal() if ctl.references is not None else None
         if goal is not None and out.ticks:
             out.final_joint_error_rad = float(np.abs(np.asarray(state.q) - goal).max())

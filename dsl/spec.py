@@ -386,6 +386,19 @@ class JerkLimits(Task):
 
 
 @dataclass(frozen=True)
+class TorqueRateLimits(Task):
+    """|τ − τ_last| ≤ max · dt per actuated joint, τ_last the torque command sent last (torque mode):
+    what a robot that rejects discontinuous torque commands accepts (a Franka: 1,000 Nm/s)."""
+
+    KIND = "torque_rate_limits"
+    MODES = ("torque",)
+    max: float = param("quantity", "joint torque rate bound", dim=u.TORQUE_RATE, minimum=0.0,
+                       exclusive_minimum=True, example="900 Nm/s")
+    joints: tuple[str, ...] = param("strings", "joint name patterns (default all)", default=("*",),
+                                    refers="joint pattern")
+
+
+@dataclass(frozen=True)
 class TorqueLimits(Task):
     """|τ| ≤ scale · τ_max from the model's effort limits (torque mode)."""
 

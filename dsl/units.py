@@ -33,10 +33,12 @@ SPEED = Dimension("speed", "m/s", "a speed")
 ANGULAR_SPEED = Dimension("angular_speed", "rad/s", "an angular speed")
 ANGULAR_ACCEL = Dimension("angular_accel", "rad/s^2", "an angular acceleration")
 ANGULAR_JERK = Dimension("angular_jerk", "rad/s^3", "an angular jerk")
+TORQUE_RATE = Dimension("torque_rate", "Nm/s", "a torque rate")
 DIMENSIONLESS = Dimension("dimensionless", "", "a plain number")
 
 DIMENSIONS = {d.name: d for d in (LENGTH, ANGLE, TIME, RATE, STIFFNESS, FRACTION, FORCE, TORQUE,
-                                  MASS, SPEED, ANGULAR_SPEED, ANGULAR_ACCEL, ANGULAR_JERK, DIMENSIONLESS)}
+                                  MASS, SPEED, ANGULAR_SPEED, ANGULAR_ACCEL, ANGULAR_JERK, TORQUE_RATE,
+                                  DIMENSIONLESS)}
 
 # unit symbol -> (dimension, factor to SI)
 UNITS: dict[str, tuple[Dimension, float]] = {
@@ -67,6 +69,7 @@ UNITS: dict[str, tuple[Dimension, float]] = {
     "deg/s^2": (ANGULAR_ACCEL, math.pi / 180.0),
     "rad/s^3": (ANGULAR_JERK, 1.0),
     "deg/s^3": (ANGULAR_JERK, math.pi / 180.0),
+    "Nm/s": (TORQUE_RATE, 1.0),
 }
 
 

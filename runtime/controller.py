@@ -250,10 +250,13 @@ class Controller:
         self.references = References(self.compiled, self.robot, self.scenario, q, self.planning)
         self.counters = dict.fromkeys(COUNTERS, 0)
         self._last_torque = None
-        if self.mode == "velocity":
-            v0 = (np.asarray(state.v, dtype=float)[self._base_nv:] if last_command is None
-                  else self._checked_vector(last_command, self.robot.n_actuated, "last_command")).copy()
-            self.tick_inputs.commands = [v0, v0.copy()]     # the robot's motion continues from there
+        if last_command is not None:
+            c0 = self._checked_vector(last_command, self.robot.n_actuated, "last_command").copy()
+        elif self.mode == "velocity":
+            c0 = np.asarray(state.v, dtype=float)[self._base_nv:].copy()     # its motion continues
+        else:
+            c0 = pin.computeGeneralizedGravity(self.model, self.model.createData(), q)[self._base_nv:].copy()
+        self.tick_inputs.commands = [c0, c0.copy()]
         self._tick = 0
         self._logged = 0
         self._joint_overrides = {}

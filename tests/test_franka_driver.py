@@ -107,10 +107,24 @@ def test_the_fr3_follows_its_posture_within_the_robots_limits(franka_sim):
     assert result.error is None
     assert result.ticks >= 3000 and result.stop_ticks > 0
     assert result.statuses.get("ok", 0) >= 0.99 * (result.ticks - result.stop_ticks)
-    assert result.max_command_accel <= 9.0 + 1e-6 and result.max_command_jerk <= 4500.0 * (1 + 1e-6)
+    assert result.max_command_rate <= 9.0 + 1e-6 and result.max_command_jerk <= 4500.0 * (1 + 1e-6)
     assert result.final_joint_error_rad < 0.02
     assert result.robot_time_s == pytest.approx((result.ticks + result.missed_cycles) * 1e-3, abs=1e-6)
     assert result.wall_s > 0.9 * result.robot_time_s
+
+
+def test_the_fr3_follows_its_posture_in_torque_mode(franka_sim):
+    """The same posture in torque mode: the command is τ minus the model's gravity torques (the robot
+    adds its own), its rate within the stack's 900 Nm/s (the robot refuses more than 1,000), no
+    reflex, the goal reached and the arm brought to rest through the hierarchy at the end."""
+    with lexstack.load(str(SPECS / "fr3_torque.stack")) as controller, _RealtimeThread():
+        result = FrankaDriver(controller, "127.0.0.1").run(3.0)
+    print(result.as_dict())
+    assert result.error is None
+    assert result.ticks >= 3000 and result.stop_ticks > 0
+    assert result.statuses.get("ok", 0) >= 0.99 * result.ticks
+    assert result.max_command_rate <= 1000.0
+    assert result.final_joint_error_rad < 0.02
 
 
 def test_without_the_limits_the_robot_refuses_the_commands(franka_sim, tmp_path):
@@ -134,7 +148,7 @@ def test_a_spec_the_driver_cannot_run_is_refused_before_connecting(tmp_path):
     with lexstack.load(str(spec)) as controller, pytest.raises(DriverError, match="libfranka runs at 1 kHz"):
         FrankaDriver(controller, "127.0.0.1")
     with lexstack.load(str(SPECS / "talos_balance.stack.yaml")) as controller, \
-            pytest.raises(DriverError, match="torque mode"):
+            pytest.raises(DriverError, match="floating base"):
         FrankaDriver(controller, "127.0.0.1")
     for bad in ("127.0.0.1", "franka://127.0.0.1:1338", "ur://10.0.0.2"):
         with pytest.raises(DriverError):

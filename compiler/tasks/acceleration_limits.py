@@ -19,10 +19,12 @@ TASK = S.AccelerationLimits
 
 
 def last_commands(ctx: LoweringContext, back: int) -> ca.SX:
-    """The joint velocity command sent ``back`` ticks ago (n_act × 1, rad/s), a tick parameter."""
+    """The joint command sent ``back`` ticks ago (n_act × 1: velocities [rad/s] in velocity mode,
+    torques [N m] in torque mode), a tick parameter."""
     n = ctx.robot.n_actuated
+    what = "velocity command [rad/s]" if ctx.mode == "velocity" else "torque command [N m]"
     return ctx.param(f"joint_command_{back}", n, 1, R.LastCommand(back, n),
-                     f"the joint velocity command sent {back} tick(s) ago [rad/s]")
+                     f"the joint {what} sent {back} tick(s) ago")
 
 
 def lower(task: S.AccelerationLimits, ctx: LoweringContext) -> Rows:
