@@ -24,12 +24,18 @@ from lexstack.dsl.errors import LexstackError
 
 @dataclass(frozen=True)
 class RobotAsset:
-    """Where a named robot's files sit inside the example-robot-data package."""
+    """Where a named robot's files sit: inside the example-robot-data package, or (``bundled``)
+    among lexstack's own robot files (specs/robots/)."""
 
     urdf: str
     srdf: str | None
     base: str  # the base the model is normally used with
     description: str
+    #: the robot file's format: "urdf" or "mjcf"
+    format: str = "urdf"
+    bundled: bool = False
+    #: joint velocity limits [rad/s] the file cannot hold (MJCF has none), in joint order
+    velocity_limits: tuple[float, ...] | None = None
 
 
 #: model names usable as ``robot <name>``; paths are relative to example-robot-data's robots/
@@ -45,6 +51,9 @@ ASSETS: dict[str, RobotAsset] = {
                          "Kinova Jaco 2 (j2s6s200), 6 joints of which 3 continuous (no limits); COLLADA meshes"),
     "talos": RobotAsset("talos_data/robots/talos_reduced.urdf", "talos_data/srdf/talos.srdf", "floating",
                         "PAL Talos humanoid, reduced model (stands in for HRP-2, thesis chapter 3)"),
+    "fr3": RobotAsset("fr3.xml", None, "fixed", "Franka Research 3, 7-dof arm without a hand (lexstack's MJCF of "
+                      "the values Franka publishes in its URDF)", "mjcf", True,
+                      velocity_limits=(2.62, 2.62, 2.62, 2.62, 5.26, 4.18, 5.26)),
 }
 
 
@@ -104,6 +113,28 @@ def robots_dir() -> Path:
 def package_dirs() -> list[str]:
     """Directories that resolve ``package://example-robot-data/...`` mesh URIs."""
     return [str(robots_dir().parent.parent)]
+
+
+def bundled_robot_path(name: str) -> Path:
+    """One of lexstack's own robot files (specs/robots/, installed as lexstack.specs.robots)."""
+    p = Path(__file__).resolve().parent.parent / "specs" / "robots" / name
+    if not p.exists():
+        from importlib.resources import files
+        p = Path(str(files("lexstack.specs.robots") / name))
+    if not p.exists():
+        raise RobotDataError(f"missing bundled robot file {name}")
+    return p
+
+
+def is_mjcf(path: str | Path) -> bool:
+    """Whether a robot file is MJCF (its root element is <mujoco>), whatever its suffix."""
+    import xml.etree.ElementTree as ET
+    try:
+        for _, element in ET.iterparse(str(path), events=("start",)):
+            return element.tag == "mujoco"
+    except (ET.ParseError, OSError):
+        return False
+    return False
 
 
 def asset_path(relative: str) -> Path:
@@ -372,7 +403,11 @@ def load_robot(model: str | None = None, urdf: str | Path | None = None, srdf: s
             raise KeyError(model)
         a = ASSETS[model]
         srdf_path = str(asset_path(a.srdf)) if a.srdf and srdf is None else (str(srdf) if srdf else None)
-        return _load_cached(model, str(asset_path(a.urdf)), srdf_path, floating)
+        path = bundled_robot_path(a.urdf) if a.bundled else asset_path(a.urdf)
+        robot = _load_cached(model, str(path), srdf_path, floating, a.format)
+        if a.velocity_limits is not None:
+            robot.model.velocityLimit[robot.base_nv:] = np.asarray(a.velocity_limits)
+        return robot
     if mjcf is not None:
         return _load_cached(Path(mjcf).stem, str(Path(mjcf).resolve()), str(srdf) if srdf else None, floating,
                             "mjcf")

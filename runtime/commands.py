@@ -214,9 +214,13 @@ def cmd_robot(args) -> int:
     if args.robot in ASSETS:
         robot = load_robot(model=args.robot, floating=floating if args.base else ASSETS[args.robot].base == "floating")
     elif Path(args.robot).is_file():
-        robot = load_robot(urdf=args.robot, srdf=args.srdf, floating=floating)
+        from lexstack.compiler.robots import is_mjcf
+        if is_mjcf(args.robot):
+            robot = load_robot(mjcf=args.robot, srdf=args.srdf, floating=floating)
+        else:
+            robot = load_robot(urdf=args.robot, srdf=args.srdf, floating=floating)
     else:
-        raise UsageError(f"'{args.robot}' is neither a bundled robot ({', '.join(ASSETS)}) nor a URDF file")
+        raise UsageError(f"'{args.robot}' is neither a bundled robot ({', '.join(ASSETS)}) nor a URDF or MJCF file")
     info = robot.describe()
     if args.json:
         print(json.dumps(info, indent=2))

@@ -134,15 +134,14 @@ def test_without_the_limits_the_robot_refuses_the_commands(franka_sim, tmp_path)
     text = Path(FR3_VELOCITY).read_text()
     bare = "\n".join(ln for ln in text.splitlines() if "acceleration_limits" not in ln and "jerk_limits" not in ln)
     spec = tmp_path / "fr3_unlimited.stack"
-    spec.write_text(bare.replace('robot mjcf "robots/fr3.xml"', f'robot mjcf "{SPECS / "robots" / "fr3.xml"}"'))
+    spec.write_text(bare)
     with lexstack.load(str(spec)) as controller, _RealtimeThread():
         result = FrankaDriver(controller, "127.0.0.1").run(1.0)
     assert result.error is not None and "discontinuity" in result.error, result.error
 
 
 def test_a_spec_the_driver_cannot_run_is_refused_before_connecting(tmp_path):
-    text = Path(FR3_VELOCITY).read_text().replace("dt 1 ms", "dt 2 ms").replace(
-        'robot mjcf "robots/fr3.xml"', f'robot mjcf "{SPECS / "robots" / "fr3.xml"}"')
+    text = Path(FR3_VELOCITY).read_text().replace("dt 1 ms", "dt 2 ms")
     spec = tmp_path / "fr3_2ms.stack"
     spec.write_text(text)
     with lexstack.load(str(spec)) as controller, pytest.raises(DriverError, match="libfranka runs at 1 kHz"):
