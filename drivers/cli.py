@@ -10,8 +10,11 @@ def cmd_drive(args) -> int:
     host = parse_robot_url(args.robot)
     controller = load(args.spec, args.scenario, codegen=args.codegen, solver=args.solver)
     with controller:
-        result = FrankaDriver(controller, host, realtime=args.realtime).run(args.duration)
+        result = FrankaDriver(controller, host, realtime=args.realtime, recover=args.recover).run(args.duration)
     report = result.as_dict()
+    if result.error:
+        import sys
+        print(f"lexstack drive: the robot ended the run: {result.error}", file=sys.stderr)
     if args.json:
         print(json.dumps(report, indent=2))
     else:
@@ -25,6 +28,8 @@ def cmd_drive(args) -> int:
               f"final joint error {result.final_joint_error_rad}")
         if result.error:
             print(f"the robot ended the run: {result.error}")
+            if result.recovered is not None:
+                print(f"automatic error recovery: {'done' if result.recovered else 'failed'}")
     return 1 if result.error else 0
 
 
@@ -36,6 +41,8 @@ def register(sub) -> None:
     d.add_argument("--duration", type=float, default=5.0, metavar="S", help="robot time before the stop [s]")
     d.add_argument("--realtime", choices=("ignore", "enforce"), default="ignore",
                    help="libfranka's realtime-kernel check (enforce on a robot's control PC)")
+    d.add_argument("--recover", action="store_true",
+                   help="after a reflex, call libfranka's automatic error recovery (default: leave the robot stopped)")
     d.add_argument("--solver", default="daqp", choices=("daqp", "clarabel"))
     d.add_argument("--codegen", action="store_true")
     d.add_argument("--json", action="store_true")

@@ -69,10 +69,15 @@ class DriveResult:
     wall_s: float = 0.0
     #: cycles the robot ran without a fresh command from us (a reported duration above one period)
     missed_cycles: int = 0
-    #: the controller's step [µs]: p50, p99, max over every tick
+    #: the controller's step [µs], wall and this thread's CPU time: p50, p99, p99.9, max over every tick
     tick_us: dict = dataclasses.field(default_factory=dict)
-    #: the read-to-write time of a cycle, the driver's own work included [µs]: p50, p99, max
+    tick_cpu_us: dict = dataclasses.field(default_factory=dict)
+    #: the read-to-write time of a cycle, the driver's own work included [µs]: p50, p99, p99.9, max
     cycle_us: dict = dataclasses.field(default_factory=dict)
+    #: cycles whose read-to-write time exceeded the period (the command cannot have been in time)
+    late_cycles: int = 0
+    #: whether automatic error recovery was asked for after an error, and its outcome
+    recovered: bool | None = None
     #: ticks per status (ok, relaxed, fallback, failed), and the stop's ticks
     statuses: dict = dataclasses.field(default_factory=dict)
     stop_ticks: int = 0
@@ -115,16 +120,18 @@ def _stats(a) -> dict:
     if not a.size:
         return {}
     return {"p50": round(float(np.median(a)), 1), "p99": round(float(np.percentile(a, 99)), 1),
-            "max": round(float(a.max()), 1)}
+            "p99.9": round(float(np.percentile(a, 99.9)), 1), "max": round(float(a.max()), 1)}
 
 
 class FrankaDriver:
     """Runs ``controller`` on the Franka at ``host`` (see the module docstring).
 
     ``realtime``: libfranka's realtime check — ``"ignore"`` (any kernel; the default) or
-    ``"enforce"`` (refuse to run without a realtime kernel, as on a robot's control PC)."""
+    ``"enforce"`` (refuse to run without a realtime kernel, as on a robot's control PC).
+    ``recover``: after a reflex, call libfranka's automatic error recovery (the result says
+    whether it succeeded); by default the robot is left in its reflex state for the user."""
 
-    def __init__(self, controller: Controller, host: str, *, realtime: str = "ignore"):
+    def __init__(self, controller: Controller, host: str, *, realtime: str = "ignore", recover: bool = False):
         c = controller.compiled
         if c.mode not in ("velocity", "torque"):
             raise DriverError(f"spec is in {c.mode} mode: the Franka driver runs velocity and torque specs")
@@ -141,6 +148,7 @@ class FrankaDriver:
         self.controller = controller
         self.host = host
         self.realtime = realtime
+        self.recover = recover
         self._data = controller.model.createData()
 
     def _gravity(self, q: np.ndarray) -> np.ndarray:
@@ -168,7 +176,7 @@ class FrankaDriver:
         except RuntimeError as exc:                    # pylibfranka's exceptions derive from RuntimeError
             raise DriverError(f"cannot connect to the Franka at {self.host}: {exc}") from None
         ticks = int(round(duration / PERIOD))
-        step_s, cycle_s, commands = [], [], []
+        step_s, cpu_s, cycle_s, commands = [], [], [], []
         statuses: dict[str, int] = {}
         wall0 = time.perf_counter()
         robot_t = 0.0
@@ -208,10 +216,11 @@ class FrankaDriver:
                         # the arm is when the run's time is up, at rest
                         hold = {name: (q.copy(), np.zeros(n)) for name in ctl.references.joint_refs(robot_t)}
                     stopping += out.ticks >= ticks
-                    s0 = time.perf_counter()
+                    s0, c0 = time.perf_counter(), time.thread_time()
                     step = ctl.step(RobotState(q, v), references=hold if out.ticks >= ticks else None,
                                     time_s=robot_t - PERIOD)      # 0 at the first tick
                     step_s.append(time.perf_counter() - s0)
+                    cpu_s.append(time.thread_time() - c0)
                     statuses[step.status.value] = statuses.get(step.status.value, 0) + 1
                     command = np.asarray(step.command, dtype=float)
                     if torque:
@@ -230,6 +239,7 @@ class FrankaDriver:
                 commands.append(command)
                 motion.writeOnce(cmd)
                 cycle_s.append(time.perf_counter() - t0)
+                out.late_cycles += cycle_s[-1] > PERIOD
                 before, last = last, command
                 out.ticks += 1
                 if done:
@@ -242,12 +252,18 @@ class FrankaDriver:
             except RuntimeError:
                 pass
             out.error = f"{type(exc).__name__}: {exc}" + (f" (robot errors: {errors})" if errors else "")
+            if self.recover:
+                try:
+                    robot.automatic_error_recovery()
+                    out.recovered = True
+                except RuntimeError:
+                    out.recovered = False
         finally:
             out.wall_s = round(time.perf_counter() - wall0, 3)
         out.robot_time_s = round(robot_t, 6)
         out.stop_ticks = max(0, out.ticks - ticks)
         out.statuses = statuses
-        out.tick_us, out.cycle_us = _stats(step_s), _stats(cycle_s)
+        out.tick_us, out.tick_cpu_us, out.cycle_us = _stats(step_s), _stats(cpu_s), _stats(cycle_s)
         if len(commands) >= 3:
             c = np.asarray(commands)
             rate = np.diff(c, axis=0) / PERIOD

@@ -98,14 +98,14 @@ class _RealtimeThread:
 
 
 def test_the_fr3_follows_its_posture_within_the_robots_limits(franka_sim):
-    """3 s of robot time in joint velocity mode at 1 kHz: no reflex, every command within the stack's
+    """10 s of robot time in joint velocity mode at 1 kHz: no reflex, every command within the stack's
     acceleration and jerk limits (the robot's own checks enforce them too), the goal reached, the
     stop at the end within the same limits; the robot's clock and the client's both reported."""
     with lexstack.load(FR3_VELOCITY) as controller, _RealtimeThread():
-        result = FrankaDriver(controller, "127.0.0.1").run(3.0)
+        result = FrankaDriver(controller, "127.0.0.1").run(10.0)
     print(result.as_dict())
     assert result.error is None
-    assert result.ticks >= 3000 and result.stop_ticks > 0
+    assert result.ticks >= 10000 and result.stop_ticks > 0
     assert result.statuses.get("ok", 0) >= 0.99 * (result.ticks - result.stop_ticks)
     assert result.max_command_rate <= 9.0 + 1e-6 and result.max_command_jerk <= 4500.0 * (1 + 1e-6)
     assert result.final_joint_error_rad < 0.02
@@ -114,17 +114,71 @@ def test_the_fr3_follows_its_posture_within_the_robots_limits(franka_sim):
 
 
 def test_the_fr3_follows_its_posture_in_torque_mode(franka_sim):
-    """The same posture in torque mode: the command is τ minus the model's gravity torques (the robot
+    """The same posture in torque mode, 10 s: the command is τ minus the model's gravity torques (the robot
     adds its own), its rate within the stack's 900 Nm/s (the robot refuses more than 1,000), no
     reflex, the goal reached and the arm brought to rest through the hierarchy at the end."""
     with lexstack.load(str(SPECS / "fr3_torque.stack")) as controller, _RealtimeThread():
-        result = FrankaDriver(controller, "127.0.0.1").run(3.0)
+        result = FrankaDriver(controller, "127.0.0.1").run(10.0)
     print(result.as_dict())
     assert result.error is None
-    assert result.ticks >= 3000 and result.stop_ticks > 0
+    assert result.ticks >= 10000 and result.stop_ticks > 0
     assert result.statuses.get("ok", 0) >= 0.99 * result.ticks
     assert result.max_command_rate <= 1000.0
     assert result.final_joint_error_rad < 0.02
+
+
+def _faulty(controller, at: int, fault):
+    """``controller`` whose step number ``at`` goes through ``fault(state) -> state`` first."""
+    step, count = controller.step, [0]
+
+    def faulty_step(state, *a, **k):
+        count[0] += 1
+        return step(fault(state) if count[0] == at else state, *a, **k)
+    controller.step = faulty_step
+    return controller
+
+
+def test_a_nan_state_brakes_within_the_limits_and_is_counted(franka_sim):
+    """One state with a NaN joint position: that tick is the fallback (the braking command, within the
+    acceleration and jerk limits), counted; the robot accepts it and the run goes on."""
+    from lexstack.runtime.controller import RobotState
+    with lexstack.load(FR3_VELOCITY) as controller, _RealtimeThread():
+        _faulty(controller, 500, lambda st: RobotState(np.where(np.arange(7) == 3, np.nan, st.q), st.v))
+        result = FrankaDriver(controller, "127.0.0.1").run(2.0)
+    assert result.error is None
+    assert result.statuses.get("fallback") == 1 and controller.counters["state_faults"] == 1
+    assert result.max_command_rate <= 9.0 + 1e-6 and result.max_command_jerk <= 4500.0 * (1 + 1e-6)
+
+
+def test_a_5_ms_stall_of_the_client_is_counted(franka_sim):
+    """The controller stalls 5 ms on one tick: the robot runs those cycles without a fresh command
+    (counted as missed, the tick as late); libfranka tolerates it or stops with a reflex, which
+    ``recover`` then clears — never a hang or a traceback."""
+    with lexstack.load(FR3_VELOCITY) as controller, _RealtimeThread():
+        _faulty(controller, 500, lambda st: (time.sleep(0.005), st)[1])
+        result = FrankaDriver(controller, "127.0.0.1", recover=True).run(2.0)
+    print(result.as_dict())
+    assert result.late_cycles >= 1 and result.missed_cycles >= 2         # 3 here: states the robot sent meanwhile are dropped
+    if result.error is not None:
+        assert "communication_constraints_violation" in result.error and result.recovered is True
+    else:
+        assert result.ticks >= 2000 - result.missed_cycles
+
+
+def test_the_server_killed_mid_run_ends_the_run_cleanly(franka_sim, capsys):
+    """The robot's side dies 1 s into a 5 s run: the drive command stops with a clear error and exit
+    code 1, no traceback, in bounded time."""
+    from lexstack.cli import main
+    killer = subprocess.Popen(["sh", "-c", f"sleep 1.5; kill -9 {franka_sim.pid}"])
+    try:
+        t0 = time.monotonic()
+        code = main(["drive", FR3_VELOCITY, "--robot", "franka://127.0.0.1", "--duration", "5", "--json"])
+        elapsed = time.monotonic() - t0
+    finally:
+        killer.wait(timeout=10)
+    captured = capsys.readouterr()
+    assert code == 1 and "the robot ended the run" in captured.err and "Traceback" not in captured.err
+    assert elapsed < 15
 
 
 def test_without_the_limits_the_robot_refuses_the_commands(franka_sim, tmp_path):
