@@ -125,7 +125,7 @@ PLACEHOLDERS = {"..."}
 
 @pytest.mark.parametrize("where,argv", _commands(), ids=lambda x: x if isinstance(x, str) else "")
 def test_shell_commands_are_accepted_and_name_existing_files(where, argv):
-    from lexstack.runtime.cli import build_parser
+    from lexstack.cli import build_parser
     tool, *rest = argv
     if tool == "pip":
         assert rest[0] == "install", where
