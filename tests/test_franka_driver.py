@@ -158,7 +158,8 @@ def test_a_5_ms_stall_of_the_client_is_counted(franka_sim):
         _faulty(controller, 500, lambda st: (time.sleep(0.005), st)[1])
         result = FrankaDriver(controller, "127.0.0.1", recover=True).run(2.0)
     print(result.as_dict())
-    assert result.late_cycles >= 1 and result.missed_cycles >= 2         # 3 here: states the robot sent meanwhile are dropped
+    # 3 here: the states the robot sent meanwhile are dropped, each a missed cycle
+    assert result.late_cycles >= 1 and result.missed_cycles >= 2
     if result.error is not None:
         assert "communication_constraints_violation" in result.error and result.recovered is True
     else:
