@@ -83,6 +83,9 @@ class DriveResult:
     stop_ticks: int = 0
     #: the largest |q − goal| over joints at the end [rad] (None without a joint goal)
     final_joint_error_rad: float | None = None
+    #: per tick the largest |q − q_ref(t)| over joints of the spec's joint reference (the first one
+    #: other than the initial posture), p50 / p99 / max over the run [rad]; {} without one
+    tracking_error_rad: dict = dataclasses.field(default_factory=dict)
     #: the command's largest change per second over the run, from the commands' differences (what
     #: libfranka checks): rad/s² in velocity mode (its acceleration), Nm/s in torque mode
     max_command_rate: float = 0.0
@@ -176,7 +179,7 @@ class FrankaDriver:
         except RuntimeError as exc:                    # pylibfranka's exceptions derive from RuntimeError
             raise DriverError(f"cannot connect to the Franka at {self.host}: {exc}") from None
         ticks = int(round(duration / PERIOD))
-        step_s, cpu_s, cycle_s, commands = [], [], [], []
+        step_s, cpu_s, cycle_s, commands, tracking = [], [], [], [], []
         statuses: dict[str, int] = {}
         wall0 = time.perf_counter()
         robot_t = 0.0
@@ -221,6 +224,11 @@ class FrankaDriver:
                                     time_s=robot_t - PERIOD)      # 0 at the first tick
                     step_s.append(time.perf_counter() - s0)
                     cpu_s.append(time.thread_time() - c0)
+                    if out.ticks < ticks:
+                        refs = ctl.references.joint_refs(robot_t - PERIOD)
+                        tracked = next((r for name, r in refs.items() if name != "initial"), None)
+                        if tracked is not None:
+                            tracking.append(float(np.abs(q - tracked[0]).max()))
                     statuses[step.status.value] = statuses.get(step.status.value, 0) + 1
                     command = np.asarray(step.command, dtype=float)
                     if torque:
@@ -270,6 +278,10 @@ class FrankaDriver:
             out.max_command_rate = round(float(np.abs(rate).max()), 4)
             if not torque:
                 out.max_command_jerk = round(float(np.abs(np.diff(rate, axis=0)).max() / PERIOD), 2)
+        if tracking:
+            e = np.asarray(tracking)
+            out.tracking_error_rad = {"p50": round(float(np.median(e)), 5),
+                                      "p99": round(float(np.percentile(e, 99)), 5), "max": round(float(e.max()), 5)}
         goal = ctl.references.goal() if ctl.references is not None else None
         if goal is not None and out.ticks:
             out.final_joint_error_rad = float(np.abs(np.asarray(state.q) - goal).max())

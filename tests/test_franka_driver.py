@@ -7,6 +7,7 @@ judged by the robot's clock and the client's."""
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import socket
 import subprocess
@@ -113,6 +114,36 @@ def test_the_fr3_follows_its_posture_within_the_robots_limits(franka_sim):
     assert result.wall_s > 0.9 * result.robot_time_s
 
 
+def test_the_fr3_follows_a_10_s_trajectory_around_a_known_obstacle(franka_sim):
+    """specs/fr3_trajectory.stack with the fr3-wave scenario's waypoints, 10 s: no reflex, the commands
+    within the limits, the trajectory tracked (after the first second, from the simulator's own start
+    pose), and the flange never nearer the spec's ball than its d_min, by pinocchio's kinematics of
+    the states the robot sent."""
+    import pinocchio as pin
+    states = []
+    with lexstack.load(str(SPECS / "fr3_trajectory.stack"), str(SPECS / "scenarios" / "fr3-wave.yaml")) as c:
+        step = c.step
+
+        def recording(state, *a, **k):
+            states.append(np.array(state.q))
+            return step(state, *a, **k)
+        c.step = recording
+        with _RealtimeThread():
+            result = FrankaDriver(c, "127.0.0.1").run(10.0)
+        robot = c.robot
+    print(result.as_dict())
+    assert result.error is None and result.missed_cycles == 0
+    assert result.max_command_rate <= 9.0 + 1e-6 and result.max_command_jerk <= 4500.0 * (1 + 1e-6)
+    assert result.tracking_error_rad["p50"] < 0.02
+    model, data = robot.model, robot.model.createData()
+    flange, ball = model.getFrameId("fr3_link8"), np.array([0.40, -0.33, 0.60])
+    gaps = []
+    for q in states[::5]:
+        pin.framesForwardKinematics(model, data, q)
+        gaps.append(np.linalg.norm(data.oMf[flange].translation - ball) - 0.16)
+    assert min(gaps) >= 0.03 - 1e-3, min(gaps)
+
+
 def test_the_fr3_follows_its_posture_in_torque_mode(franka_sim):
     """The same posture in torque mode, 10 s: the command is τ minus the model's gravity torques (the robot
     adds its own), its rate within the stack's 900 Nm/s (the robot refuses more than 1,000), no
@@ -187,7 +218,8 @@ def test_without_the_limits_the_robot_refuses_the_commands(franka_sim, tmp_path)
     (libfranka's checks, enforced by the simulator as by the arm) aborts the motion with a reflex; the
     driver says which and returns, it does not hang or raise a traceback."""
     text = Path(FR3_VELOCITY).read_text()
-    bare = "\n".join(ln for ln in text.splitlines() if "acceleration_limits" not in ln and "jerk_limits" not in ln)
+    bare = re.sub(r"level commands \{[^}]*\}\n", "", text)
+    assert "jerk_limits" not in bare and "acceleration_limits" not in bare
     spec = tmp_path / "fr3_unlimited.stack"
     spec.write_text(bare)
     with lexstack.load(str(spec)) as controller, _RealtimeThread():
