@@ -213,6 +213,12 @@ class FrankaDriver:
                 robot_t += dt_robot
                 out.missed_cycles += max(0, int(round(dt_robot / PERIOD)) - 1)
                 q, v = np.asarray(state.q), np.asarray(state.dq)
+                if not torque:
+                    # the robot differences every command against the one it applied last (dq_d, with
+                    # its rate ddq_d), which is its own extrapolation after a missed cycle
+                    applied = np.asarray(state.dq_d, dtype=float)
+                    last, before = applied, applied - np.asarray(state.ddq_d, dtype=float) * PERIOD
+                    ctl.follow_commands(last, before)
                 if out.ticks < ticks or (torque and not self._at_rest(v, stopping)):
                     if out.ticks == ticks:
                         # torque mode stops through the hierarchy: every joint reference holds where

@@ -261,6 +261,15 @@ class Controller:
         self._logged = 0
         self._joint_overrides = {}
 
+    def follow_commands(self, last: np.ndarray, before: np.ndarray) -> None:
+        """The robot's own account of the last two joint commands it applied (n_act each; velocity
+        mode [rad/s], torque mode [N m]): what acceleration, jerk and torque-rate rows continue
+        from this tick instead of the commands this controller sent — they differ when the robot
+        missed a command and extrapolated (a driver reads them from the robot's state)."""
+        n = self.robot.n_actuated
+        self.tick_inputs.commands = [self._checked_vector(last, n, "last").copy(),
+                                     self._checked_vector(before, n, "before").copy()]
+
     def close(self) -> None:
         """Stop the planning workers of planned references (a controller without any has none; a
         closed controller starts them again at its next :meth:`reset`)."""

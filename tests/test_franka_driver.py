@@ -29,6 +29,8 @@ FRANKA_SIM = "franka-sim==1.1.7"
 #: where the server's virtualenv is made once (LEXSTACK_FRANKA_SIM_VENV overrides)
 VENV = Path(os.environ.get("LEXSTACK_FRANKA_SIM_VENV",
                            Path.home() / ".cache" / "lexstack" / "venv-franka-sim-1.1.7"))
+#: the robot's state is float32: the commands, continued from the dq_d it reports, carry its rounding
+ROUNDING = 1 + 1e-4
 pylibfranka = pytest.importorskip("pylibfranka", reason="the test extras install pylibfranka")
 
 
@@ -108,7 +110,7 @@ def test_the_fr3_follows_its_posture_within_the_robots_limits(franka_sim):
     assert result.error is None
     assert result.ticks >= 10000 and result.stop_ticks > 0
     assert result.statuses.get("ok", 0) >= 0.99 * (result.ticks - result.stop_ticks)
-    assert result.max_command_rate <= 9.0 + 1e-6 and result.max_command_jerk <= 4500.0 * (1 + 1e-6)
+    assert result.max_command_rate <= 9.0 * ROUNDING and result.max_command_jerk <= 4500.0 * ROUNDING
     assert result.final_joint_error_rad < 0.02
     assert result.robot_time_s == pytest.approx((result.ticks + result.missed_cycles) * 1e-3, abs=1e-6)
     assert result.wall_s > 0.9 * result.robot_time_s
@@ -133,7 +135,7 @@ def test_the_fr3_follows_a_10_s_trajectory_around_a_known_obstacle(franka_sim):
         robot = c.robot
     print(result.as_dict())
     assert result.error is None and result.missed_cycles == 0
-    assert result.max_command_rate <= 9.0 + 1e-6 and result.max_command_jerk <= 4500.0 * (1 + 1e-6)
+    assert result.max_command_rate <= 9.0 * ROUNDING and result.max_command_jerk <= 4500.0 * ROUNDING
     assert result.tracking_error_rad["p50"] < 0.02
     model, data = robot.model, robot.model.createData()
     flange, ball = model.getFrameId("fr3_link8"), np.array([0.40, -0.33, 0.60])
@@ -178,7 +180,7 @@ def test_a_nan_state_brakes_within_the_limits_and_is_counted(franka_sim):
         result = FrankaDriver(controller, "127.0.0.1").run(2.0)
     assert result.error is None
     assert result.statuses.get("fallback") == 1 and controller.counters["state_faults"] == 1
-    assert result.max_command_rate <= 9.0 + 1e-6 and result.max_command_jerk <= 4500.0 * (1 + 1e-6)
+    assert result.max_command_rate <= 9.0 * ROUNDING and result.max_command_jerk <= 4500.0 * ROUNDING
 
 
 def test_a_5_ms_stall_of_the_client_is_counted(franka_sim):
