@@ -8,7 +8,9 @@ ticks), one recording per spec:
 * lexstack: ``talos_robust.stack.yaml`` or ``talos_balance.stack.yaml`` — a strict 4-level hierarchy,
   hard dynamics (equations of motion, rigid sole contacts with kp 30 / kd 10 drift correction) >
   constraints (torque, acceleration 30 rad/s², joint-position and 9.14 rad/s velocity limits,
-  each sole's wrench inside the cone its 4 corners' friction pyramids μ 0.3 make: friction, centre
+  each sole's wrench inside the cone its 4 corners' friction pyramids make (inscribed in the μ 0.3
+  cone since 2026-12-24: faces μ cos 45° = 0.21; PlaCo's |f_x|, |f_y| ≤ μ f_z is the circumscribed
+  pyramid, so the two problems' friction differs by that factor): friction, centre
   of pressure and yaw-moment faces, 16 per sole) > balance (capture point inside the
   support polygon, 2 mm margin; robust: the bound holds for every link mass ±10 % and CoM ±10 mm) >
   tasks (reach kp 40 weight 1, posture kp 30 weight 1e-2, tangential force and moment
