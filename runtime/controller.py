@@ -146,7 +146,7 @@ class Step:
 
 
 COUNTERS = ("ticks", "sensor_faults", "state_faults", "nonfinite_rows", "solver_failures", "hard_infeasible",
-            "fallback_ticks", "relaxed_ticks", "stalls")
+            "solver_exceptions", "fallback_ticks", "relaxed_ticks", "stalls")
 
 
 class Controller:
@@ -337,7 +337,14 @@ class Controller:
         # the compiled factor is of the stack's damping: a solver given another ε factorises itself,
         # as it does when the factor fails its check (pivots too far apart: see compiler/ldp.py)
         factor = ev.factor if self.solver.damping == c.damping and ev.factor_usable() else None
-        result = self.solver.solve(rows, c.n, ev.stacked, ev.normal, factor, ev.factor_linear)
+        try:
+            result = self.solver.solve(rows, c.n, ev.stacked, ev.normal, factor, ev.factor_linear)
+        except Exception as exc:   # noqa: BLE001 — a backend's own exception never leaves step()
+            self.counters["solver_failures"] += 1
+            self.counters["solver_exceptions"] += 1
+            self.solver.forget()
+            return self._fallback(q, t, StepStatus.FAILED, f"solver raised {type(exc).__name__}: {exc}", tick0,
+                                  rows=rows, stamps=(t_pack, t_eval, time.perf_counter()))
         t_solve = time.perf_counter()
         if result.x is None:
             self.counters["solver_failures"] += 1

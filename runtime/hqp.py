@@ -567,6 +567,15 @@ class HQPSolver:
     def name(self) -> str:
         return self.backend.name
 
+    def forget(self) -> None:
+        """Drop everything kept from earlier ticks (the active rows, the warm start, the held QP's
+        rows, the one-QP shape): the next solve starts cold. After a backend raised, its kept
+        state may be what made it raise."""
+        self._active = None
+        self._warm = None
+        self._held = None
+        self._shape_memo = None
+
 
     def solve(self, levels: list[LevelProblem], n: int, stacked=None, normal=None, factor=None,
               factor_linear=None) -> HQPResult:

@@ -154,3 +154,29 @@ def _compiled(spec_name):
         spec = load_spec(SPECS / spec_name)
         _compiled_cache[spec_name] = compile_spec(spec, resolve(spec))
     return _compiled_cache[spec_name]
+
+
+def test_a_backend_that_raises_gives_failed_and_the_fallback_and_the_next_tick_solves():
+    """Any exception from inside the hierarchy solver (as DAQP's 'Model has not been set up. Call
+    setup() first.' from a warm start) becomes a FAILED step with the fallback command, counted and
+    with its reason; the solver's kept state is dropped, and the next tick solves again."""
+    import numpy as np
+    import lexstack
+    from lexstack.runtime.controller import RobotState, StepStatus
+    ctl = lexstack.load("ur5_skin.stack", "ur5-test1.yaml")
+    state = RobotState(np.radians([0, -90, 0, -90, 0, 0]), np.zeros(6))
+    skin = {"skin": np.full(8, np.inf)}
+    assert ctl.step(state, skin).status is StepStatus.OK
+    solve = ctl.solver.solve
+    calls = []
+
+    def broken(*a, **k):
+        calls.append(1)
+        raise RuntimeError("Model has not been set up. Call setup() first.")
+    ctl.solver.solve = broken
+    step = ctl.step(state, skin)
+    assert step.status is StepStatus.FAILED and "solver raised RuntimeError: Model has not been set up" in step.reason
+    assert np.all(step.command == 0) and ctl.counters["solver_exceptions"] == 1 == ctl.counters["solver_failures"]
+    assert ctl.solver._warm is None and ctl.solver._active is None
+    ctl.solver.solve = solve
+    assert ctl.step(state, skin).status is StepStatus.OK and calls == [1]
