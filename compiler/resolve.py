@@ -155,6 +155,12 @@ def resolve(spec: S.Spec, rep: Reporter | None = None) -> RobotModel:
     """Check every name of ``spec`` against its robot; returns the loaded robot model."""
     rep = rep or _reporter_for(spec)
     robot = load_spec_robot(spec, rep)
+    from .robots import robot_file_problems
+    errors, warnings = robot_file_problems(robot)
+    for message in errors:
+        rep.error(spec.robot.loc, f"robot file {robot.urdf_path.name}: {message}")
+    for message in warnings:
+        rep.warn(spec.robot.loc, f"robot file {robot.urdf_path.name}: {message}")
     links = set(robot.links)
     frames = set(robot.frames)
     joints = robot.joints

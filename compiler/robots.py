@@ -137,6 +137,37 @@ def is_mjcf(path: str | Path) -> bool:
     return False
 
 
+def robot_file_problems(robot: "RobotModel") -> tuple[list[str], list[str]]:
+    """(errors, warnings) about a robot file that would fail later or mislead: a moving link
+    without positive finite mass (MuJoCo refuses to simulate it), a joint whose lower limit is
+    above its upper one, joint velocity or effort limits of 0 in the file (no limit, as
+    :class:`RobotModel` reads them: the spec's own limits are then the only ones)."""
+    errors, warnings = [], []
+    m = robot.model
+    links = robot.body_frame_of_joint_child()
+    first = 1 if not robot.floating else 2
+    for jid in range(first, m.njoints):
+        joint, link = m.names[jid], links.get(jid, m.names[jid])
+        mass = float(m.inertias[jid].mass)
+        if not (math.isfinite(mass) and mass > 0):
+            errors.append(f"link '{link}' (joint '{joint}') has mass {mass:g}: a moving link needs a positive mass "
+                          f"(MuJoCo refuses to simulate it) — give it one in the robot file")
+        jm = m.joints[jid]
+        if jm.nq == 1:                      # a revolute or prismatic joint (continuous ones have no limits)
+            lo, hi = float(m.lowerPositionLimit[jm.idx_q]), float(m.upperPositionLimit[jm.idx_q])
+            if lo > hi:
+                errors.append(f"joint '{joint}' has its lower limit {lo:g} above its upper limit {hi:g}")
+            elif lo == hi:
+                warnings.append(f"joint '{joint}' has a position range of zero width ([{lo:g}, {hi:g}]): a "
+                                f"joint_limits task would hold it there")
+    for joint, what in robot.zero_limits:
+        unit, task = ("rad/s", "velocity_limits") if what == "velocity" else ("N m", "torque_limits")
+        warnings.append(f"joint '{joint}' has {'an' if what[0] in 'aeiou' else 'a'} {what} limit of 0 {unit} in the "
+                        f"robot file: lexstack reads it as "
+                        f"none (a {task} task then needs its own max)")
+    return errors, warnings
+
+
 def asset_path(relative: str) -> Path:
     p = robots_dir() / relative
     if not p.exists():
@@ -188,6 +219,18 @@ class RobotModel:
                                  f"(spherical, planar...): only revolute, prismatic and continuous joints are "
                                  f"supported")
         self.postures: dict[str, np.ndarray] = {}
+        #: (joint, "velocity" | "effort") whose limit the file gives as 0, read as none (inf): a file
+        #: that means "no limit" by 0 (as many do) would otherwise hold the joint still
+        self.zero_limits: list[tuple[str, str]] = []
+        limits = {"velocity": np.array(self.model.velocityLimit), "effort": np.array(self.model.effortLimit)}
+        for jid in range(2 if floating else 1, self.model.njoints):
+            jm = self.model.joints[jid]
+            for what, arr in limits.items():
+                span = arr[jm.idx_v: jm.idx_v + jm.nv]
+                if jm.nv and np.all(span == 0):
+                    self.zero_limits.append((self.model.names[jid], what))
+                    span[:] = np.inf
+        self.model.velocityLimit, self.model.effortLimit = limits["velocity"], limits["effort"]
         if self.srdf_path is not None:
             self.postures = _srdf_states(self.model, self.srdf_path)
             if _has_rotor_params(self.srdf_path):

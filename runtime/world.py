@@ -513,16 +513,28 @@ def _add_actuators(spec: "mujoco.MjSpec", robot: RobotModel, torque: bool) -> No
     effort = robot.effort_limits()
     for i, jname in enumerate(robot.joints):
         a = spec.add_actuator(name=f"act_{jname}", target=jname, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        # a limit the file does not give (inf, or 0: see compiler.robots.robot_file_problems) bounds nothing
         if torque:
             a.set_to_motor()
-            a.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-            a.ctrlrange = [-effort[i], effort[i]]
+            _bound(a, "ctrl", effort[i])
         else:
             a.set_to_intvelocity(kp=SERVO_KP, dampratio=1.0)
-            a.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-            a.ctrlrange = [-vmax[i], vmax[i]]
-            a.actlimited = mujoco.mjtLimited.mjLIMITED_TRUE
-            a.actrange = [limits_lo[i], limits_hi[i]]
+            _bound(a, "ctrl", vmax[i])
+            if np.isfinite(limits_lo[i]) and np.isfinite(limits_hi[i]) and limits_lo[i] < limits_hi[i]:
+                a.actlimited = mujoco.mjtLimited.mjLIMITED_TRUE
+                a.actrange = [limits_lo[i], limits_hi[i]]
+            else:
+                a.actlimited = mujoco.mjtLimited.mjLIMITED_FALSE
+
+
+def _bound(actuator, what: str, limit: float) -> None:
+    """±limit on an actuator's control (``what`` "ctrl"), or none for a limit that is not positive
+    and finite."""
+    if np.isfinite(limit) and limit > 0:
+        setattr(actuator, f"{what}limited", mujoco.mjtLimited.mjLIMITED_TRUE)
+        setattr(actuator, f"{what}range", [-limit, limit])
+    else:
+        setattr(actuator, f"{what}limited", mujoco.mjtLimited.mjLIMITED_FALSE)
 
 
 def _index(model, data, robot: RobotModel, compiled: CompiledStack, jid, robot_bodies, sole_names, has_floor,

@@ -117,13 +117,13 @@ def test_the_fr3_follows_its_posture_within_the_robots_limits(franka_sim):
 
 
 def test_the_fr3_follows_a_10_s_trajectory_around_a_known_obstacle(franka_sim):
-    """specs/fr3_trajectory.stack with the fr3-wave scenario's waypoints, 10 s: no reflex, the commands
+    """specs/fr3_trajectory.stack (its own waypoints), 10 s: no reflex, the commands
     within the limits, the trajectory tracked (after the first second, from the simulator's own start
     pose), and the flange never nearer the spec's ball than its d_min, by pinocchio's kinematics of
     the states the robot sent."""
     import pinocchio as pin
     states = []
-    with lexstack.load(str(SPECS / "fr3_trajectory.stack"), str(SPECS / "scenarios" / "fr3-wave.yaml")) as c:
+    with lexstack.load(str(SPECS / "fr3_trajectory.stack")) as c:
         step = c.step
 
         def recording(state, *a, **k):
