@@ -420,6 +420,10 @@ def check_scenario_against(scenario, spec: S.Spec | None, robot: RobotModel | No
                       f"'{scenario.trajectory.reference}'",
                       choices=tuple(k for k, v in refs.items() if isinstance(v, S.JointTrajectory)),
                       near=scenario.trajectory.reference)
+        elif not scenario.trajectory.waypoints:
+            rep.error(scenario.trajectory.loc_of("waypoints"),
+                      f"the trajectory for reference '{r.name}' has no waypoints: the arm would have nothing to follow",
+                      hint="give at least one waypoint, or leave the trajectory section out")
         elif _loops(r) and len(scenario.trajectory.waypoints) < 2:
             rep.error(scenario.trajectory.loc_of("waypoints"),
                       f"reference '{r.name}' visits its waypoints in a loop and needs at least 2, "

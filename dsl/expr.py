@@ -125,6 +125,16 @@ def format_constraint(c: Constraint) -> str:
     return f"{format_expr(c.lhs)} {c.op} {format_expr(c.rhs)}"
 
 
+def constant_value(e: Expr) -> float | None:
+    """The value of a number written as one (``5 cm``, ``-5 cm``), or None for anything else."""
+    if isinstance(e, Num):
+        return e.value
+    if isinstance(e, Neg):
+        inner = constant_value(e.arg)
+        return -inner if inner is not None else None
+    return None
+
+
 def walk(e: Expr):
     """Yield every node of an expression, parents first."""
     yield e

@@ -130,7 +130,7 @@ class Sole(Node):
     frame: str = param("name", "frame of the contact surface (z along the surface normal)", refers="frame")
     corners: tuple[tuple[float, ...], ...] = param("vecs", "contact points in the frame", dim=u.LENGTH,
                                                    length=3)
-    mu: float = param("quantity", "friction coefficient", minimum=0.0, exclusive_minimum=True)
+    mu: float = param("quantity", "friction coefficient", minimum=0.0, exclusive_minimum=True, maximum=10.0)
     min_force: float = param("quantity", "minimum normal force per corner", dim=u.FORCE, minimum=0.0,
                              default=0.0)
     kp: float = param("quantity", "stiffness holding the contact frame at its pose at start (drift correction)",
@@ -503,6 +503,16 @@ class DistanceDamper(Task):
     gain: float = param("quantity", "damper gain K", dim=u.RATE, minimum=0.0, exclusive_minimum=True,
                         example="0.5 /s")
 
+    def check(self, level, declared, rep) -> None:
+        if self.link == self.other:
+            rep.error(self.loc_of("other"), f"both spheres are on link '{self.link}': their distance never changes, "
+                      "so the damper keeps nothing apart",
+                      hint="put the second sphere on another link, or on a link fixed in the world for an object")
+        if self.influence is not None and self.influence <= self.d_min:
+            rep.error(self.loc_of("influence"), f"influence {self.influence * 100:g} cm is not beyond d_min "
+                      f"{self.d_min * 100:g} cm: the rows act from influence down to d_min, so they would never act "
+                      "before the distance is already too small", hint="give an influence larger than d_min")
+
 
 @dataclass(frozen=True)
 class GainedTask(Task):
@@ -682,6 +692,16 @@ class Expression(GainedTask):
 
     KIND = "expr"
     constraint: object = param("constraint", "e.g. position(tool0)[2] >= 30 cm", positional=True)
+
+    def check(self, level, declared, rep) -> None:
+        from .expr import constant_value
+        c = self.constraint
+        if getattr(c, "op", None) == "in":
+            lo, hi = constant_value(c.lo), constant_value(c.hi)
+            if lo is not None and hi is not None and lo > hi:
+                rep.error(c.lo.loc if c.lo.loc.line else self.loc_of("constraint"),
+                          f"the interval's ends are reversed ({lo:g} > {hi:g}, SI units): no value lies in it",
+                          hint="write [low, high]")
 
 
 #: every task kind; a new kind is a Task subclass with a KIND defined in this module (it registers itself)
