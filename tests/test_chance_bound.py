@@ -155,6 +155,8 @@ def test_a_chance_row_needs_risk_and_excludes_robust():
 
 # -- over the whole capture point (chance with terms all) ---------------------------------------
 GRAVITY = 9.81
+#: the 8 corners of the unit box
+CORNERS = np.array(list(itertools.product((-1.0, 1.0), repeat=3)))
 #: accel_step of the test stacks [rad/s²]: small, so that the worst-case reserve for the Jacobian's
 #: error on v̇ − v̇_last (a constant of the rows, up to 21 mm at the default 30 rad/s²) does not
 #: hide the chance part of the bound
@@ -187,10 +189,11 @@ def moving_state(robot, seed):
     return q, rng.normal(scale=0.3, size=robot.nv), rng.normal(scale=3.0, size=robot.nv)
 
 
-def sampled_capture_points(model, robot, q, v, dv, z, dt, mass, com, n, rng):
+def sampled_capture_points(model, robot, q, v, dv, z, dt, mass, com, n, rng, law="uniform"):
     """(n, 3) predicted capture points ξ = c + (Δt + s) ċ + s Δt c̈, s = sqrt((c_z − z)/g), of models
-    sampled around ``model`` as in :func:`sampled_coms`. A link's CoM point kinematics are affine
-    in its lever ℓ (joint frame): position M ℓ, velocity R (v + ω × ℓ), acceleration
+    sampled around ``model`` as in :func:`sampled_coms` (law ``vertex``: every link at a random
+    vertex of its box, the extreme zero-mean law inside the polytope, which only ``law any`` covers).
+    A link's CoM point kinematics are affine in its lever ℓ (joint frame): position M ℓ, velocity R (v + ω × ℓ), acceleration
     R (a + α × ℓ + ω × (v + ω × ℓ)) from pinocchio's local spatial velocity and acceleration."""
     data = model.createData()
     pin.forwardKinematics(model, data, q, v, dv)
@@ -200,7 +203,10 @@ def sampled_capture_points(model, robot, q, v, dv, z, dt, mass, com, n, rng):
     for j in range(1, model.njoints):
         inertia = model.inertias[j]
         lever = np.asarray(inertia.lever)
-        if j in uncertain:
+        if j in uncertain and law == "vertex":
+            m = inertia.mass * (1 + mass * rng.choice([-1.0, 1.0], n))
+            levers = lever + com * CORNERS[rng.integers(0, 8, n)]
+        elif j in uncertain:
             m = inertia.mass * (1 + rng.uniform(-mass, mass, n))
             levers = lever + rng.uniform(-com, com, (n, 3))
         else:
@@ -289,36 +295,6 @@ WIDE_STEP = 30.0
 HORIZON = 0.05
 
 
-def sampled_capture_points_law(model, robot, q, v, dv, z, dt, mass, com, n, rng, law):
-    """As :func:`sampled_capture_points`, with every link at a random vertex of its box for law
-    ``vertex`` (the extreme zero-mean law inside the polytope, which only ``law any`` covers)."""
-    if law == "uniform":
-        return sampled_capture_points(model, robot, q, v, dv, z, dt, mass, com, n, rng)
-    corners = np.array(list(itertools.product((-1.0, 1.0), repeat=3)))
-    data = model.createData()
-    pin.forwardKinematics(model, data, q, v, dv)
-    uncertain = set(moving_links(robot).values())
-    N, D = np.zeros((3, n, 3)), np.zeros(n)
-    for j in range(1, model.njoints):
-        inertia = model.inertias[j]
-        lever = np.asarray(inertia.lever)
-        if j in uncertain:
-            m = inertia.mass * (1 + mass * rng.choice([-1.0, 1.0], n))
-            levers = lever + com * corners[rng.integers(0, 8, n)]
-        else:
-            m, levers = np.full(n, inertia.mass), np.tile(lever, (n, 1))
-        M, vel, acc = data.oMi[j], data.v[j], data.a[j]
-        w, al, R = vel.angular, acc.angular, M.rotation
-        vp = vel.linear + np.cross(w, levers)
-        ap = acc.linear + np.cross(al, levers) + np.cross(w, vp)
-        for k, f in enumerate((M.translation + levers @ R.T, vp @ R.T, ap @ R.T)):
-            N[k] += m[:, None] * f
-        D += m
-    c, cd, cdd = (N[k] / D[:, None] for k in range(3))
-    s = np.sqrt((c[:, 2:3] - z) / GRAVITY)
-    return c + (dt + s) * cd + s * dt * cdd
-
-
 @pytest.mark.parametrize("law, sampling, errors", [("uniform", "uniform", (0.25, 0.04)),
                                                    ("any", "vertex", (0.1, 0.01))])
 def test_a_rigorous_law_holds_over_the_whole_step_box(law, sampling, errors):
@@ -343,7 +319,7 @@ def test_a_rigorous_law_holds_over_the_whole_step_box(law, sampling, errors):
                         else rng.uniform(-WIDE_STEP, WIDE_STEP, dv.shape))
         B, z, bound, _ = row_bounds(chance, robot, model, q, v, dv, last_dv)
         _, _, nominal, _ = row_bounds(classic, robot, model, q, v, dv, None)
-        xi = sampled_capture_points_law(model, robot, q, v, dv, z, HORIZON, mass, com, 5000, rng, sampling)
+        xi = sampled_capture_points(model, robot, q, v, dv, z, HORIZON, mass, com, 5000, rng, sampling)
         proj = xi[:, :2] @ B.T
         hits += int((proj > bound).sum())
         nominal_hits += int((proj > nominal).sum())
@@ -368,8 +344,8 @@ def test_the_uniform_law_is_broken_by_the_vertex_law_and_any_is_not():
             q, v = state(robot, seed)
             B, bound = bound_of(compiled, robot, model, q, v)
             z = 0.0
-            xi = sampled_capture_points_law(model, robot, q, 0 * v, 0 * v, z, compiled.dt, 0.1, 0.01, 5000, rng,
-                                            "vertex")
+            xi = sampled_capture_points(model, robot, q, 0 * v, 0 * v, z, compiled.dt, 0.1, 0.01, 5000, rng,
+                                        "vertex")
             # position rows: the CoM, not the capture point (v = 0, v̇ = 0 makes them the same up to s)
             proj = xi[:, :2] @ B.T
             hits += int((proj > bound).sum())
