@@ -193,8 +193,9 @@ def sampled_capture_points(model, robot, q, v, dv, z, dt, mass, com, n, rng, law
     """(n, 3) predicted capture points ξ = c + (Δt + s) ċ + s Δt c̈, s = sqrt((c_z − z)/g), of models
     sampled around ``model`` as in :func:`sampled_coms` (law ``vertex``: every link at a random
     vertex of its box, the extreme zero-mean law inside the polytope, which only ``law any`` covers).
-    A link's CoM point kinematics are affine in its lever ℓ (joint frame): position M ℓ, velocity R (v + ω × ℓ), acceleration
-    R (a + α × ℓ + ω × (v + ω × ℓ)) from pinocchio's local spatial velocity and acceleration."""
+    A link's CoM point kinematics are affine in its lever ℓ (joint frame): position M ℓ, velocity
+    R (v + ω × ℓ), acceleration R (a + α × ℓ + ω × (v + ω × ℓ)) from pinocchio's local spatial
+    velocity and acceleration."""
     data = model.createData()
     pin.forwardKinematics(model, data, q, v, dv)
     uncertain = set(moving_links(robot).values())
