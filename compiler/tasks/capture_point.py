@@ -434,17 +434,10 @@ class UncertainLinkSet:
         polytope (Biᵀ(ω × Rδ) = (R_jᵀ(Bi × ω))·δ and ‖Bi × ω‖ ≤ ‖ω‖). Independent links: the squares
         add. The row's v̇ − w lies in the ±ρ box, so its term's scale is at most ρ Σ_k σ_k
         (Minkowski), the chance counterpart of :meth:`jacobian_spread`."""
-        Jlin, Jang = self.Jw[:3, :], self.Jw[3:, :]
-        _, Jc, _ = self.ctx.com_terms()
+        Jang = self.Jw[3:, :]
         ang2 = ca.sum1(Jang * Jang)                                                        # 1×nv
         total = ca.SX.zeros(1, self.ctx.nv)
-        from ..kinematics import skew
-        for li in range(self.L):
-            Rl = self.Rot[:, 3 * li: 3 * li + 3]
-            pc = self.P[:, li] + Rl @ self.c[:, li]
-            mrow = ca.DM(self.mask[:, li].reshape(1, -1))
-            G = (Jlin - skew(pc) @ Jang) * ca.repmat(mrow, 3, 1)
-            d = G[:2, :] - Jc[:2, :]
+        for li, mrow, d in self._com_point_jacobian_errors():
             X = float(self.X[0, li])
             box = self.boxes[li]
             reach = (law.unit_box_scale(box) if box is not None
@@ -453,6 +446,19 @@ class UncertainLinkSet:
                                            + law.factor_scale(X) * reach * ang2 * mrow)
         return ca.sqrt(total)
 
+    def _com_point_jacobian_errors(self):
+        """Per uncertain link: (index, mask row 1×nv of the dofs that move it, (g_jk − Ĵ_k)_xy 2×nv),
+        g_jk the velocity of its CoM point (controller's model) per unit v_k, world."""
+        from ..kinematics import skew
+        Jlin, Jang = self.Jw[:3, :], self.Jw[3:, :]
+        _, Jc, _ = self.ctx.com_terms()
+        for li in range(self.L):
+            Rl = self.Rot[:, 3 * li: 3 * li + 3]
+            pc = self.P[:, li] + Rl @ self.c[:, li]
+            mrow = ca.DM(self.mask[:, li].reshape(1, -1))
+            G = (Jlin - skew(pc) @ Jang) * ca.repmat(mrow, 3, 1)
+            yield li, mrow, G[:2, :] - Jc[:2, :]
+
     def jacobian_spread(self) -> ca.SX:
         """γ (1×nv): for every φ in the polytopes and every horizontal unit Bi,
         |Biᵀ (J_com(φ) − Ĵ_com)_k| ≤ γ_k (column k of the CoM Jacobian, world xy).
@@ -460,17 +466,10 @@ class UncertainLinkSet:
         J_com(φ)_k − Ĵ_k = Σ_j Δu_jk / D(φ) with Δu_jk = m_j x (g_jk − Ĵ_k) + m_j (1 + x) J^ω_k × R_j δ,
         g_jk the velocity of link j's CoM point per unit v_k (0 unless dof k moves the link); so
         γ_k = Σ_j m_j (X_j ‖(g_jk − Ĵ_k)_xy‖ + (1 + X_j) ρ_j ‖J^ω_k‖) / D_min, ρ_j the largest ‖δ‖."""
-        Jlin, Jang = self.Jw[:3, :], self.Jw[3:, :]
-        _, Jc, _ = self.ctx.com_terms()
+        Jang = self.Jw[3:, :]
         nang = ca.sqrt(ca.sum1(Jang * Jang))                                              # 1×nv
         total = ca.SX.zeros(1, self.ctx.nv)
-        from ..kinematics import skew
-        for li in range(self.L):
-            Rl = self.Rot[:, 3 * li: 3 * li + 3]
-            pc = self.P[:, li] + Rl @ self.c[:, li]
-            mrow = ca.DM(self.mask[:, li].reshape(1, -1))
-            G = (Jlin - skew(pc) @ Jang) * ca.repmat(mrow, 3, 1)
-            d = G[:2, :] - Jc[:2, :]
+        for li, mrow, d in self._com_point_jacobian_errors():
             spread = ca.sqrt(ca.sum1(d * d))
             rho = float(np.linalg.norm(self.offsets[li], axis=1).max())
             X = float(self.X[0, li])
