@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from lexstack.compiler.mjcf import pinocchio_mjcf
 from lexstack.dsl.errors import LexstackError
 
 
@@ -198,11 +199,13 @@ class RobotModel:
         if fmt not in ("urdf", "mjcf"):
             raise RobotDataError(f"unknown robot file format '{fmt}' (urdf or mjcf)")
         build = pin.buildModelFromMJCF if fmt == "mjcf" else pin.buildModelFromUrdf
+        #: the file pinocchio reads: the robot file, or for MJCF its flat copy (lexstack.compiler.mjcf)
+        self.pinocchio_path = pinocchio_mjcf(path) if fmt == "mjcf" else self.path
         try:
             if floating:
-                self.model: pin.Model = build(str(path), pin.JointModelFreeFlyer())
+                self.model: pin.Model = build(str(self.pinocchio_path), pin.JointModelFreeFlyer())
             else:
-                self.model = build(str(path))
+                self.model = build(str(self.pinocchio_path))
         except (ValueError, RuntimeError) as exc:
             raise RobotDataError(f"pinocchio cannot read {fmt.upper()} file {path}: {exc}") from None
         self._joint_names = tuple(n for j, n in zip(self.model.joints, self.model.names) if n != "universe"
@@ -245,7 +248,7 @@ class RobotModel:
     def collision_geometry(self) -> "pin.GeometryModel":
         """The robot file's collision geometry as pinocchio reads it (meshes resolved)."""
         if self.format == "mjcf":
-            return pin.buildGeomFromMJCF(self.model, str(self.path), pin.GeometryType.COLLISION)
+            return pin.buildGeomFromMJCF(self.model, str(self.pinocchio_path), pin.GeometryType.COLLISION)
         return pin.buildGeomFromUrdf(self.model, str(self.path), pin.GeometryType.COLLISION,
                                      package_dirs=package_dirs())
 
@@ -289,7 +292,15 @@ class RobotModel:
         return self.joints.index(name)
 
     def frame_id(self, name: str) -> int:
-        fid = self.model.getFrameId(name)
+        """The id of the frame called ``name``: its body frame where a joint frame has the same name
+        (MJCF files often name a joint after its body), else the one frame of that name."""
+        for kind in (pin.FrameType.BODY, pin.FrameType.OP_FRAME, pin.FrameType.FIXED_JOINT, pin.FrameType.JOINT):
+            if self.model.existFrame(name, kind):
+                return self.model.getFrameId(name, kind)
+        try:
+            fid = self.model.getFrameId(name)
+        except ValueError:
+            raise KeyError(name) from None
         if fid >= len(self.model.frames):
             raise KeyError(name)
         return fid

@@ -95,10 +95,13 @@ def link_surfaces(robot: RobotModel, links: tuple[str, ...]) -> dict[str, tuple[
             if obj.parentFrame != fid and model.frames[obj.parentFrame].name != name:
                 continue
             g = obj.geometry
-            if not hasattr(g, "num_tris") or g.num_tris == 0:
-                continue
-            verts = mesh_vertices(g)
-            tris = _triangles(g)
+            if hasattr(g, "num_tris") and g.num_tris > 0:
+                verts, tris = mesh_vertices(g), _triangles(g)
+            else:
+                primitive = primitive_surface(g)
+                if primitive is None:
+                    continue
+                verts, tris = primitive
             fMg = jMf.inverse() * obj.placement
             vl = (fMg.rotation @ verts.T).T + fMg.translation
             vs, fs = out[name]
@@ -107,9 +110,46 @@ def link_surfaces(robot: RobotModel, links: tuple[str, ...]) -> dict[str, tuple[
     result = {}
     for name, (vs, fs) in out.items():
         if not vs:
-            raise SkinError(f"link '{name}' has no collision mesh to cover with cells")
+            raise SkinError(f"link '{name}' has no collision geometry to cover with cells (a mesh, box, "
+                            f"sphere, cylinder or capsule)")
         result[name] = (np.vstack(vs), np.vstack(fs))
     return result
+
+
+#: points around a primitive's circle when it is tessellated for link_cover
+PRIMITIVE_SEGMENTS = 24
+
+
+def primitive_surface(g) -> tuple[np.ndarray, np.ndarray] | None:
+    """A collision primitive's surface as triangles in its own frame: (vertices (k, 3) [m], faces
+    (t, 3), counter-clockwise seen from outside), or None for a shape that is not a box, sphere,
+    cylinder or capsule (z is the axis of cylinders and capsules, as in coal and URDF)."""
+    from scipy.spatial import ConvexHull
+    kind = type(g).__name__
+    n = PRIMITIVE_SEGMENTS
+    ring = np.linspace(0.0, 2 * math.pi, n, endpoint=False)
+    circle = np.column_stack([np.cos(ring), np.sin(ring), np.zeros(n)])
+    if kind == "Box":
+        h = np.asarray(g.halfSide, dtype=float)
+        pts = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * h
+    elif kind == "Cylinder":
+        r, h = float(g.radius), float(g.halfLength)
+        pts = np.vstack([r * circle + [0, 0, -h], r * circle + [0, 0, h]])
+    elif kind in ("Sphere", "Capsule"):
+        r = float(g.radius)
+        h = float(g.halfLength) if kind == "Capsule" else 0.0
+        lat = np.linspace(-math.pi / 2, math.pi / 2, n // 2 + 1)[1:-1]
+        sphere = np.vstack([[0, 0, -1], [0, 0, 1]] + [math.cos(phi) * circle + [0, 0, math.sin(phi)] for phi in lat])
+        up, down = sphere[sphere[:, 2] >= 0], sphere[sphere[:, 2] <= 0]
+        pts = np.vstack([r * up + [0, 0, h], r * down - [0, 0, h]]) if h > 0 else r * sphere
+    else:
+        return None
+    hull = ConvexHull(pts)
+    faces = hull.simplices.copy()
+    a, b, c = pts[faces[:, 0]], pts[faces[:, 1]], pts[faces[:, 2]]
+    inward = np.einsum("ij,ij->i", np.cross(b - a, c - a), a - pts.mean(axis=0)) < 0
+    faces[inward] = faces[inward][:, [0, 2, 1]]
+    return pts, faces
 
 
 def mesh_vertices(g) -> np.ndarray:

@@ -336,7 +336,7 @@ class VideoRecorder:
         self._rgb = np.zeros((self.height, self.width, 3), dtype=np.uint8)
         self._depth = np.zeros((self.height, self.width), dtype=np.float32)
         self._index_overlays()
-        self._scene = mujoco.MjvScene(m, maxgeom=m.ngeom + 3 * len(self._rays) + 256)
+        self._scene = mujoco.MjvScene(m, maxgeom=m.ngeom + 3 * self._rays + 256)
         self._opt = mujoco.MjvOption()
         self._opt.geomgroup[:] = 1                                       # robot geoms are in group 3
         self._opt.sitegroup[:] = 0                                       # the skin is drawn as rays instead
@@ -347,17 +347,9 @@ class VideoRecorder:
 
     # -- what is drawn ------------------------------------------------------------------------
     def _index_overlays(self) -> None:
-        """Per skin ray (site id, sensordata address, cutoff [m]); the robot geoms to make opaque; the soles."""
-        import mujoco
+        """The number of skin rays drawn; the robot geoms to make opaque; the soles."""
         w, m = self.world, self.world.model
-        by_adr = {int(m.sensor_adr[s]): s for s in range(m.nsensor)
-                  if m.sensor_type[s] == mujoco.mjtSensor.mjSENS_RANGEFINDER}
-        self._rays = []
-        for cells in w.skin.values():
-            for rays in cells:
-                for adr in rays:
-                    s = by_adr[adr]
-                    self._rays.append((int(m.sensor_objid[s]), adr, float(m.sensor_cutoff[s])))
+        self._rays = w.skin.ray_count()
         # the world makes every robot geom (soles included) and nothing else transparent
         self._opaque = np.flatnonzero(m.geom_rgba[:, 3] == 0)
         self._balance = self.sim.torque and w.floating and w.sole_geoms.size > 0
@@ -428,18 +420,21 @@ class VideoRecorder:
             self._line([c[0] - half, c[1] + x, 0.0], [c[0] + half, c[1] + x, 0.0], GRID_RGBA, 1.0)
 
     def _draw_skin(self) -> None:
-        d = self.world.data
-        for site, adr, cutoff in self._rays:
-            p = d.site_xpos[site]
-            axis = d.site_xmat[site].reshape(3, 3)[:, 2]
-            r = float(d.sensordata[adr])
-            if 0 <= r < cutoff:                  # MuJoCo clamps a hit beyond the range to the range
-                end = p + r * axis
-                rgba = _ray_colour(r / cutoff if cutoff > 0 else 0.0)
-                self._line(p, end, rgba, 2.5)
-                self._dot(end, 0.006, rgba)
-            else:
-                self._line(p, p + cutoff * axis, RAY_CLEAR, 1.5)
+        skin, d = self.world.skin, self.world.data
+        for name, group in skin.groups.items():
+            skin.read(d, name)
+            origins, directions, distances = skin.last[name]
+            for c, p in enumerate(origins):
+                cutoff = float(group.ranges[c])
+                for r in range(int(group.rays[c])):
+                    axis, hit = directions[c, r], float(distances[c, r])
+                    if 0 <= hit < cutoff:
+                        end = p + hit * axis
+                        rgba = _ray_colour(hit / cutoff if cutoff > 0 else 0.0)
+                        self._line(p, end, rgba, 2.5)
+                        self._dot(end, 0.006, rgba)
+                    else:
+                        self._line(p, p + cutoff * axis, RAY_CLEAR, 1.5)
 
     def _draw_balance(self) -> None:
         """Support polygon, capture point and CoM projection (world xy, on the floor)."""

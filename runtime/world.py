@@ -6,12 +6,18 @@
 * Collision meshes MuJoCo cannot decode (COLLADA ``.dae``) are replaced by their
   vertices as read by pinocchio's mesh loader — MuJoCo collides with a mesh's convex
   hull anyway — with a warning.
-* Robot collision geoms are made transparent (rgba alpha 0): MuJoCo's ray casting —
-  hence the rangefinders — ignores transparent geoms, so the skin sees obstacles and
-  not the robot itself. Robot geoms collide with obstacles and the floor, not with
-  each other.
-* Skin: one site per cell and ray on the cell's link, z axis along the ray, and one
-  ``rangefinder`` sensor per site with ``cutoff`` = the sensor range.
+* An MJCF robot file is read as :mod:`lexstack.compiler.mjcf` flattens it (includes, asset
+  folders, any suffix); its own actuators and sensors are replaced by lexstack's, and its
+  ``<option>`` (timestep, integrator, gravity, contact flags and parameters...) by MuJoCo's
+  defaults with lexstack's timestep and integrator, with a warning naming what it set: the
+  controller's model knows nothing of them.
+* Robot geoms are in geom group 3 and transparent (drawn only by the video, which makes them
+  opaque for its frames); the skin's rays skip group 3 (:mod:`lexstack.runtime.skin_rays`), so
+  the skin sees obstacles and not the robot, whatever the geoms' materials. Robot collision
+  geoms collide with obstacles and the floor, not with each other; an MJCF's visual geoms
+  (contype and conaffinity 0) collide with nothing.
+* Skin: one site per cell and ray on the cell's link, z axis along the ray (for the viewer);
+  the readings are cast by :class:`lexstack.runtime.skin_rays.SkinRays` from the link poses.
 * Velocity mode: one ``intvelocity`` actuator per joint — the control is the joint
   velocity command, integrated into a position target tracked by a stiff servo —
   and gravity compensation on every robot body (an ideal velocity-controlled arm
@@ -43,10 +49,13 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from lexstack.compiler.mjcf import mjcf_spec
 from lexstack.compiler.robots import RobotModel, package_dirs
 from lexstack.compiler.stack import CompiledStack
 from lexstack.dsl import scenario as SC
 from lexstack.dsl.errors import LexstackError
+from lexstack.runtime.embedding import JointMap
+from lexstack.runtime.skin_rays import SkinRays
 
 log = logging.getLogger("lexstack.runtime")
 
@@ -112,21 +121,16 @@ def _replace_undecodable_meshes(spec: "mujoco.MjSpec", robot: RobotModel) -> lis
 SERVO_KP, SERVO_MAX_OMEGA_DT = 5000.0, 1.2
 
 
-def _stable_servos(model: "mujoco.MjModel", data: "mujoco.MjData", dofs: list[int]) -> None:
-    """Lower the velocity servos' stiffness on joints so light that kp = 5000 would be unstable at
-    the physics step (ω·dt > 1.2 with the joint's inertia at the initial pose), keeping them
-    critically damped. The UR5 and Panda keep 5000 on every joint; a Kinova wrist gets ~300."""
-    mujoco.mj_forward(model, data)
-    M = np.zeros((model.nv, model.nv))
-    mujoco.mj_fullM(model, data, M)
-    dt = model.opt.timestep
-    for a, dof in enumerate(dofs):
-        inertia = M[dof, dof]
-        kp = min(SERVO_KP, (SERVO_MAX_OMEGA_DT / dt) ** 2 * inertia)
-        if kp < SERVO_KP:
-            model.actuator_gainprm[a, 0] = kp
-            model.actuator_biasprm[a, 1] = -kp
-            model.actuator_biasprm[a, 2] = -2.0 * np.sqrt(kp * inertia)
+def servo_stiffness(robot: RobotModel, timestep: float) -> np.ndarray:
+    """Per actuated joint the velocity servo's stiffness [N m/rad]: SERVO_KP, lowered on joints so
+    light that it would be unstable at the physics step (ω·dt > 1.2 with the joint's inertia,
+    armature included, in the robot's neutral pose — MuJoCo's initial one). The UR5 and Panda keep
+    5000 on every joint; a Kinova wrist gets ~300."""
+    import pinocchio as pin
+    data = robot.model.createData()
+    M = pin.crba(robot.model, data, robot.neutral())
+    inertia = np.diag(M)[robot.base_nv:] + 0.0
+    return np.minimum(SERVO_KP, (SERVO_MAX_OMEGA_DT / timestep) ** 2 * inertia)
 
 
 def _robot_spec(robot: RobotModel) -> "mujoco.MjSpec":
@@ -134,7 +138,8 @@ def _robot_spec(robot: RobotModel) -> "mujoco.MjSpec":
     actuators and sensors (the world adds its own)."""
     if robot.format == "urdf":
         return mujoco.MjSpec.from_string(_urdf_for_mujoco(robot))
-    spec = mujoco.MjSpec.from_file(str(robot.path))
+    spec = mjcf_spec(robot.path)
+    _reset_options(spec, robot.name)
     dropped = [a.name for a in spec.actuators] + [s.name for s in spec.sensors]
     for element in list(spec.actuators) + list(spec.sensors):
         spec.delete(element)
@@ -190,21 +195,16 @@ class World:
 
     model: mujoco.MjModel
     data: mujoco.MjData
-    floating: bool
-    qpos_adr: np.ndarray          # per actuated joint (pinocchio order)
-    dof_adr: np.ndarray
+    joints: JointMap
     actuators: np.ndarray
     robot_geoms: np.ndarray
     obstacle_geoms: np.ndarray
     sole_geoms: np.ndarray
     floor_geom: int
-    skin: dict[str, list[list[int]]]   # group -> per cell -> sensordata addresses of its rays
+    skin: SkinRays
     moving: list[MovingObstacle] = field(default_factory=list)
     control_substeps: int = 1
     mode: str = "velocity"
-    #: the robot, when some joints are continuous (pinocchio stores them as (cos, sin), MuJoCo as an angle)
-    robot: RobotModel | None = None
-    _skin_index: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         # per pair of geom ids: is a contact between them the floor touching something not a sole
@@ -215,11 +215,15 @@ class World:
         if self.floor_geom >= 0:
             self._floor_touch[self.floor_geom, :] = not_sole
             self._floor_touch[:, self.floor_geom] |= not_sole
-        # a floating robot: where q's base and joint entries (no continuous joints) and v's entries
-        # are in qpos and qvel (pinocchio's base quaternion is (x, y, z, w), MuJoCo's (w, x, y, z))
-        self._q_index = np.r_[0, 1, 2, 4, 5, 6, 3, self.qpos_adr].astype(np.intp)
-        self._v_index = np.r_[0:6, self.dof_adr].astype(np.intp)
-        self._R = np.empty(9)
+
+    @property
+    def floating(self) -> bool:
+        return self.joints.floating
+
+    @property
+    def qpos_adr(self) -> np.ndarray:
+        """Per actuated joint (pinocchio order) its address in qpos."""
+        return self.joints.qpos_adr
 
     def fresh(self) -> "World":
         """This world with new simulation data, in MuJoCo's initial state, and the same compiled
@@ -229,53 +233,21 @@ class World:
     # -- state -------------------------------------------------------------------------
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) in pinocchio's convention."""
-        d = self.data
-        if not self.floating:
-            qj = d.qpos[self.qpos_adr]
-            return (self.robot.configuration(qj) if self.robot is not None else qj.copy()), d.qvel[self.dof_adr]
-        # the base's linear velocity is in the world frame in MuJoCo and in the base frame in pinocchio
-        v = d.qvel[self._v_index]
-        mujoco.mju_quat2Mat(self._R, d.qpos[3:7])
-        v[0:3] = self._R.reshape(3, 3).T.dot(v[0:3])
-        if self.robot is None:
-            return d.qpos[self._q_index], v
-        # continuous joints: pinocchio stores them as (cos, sin)
-        return self.robot.configuration(d.qpos[self.qpos_adr], d.qpos[self._q_index[:7]]), v
+        return self.joints.state(self.data)
 
     def set_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
         """Put the simulator in configuration q (pinocchio convention), velocity v (default 0)."""
         d = self.data
-        joints = self.robot.joint_positions(q) if self.robot is not None else (q[7:] if self.floating else q)
-        if self.floating:
-            d.qpos[0:3] = q[0:3]
-            d.qpos[3:7] = [q[6], q[3], q[4], q[5]]
-        d.qpos[self.qpos_adr] = joints
         d.qvel[:] = 0.0
-        if v is not None:
-            if self.floating:
-                R = np.empty(9)
-                mujoco.mju_quat2Mat(R, d.qpos[3:7])
-                d.qvel[0:3] = R.reshape(3, 3) @ v[0:3]
-                d.qvel[3:6] = v[3:6]
-                d.qvel[self.dof_adr] = v[6:]
-            else:
-                d.qvel[self.dof_adr] = v
+        self.joints.set_state(d, q, v)
         if self.mode == "velocity" and self.model.na:
-            d.act[:] = d.qpos[self.qpos_adr]
+            d.act[:] = d.qpos[self.joints.qpos_adr]
         mujoco.mj_forward(self.model, d)
 
     # -- sensors -----------------------------------------------------------------------
     def read_skin(self, group: str) -> np.ndarray:
         """Raw distances per cell [m]: the minimum over the cell's rays; -1 when no ray hits."""
-        idx = self._skin_index.get(group)
-        if idx is None:
-            rays = self.skin[group]
-            width = max(len(r) for r in rays) if rays else 1
-            idx = np.array([r + [r[0]] * (width - len(r)) for r in rays], dtype=int).reshape(len(rays), width)
-            self._skin_index[group] = idx
-        vals = self.data.sensordata[idx]
-        best = np.where(vals >= 0, vals, np.inf).min(axis=1)
-        return np.where(np.isfinite(best), best, -1.0)
+        return self.skin.read(self.data, group)
 
     def robot_obstacle_contacts(self) -> int:
         """Number of active contacts between robot geoms and obstacles."""
@@ -349,9 +321,20 @@ class World:
             mujoco.mj_step(m, d)
 
 
-def build_world(robot: RobotModel, compiled: CompiledStack, scenario: SC.Scenario | None,
-                physics_dt: float | None = None) -> World:
-    """Assemble the MuJoCo scene for a compiled stack and a scenario (see the module docstring)."""
+@dataclass
+class SceneSpec:
+    """The scene before MuJoCo compiles it: the MjSpec and the names the World looks up after."""
+
+    spec: "mujoco.MjSpec"
+    robot_bodies: list[str]
+    sole_names: list[str]
+    has_floor: bool
+    moving: list
+
+
+def scene_spec(robot: RobotModel, compiled: CompiledStack, scenario: SC.Scenario | None,
+               physics_dt: float | None = None) -> SceneSpec:
+    """The MuJoCo scene for a compiled stack and a scenario, not yet compiled (see the module docstring)."""
     torque = compiled.mode == "torque"
     spec = _robot_spec(robot)
     replaced = _replace_undecodable_meshes(spec, robot)
@@ -364,16 +347,55 @@ def build_world(robot: RobotModel, compiled: CompiledStack, scenario: SC.Scenari
     floor = scenario.floor.friction if scenario is not None else None
     sole_names = _add_soles(spec, compiled, floor) if torque else []
     has_floor = robot.floating and _add_floor(spec, floor if floor is not None else _softest_sole(compiled))
-    sensor_names = _add_skin(spec, compiled)
+    _add_skin(spec, compiled)
     moving_specs = _add_obstacles(spec, scenario)
-    _add_actuators(spec, robot, torque)
+    _add_actuators(spec, robot, torque, spec.option.timestep)
     _add_lights(spec)
-    model = spec.compile()
-    data = mujoco.MjData(model)
-    jid = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in robot.joints]
-    if not torque:
-        _stable_servos(model, data, [model.jnt_dofadr[j] for j in jid])
-    return _index(model, data, robot, compiled, jid, robot_bodies, sole_names, has_floor, sensor_names, moving_specs)
+    return SceneSpec(spec, [b.name for b in robot_bodies], sole_names, has_floor, moving_specs)
+
+
+def build_world(robot: RobotModel, compiled: CompiledStack, scenario: SC.Scenario | None,
+                physics_dt: float | None = None) -> World:
+    """Assemble and compile the MuJoCo scene for a compiled stack and a scenario (see the module docstring)."""
+    scene = scene_spec(robot, compiled, scenario, physics_dt)
+    try:
+        model = scene.spec.compile()
+    except ValueError as exc:
+        raise WorldError(f"MuJoCo cannot build the scene for robot '{robot.name}': {exc}") from None
+    return _index(model, mujoco.MjData(model), robot, compiled, scene)
+
+
+#: what an MJCF's <option> may set that lexstack's simulation takes MuJoCo's defaults for instead
+_OPTION_FIELDS = ("gravity", "wind", "magnetic", "density", "viscosity", "o_margin", "o_solref", "o_solimp",
+                  "o_friction", "impratio", "tolerance", "ls_tolerance", "noslip_tolerance", "ccd_tolerance",
+                  "iterations", "ls_iterations", "noslip_iterations", "ccd_iterations", "disableflags",
+                  "enableflags", "disableactuator", "sdf_initpoints", "sdf_iterations", "cone", "jacobian", "solver")
+
+
+def _reset_options(spec: "mujoco.MjSpec", robot_name: str) -> list[str]:
+    """Put the options an MJCF robot file sets back to MuJoCo's defaults (the controller's model has
+    none of them; contact flags such as ``nativeccd="disable"`` would change contact physics under it),
+    with a warning naming them. Returns what the file set, as the warning words it."""
+    default = mujoco.MjSpec().option
+    changed = []
+    for name in _OPTION_FIELDS:
+        if not hasattr(default, name):
+            continue
+        ours, theirs = getattr(default, name), getattr(spec.option, name)
+        if not np.array_equal(np.asarray(ours), np.asarray(theirs)):
+            bits = {"disableflags": mujoco.mjtDisableBit, "enableflags": mujoco.mjtEnableBit}.get(name)
+            if bits is None:
+                changed.append(f"{name}={np.round(np.asarray(theirs, dtype=float), 6).tolist()}")
+            else:
+                flips = [key.split("_", 1)[1].lower() for key, bit in bits.__members__.items()
+                         if "_" in key and (int(ours) ^ int(theirs)) & int(bit)]
+                verb = "disables" if name == "disableflags" else "enables"
+                changed.append(f"{verb} {', '.join(flips)}")
+            setattr(spec.option, name, ours)
+    if changed:
+        log.warning("robot '%s': the MJCF's <option> %s; lexstack's simulation uses MuJoCo's defaults instead "
+                    "(the controller's model has none of them)", robot_name, "; ".join(changed))
+    return changed
 
 
 def _set_options(spec: "mujoco.MjSpec", timestep: float, torque: bool) -> None:
@@ -397,8 +419,9 @@ def _prepare_robot(spec: "mujoco.MjSpec", robot: RobotModel, torque: bool) -> li
         j.armature = float(armature.get(j.name, 0.0))
     for b in robot_bodies:
         for g in b.geoms:
+            colliding = robot.format == "urdf" or bool(g.contype or g.conaffinity)
             g.rgba = [0.7, 0.7, 0.75, 0.0]
-            g.contype, g.conaffinity = ROBOT_CONTYPE, ROBOT_CONAFFINITY
+            g.contype, g.conaffinity = (ROBOT_CONTYPE, ROBOT_CONAFFINITY) if colliding else (0, 0)
             g.group = 3
         if not torque:
             b.gravcomp = 1.0
@@ -450,24 +473,15 @@ def _add_floor(spec: "mujoco.MjSpec", friction: float) -> bool:
     return True
 
 
-def _add_skin(spec: "mujoco.MjSpec", compiled: CompiledStack) -> dict[str, list[list[str]]]:
-    """One site and one rangefinder per skin cell and ray; returns their names per group and cell."""
-    names: dict[str, list[list[str]]] = {}
+def _add_skin(spec: "mujoco.MjSpec", compiled: CompiledStack) -> None:
+    """One site per skin cell and ray, z along the ray, in site group 4 (drawn by the viewer only)."""
     for group, cells in compiled.cells.items():
-        names[group] = []
         for cell in cells:
             body = spec.body(cell.link)
-            rays = []
             for r, direction in enumerate(cell.ray_directions()):
-                sname = f"skin_{group}_{cell.index}_{r}"
-                body.add_site(name=sname, pos=list(cell.position), quat=_quat_z_to(np.asarray(direction)),
-                              size=[0.004, 0.004, 0.004], rgba=[1, 0.2, 0.2, 1], group=4)
-                spec.add_sensor(name=sname, type=mujoco.mjtSensor.mjSENS_RANGEFINDER,
-                                objtype=mujoco.mjtObj.mjOBJ_SITE, objname=sname, cutoff=cell.range,
-                                intprm=[1, 0, 0])  # data = distance only
-                rays.append(sname)
-            names[group].append(rays)
-    return names
+                body.add_site(name=f"skin_{group}_{cell.index}_{r}", pos=list(cell.position),
+                              quat=_quat_z_to(np.asarray(direction)), size=[0.004, 0.004, 0.004],
+                              rgba=[1, 0.2, 0.2, 1], group=4)
 
 
 def _add_obstacles(spec: "mujoco.MjSpec", scenario: SC.Scenario | None) -> list:
@@ -505,12 +519,13 @@ def _add_lights(spec: "mujoco.MjSpec") -> None:
                                  dir=direction, diffuse=[diffuse] * 3, specular=[0.1] * 3, castshadow=False)
 
 
-def _add_actuators(spec: "mujoco.MjSpec", robot: RobotModel, torque: bool) -> None:
+def _add_actuators(spec: "mujoco.MjSpec", robot: RobotModel, torque: bool, timestep: float) -> None:
     """Torque mode: a motor per joint within the effort limits. Velocity mode: an integrated-velocity
     servo per joint (the command is the joint velocity, bounded by the velocity limits)."""
     limits_lo, limits_hi = robot.position_limits()
     vmax = robot.velocity_limits()
     effort = robot.effort_limits()
+    kp = servo_stiffness(robot, timestep)
     for i, jname in enumerate(robot.joints):
         a = spec.add_actuator(name=f"act_{jname}", target=jname, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         # a limit the file does not give (inf, or 0: see compiler.robots.robot_file_problems) bounds nothing
@@ -518,7 +533,7 @@ def _add_actuators(spec: "mujoco.MjSpec", robot: RobotModel, torque: bool) -> No
             a.set_to_motor()
             _bound(a, "ctrl", effort[i])
         else:
-            a.set_to_intvelocity(kp=SERVO_KP, dampratio=1.0)
+            a.set_to_intvelocity(kp=float(kp[i]), dampratio=1.0)
             _bound(a, "ctrl", vmax[i])
             if np.isfinite(limits_lo[i]) and np.isfinite(limits_hi[i]) and limits_lo[i] < limits_hi[i]:
                 a.actlimited = mujoco.mjtLimited.mjLIMITED_TRUE
@@ -537,23 +552,20 @@ def _bound(actuator, what: str, limit: float) -> None:
         setattr(actuator, f"{what}limited", mujoco.mjtLimited.mjLIMITED_FALSE)
 
 
-def _index(model, data, robot: RobotModel, compiled: CompiledStack, jid, robot_bodies, sole_names, has_floor,
-           sensor_names, moving_specs) -> World:
+def _index(model, data, robot: RobotModel, compiled: CompiledStack, scene: SceneSpec) -> World:
     """The World: the compiled model and every address the loop reads each tick."""
     name2id = mujoco.mj_name2id
-    qpos_adr = np.array([model.jnt_qposadr[j] for j in jid], dtype=int)
-    dof_adr = np.array([model.jnt_dofadr[j] for j in jid], dtype=int)
+    joints = JointMap.find(model, robot)
     actuators = np.array([name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"act_{j}") for j in robot.joints])
-    robot_body_ids = {name2id(model, mujoco.mjtObj.mjOBJ_BODY, b.name) for b in robot_bodies}
+    robot_body_ids = {name2id(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in scene.robot_bodies}
     robot_geoms = np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] in robot_body_ids
                             and model.geom_contype[g]], dtype=int)
     obstacle_geoms = np.array([g for g in range(model.ngeom) if (model.geom(g).name or "").startswith("obstacle_")],
                               dtype=int)
-    sole_geoms = np.array([name2id(model, mujoco.mjtObj.mjOBJ_GEOM, s) for s in sole_names], dtype=int)
-    skin = {g: [[int(model.sensor_adr[name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, s)]) for s in rays]
-                for rays in cells] for g, cells in sensor_names.items()}
+    sole_geoms = np.array([name2id(model, mujoco.mjtObj.mjOBJ_GEOM, s) for s in scene.sole_names], dtype=int)
+    skin = SkinRays(model, compiled.cells, robot_body_ids)
     moving = []
-    for bname, ob in moving_specs:
+    for bname, ob in scene.moving:
         bid = name2id(model, mujoco.mjtObj.mjOBJ_BODY, bname)
         cautious = isinstance(ob, SC.Crossings) and ob.halt > 0
         moving.append(MovingObstacle(int(model.body_mocapid[bid]), np.array([p.time for p in ob.path]),
@@ -562,6 +574,6 @@ def _index(model, data, robot: RobotModel, compiled: CompiledStack, jid, robot_b
                                      halt=ob.halt if cautious else 0.0,
                                      max_speed=ob.speed_max if cautious else math.inf))
     substeps = max(1, int(round(compiled.dt / model.opt.timestep)))
-    floor = name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor") if has_floor else -1
-    return World(model, data, robot.floating, qpos_adr, dof_adr, actuators, robot_geoms, obstacle_geoms, sole_geoms,
-                 floor, skin, moving, substeps, compiled.mode, robot if robot.continuous.any() else None)
+    floor = name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor") if scene.has_floor else -1
+    return World(model, data, joints, actuators, robot_geoms, obstacle_geoms, sole_geoms, floor, skin, moving,
+                 substeps, compiled.mode)

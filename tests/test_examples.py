@@ -30,6 +30,8 @@ def test_embed_velocity():
 
 
 def test_embed_mujoco():
+    """Written with the public lexstack.mujoco alone: no lexstack.runtime internals."""
+    assert "lexstack.runtime" not in (ROOT / "examples" / "embed_mujoco.py").read_text()
     out = run_example("embed_mujoco.py")
     assert number(r"final joint error ([\d.e+-]+) rad", out) < 1e-2
     assert number(r"damper rows active on (\d+) ticks", out) > 100
