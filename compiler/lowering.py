@@ -98,6 +98,12 @@ class ContactInfo:
     min_force: float
     force_start: int             # index in x of the contact's first force entry
     wrench: bool = False
+    #: a point contact's surface normal (world frame, unit); None for a sole (its frame's z)
+    normal: np.ndarray | None = None
+
+    @property
+    def point(self) -> bool:
+        return self.normal is not None
 
     @property
     def size(self) -> int:
@@ -151,9 +157,11 @@ class LoweringContext:
             for name in active:
                 c = spec.contact(name)
                 corners = np.asarray(c.corners, dtype=float)
-                info = ContactInfo(name, c.frame, corners, c.mu, c.min_force, start, wrench_contact(spec, name))
+                normal = np.asarray(c.unit_normal()) if isinstance(c, S.PointContact) else None
+                info = ContactInfo(name, c.frame, corners, c.mu, c.min_force, start, wrench_contact(spec, name), normal)
                 self.contacts[name] = info
                 doc = (f"world-frame force [N] and moment about the frame origin [N m] of {name}" if info.wrench
+                       else f"world-frame force at the point {name} [N]" if info.point
                        else f"world-frame forces at the {len(corners)} corners of {name} [N]")
                 self.variables.append(Variable(f"f_{name}", start, info.size, doc))
                 start += info.size
@@ -287,6 +295,21 @@ class LoweringContext:
                 self.param(f"{name}_dJv", 6, 1, R.FrameQuantity(frame, "dJv"), f"J̇v of {name}, world-aligned"),
                 self.param(f"{name}_R", 3, 3, R.FrameQuantity(frame, "R"), f"rotation of {name}"),
                 p)
+
+    def contact_axes(self, name: str):
+        """(t1, t2, n) of a contact, world frame (3-vectors): a sole's frame axes x, y, z; for a point
+        contact its surface normal n and two tangents t1 = normalised (e × n) for the world axis e
+        least aligned with n, t2 = n × t1 (constants)."""
+        info = self.contacts.get(name)
+        if info is not None and info.point:
+            n = info.normal
+            e = np.eye(3)[int(np.argmin(np.abs(n)))]
+            t1 = np.cross(e, n)
+            t1 /= np.linalg.norm(t1)
+            t2 = np.cross(n, t1)
+            return ca.DM(t1), ca.DM(t2), ca.DM(n)
+        _, _, R, _ = self.contact_terms(name)
+        return R[:, 0], R[:, 1], R[:, 2]
 
     def contact_pose_at_start(self, name: str):
         """(p0 (3), R0 (3×3)) of a contact frame at reset, world."""

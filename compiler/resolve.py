@@ -234,6 +234,12 @@ def resolve(spec: S.Spec, rep: Reporter | None = None) -> RobotModel:
     for _, t in spec.tasks():
         if isinstance(t, S.Expression):
             _check_expression(t, robot, rep)
+    if not rep.diagnostics:                       # names first: a family's check reads the robot by them
+        from .tasks import ROBOT_CHECKS
+        for _, t in spec.tasks():
+            check = ROBOT_CHECKS.get(type(t))
+            for fieldname, message, hint in (check(t, spec, robot) if check is not None else ()):
+                rep.error(t.loc_of(fieldname) if fieldname else t.loc, message, hint=hint)
     rep.raise_if_any()
     return robot
 

@@ -37,6 +37,8 @@ class RobotAsset:
     bundled: bool = False
     #: joint velocity limits [rad/s] the file cannot hold (MJCF has none), in joint order
     velocity_limits: tuple[float, ...] | None = None
+    #: joint torque limits [N m] where the file's are not the actuators' (one value: every joint)
+    effort_limits: tuple[float, ...] | None = None
 
 
 #: model names usable as ``robot <name>``; paths are relative to example-robot-data's robots/
@@ -52,6 +54,10 @@ ASSETS: dict[str, RobotAsset] = {
                          "Kinova Jaco 2 (j2s6s200), 6 joints of which 3 continuous (no limits); COLLADA meshes"),
     "talos": RobotAsset("talos_data/robots/talos_reduced.urdf", "talos_data/srdf/talos.srdf", "floating",
                         "PAL Talos humanoid, reduced model (stands in for HRP-2, thesis chapter 3)"),
+    "solo12": RobotAsset("solo_description/robots/solo12.urdf", "solo_description/srdf/solo.srdf", "floating",
+                         "ODRI Solo12 quadruped, 12 joints (3 per leg), 2.5 kg; its feet are point contacts "
+                         "(FL_FOOT, FR_FOOT, HL_FOOT, HR_FOOT); torque limits 2.7 N m, the actuators' peak "
+                         "(the URDF's 1000 N m are none)", effort_limits=(2.7,)),
     "fr3": RobotAsset("fr3.xml", None, "fixed", "Franka Research 3, 7-dof arm without a hand (lexstack's MJCF of "
                       "the values Franka publishes in its URDF)", "mjcf", True,
                       velocity_limits=(2.62, 2.62, 2.62, 2.62, 5.26, 4.18, 5.26)),
@@ -461,6 +467,8 @@ def load_robot(model: str | None = None, urdf: str | Path | None = None, srdf: s
         robot = _load_cached(model, str(path), srdf_path, floating, a.format)
         if a.velocity_limits is not None:
             robot.model.velocityLimit[robot.base_nv:] = np.asarray(a.velocity_limits)
+        if a.effort_limits is not None:
+            robot.model.effortLimit[robot.base_nv:] = np.asarray(a.effort_limits)
         return robot
     if mjcf is not None:
         return _load_cached(Path(mjcf).stem, str(Path(mjcf).resolve()), str(srdf) if srdf else None, floating,

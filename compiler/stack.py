@@ -35,7 +35,7 @@ from .robots import RobotModel, inertia_hash
 from .skin import SkinCell, SkinError, expand_sensors
 from .tasks import FAMILIES, LOWERINGS
 
-FORMAT_VERSION = 13     # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
+FORMAT_VERSION = 14     # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
 #                         7: a planned reference's ahead; 8: contacts held as one wrench; 9: an input per parameter;
 #                         10: the inverse Cholesky factor of the last level's objective, and a flat
 #                         function of the rows' non-constant entries only; 11: the least-distance
@@ -474,7 +474,9 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
         variables=ctx.variables, levels=levels, params=slots, function=function, flat=flat, n_act=robot.n_actuated,
         cells=cells,
         contacts={name: {"frame": c.frame, "corners": c.corners.tolist(), "mu": c.mu, "force_start": c.force_start,
-                         "wrench": c.wrench, "size": c.size}
+                         "wrench": c.wrench, "size": c.size,
+                         "point": c.point, "normal": None if c.normal is None else c.normal.tolist(),
+                         "radius": getattr(spec.contact(name), "radius", None)}
                   for name, c in ctx.contacts.items()},
         references=_references(spec), model_hash=inertia_hash(robot.model),
         inertia_tasks=tuple(inertia_tasks), flat_runs=flat_runs, flat_constants=flat_constants,

@@ -344,7 +344,10 @@ def validate(spec: S.Spec, rep: Reporter) -> None:
             rep.error(r.loc_of("name"), f"'{r.name}' is a built-in reference and cannot be redeclared")
 
     for c in spec.contacts:
-        if len(c.corners) < 3:
+        if isinstance(c, S.PointContact):
+            if sum(x * x for x in c.normal) < 1e-12:
+                rep.error(c.loc_of("normal"), f"point contact '{c.name}' has a zero normal")
+        elif len(c.corners) < 3:
             rep.error(c.loc_of("corners"), f"a sole needs at least 3 corner points, got {len(c.corners)}")
     for p in spec.uncertainties:
         if p.vertices and p.com > 0:

@@ -140,6 +140,34 @@ class Sole(Node):
 
 
 @dataclass(frozen=True)
+class PointContact(Node):
+    """A point that touches the environment (a leg's foot): a 3-D force at the origin of ``frame``,
+    in a friction pyramid about ``normal`` (the surface's normal, world frame), no moment. The point
+    is held still (its acceleration is zero); the foot may turn about it."""
+
+    KIND = "point_contact"
+    name: str = ""
+    frame: str = param("name", "frame whose origin is the contact point", refers="frame")
+    normal: tuple[float, ...] = param("vec", "normal of the touched surface, world frame (normalised)", length=3,
+                                      default=(0.0, 0.0, 1.0))
+    mu: float = param("quantity", "friction coefficient", minimum=0.0, exclusive_minimum=True, maximum=10.0)
+    min_force: float = param("quantity", "minimum normal force", dim=u.FORCE, minimum=0.0, default=0.0)
+    radius: float = param("quantity", "radius of the foot's ball in simulation (its centre is the frame origin)",
+                          dim=u.LENGTH, minimum=0.0, exclusive_minimum=True, default=0.01)
+    kp: float = param("quantity", "stiffness holding the point at its position at start (drift correction)",
+                      dim=u.STIFFNESS, minimum=0.0, default=0.0)
+    kd: float = param("quantity", "damping of the point's velocity (drift correction)", dim=u.RATE,
+                      minimum=0.0, default=0.0)
+
+    #: one corner, the frame origin: what the support polygon and the force layout read
+    corners = ((0.0, 0.0, 0.0),)
+
+    def unit_normal(self) -> tuple[float, float, float]:
+        n = math.sqrt(sum(x * x for x in self.normal))
+        return tuple(x / n for x in self.normal)
+
+
+@dataclass(frozen=True)
 class Polytope(Node):
     """Per-link inertial uncertainty, for the links whose names match ``links`` (fnmatch patterns).
 
@@ -159,7 +187,7 @@ class Polytope(Node):
                                                     dim=u.LENGTH, length=3, default=())
 
 
-CONTACT_KINDS = (Sole,)
+CONTACT_KINDS = (Sole, PointContact)
 UNCERTAINTY_KINDS = (Polytope,)
 
 # =========================================================================================
@@ -733,7 +761,7 @@ class Spec(Node):
     robot: Robot = None  # type: ignore[assignment]
     control: Control = None  # type: ignore[assignment]
     sensors: tuple[SensorGroup, ...] = ()
-    contacts: tuple[Sole, ...] = ()
+    contacts: tuple[Sole | PointContact, ...] = ()
     uncertainties: tuple[Polytope, ...] = ()
     references: tuple[JointTrajectory | JointCycle | PlannedTrajectory | JointPosture | FrameTarget, ...] = ()
     levels: tuple[Level, ...] = ()
@@ -742,7 +770,7 @@ class Spec(Node):
     def sensor(self, name: str) -> SensorGroup:
         return _by_name(self.sensors, name, "sensor")
 
-    def contact(self, name: str) -> Sole:
+    def contact(self, name: str) -> Sole | PointContact:
         return _by_name(self.contacts, name, "contact")
 
     def uncertainty(self, name: str) -> Polytope:

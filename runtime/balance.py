@@ -8,7 +8,7 @@ import numpy as np
 
 def plot_balance(path: str | Path, log: dict, summary: dict, title: str) -> None:
     """CoM and capture point (estimated by the controller, true in the simulator) against the
-    support polygon, and the hand's distance to the target."""
+    support polygon, and the distance of the frame a task drives to its target (the hand's, in a reach)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -33,7 +33,8 @@ def plot_balance(path: str | Path, log: dict, summary: dict, title: str) -> None
     if "target" in log:
         d = np.linalg.norm(log["reach_pos"] - log["target"], axis=1) * 1000
         ax.plot(t, d, color="tab:green", lw=1.2)
-    ax.set_ylabel("hand to target [mm]")
+    frame = str(log["reach_frame"]) if "reach_frame" in log else "hand"
+    ax.set_ylabel(f"{frame} to target [mm]")
     ax.set_xlabel("time [s]")
     fig.tight_layout()
     fig.savefig(path, dpi=110)

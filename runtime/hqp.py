@@ -272,7 +272,7 @@ class DaqpBackend(QPBackend):
         same rows, and the same shape): its data are updated in place and it starts from the last
         solve's working set, which saves DAQP's setup and most of its iterations (Talos balance:
         10 -> 1 a tick). A new structure starts a new model from ``start``'s guess. Returns
-        (x, exit flag, multipliers).
+        (x, exit flag, multipliers); (None, setup's flag, None) when DAQP refuses the setup.
 
         No row may start at an infinite bound: DAQP then returns NaN, or on ~1 % of random QPs a
         wrong x, with exit flag 1 (a bound that goes infinite: a skin cell that stops seeing, a
@@ -290,7 +290,12 @@ class DaqpBackend(QPBackend):
             model = self._daqp.Model()
             model.settings = settings
             guess = None if start.duals is None else _startable(start.duals, lb, ub)
-            model.setup(self._eye, fc, Ac, ub, lb, sense, dual_start=guess)
+            setup_flag, _ = model.setup(self._eye, fc, Ac, ub, lb, sense, dual_start=guess)
+            if setup_flag < 0:
+                # DAQP refused the problem at setup (e.g. -6: the equalities and the guess's rows are
+                # linearly dependent): nothing is kept, and solving the unset model would raise
+                self._kept = None
+                return None, int(setup_flag), None
             self._kept = (eq, A.shape, infinite, model)
         x, _, flag, info = model.solve()
         return x, flag, info["lam"]

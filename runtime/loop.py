@@ -14,6 +14,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pinocchio as pin
 
@@ -122,6 +123,22 @@ class Simulation:
             return robot.configuration(first)
         return robot.neutral()
 
+    #: a floating robot whose soles start farther than this from the floor is moved onto it [m]
+    FLOOR_PLACEMENT_TOL = 1e-4
+
+    def _resting_on_floor(self, q0: np.ndarray) -> np.ndarray:
+        """A floating robot starts with its lowest sole or foot on the floor: the base is moved
+        vertically by the gap when it exceeds FLOOR_PLACEMENT_TOL (an SRDF posture whose feet float
+        a few mm above the floor would start with a drop the controller's contacts do not know of)."""
+        w = self.world
+        low = w.lowest_sole_point() if self.robot.floating and w.floor_geom >= 0 else None
+        if low is None or abs(low) <= self.FLOOR_PLACEMENT_TOL:
+            return q0
+        q0 = q0.copy()
+        q0[2] -= low
+        w.set_state(q0)
+        return q0
+
     # -- the run ------------------------------------------------------------------------------
     def run(self, duration: float | None = None, progress=None) -> RunResult:
         c, w, sc = self.compiled, self.world, self.scenario
@@ -129,6 +146,7 @@ class Simulation:
         ticks = int(round(T / c.dt))
         q0 = self.initial_configuration()
         w.set_state(q0)
+        q0 = self._resting_on_floor(q0)
         self.controller.reset(RobotState(q0, np.zeros(self.robot.nv)))
         sensing = SkinSensing(w, {g: len(cells) for g, cells in c.cells.items()}, sc)
         monitored = watched_rows(c)
@@ -176,6 +194,7 @@ class Simulation:
             L.support_polygon = self._support_points(q0)
             if reach is not None:
                 L.target = np.tile(self.controller.references.targets[reach[1]][0], (n_done, 1))
+                L.reach_frame = np.array(reach[0])             # the frame driven to the target
         return RunResult(self._summary(L, n_done, watch, reach), L.as_dict())
 
     def _joint_reference(self, t: float) -> np.ndarray | None:
@@ -187,7 +206,6 @@ class Simulation:
 
     # -- helpers --------------------------------------------------------------------------------
     def _pushes(self):
-        import mujoco
         out = []
         for p in (self.scenario.perturbations if self.scenario is not None else ()):
             bid = mujoco.mj_name2id(self.world.model, mujoco.mjtObj.mjOBJ_BODY, p.body)
@@ -202,7 +220,6 @@ class Simulation:
         return None
 
     def _frame_position(self, frame: str) -> np.ndarray:
-        import mujoco
         w = self.world
         if frame not in self._body_ids:
             self._body_ids[frame] = mujoco.mj_name2id(w.model, mujoco.mjtObj.mjOBJ_BODY, frame)
@@ -227,10 +244,16 @@ class Simulation:
     def _log_balance(self, L, k: int, q: np.ndarray, v: np.ndarray) -> None:
         """Estimated (controller model) and true (simulator) CoM and capture point, world xy [m]."""
         model = self.controller.model
-        data = self.controller.tick_inputs.data
-        # the tick left the controller model's CoM and its Jacobian in data (not its velocity)
-        c_est = np.array(data.com[0]) if k else np.array(pin.centerOfMass(model, data, q))
-        vc_est = data.Jcom.dot(v) if k else np.zeros(3)
+        if self.torque:
+            data = self.controller.tick_inputs.data
+            # the tick left the controller model's CoM and its Jacobian in data (not its velocity)
+            c_est = np.array(data.com[0]) if k else np.array(pin.centerOfMass(model, data, q))
+            vc_est = data.Jcom.dot(v) if k else np.zeros(3)
+        else:                                      # velocity mode: the rows need no CoM, compute it
+            ed = self._est_data if hasattr(self, "_est_data") else model.createData()
+            self._est_data = ed
+            pin.centerOfMass(model, ed, q, v)
+            c_est, vc_est = np.array(ed.com[0]), np.array(ed.vcom[0])
         true_model = self.robot.model
         td = self._true_data if hasattr(self, "_true_data") else true_model.createData()
         self._true_data = td
@@ -249,11 +272,12 @@ class Simulation:
         if w.data.qpos[2] < fall.base_height:
             return f"base height {w.data.qpos[2]:.3f} m < {fall.base_height:.3f} m"
         # a sole's tilt is the angle between its z axis and the world's: arccos of R[2, 2]
-        cos_tilt = w.data.geom_xmat[w.sole_geoms, 8]
+        soles = w.flat_soles                         # a point contact's ball may turn
+        cos_tilt = w.data.geom_xmat[soles, 8]
         if cos_tilt.size and cos_tilt.min() < np.cos(fall.foot_tilt):
             i = int(np.argmin(cos_tilt))
             tilt = float(np.arccos(np.clip(cos_tilt[i], -1, 1)))
-            return f"sole {w.model.geom(int(w.sole_geoms[i])).name} tilted {np.degrees(tilt):.1f} deg"
+            return f"sole {w.model.geom(int(soles[i])).name} tilted {np.degrees(tilt):.1f} deg"
         if w.non_sole_floor_contacts():
             return "a body other than the soles touches the floor"
         return None
@@ -418,10 +442,12 @@ class _Watch:
     def _sole_slip(self) -> float:
         """How far the soles have slid on the floor since the first tick [m], world xy: per sole the
         smallest displacement of its four bottom corners (a sole that pivots about an edge keeps
-        that edge in place and has not slid), the largest over the soles."""
+        that edge in place and has not slid), a point contact's ball that of its centre; the largest
+        over the soles."""
         w = self.sim.world
         g = w.sole_geoms
-        size = w.model.geom_size[g]                                                      # (S, 3) half sizes
+        size = w.model.geom_size[g].copy()                                               # (S, 3) half sizes
+        size[w.model.geom_type[g] != int(mujoco.mjtGeom.mjGEOM_BOX)] = 0.0              # a ball: its centre
         signs = np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]], dtype=float)
         local = np.concatenate([signs[None] * size[:, None, :2], np.broadcast_to(-size[:, None, 2:3], (len(g), 4, 1))],
                                axis=2)                                                   # (S, 4, 3), geom frame
@@ -444,10 +470,13 @@ class _Watch:
             self.min_clearance = min(self.min_clearance, cl)
         if self.reach is not None:
             L.reach_pos[i] = sim._frame_position(self.reach[0])
-        if not (sim.torque and w.floating):
+        if not w.floating:
             return False
+        L.base[i] = q[:7]
         if sim.options.detailed_log:
             sim._log_balance(L, k, q, v)
+        if not sim.torque:
+            return False
         if not self.fell and w.sole_geoms.size:
             self.max_slip = max(self.max_slip, self._sole_slip())
         why = sim._fallen()
@@ -466,7 +495,7 @@ class _Log:
     ticks come, and the timings and statuses of every tick are kept (13 bytes a tick)."""
 
     #: the per-tick arrays the ring keeps (and a stream appends), besides the readings and monitored rows
-    RING = ("t", "q", "q_ref", "cmd", "contacts", "clearance", "reach_pos", "com_est", "com_true", "cp_est",
+    RING = ("t", "q", "base", "q_ref", "cmd", "contacts", "clearance", "reach_pos", "com_est", "com_true", "cp_est",
             "cp_true", "t_pack", "qp_solves")
     #: the per-tick arrays of every tick of the run, whatever the ring keeps
     EVERY_TICK = ("status", "t_eval", "t_solve", "t_total", "cpu")
@@ -479,6 +508,8 @@ class _Log:
         self._flushed = 0                   # ticks appended to the stream so far
         self.t = np.zeros(cap)
         self.q = np.zeros((cap, n))
+        #: a floating base's pose (x, y, z [m], quaternion x y z w), NaN for a fixed base
+        self.base = np.full((cap, 7), np.nan)
         self.q_ref = np.full((cap, n), np.nan)
         self.cmd = np.zeros((cap, n))
         self.dist = {g: np.full((cap, m), -1.0) for g, m in groups.items()}

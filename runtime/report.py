@@ -17,6 +17,13 @@ def save_log(path: str | Path, log: dict, joint_names: list[str], summary: dict)
         raise ValueError(f"log file must end in .npz or .csv, got '{p.name}'")
     n = len(log["t"])
     cols = {"t": log["t"], "status": log["status"], "contacts": log["contacts"]}
+    base = log.get("base")
+    if base is not None and np.isfinite(base).any():            # a floating base's pose
+        for c, name in enumerate(("x", "y", "z", "qx", "qy", "qz", "qw")):
+            cols[f"base_{name}"] = base[:, c]
+    for key in ("com_est", "com_true", "cp_est", "cp_true"):
+        if key in log and np.isfinite(log[key]).any():
+            cols[f"{key}_x"], cols[f"{key}_y"] = log[key][:, 0], log[key][:, 1]
     for i, j in enumerate(joint_names):
         cols[f"q_{j}"] = log["q"][:, i]
         cols[f"qref_{j}"] = log["q_ref"][:, i]

@@ -23,8 +23,9 @@
   and gravity compensation on every robot body (an ideal velocity-controlled arm
   such as the UR5's speedj interface).
 * Torque mode: one ``motor`` per joint, bounded by the model's effort limits; a free
-  joint for a floating base; box soles matching each contact's corner points (the
-  foot meshes do not touch the floor); a floor plane. Soles slip at each contact's
+  joint for a floating base; box soles matching each contact's corner points, and for a
+  point contact a ball of its ``radius`` centred on its frame (the foot meshes do not
+  touch the floor); a floor plane. Soles slip at each contact's
   ``mu`` (or the scenario's ``floor: {friction}``), so the controller's friction cone
   is the simulated one.
 * Obstacles: boxes, spheres and capsules; those with a path are mocap bodies moved
@@ -219,6 +220,24 @@ class World:
     @property
     def floating(self) -> bool:
         return self.joints.floating
+
+    @property
+    def flat_soles(self) -> np.ndarray:
+        """The sole geoms that are boxes (not the balls of point contacts)."""
+        return self.sole_geoms[self.model.geom_type[self.sole_geoms] == int(mujoco.mjtGeom.mjGEOM_BOX)]
+
+    def lowest_sole_point(self) -> float | None:
+        """Height of the lowest point of any sole or foot ball [m] in the current state (after
+        ``set_state``), None without soles."""
+        g = self.sole_geoms
+        if not g.size:
+            return None
+        m, d = self.model, self.data
+        R = d.geom_xmat[g].reshape(-1, 3, 3)
+        box = m.geom_type[g] == int(mujoco.mjtGeom.mjGEOM_BOX)
+        # a box's lowest corner: centre z − Σ_k |R[2, k]| half_k; a ball's: centre z − radius
+        depth = np.where(box, np.einsum("sk,sk->s", np.abs(R[:, 2, :]), m.geom_size[g]), m.geom_size[g][:, 0])
+        return float((d.geom_xpos[g][:, 2] - depth).min())
 
     @property
     def qpos_adr(self) -> np.ndarray:
@@ -441,7 +460,8 @@ def _softest_sole(compiled: CompiledStack) -> float:
 
 
 def _add_soles(spec: "mujoco.MjSpec", compiled: CompiledStack, floor_friction: float | None) -> list[str]:
-    """A box sole per contact matching its corner points (the foot meshes stop touching). MuJoCo
+    """A box sole per contact matching its corner points, a ball for a point contact (the foot meshes
+    stop touching). MuJoCo
     takes the larger friction of two touching geoms: each sole gets its contact's ``mu`` (or the
     scenario's floor friction) and the floor the smallest of them, so a sole slips on the floor
     at the friction its controller assumes."""
@@ -454,12 +474,18 @@ def _add_soles(spec: "mujoco.MjSpec", compiled: CompiledStack, floor_friction: f
             if b is not None:
                 for g in b.geoms:
                     g.contype = 0
-        g = body.add_geom(name=f"sole_{name}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                          size=[(hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2, SOLE_THICKNESS / 2],
-                          pos=[(hi[0] + lo[0]) / 2, (hi[1] + lo[1]) / 2, lo[2] + SOLE_THICKNESS / 2],
-                          rgba=[0.3, 0.3, 0.3, 0.0], contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY,
-                          friction=[floor_friction if floor_friction is not None else float(c["mu"]),
-                                    *SPIN_ROLL_FRICTION], mass=0.0)
+        friction = [floor_friction if floor_friction is not None else float(c["mu"]), *SPIN_ROLL_FRICTION]
+        if c.get("point"):
+            # a point contact: a ball centred on the frame origin (the controller's contact point)
+            g = body.add_geom(name=f"sole_{name}", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[float(c["radius"]), 0, 0],
+                              pos=[0.0, 0.0, 0.0], rgba=[0.3, 0.3, 0.3, 0.0], contype=ROBOT_CONTYPE,
+                              conaffinity=ROBOT_CONAFFINITY, friction=friction, mass=0.0)
+        else:
+            g = body.add_geom(name=f"sole_{name}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                              size=[(hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2, SOLE_THICKNESS / 2],
+                              pos=[(hi[0] + lo[0]) / 2, (hi[1] + lo[1]) / 2, lo[2] + SOLE_THICKNESS / 2],
+                              rgba=[0.3, 0.3, 0.3, 0.0], contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY,
+                              friction=friction, mass=0.0)
         g.group = 3
         names.append(g.name)
     return names

@@ -36,7 +36,8 @@ def _arm3_model(sphere: tuple | None = None, double: bool = False) -> mujoco.MjM
     for a in list(spec.actuators):
         spec.delete(a)
     for k, joint in enumerate(("joint1", "joint2", "joint3")):
-        spec.add_actuator(name=f"my_servo_{k}", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT).set_to_intvelocity(kp=300, dampratio=1)
+        servo = spec.add_actuator(name=f"my_servo_{k}", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        servo.set_to_intvelocity(kp=300, dampratio=1)
     for body in spec.bodies:
         body.gravcomp = 1.0
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST

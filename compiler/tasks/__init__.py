@@ -9,6 +9,9 @@ ticks on which one was violated (``{key}_violated_ticks``); ``MONITOR_ROWS(row_n
 picks the rows when only some of the task's rows share that unit.
 ``DAMPER = True`` marks rows that hold the robot back from an obstacle: a planned reference
 replans when the tracking stalls while one of them is active.
+``check_robot(task, spec, robot) -> [(field, message, hint)]`` finds what only the robot model
+can tell is wrong with a task (``lexstack check`` reports each at the task's field, "" for the
+task itself, as an error).
 Every module in this package is discovered: adding a kind needs no edit here.
 """
 from __future__ import annotations
@@ -24,3 +27,6 @@ for _info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
 
 #: spec node class -> its lowering
 LOWERINGS = {cls: module.lower for cls, module in FAMILIES.items()}
+
+#: spec node class -> its robot-model check (families that have one)
+ROBOT_CHECKS = {cls: module.check_robot for cls, module in FAMILIES.items() if hasattr(module, "check_robot")}

@@ -1,7 +1,8 @@
 """Contact forces inside the linearised friction cone (thesis eq. 3.1c).
 
 For each corner force f (world frame), with the contact normal n and tangents t1, t2
-(columns of the contact rotation R), ``faces`` half-planes at angles θ_j = 2πj/faces:
+(columns of the contact rotation R; for a point contact its given surface normal and two
+constant tangents), ``faces`` half-planes at angles θ_j = 2πj/faces:
 
     (cos θ_j t1 + sin θ_j t2)ᵀ f − μ' nᵀ f ≤ 0,     nᵀ f ≥ f_min,
 
@@ -33,8 +34,8 @@ def lower(task: S.FrictionCone, ctx: LoweringContext) -> Rows:
     for name in task.contacts:
         info = ctx.contacts[name]
         mu = task.pyramid_mu(info.mu)
-        _, _, R, _ = ctx.contact_terms(name)
         if info.wrench:
+            _, _, R, _ = ctx.contact_terms(name)
             # the faces of the cone its corner forces would make, on the wrench in the contact frame
             C = ca.DM(wrench_cone(info.corners, mu, task.faces))
             F, Mo = ctx.contact_wrench(name)
@@ -44,7 +45,7 @@ def lower(task: S.FrictionCone, ctx: LoweringContext) -> Rows:
             ub += [0.0] * m
             names += [f"{task.label}[{name}:cone{j}]" for j in range(m)]
             continue
-        t1, t2, n = R[:, 0], R[:, 1], R[:, 2]
+        t1, t2, n = ctx.contact_axes(name)
         F = ctx.forces(name)
         for k in range(len(info.corners)):
             Fk = F[3 * k: 3 * k + 3, :]
