@@ -25,7 +25,7 @@ def spec_dir(spec: S.Spec) -> Path:
     return Path(spec.loc.file).parent if spec.loc.file not in ("", "<unknown>") else Path.cwd()
 
 
-def _reporter_for(spec: S.Spec) -> Reporter:
+def reporter_for(spec: S.Spec) -> Reporter:
     rep = Reporter()
     try:
         rep.add_source(read_source(spec.loc.file))
@@ -36,7 +36,7 @@ def _reporter_for(spec: S.Spec) -> Reporter:
 
 def load_spec_robot(spec: S.Spec, rep: Reporter | None = None) -> RobotModel:
     """The robot model a spec declares; a SpecError at the robot declaration if it cannot be loaded."""
-    rep = rep or _reporter_for(spec)
+    rep = rep or reporter_for(spec)
     r = spec.robot
     floating = r.base == "floating"
     base = spec_dir(spec)
@@ -153,7 +153,7 @@ def errors_outside_polytopes(spec: S.Spec, robot: RobotModel, mass_error: float,
 
 def resolve(spec: S.Spec, rep: Reporter | None = None) -> RobotModel:
     """Check every name of ``spec`` against its robot; returns the loaded robot model."""
-    rep = rep or _reporter_for(spec)
+    rep = rep or reporter_for(spec)
     robot = load_spec_robot(spec, rep)
     from .robots import robot_file_problems
     errors, warnings = robot_file_problems(robot)

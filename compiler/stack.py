@@ -30,7 +30,7 @@ from lexstack.dsl.writer import to_text
 from .ldp import factor_check, inverse_cholesky_factor
 from .lowering import LoweringContext, LoweringError, ParamSlot, Rows, Variable, weighted
 from .records import TargetPose, record_from_json
-from .resolve import _reporter_for, resolve
+from .resolve import reporter_for, resolve
 from .robots import RobotModel, inertia_hash
 from .skin import SkinCell, SkinError, expand_sensors
 from .tasks import FAMILIES, LOWERINGS
@@ -405,7 +405,7 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
     ``robot`` is the model used for compile-time constants (limits, polytope vertices);
     by default the spec's robot is loaded and every name resolved first.
     """
-    rep = rep or _reporter_for(spec)
+    rep = rep or reporter_for(spec)
     if robot is None:
         robot = resolve(spec, rep)
     spec = _without(spec, disable, rep)

@@ -58,20 +58,23 @@ def spec_summary(spec, robot) -> str:
     return "\n".join(lines)
 
 
-def check_file(path: str, robots: "set[str] | tuple[str, ...]" = ()) -> tuple[bool, str, list[dict]]:
+def check_file(path: str, robots: "set[str] | tuple[str, ...]" = (), dry: bool = True) -> tuple[bool, str, list[dict]]:
     """Check one file: (valid, human-readable report, json diagnostics). ``robots``: the robot names
-    of the specs checked with it (a scenario may name one of them)."""
+    of the specs checked with it (a scenario may name one of them); ``dry``: a spec is also dry-run
+    (:func:`lexstack.runtime.loading.dry_run`)."""
     from lexstack.compiler.resolve import check_scenario_against, resolve
     from lexstack.compiler.robots import ASSETS, load_robot
     from lexstack.dsl import load_spec
     from lexstack.dsl.errors import Reporter, read_source
     from lexstack.dsl.scenario import load_scenario
-    from lexstack.runtime.loading import scenario_robot_error
+    from lexstack.runtime.loading import dry_run, scenario_robot_error
 
     try:
         if _is_spec_file(path):
             spec = load_spec(path)
             robot = resolve(spec)
+            if dry:
+                dry_run(spec, robot)
             return True, f"{path}: ok — {spec_summary(spec, robot)}", []
         if _is_scenario_file(path):
             scen = load_scenario(path)
@@ -105,12 +108,14 @@ def check_file(path: str, robots: "set[str] | tuple[str, ...]" = ()) -> tuple[bo
         return False, err.render(), [d.as_json() for d in err.diagnostics]
 
 
-def check_against(spec_path: str, scenario_path: str) -> tuple[bool, str, list[dict]]:
+def check_against(spec_path: str, scenario_path: str, dry: bool = True) -> tuple[bool, str, list[dict]]:
     """Check a scenario against a spec it will run with: robot, overrides, waypoint and
-    initial sizes, references, targets and sensors."""
-    from lexstack.runtime.loading import check_together
+    initial sizes, references, targets and sensors; ``dry``: and dry-run them together."""
+    from lexstack.runtime.loading import check_together, dry_run
     try:
-        check_together(spec_path, scenario_path)
+        spec, scenario, robot = check_together(spec_path, scenario_path)
+        if dry:
+            dry_run(spec, robot, scenario)
         return True, f"{scenario_path}: ok with {spec_path}", []
     except SpecError as err:
         return False, err.render(), [d.as_json() for d in err.diagnostics]
@@ -154,7 +159,7 @@ def cmd_check(args) -> int:
     spec_robots = _spec_robots(args.files) if any(_is_scenario_file(p) for p in args.files) else {}
     robots = set(spec_robots.values())
     for path in args.files:
-        ok, text, diags = check_file(path, robots)
+        ok, text, diags = check_file(path, robots, args.dry_run)
         ok_all &= ok
         if ok:
             valid.add(path)
@@ -163,7 +168,7 @@ def cmd_check(args) -> int:
         else:
             print(text, file=sys.stdout if ok else sys.stderr)
     for spec_path, scenario_path in _pairs(args.files, valid, spec_robots):
-        ok, text, diags = check_against(spec_path, scenario_path)
+        ok, text, diags = check_against(spec_path, scenario_path, args.dry_run)
         ok_all &= ok
         if args.json:
             results.append({"file": scenario_path, "spec": spec_path, "valid": ok, "errors": diags})
@@ -213,9 +218,14 @@ def build_parser(extra_commands=()) -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
 
-    c = sub.add_parser("check", help="parse, validate and resolve spec and scenario files; each scenario is "
-                                     "also checked against every spec given for its robot (when none is: every spec)")
+    c = sub.add_parser("check", help="parse, validate and resolve spec and scenario files, then do what a run does "
+                                     "before and at its first tick (compile, build the simulation, one tick); each "
+                                     "scenario is also checked against every spec given for its robot (when none "
+                                     "is: every spec)")
     c.add_argument("files", nargs="+", metavar="FILE")
+    c.add_argument("--no-dry-run", dest="dry_run", action="store_false",
+                   help="parse, validate and resolve only: no compile, no simulation, no tick (fast; what only "
+                        "those find is then found by run)")
     c.add_argument("--json", action="store_true",
                    help="machine-readable errors and warnings {file, line, column, message, hint}")
     c.set_defaults(func=cmd_check)
