@@ -222,7 +222,8 @@ def dry_run(spec: S.Spec, robot: RobotModel, scenario: SC.Scenario | None = None
         raise rep.fail(spec.loc, f"the stack cannot be compiled: {exc}") from None
     _DRY_RUN_STACKS[key] = compiled
     try:
-        sim = Simulation(compiled, robot, scenario, RunOptions(clearance=False, detailed_log=False, plan_worker="thread"))
+        options = RunOptions(clearance=False, detailed_log=False, plan_worker="thread")
+        sim = Simulation(compiled, robot, scenario, options)
     except LexstackError as exc:
         raise rep.fail(spec.robot.loc, f"the simulation cannot be built for robot '{robot.name}': {exc}") from None
     try:
