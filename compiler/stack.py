@@ -35,7 +35,7 @@ from .robots import RobotModel, inertia_hash
 from .skin import SkinCell, SkinError, expand_sensors
 from .tasks import FAMILIES, LOWERINGS
 
-FORMAT_VERSION = 14     # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
+FORMAT_VERSION = 15     # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
 #                         7: a planned reference's ahead; 8: contacts held as one wrench; 9: an input per parameter;
 #                         10: the inverse Cholesky factor of the last level's objective, and a flat
 #                         function of the rows' non-constant entries only; 11: the least-distance
@@ -88,6 +88,9 @@ class TaskRows:
     #: declares no MONITOR_ROWS) and the unit of their violation in the summary key
     monitor_rows: tuple[int, ...] = ()
     monitor_unit: str = "mps"
+    #: the family's GAUGE: (name, unit, scale, offset) of a quantity its monitored rows' bounds tell,
+    #: value = scale · ub + offset where ub is finite (a distance damper's distance: ub / K + d_min)
+    gauge: tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -354,7 +357,9 @@ class CompiledStack:
         if meta.get("format") != FORMAT_VERSION:
             raise CompiledStackError(f"{d} was compiled by an incompatible lexstack (format {meta.get('format')}, "
                                      f"this one reads {FORMAT_VERSION}): compile the spec again")
-        levels = [LevelInfo(lv["name"], lv["hard"], tuple(TaskRows(**dict(t, monitor_rows=tuple(t["monitor_rows"])))
+        levels = [LevelInfo(lv["name"], lv["hard"], tuple(TaskRows(**dict(t, monitor_rows=tuple(t["monitor_rows"]),
+                                                                          gauge=tuple(t["gauge"]) if t.get("gauge")
+                                                                          else None))
                                                                for t in lv["tasks"]), tuple(lv["row_names"]),
                             tuple(lv["eq"])) for lv in meta["levels"]]
         flat_source = ca.Function.load(str(d / "rows_flat.casadi"))
@@ -438,9 +443,11 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
             family = FAMILIES[type(t)]
             watched = getattr(family, "MONITOR_ROWS", None)
             monitor_rows = tuple(i for i, name in enumerate(r.names) if watched is None or watched(name))
+            gauge = family.GAUGE(t) if hasattr(family, "GAUGE") else None
             tasks.append(TaskRows(t.label, t.KIND, start, start + r.m, t.weight, r.eq,
                                   getattr(family, "MONITOR", None), bool(getattr(family, "DAMPER", False)),
-                                  monitor_rows, getattr(family, "MONITOR_UNIT", "mps")))
+                                  monitor_rows, getattr(family, "MONITOR_UNIT", "mps"),
+                                  tuple(gauge) if gauge is not None else None))
             start += r.m
             names += r.names
             eqs += [r.eq] * r.m

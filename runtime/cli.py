@@ -153,6 +153,9 @@ def _spec_robots(files: list[str]) -> dict[str, str]:
 
 
 def cmd_check(args) -> int:
+    from lexstack.runtime.loading import find_file
+    # a bundled spec or scenario by its name, as run and lexstack.load take it
+    args.files = [str(find_file(p)) for p in args.files]
     ok_all = True
     results = []
     valid = set()
@@ -293,17 +296,32 @@ def main(argv: list[str] | None = None, extra_commands=()) -> int:
         return _dispatch(args)
 
 
+#: commands whose --json output is one object: on failure it is an error object (see _json_error)
+JSON_RESULT_COMMANDS = ("run", "bench", "compile", "robot", "drive")
+
+
+def _json_error(args, message: str, code: int, diagnostics=()) -> None:
+    """With --json, a command that fails still prints one JSON object on stdout."""
+    if getattr(args, "json", False) and args.command in JSON_RESULT_COMMANDS:
+        print(json.dumps({"ok": False, "error": {"message": message, "exit_code": code,
+                                                 "diagnostics": list(diagnostics)}}, indent=2))
+
+
 def _dispatch(args) -> int:
     try:
         return int(args.func(args) or 0)
     except UsageError as exc:
         print(f"lexstack {args.command}: {exc}", file=sys.stderr)
+        _json_error(args, str(exc), 2)
         return 2
     except SpecError as err:
         print(err.render(), file=sys.stderr)
+        _json_error(args, err.diagnostics[0].message if err.diagnostics else str(err), 1,
+                    [d.as_json() for d in err.diagnostics])
         return 1
     except LexstackError as exc:
         print(f"lexstack {args.command}: error: {exc}", file=sys.stderr)
+        _json_error(args, str(exc), 1)
         return 1
     except BrokenPipeError:
         # the reader went away (`lexstack compile ... | head -3`): not an error of ours

@@ -27,7 +27,7 @@ from .controller import Controller, RobotState, Step, StepStatus
 from .loading import sample_model_errors  # noqa: F401  (re-exported for older callers)
 from .planning import PlanningOptions
 from .sensing import SkinSensing
-from .world import World, build_world
+from .world import CLEARANCE_CUTOFF, World, build_world
 
 #: per-tick status codes of the log (``status`` column)
 STATUS_CODES = {StepStatus.OK: 0, StepStatus.RELAXED: 1, StepStatus.FALLBACK: 2, StepStatus.FAILED: 2}
@@ -154,7 +154,7 @@ class Simulation:
         reach = self._reach_task()
         L = _Log(ticks, self.robot.n_actuated, {g: len(cells) for g, cells in c.cells.items()},
                  {key: sum(len(rows) for _, rows in parts) for key, parts in monitored.items()},
-                 self.options.log_ticks, self._phases(), self.options.log_stream)
+                 self.options.log_ticks, self._phases(), self.options.log_stream, watched_gauges(c))
         watch = _Watch(self, reach)
         pushes = self._pushes()
         n_done = 0
@@ -291,6 +291,9 @@ class Simulation:
         s["min_distance_m"] = float(min(dmins)) if dmins else None
         s["contacts"] = int(watch.contact_ticks)
         s["min_clearance_m"] = float(watch.min_clearance) if np.isfinite(watch.min_clearance) else None
+        if s["min_clearance_m"] is not None:
+            # the clearance is measured up to this distance: a value equal to it means "at least this far"
+            s["clearance_cap_m"] = CLEARANCE_CUTOFF
         refs = self.controller.references
         goal = refs.goal()
         if goal is not None and n:
@@ -335,6 +338,10 @@ class Simulation:
             if L.rate[key].shape[1] and n:
                 s[f"{key}_max_violation_{self._monitor_units[key]}"] = value
                 s[f"{key}_violated_ticks"] = int(L.violated[key])
+        for key, (name, unit, _, _) in L.gauges.items():
+            # the smallest value its rows kept; None: never within the rows' reach (e.g. beyond influence)
+            low = L.gauge_min[key]
+            s[f"{name}_min_{unit}"] = float(low) if np.isfinite(low) else None
         for name, arr in (("evaluate", L.t_eval), ("solve", L.t_solve), ("total", L.t_total)):
             a = arr[:n].astype(float) * 1e6
             if a.size:
@@ -394,6 +401,20 @@ SLIP_M = 0.005
 #: a monitored row counts as violated on a tick beyond this (row units: m/s for dampers, m for
 #: capture points); the HQP's own tolerance for a relaxed level is 1e-10 on squared slacks
 VIOLATED_TOL = 1e-6
+
+
+def watched_gauges(compiled) -> dict[str, tuple[str, str, np.ndarray, np.ndarray]]:
+    """Per MONITOR key whose tasks all declare a GAUGE: (name, unit, scale, offset) with one scale and
+    offset per watched row, in :func:`watched_rows`' order (value = scale · ub + offset)."""
+    out: dict[str, tuple] = {}
+    for key in watched_rows(compiled):
+        tasks = [t for lv in compiled.levels for t in lv.tasks if t.monitor == key and t.monitor_rows]
+        if not tasks or any(t.gauge is None for t in tasks) or len({t.gauge[:2] for t in tasks}) != 1:
+            continue
+        scale = np.concatenate([np.full(len(t.monitor_rows), t.gauge[2]) for t in tasks])
+        offset = np.concatenate([np.full(len(t.monitor_rows), t.gauge[3]) for t in tasks])
+        out[key] = (tasks[0].gauge[0], tasks[0].gauge[1], scale, offset)
+    return out
 
 
 def watched_rows(compiled) -> dict[str, list[tuple[int, np.ndarray]]]:
@@ -465,7 +486,7 @@ class _Watch:
         L.contacts[i] = ncon
         self.contact_ticks += ncon > 0
         if sim.options.clearance and w.obstacle_geoms.size:
-            cl = w.clearance()
+            cl = w.clearance(CLEARANCE_CUTOFF)
             L.clearance[i] = cl
             self.min_clearance = min(self.min_clearance, cl)
         if self.reach is not None:
@@ -501,7 +522,7 @@ class _Log:
     EVERY_TICK = ("status", "t_eval", "t_solve", "t_total", "cpu")
 
     def __init__(self, ticks: int, n: int, groups: dict[str, int], monitored_rows: dict[str, int],
-                 keep: int | None = None, phases=(), stream: str | None = None):
+                 keep: int | None = None, phases=(), stream: str | None = None, gauges: dict | None = None):
         cap = ticks if keep is None else max(1, min(ticks, int(keep)))
         self.capacity = cap
         self._stream = Path(stream) if stream is not None else None
@@ -533,6 +554,9 @@ class _Log:
         self.cpu = np.zeros(ticks, dtype=np.float32)          # the step's CPU time (this thread) [s]
         self.dist_min = {g: np.inf for g in groups}            # smallest valid reading per sensor [m]
         self.viol_max = {key: 0.0 for key in monitored_rows}    # largest A x − ub per MONITOR key
+        #: per MONITOR key with a gauge: (name, unit, scale, offset) (see watched_gauges), its smallest value
+        self.gauges = dict(gauges or {})
+        self.gauge_min = {key: np.inf for key in self.gauges}
         self.violated = {key: 0 for key in monitored_rows}      # ticks with A x − ub > VIOLATED_TOL
         self.phase_acc = [(ph, {"ticks": 0, "relaxed": 0, "fallback": 0, "viol": dict.fromkeys(monitored_rows, 0.0)})
                           for ph in phases]
@@ -569,6 +593,12 @@ class _Log:
                     bound.append(r.ub[idx])
                 self.rate[key][i] = rate = np.concatenate(rate)
                 self.bound[key][i] = bound = np.concatenate(bound)
+                gauge = self.gauges.get(key)
+                if gauge is not None and bound.size:
+                    finite = np.isfinite(bound)
+                    if finite.any():
+                        value = gauge[2][finite] * bound[finite] + gauge[3][finite]
+                        self.gauge_min[key] = min(self.gauge_min[key], float(value.min()))
                 if rate.size:
                     viol[key] = max(0.0, float((rate - bound).max()))
                     self.viol_max[key] = max(self.viol_max[key], viol[key])
@@ -595,6 +625,11 @@ class _Log:
         out.update({f"dist_{g}": a for g, a in self.dist.items()})
         for key in self.rate:
             out[f"{key}_rate"], out[f"{key}_bound"] = self.rate[key], self.bound[key]
+        for key, (name, unit, scale, offset) in self.gauges.items():
+            # per tick and row the gauge's value; NaN where the row's bound is infinite
+            bound = np.asarray(self.bound[key], dtype=float)
+            with np.errstate(invalid="ignore"):
+                out[f"{name}_{unit}"] = np.where(np.isfinite(bound), scale * bound + offset, np.nan)
         return out
 
     def _flush(self, upto: int) -> None:
@@ -648,6 +683,11 @@ class _Log:
             out[f"dist_{g}"] = a
         for key in self.rate:
             out[f"{key}_rate"], out[f"{key}_bound"] = self.rate[key], self.bound[key]
+        for key, (name, unit, scale, offset) in self.gauges.items():
+            # per tick and row the gauge's value; NaN where the row's bound is infinite
+            bound = np.asarray(self.bound[key], dtype=float)
+            with np.errstate(invalid="ignore"):
+                out[f"{name}_{unit}"] = np.where(np.isfinite(bound), scale * bound + offset, np.nan)
         return out
 
 

@@ -42,6 +42,16 @@ def save_log(path: str | Path, log: dict, joint_names: list[str], summary: dict)
             w.writerow([f"{cols[c][k]:.9g}" for c in cols])
 
 
+def moved_most(q: np.ndarray, k: int) -> list[int]:
+    """The ``k`` joints (columns of q, ticks × joints) whose positions spanned the widest range in the
+    log, in joint order (the first ``k`` joints when none moved)."""
+    if not q.size:
+        return list(range(min(k, q.shape[1] if q.ndim == 2 else 0)))
+    span = np.nanmax(q, axis=0) - np.nanmin(q, axis=0)
+    chosen = np.argsort(-span, kind="stable")[:k]
+    return sorted(int(i) for i in chosen)
+
+
 def min_distance_series(log: dict, ranges: dict[str, float]) -> np.ndarray:
     """Minimum skin reading per tick [m]; 'nothing seen' is drawn at the sensor range."""
     series = []
@@ -55,8 +65,9 @@ def min_distance_series(log: dict, ranges: dict[str, float]) -> np.ndarray:
 
 def plot_run(path: str | Path, log: dict, joint_names: list[str], summary: dict, title: str,
              ranges: dict[str, float], d_min: float | None = None, cell: int | None = None) -> None:
-    """Thesis layout (Fig. 2.11–2.15): minimum cell distance on top, tracking of the three main
-    joints below; with synthetic distances, also the rate and bound of one cell (Fig. 2.16–2.17)."""
+    """Thesis layout (Fig. 2.11–2.15): minimum cell distance on top (and the distance_damper
+    distances), tracking of the three joints that moved most below; with synthetic distances, also
+    the rate and bound of one cell (Fig. 2.16–2.17)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -66,14 +77,20 @@ def plot_run(path: str | Path, log: dict, joint_names: list[str], summary: dict,
     n_rows = 4 + (1 if extra else 0)
     fig, axes = plt.subplots(n_rows, 1, figsize=(8, 2.0 * n_rows + 0.6), sharex=True)
     ax = axes[0]
-    ax.plot(t, min_distance_series(log, ranges) * 100, color="tab:red", lw=1.2, label="min cell distance")
+    if any(key.startswith("dist_") for key in log):
+        ax.plot(t, min_distance_series(log, ranges) * 100, color="tab:red", lw=1.2, label="min cell distance")
+    gauge = log.get("distance_m")
+    if gauge is not None and gauge.size and np.isfinite(gauge).any():
+        with np.errstate(all="ignore"):
+            closest = np.nanmin(np.where(np.isfinite(gauge), gauge, np.nan), axis=1)
+        ax.plot(t, closest * 100, color="tab:orange", lw=1.2, label="distance_damper distance (within influence)")
     if d_min is not None:
         ax.axhline(d_min * 100, color="k", ls="--", lw=0.8, label="d_min")
     ax.set_ylabel("distance [cm]")
     ax.legend(loc="lower left", fontsize=8)
     ax.set_title(title, fontsize=10)
-    for i in range(3):
-        ax = axes[1 + i]
+    for row, i in enumerate(moved_most(log["q"], 3)):
+        ax = axes[1 + row]
         ax.plot(t, log["q"][:, i], color="tab:blue", lw=1.2, label="q")
         if not np.all(np.isnan(log["q_ref"][:, i])):
             ax.plot(t, log["q_ref"][:, i], color="tab:gray", ls="--", lw=1.0, label="q_ref")

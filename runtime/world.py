@@ -67,6 +67,8 @@ class WorldError(LexstackError, RuntimeError):
 ROBOT_CONTYPE, ROBOT_CONAFFINITY = 1, 0
 WORLD_CONTYPE, WORLD_CONAFFINITY = 0, 1
 SOLE_THICKNESS = 0.01  # m
+#: the runs' robot–obstacle clearance is measured up to this distance [m] (summary: clearance_cap_m)
+CLEARANCE_CUTOFF = 0.2
 #: stiff floor contacts (time constant 4 ms, critically damped): the thesis' simulator has rigid
 #: contacts, and soft ones let a sole pivot before its centre of pressure reaches the edge
 FLOOR_SOLREF = (0.004, 1.0)
@@ -86,12 +88,61 @@ def _urdf_for_mujoco(robot: RobotModel) -> str:
             m.set("filename", f"{share}/{fn[len('package://'):]}")
         elif not fn.startswith("/"):
             m.set("filename", str((base / fn).resolve()))
+    repaired = _repair_inertias(root)
+    if repaired:
+        log.warning("robot '%s': %d massless link(s) (≤ %g kg) with inertias that are not positive semi-definite (%s) "
+                    "get the nearest one that is in the simulator (MuJoCo refuses the file's)", robot.name,
+                    len(repaired), DECORATION_MASS, ", ".join(repaired[:4]) + (", ..." if len(repaired) > 4 else ""))
     for old in root.findall("mujoco"):
         root.remove(old)
     mj = ET.SubElement(root, "mujoco")
     ET.SubElement(mj, "compiler", {"strippath": "false", "fusestatic": "false", "discardvisual": "true",
                                    "balanceinertia": "true", "angle": "radian"})
     return ET.tostring(root, encoding="unicode")
+
+
+#: a link this light [kg] is a decoration (an antenna, a cover): an inertia MuJoCo refuses is repaired
+DECORATION_MASS = 1e-3
+#: the smallest principal moment a repaired inertia gets [kg m²]
+INERTIA_FLOOR = 1e-12
+_INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+
+
+def _repair_inertias(root: ET.Element) -> list[str]:
+    """Give every URDF link whose rotational inertia has a negative principal moment (MuJoCo refuses it:
+    "inertia must have positive eigenvalues") the nearest one that has none (the moments' magnitudes,
+    at least INERTIA_FLOOR) when the link is a decoration (mass ≤
+    DECORATION_MASS: what it weighs cannot matter); a heavier one is a WorldError naming the link.
+    Returns the repaired links."""
+    repaired = []
+    for link in root.iter("link"):
+        element = link.find("inertial/inertia")
+        mass_el = link.find("inertial/mass")
+        if element is None or mass_el is None:
+            continue
+        try:
+            v = {k: float(element.get(k, "0")) for k in _INERTIA_KEYS}
+            mass = float(mass_el.get("value", "0"))
+        except ValueError:
+            continue
+        inertia = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]],
+                            [v["ixz"], v["iyz"], v["izz"]]])
+        if not np.isfinite(inertia).all():
+            continue
+        moments, axes = np.linalg.eigh(inertia)
+        if moments.min() >= -INERTIA_FLOOR:      # zero moments (a point mass) MuJoCo takes as they are
+            continue
+        name = link.get("name", "?")
+        if mass > DECORATION_MASS:
+            principal = ", ".join(f"{x:.3g}" for x in moments)
+            raise WorldError(f"link '{name}' ({mass:g} kg) has a rotational inertia that is not positive "
+                             f"semi-definite (principal moments {principal} kg m²): MuJoCo cannot simulate it — "
+                             f"give it a physical inertia in the robot file")
+        fixed = axes @ np.diag(np.maximum(np.abs(moments), INERTIA_FLOOR)) @ axes.T
+        for key, (i, j) in zip(_INERTIA_KEYS, ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
+            element.set(key, repr(float(fixed[i, j])))
+        repaired.append(name)
+    return repaired
 
 
 #: mesh formats MuJoCo reads itself; others are replaced by their vertices (MuJoCo collides with the convex hull)
@@ -288,7 +339,8 @@ class World:
         return int(np.count_nonzero(self._floor_touch[g[:, 0], g[:, 1]]))
 
     def clearance(self, cutoff: float = 0.2) -> float:
-        """True minimum distance between the robot and the obstacles [m] (≤ cutoff)."""
+        """True minimum distance between the robot and the obstacles [m], measured up to ``cutoff``
+        (a value of ``cutoff`` means at least that far)."""
         return min((self._gap(int(o), cutoff) for o in self.obstacle_geoms), default=cutoff)
 
     def _move_cautiously(self, mo: MovingObstacle, t: float, dt: float) -> None:

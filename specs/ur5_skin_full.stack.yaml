@@ -15,6 +15,7 @@ references:
     joint_trajectory: {}
 
 stack:
-  - joint_limits: {gain: 0.2 /s}
+  - level: joint_limits                                          # T1, with the URDF's 3.15 rad/s
+    tasks: [joint_limits: {gain: 0.2 /s}, velocity_limits: {}]
   - velocity_damper: {sensors: skin, d_min: 58 mm, gain: 0.1 /s}
   - posture: {reference: trajectory, gain: 1 /s}

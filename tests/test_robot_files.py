@@ -69,3 +69,31 @@ def test_zero_limits_in_a_file_are_read_as_none_with_a_warning_and_it_runs(tmp_p
     assert "|v| ≤ inf, |τ| ≤ inf" in capsys.readouterr().out
     assert main(["run", str(spec), "--duration", "0.2", "--json", "--no-progress"]) == 0
     assert "Traceback" not in capsys.readouterr().err
+
+
+def _with_antenna(mass: float) -> str:
+    """The two-link arm with a fixed 'antenna' on its lower link whose inertia has a negative principal
+    moment (ixy larger than sqrt(ixx iyy), as TIAGo's antennas in example-robot-data)."""
+    antenna = (f'<link name="antenna"><inertial><mass value="{mass}"/><inertia ixx="2.4e-8" ixy="6.1e-8" ixz="0" '
+               'iyy="2.8e-8" iyz="0" izz="3.8e-8"/></inertial></link>\n'
+               '  <joint name="antenna_mount" type="fixed"><parent link="lower"/><child link="antenna"/>'
+               '<origin xyz="0.2 0 0"/></joint>\n</robot>')
+    return ARM.format(upper=MASSIVE, lower=-2, upper_limit=2).replace("</robot>", antenna)
+
+
+def test_a_massless_decoration_with_an_impossible_inertia_is_repaired_for_the_simulator(tmp_path, capsys, caplog):
+    spec = spec_for(tmp_path, _with_antenna(1e-6))
+    with caplog.at_level("WARNING", logger="lexstack.runtime"):
+        assert main(["check", str(spec)]) == 0
+    assert "(antenna) get the nearest one that is" in caplog.text
+    assert main(["run", str(spec), "--duration", "0.2", "--json", "--no-progress"]) == 0
+    assert "Traceback" not in capsys.readouterr().err
+
+
+def test_a_heavy_link_with_an_impossible_inertia_is_refused_at_check(tmp_path, capsys):
+    spec = spec_for(tmp_path, _with_antenna(0.5))
+    assert main(["check", str(spec)]) == 1
+    err = capsys.readouterr().err
+    assert "arm.stack:1:1: error: the simulation cannot be built for robot 'arm': link 'antenna' (0.5 kg)" in err
+    assert "not positive semi-definite" in err and "Traceback" not in err
+    assert main(["check", "--no-dry-run", str(spec)]) == 0          # only the dry run finds it

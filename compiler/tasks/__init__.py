@@ -7,6 +7,9 @@ rates A x and bounds ub every tick and reports their largest violation under tha
 (``{key}_max_violation_{MONITOR_UNIT}``, unit ``mps`` unless the family names another) and the
 ticks on which one was violated (``{key}_violated_ticks``); ``MONITOR_ROWS(row_name) -> bool``
 picks the rows when only some of the task's rows share that unit.
+``GAUGE(task) -> (name, unit, scale, offset)`` names a quantity the monitored rows' bounds tell
+(value = scale · ub + offset where ub is finite); the runtime logs it per tick and reports its
+smallest value (``{name}_min_{unit}``).
 ``DAMPER = True`` marks rows that hold the robot back from an obstacle: a planned reference
 replans when the tracking stalls while one of them is active.
 ``check_robot(task, spec, robot) -> [(field, message, hint)]`` finds what only the robot model

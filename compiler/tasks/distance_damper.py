@@ -26,6 +26,12 @@ MONITOR = "distance"
 DAMPER = True
 
 
+def GAUGE(task: S.DistanceDamper) -> tuple[str, str, float, float]:
+    """The distance its row keeps, read back from the row's bound: d = ub / K + d_min [m] (within
+    ``influence``; beyond it the bound is infinite and the distance only known to be larger)."""
+    return ("distance", "m", 1.0 / task.gain, task.d_min)
+
+
 def lower(task: S.DistanceDamper, ctx: LoweringContext) -> Rows:
     kin = ctx.kin
     pa = kin.frame_pose(task.link).point(task.at)
