@@ -438,6 +438,12 @@ def check_scenario_against(scenario, spec: S.Spec | None, robot: RobotModel | No
         if not isinstance(refs.get(tgt.name), S.FrameTarget):
             rep.error(tgt.loc, f"the spec has no frame_target reference '{tgt.name}'",
                       choices=tuple(k for k, v in refs.items() if isinstance(v, S.FrameTarget)), near=tgt.name)
+    overridden = {t.name: t for t in scenario.targets}
+    relative = {name: (overridden[name].relative if name in overridden else r.relative)
+                for name, r in refs.items() if isinstance(r, S.FrameTarget)}
+    for name, message in S.relative_target_problems(spec, relative):
+        if name in overridden:
+            rep.error(overridden[name].loc, message, hint="declare one relative frame_target per task in the spec")
     named = ([(syn, syn.sensor)] if syn is not None else []) + [(f, f.sensor) for f in scenario.sensor_faults]
     for node, name in named:
         if name not in sensors:

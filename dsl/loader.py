@@ -408,6 +408,11 @@ def validate(spec: S.Spec, rep: Reporter) -> None:
             used.update(node.name for nodes in refs.values() for node in nodes
                         if isinstance(node, S.UNCERTAINTY_KINDS))
             t.check(level, refs, rep)
+    refs_by_name = {r.name: r for r in spec.references}
+    for name, message in S.relative_target_problems(spec, {r.name: r.relative for r in spec.references
+                                                           if isinstance(r, S.FrameTarget)}):
+        rep.error(refs_by_name[name].loc_of("relative"), message,
+                  hint="declare one relative frame_target per task, each named in its own task")
     if mode == "torque" and spec.levels and not has_eom:
         rep.error(spec.levels[0].loc, "a torque-mode stack needs equations_of_motion in a hard level")
     for u in (spec.uncertainties if not rep.diagnostics else ()):      # a spec with errors: those first

@@ -222,8 +222,18 @@ class Fall(Node):
     """When a balancing trial counts as a fall (see docs/balance.md)."""
 
     KIND = "fall"
-    base_height: float = param("quantity", "base (pelvis) height below which the robot has fallen",
-                               dim=u.LENGTH, minimum=0.0, default=0.75)
+    base_height: float | None = param("quantity", "base (pelvis) height below which the robot has fallen "
+                                      "(default: 3/4 of its height at start, at most 75 cm)",
+                                      dim=u.LENGTH, minimum=0.0, default=None)
+
+    #: the default base height's share of the base's height at start, and its cap [m]
+    DEFAULT_SHARE, DEFAULT_CAP = 0.75, 0.75
+
+    def base_height_for(self, start_height: float) -> float:
+        """The fall height [m] for a base that starts at ``start_height`` [m]."""
+        if self.base_height is not None:
+            return self.base_height
+        return min(self.DEFAULT_CAP, self.DEFAULT_SHARE * start_height)
     foot_tilt: float = param("quantity", "sole tilt above which the robot has fallen", dim=u.ANGLE,
                              minimum=0.0, default=0.35)
 

@@ -791,3 +791,28 @@ def _by_name(items, name, what):
         if it.name == name:
             return it
     raise KeyError(f"no {what} named {name!r}")
+
+
+def target_poses(spec: "Spec") -> dict[str, set[str]]:
+    """Per frame_target reference, the poses the tasks using it drive: a frame's name, or "the CoM"
+    for a com task (a relative target is an offset from that pose at start)."""
+    out: dict[str, set[str]] = {}
+    for _, task in spec.tasks():
+        target = getattr(task, "target", None)
+        if not isinstance(target, str):
+            continue
+        pose = "the CoM" if isinstance(task, CenterOfMass) else getattr(task, "frame", None)
+        if pose is not None:
+            out.setdefault(target, set()).add(pose)
+    return out
+
+
+def relative_target_problems(spec: "Spec", relative: dict[str, bool]) -> list[tuple[str, str]]:
+    """(target, message) for each relative target (``relative``: name -> is relative) whose tasks start
+    from different poses: its offset would be taken from one of them and silently applied to all."""
+    out = []
+    for name, poses in target_poses(spec).items():
+        if relative.get(name) and len(poses) > 1:
+            out.append((name, f"relative target '{name}' is used by tasks that drive different poses "
+                              f"({', '.join(sorted(poses))}): its offset starts from one pose at start"))
+    return out

@@ -147,6 +147,7 @@ class Simulation:
         q0 = self.initial_configuration()
         w.set_state(q0)
         q0 = self._resting_on_floor(q0)
+        self._base_z0 = float(q0[2]) if self.robot.floating else 0.0     # the fall test's reference height
         self.controller.reset(RobotState(q0, np.zeros(self.robot.nv)))
         sensing = SkinSensing(w, {g: len(cells) for g, cells in c.cells.items()}, sc)
         monitored = watched_rows(c)
@@ -269,8 +270,9 @@ class Simulation:
         """Fall test (docs/balance.md): base too low, a sole tilted, or another body on the floor."""
         w = self.world
         fall = self.scenario.fall if self.scenario is not None else SC.Fall()
-        if w.data.qpos[2] < fall.base_height:
-            return f"base height {w.data.qpos[2]:.3f} m < {fall.base_height:.3f} m"
+        low = fall.base_height_for(self._base_z0)
+        if w.data.qpos[2] < low:
+            return f"base height {w.data.qpos[2]:.3f} m < {low:.3f} m"
         # a sole's tilt is the angle between its z axis and the world's: arccos of R[2, 2]
         soles = w.flat_soles                         # a point contact's ball may turn
         cos_tilt = w.data.geom_xmat[soles, 8]

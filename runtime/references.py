@@ -157,9 +157,14 @@ class References:
             relative = o.relative if o is not None else ref["relative"]
             frame = self._frame_of(name)
             if relative:
+                if frame is None and name in compiled.target_frames():
+                    # a com task's: an offset from the centre of mass at start
+                    com0 = pin.centerOfMass(robot.model, robot.model.createData(), q0)
+                    self.targets[name] = (com0 + position, _rpy_matrix(rpy))
+                    continue
                 if frame is None:
-                    raise ReferenceSetupError(f"relative target '{name}' is not used by any frame task: "
-                                              f"its offset has no frame to start from")
+                    raise ReferenceSetupError(f"relative target '{name}' is not used by any frame or com task: "
+                                              f"its offset has no pose to start from")
                 M = data.oMf[robot.frame_id(frame)]
                 self.targets[name] = (M.translation + position, _rpy_matrix(rpy) @ M.rotation)
             else:

@@ -220,3 +220,32 @@ def test_a_floating_robot_in_velocity_mode_logs_its_base_and_com(tmp_path, capsy
     for k in (0, len(q) // 2, len(q) - 1):
         full = robot.configuration(q[k], base[k])
         np.testing.assert_allclose(pin.centerOfMass(robot.model, pdata, full)[:2], com[k], atol=1e-9)
+
+
+def _solo_with_targets(com_target: str, extra: str = "") -> str:
+    text = (SPECS / "solo12_balance.stack.yaml").read_text()
+    text = text.replace("  base_pose: {frame_target: {relative: true}}",
+                        "  base_pose: {frame_target: {relative: true}}\n" + extra)
+    return text.replace("com: {target: initial", f"com: {{target: {com_target}")
+
+
+def test_a_relative_com_target_is_an_offset_from_the_com_at_start(tmp_path, capsys):
+    """No scenario: the default fall height follows the robot (3/4 of Solo's 0.23 m base), and the CoM
+    moves towards the offset target."""
+    spec = tmp_path / "solo_com.stack.yaml"
+    spec.write_text(_solo_with_targets("com_goal", "  com_goal: {frame_target: {relative: true, "
+                                                   "position: [0.02, 0, 0]}}"))
+    log = tmp_path / "log.npz"
+    assert main(["run", str(spec), "--duration", "3", "--json", "--no-progress", "--log", str(log)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    com = np.load(log)["com_true"]
+    assert not summary["fell"]
+    assert com[-1, 0] - com[0, 0] > 0.01 and abs(com[-1, 1] - com[0, 1]) < 0.003
+
+
+def test_a_relative_target_shared_by_tasks_of_different_poses_is_refused(tmp_path, capsys):
+    spec = tmp_path / "solo_shared.stack.yaml"
+    spec.write_text(_solo_with_targets("base_pose"))
+    assert main(["check", "--no-dry-run", str(spec)]) == 1
+    err = capsys.readouterr().err
+    assert "relative target 'base_pose' is used by tasks that drive different poses (base_link, the CoM)" in err
