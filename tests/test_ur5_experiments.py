@@ -21,9 +21,12 @@ def run(spec: str, scenario: str, disable=()):
 
 
 def test_compiled_structure_matches_the_thesis_stack():
+    """T1 joint limits (with the UR5's velocity limits beside them: the thesis' T1 has none, the URDF's
+    3.15 rad/s never binds in its experiments), T2 one damper row per cell, T3 the trajectory."""
     _, _, _, compiled = prepare(str(SPECS / "ur5_skin.stack"), None)
-    assert [(lv.n_rows, lv.n_eq) for lv in compiled.levels] == [(6, 0), (8, 0), (6, 6)]
-    assert [lv.tasks[0].kind for lv in compiled.levels] == ["joint_limits", "velocity_damper", "posture"]
+    assert [(lv.n_rows, lv.n_eq) for lv in compiled.levels] == [(12, 0), (8, 0), (6, 6)]
+    assert [[t.kind for t in lv.tasks] for lv in compiled.levels] == [["joint_limits", "velocity_limits"],
+                                                                      ["velocity_damper"], ["posture"]]
     assert compiled.n == 6
 
 
