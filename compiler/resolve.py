@@ -177,6 +177,11 @@ def resolve(spec: S.Spec, rep: Reporter | None = None) -> RobotModel:
                       choices=sorted(frames), near=value)
 
     def joint_patterns(node, fieldname: str, patterns):
+        if not joints:
+            rep.error(node.loc, f"robot '{robot.name}' has no actuated joints: a '{node.KIND}' task has nothing "
+                                f"to act on", hint="a robot with a floating base only (a drone's body) has no "
+                                                   "joints to limit or drive")
+            return
         for i, pat in enumerate(patterns):
             if not any(fnmatch.fnmatchcase(j, pat) for j in joints):
                 rep.error(node.loc_of(f"{fieldname}[{i}]"), f"joint pattern '{pat}' matches no joint of '{robot.name}'",

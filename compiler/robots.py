@@ -381,9 +381,12 @@ class RobotModel:
         for go in geoms.geometryObjects:
             path = getattr(go, "meshPath", "")
             geom = go.geometry
-            if path and hasattr(geom, "vertices"):
+            # a triangle mesh's vertices, or a convex mesh's points (pinocchio reads some files as convex)
+            points = geom.vertices() if hasattr(geom, "vertices") else geom.points() if hasattr(geom, "points") \
+                else None
+            if path and points is not None:
                 scale = np.asarray(go.meshScale, dtype=float)
-                out[str(Path(path).resolve())] = np.asarray(geom.vertices(), dtype=float) / np.where(scale, scale, 1)
+                out[str(Path(path).resolve())] = np.asarray(points, dtype=float) / np.where(scale, scale, 1)
         return out
 
     def describe(self) -> dict:

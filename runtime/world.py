@@ -3,7 +3,7 @@
 * The URDF is read by MuJoCo with its visual elements stripped and ``package://`` mesh
   URIs resolved into the example-robot-data folder; links stay separate bodies
   (``fusestatic="false"``) so every URDF link (tool0, sole frames...) is a body.
-* Collision meshes MuJoCo cannot decode (COLLADA ``.dae``) are replaced by their
+* Collision meshes MuJoCo cannot decode (COLLADA ``.dae``, ASCII STL) are replaced by their
   vertices as read by pinocchio's mesh loader — MuJoCo collides with a mesh's convex
   hull anyway — with a warning.
 * An MJCF robot file is read as :mod:`lexstack.compiler.mjcf` flattens it (includes, asset
@@ -90,14 +90,17 @@ def _urdf_for_mujoco(robot: RobotModel) -> str:
             m.set("filename", str((base / fn).resolve()))
     repaired = _repair_inertias(root)
     if repaired:
-        log.warning("robot '%s': %d massless link(s) (≤ %g kg) with inertias that are not positive semi-definite (%s) "
-                    "get the nearest one that is in the simulator (MuJoCo refuses the file's)", robot.name,
-                    len(repaired), DECORATION_MASS, ", ".join(repaired[:4]) + (", ..." if len(repaired) > 4 else ""))
+        log.warning("robot '%s': %d link(s) with inertias MuJoCo refuses (%s) get the nearest it takes in the "
+                    "simulator: entries below 1e-15 (round-off) set to 0, and a massless link's (≤ %g kg) zero or "
+                    "negative principal moments raised", robot.name, len(repaired),
+                    ", ".join(repaired[:4]) + (", ..." if len(repaired) > 4 else ""), DECORATION_MASS)
     for old in root.findall("mujoco"):
         root.remove(old)
     mj = ET.SubElement(root, "mujoco")
+    # inertiafromgeom false: a link without <inertial> weighs nothing, as pinocchio reads it (MuJoCo's
+    # default would give it the mass of its collision geoms, a model the controller does not have)
     ET.SubElement(mj, "compiler", {"strippath": "false", "fusestatic": "false", "discardvisual": "true",
-                                   "balanceinertia": "true", "angle": "radian"})
+                                   "balanceinertia": "true", "angle": "radian", "inertiafromgeom": "false"})
     return ET.tostring(root, encoding="unicode")
 
 
@@ -105,14 +108,18 @@ def _urdf_for_mujoco(robot: RobotModel) -> str:
 DECORATION_MASS = 1e-3
 #: the smallest principal moment a repaired inertia gets [kg m²]
 INERTIA_FLOOR = 1e-12
+#: MuJoCo's mjMINVAL: entries below it are zero to MuJoCo
+MUJOCO_MINVAL = 1e-15
 _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 
 
 def _repair_inertias(root: ET.Element) -> list[str]:
-    """Give every URDF link whose rotational inertia has a negative principal moment (MuJoCo refuses it:
-    "inertia must have positive eigenvalues") the nearest one that has none (the moments' magnitudes,
-    at least INERTIA_FLOOR) when the link is a decoration (mass ≤
-    DECORATION_MASS: what it weighs cannot matter); a heavier one is a WorldError naming the link.
+    """Give every URDF link whose rotational inertia has a negative or zero principal moment (MuJoCo
+    refuses it: "inertia must have positive eigenvalues") the nearest one that has none (the moments'
+    magnitudes, at least INERTIA_FLOOR) when the link is a decoration or a placeholder (mass ≤
+    DECORATION_MASS, as the 1e-6 kg bases of quadrupeds whose mass sits on a fixed child: what it
+    weighs cannot matter); a heavier one is a WorldError naming the link, except an all-zero tensor
+    (a point mass, which MuJoCo takes). Entries below MuJoCo's precision are zeroed first (round-off).
     Returns the repaired links."""
     repaired = []
     for link in root.iter("link"):
@@ -129,31 +136,56 @@ def _repair_inertias(root: ET.Element) -> list[str]:
                             [v["ixz"], v["iyz"], v["izz"]]])
         if not np.isfinite(inertia).all():
             continue
-        moments, axes = np.linalg.eigh(inertia)
-        if moments.min() >= -INERTIA_FLOOR:      # zero moments (a point mass) MuJoCo takes as they are
-            continue
         name = link.get("name", "?")
+        noise = (np.abs(inertia) < MUJOCO_MINVAL) & (inertia != 0)
+        if noise.any():
+            # round-off (icub's 1.4e-20 off the diagonal of a zero tensor): zero to MuJoCo's precision
+            inertia[noise] = 0.0
+            _write_inertia(element, inertia)
+            repaired.append(name)
+        if not inertia.any():
+            continue                             # a point mass: MuJoCo takes an all-zero tensor as it is
+        moments, axes = np.linalg.eigh(inertia)
+        if moments.min() >= INERTIA_FLOOR:
+            continue
         if mass > DECORATION_MASS:
             principal = ", ".join(f"{x:.3g}" for x in moments)
-            raise WorldError(f"link '{name}' ({mass:g} kg) has a rotational inertia that is not positive "
-                             f"semi-definite (principal moments {principal} kg m²): MuJoCo cannot simulate it — "
-                             f"give it a physical inertia in the robot file")
-        fixed = axes @ np.diag(np.maximum(np.abs(moments), INERTIA_FLOOR)) @ axes.T
-        for key, (i, j) in zip(_INERTIA_KEYS, ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
-            element.set(key, repr(float(fixed[i, j])))
-        repaired.append(name)
+            raise WorldError(f"link '{name}' ({mass:g} kg) has a rotational inertia with a zero or negative principal "
+                             f"moment ({principal} kg m²): MuJoCo cannot simulate it, and what it should be is not "
+                             f"lexstack's to guess — give it a physical inertia in the robot file")
+        _write_inertia(element, axes @ np.diag(np.maximum(np.abs(moments), INERTIA_FLOOR)) @ axes.T)
+        if name not in repaired:
+            repaired.append(name)
     return repaired
+
+
+def _write_inertia(element: ET.Element, inertia: np.ndarray) -> None:
+    for key, (i, j) in zip(_INERTIA_KEYS, ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
+        element.set(key, repr(float(inertia[i, j])))
 
 
 #: mesh formats MuJoCo reads itself; others are replaced by their vertices (MuJoCo collides with the convex hull)
 MUJOCO_MESH_FORMATS = (".stl", ".obj", ".msh")
 
 
+def _ascii_stl(path: str) -> bool:
+    """Whether a mesh file is an ASCII STL (MuJoCo decodes binary STL only)."""
+    if not path.lower().endswith(".stl"):
+        return False
+    try:
+        with open(path, "rb") as f:
+            head = f.read(512)
+    except OSError:
+        return False
+    return head.lstrip().startswith(b"solid") and b"facet" in head
+
+
 def _replace_undecodable_meshes(spec: "mujoco.MjSpec", robot: RobotModel) -> list[str]:
     """Give every mesh MuJoCo cannot decode (COLLADA ``.dae`` and the like) the vertices pinocchio's
     mesh loader reads from it; returns the replaced files. Collisions in MuJoCo use a mesh's
     convex hull in any case, so this changes no contact."""
-    todo = [m for m in spec.meshes if m.file and not m.file.lower().endswith(MUJOCO_MESH_FORMATS)]
+    todo = [m for m in spec.meshes if m.file and (not m.file.lower().endswith(MUJOCO_MESH_FORMATS)
+                                                  or _ascii_stl(m.file))]
     if not todo:
         return []
     vertices = robot.collision_mesh_vertices()
@@ -185,11 +217,27 @@ def servo_stiffness(robot: RobotModel, timestep: float) -> np.ndarray:
     return np.minimum(SERVO_KP, (SERVO_MAX_OMEGA_DT / timestep) ** 2 * inertia)
 
 
+def check_robot_scene(robot: RobotModel) -> None:
+    """Raise WorldError (naming what) when MuJoCo cannot simulate the robot file: the robot alone
+    as the simulation loads it, compiled."""
+    spec = _robot_spec(robot)
+    _replace_undecodable_meshes(spec, robot)
+    try:
+        spec.compile()
+    except ValueError as exc:
+        raise WorldError(f"MuJoCo cannot load robot '{robot.name}': {' '.join(str(exc).split())}") from None
+
+
 def _robot_spec(robot: RobotModel) -> "mujoco.MjSpec":
     """The robot alone as an MjSpec: the URDF prepared for MuJoCo, or the MJCF as it is without its
     actuators and sensors (the world adds its own)."""
     if robot.format == "urdf":
-        return mujoco.MjSpec.from_string(_urdf_for_mujoco(robot))
+        spec = mujoco.MjSpec.from_string(_urdf_for_mujoco(robot))
+        for mesh in spec.meshes:
+            # the links' inertias are the file's (inertiafromgeom false): a mesh's own is never used,
+            # and the shell's is defined for any mesh (a flat one has no volume to take it from)
+            mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL
+        return spec
     spec = mjcf_spec(robot.path)
     _reset_options(spec, robot.name)
     dropped = [a.name for a in spec.actuators] + [s.name for s in spec.sensors]

@@ -85,7 +85,7 @@ def test_a_massless_decoration_with_an_impossible_inertia_is_repaired_for_the_si
     spec = spec_for(tmp_path, _with_antenna(1e-6))
     with caplog.at_level("WARNING", logger="lexstack.runtime"):
         assert main(["check", str(spec)]) == 0
-    assert "(antenna) get the nearest one that is" in caplog.text
+    assert "(antenna) get the nearest it takes" in caplog.text
     assert main(["run", str(spec), "--duration", "0.2", "--json", "--no-progress"]) == 0
     assert "Traceback" not in capsys.readouterr().err
 
@@ -95,5 +95,5 @@ def test_a_heavy_link_with_an_impossible_inertia_is_refused_at_check(tmp_path, c
     assert main(["check", str(spec)]) == 1
     err = capsys.readouterr().err
     assert "arm.stack:1:1: error: the simulation cannot be built for robot 'arm': link 'antenna' (0.5 kg)" in err
-    assert "not positive semi-definite" in err and "Traceback" not in err
+    assert "zero or negative principal moment" in err and "Traceback" not in err
     assert main(["check", "--no-dry-run", str(spec)]) == 0          # only the dry run finds it
