@@ -122,9 +122,14 @@ def wrench_contact(spec: S.Spec, name: str) -> bool:
     corners = np.asarray(c.corners, dtype=float)
     if c.min_force > 0 or not spans_wrenches(corners):
         return False
+    from scipy.spatial import QhullError
     for _, task in spec.tasks():
         if isinstance(task, S.FrictionCone) and name in task.contacts:
-            if len(wrench_cone(corners, task.pyramid_mu(c.mu), task.faces)) > (task.faces + 1) * len(corners):
+            try:
+                cone = wrench_cone(corners, task.pyramid_mu(c.mu), task.faces)
+            except QhullError:
+                return False            # a cone Qhull cannot take (nearly degenerate corners): corner forces
+            if len(cone) > (task.faces + 1) * len(corners):
                 return False
     return True
 

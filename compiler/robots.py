@@ -208,8 +208,12 @@ class RobotModel:
         #: the file pinocchio reads: the robot file, or for MJCF its flat copy (lexstack.compiler.mjcf)
         self.pinocchio_path = pinocchio_mjcf(path) if fmt == "mjcf" else self.path
         try:
-            if floating:
-                self.model: pin.Model = build(str(self.pinocchio_path), pin.JointModelFreeFlyer())
+            if floating and fmt == "mjcf":
+                # with a root joint pinocchio's MJCF reader also returns the file's constraint models
+                built = build(str(self.pinocchio_path), pin.JointModelFreeFlyer(), "root_joint")
+                self.model: pin.Model = built[0] if isinstance(built, tuple) else built
+            elif floating:
+                self.model = build(str(self.pinocchio_path), pin.JointModelFreeFlyer())
             else:
                 self.model = build(str(self.pinocchio_path))
         except (ValueError, RuntimeError) as exc:

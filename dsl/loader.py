@@ -408,6 +408,14 @@ def validate(spec: S.Spec, rep: Reporter) -> None:
             used.update(node.name for nodes in refs.values() for node in nodes
                         if isinstance(node, S.UNCERTAINTY_KINDS))
             t.check(level, refs, rep)
+    active = {c for _, t in spec.tasks() if isinstance(t, S.EquationsOfMotion) for c in t.contacts}
+    for _, t in spec.tasks():
+        if isinstance(t, (S.FrictionCone, S.ForceRegularization)):
+            missing = [c for c in t.contacts if c not in active and c in names["contact"]]
+            if missing:
+                rep.error(t.loc_of("contacts"), f"contact(s) {', '.join(missing)} of '{t.label}' are not in "
+                          f"equations_of_motion: their forces are not variables of the stack",
+                          hint="name them in equations_of_motion's contacts, or leave them out here")
     refs_by_name = {r.name: r for r in spec.references}
     for name, message in S.relative_target_problems(spec, {r.name: r.relative for r in spec.references
                                                            if isinstance(r, S.FrameTarget)}):

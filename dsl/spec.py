@@ -41,7 +41,7 @@ class Control(Node):
     KIND = "control"
     mode: str = param("choice", "velocity (kinematic stack, q̇ command) or torque (dynamic stack, τ command)",
                       choices=("velocity", "torque"), positional=True)
-    dt: float = param("quantity", "control period", dim=u.TIME, minimum=0.0, exclusive_minimum=True,
+    dt: float = param("quantity", "control period (10 µs to 1 s)", dim=u.TIME, minimum=1e-5, maximum=1.0,
                       example="10 ms")
     damping: float = param("quantity", "regularisation weight on the decision variables in the last level",
                            minimum=0.0, default=1e-8)
@@ -60,7 +60,7 @@ class SensorGroup(Node):
     range: float = param("quantity", "maximum distance the sensor measures", dim=u.LENGTH, minimum=0.0,
                          exclusive_minimum=True, example="6 cm")
     rays: int = param("int", "rays per cell modelling the IR cone (1 = a single ray along the normal)",
-                      minimum=1, default=1)
+                      minimum=1, maximum=64, default=1)
     cone: float = param("quantity", "half-angle of the IR cone when rays > 1", dim=u.ANGLE, minimum=0.0,
                         maximum=1.5, default=0.0, example="15 deg")
 
@@ -127,9 +127,9 @@ class Sole(Node):
 
     KIND = "sole"
     name: str = ""
-    frame: str = param("name", "frame of the contact surface (z along the surface normal)", refers="frame")
-    corners: tuple[tuple[float, ...], ...] = param("vecs", "contact points in the frame", dim=u.LENGTH,
-                                                   length=3)
+    frame: str = param("name", "link of the contact surface (z along the surface normal)", refers="link")
+    corners: tuple[tuple[float, ...], ...] = param("vecs", "contact points in the frame (within 10 m of it)",
+                                                   dim=u.LENGTH, length=3, minimum=-10.0, maximum=10.0)
     mu: float = param("quantity", "friction coefficient", minimum=0.0, exclusive_minimum=True, maximum=10.0)
     min_force: float = param("quantity", "minimum normal force per corner", dim=u.FORCE, minimum=0.0,
                              default=0.0)
@@ -147,7 +147,7 @@ class PointContact(Node):
 
     KIND = "point_contact"
     name: str = ""
-    frame: str = param("name", "frame whose origin is the contact point", refers="frame")
+    frame: str = param("name", "link whose frame's origin is the contact point", refers="link")
     normal: tuple[float, ...] = param("vec", "normal of the touched surface, world frame (normalised)", length=3,
                                       default=(0.0, 0.0, 1.0))
     mu: float = param("quantity", "friction coefficient", minimum=0.0, exclusive_minimum=True, maximum=10.0)

@@ -159,7 +159,7 @@ class Simulation:
         watch = _Watch(self, reach)
         pushes = self._pushes()
         n_done = 0
-        rss_every = int(round(RSS_EVERY_S / c.dt))
+        rss_every = max(1, int(round(RSS_EVERY_S / c.dt)))
         self._peak_rss = {}
         pace = _Pacer(c.dt) if self.options.realtime else None
         self._wall0 = time.monotonic()

@@ -58,7 +58,7 @@ CASES = [
      "unknown unit 'mmm'", None),
     ("negative gain", "stack", UR5 + "level joint_limits(gain -0.2 /s)\n", 5, 25, "'gain' must be > 0 /s", None),
     ("dt must be positive", "stack", "robot ur5\ncontrol velocity, dt 0 ms\nlevel joint_limits(gain 1 /s)\n", 2, 22,
-     "'dt' must be > 0 s", None),
+     "'dt' must be ≥ 0.01 ms, got 0 ms", None),
     ("d_min above sensor range", "stack", UR5 + "level velocity_damper(skin, d_min 7 cm, gain 0.1 /s)\n", 5, 35,
      "d_min (70 mm) must be smaller than the range of sensor 'skin' (60 mm)", None),
     ("misspelled link", "stack", UR5.replace("upper_arm_link", "upper_arm_lnk") + "level joint_limits(gain 1 /s)\n",

@@ -799,10 +799,10 @@ spec-unknown-frame.stack:
   column: 30
   message: "unknown frame 'tool1'"
 spec-unknown-frame-sole.stack:
-  desc: "a contact on a frame Talos does not have"
+  desc: "a contact on a frame Talos does not have (a contact sits on a link)"
   line: 4
   column: 32
-  message: "unknown frame 'left_foot'"
+  message: "unknown link 'left_foot'"
 spec-unknown-frame-expr.stack:
   desc: "'tool_0' for 'tool0'"
   line: 8
@@ -877,12 +877,12 @@ spec-dt-zero.stack:
   desc: "a zero control period"
   line: 3
   column: 22
-  message: "'dt' must be > 0"
+  message: "'dt' must be ≥ 0.01 ms"
 spec-dt-negative.stack:
   desc: "a negative control period"
   line: 3
   column: 22
-  message: "'dt' must be > 0"
+  message: "'dt' must be ≥ 0.01 ms"
 spec-cells-zero.stack:
   desc: "a ring of zero cells"
   line: 4
