@@ -122,6 +122,8 @@ def _repair_inertias(root: ET.Element) -> list[str]:
     (a point mass, which MuJoCo takes). Entries below MuJoCo's precision are zeroed first (round-off).
     Returns the repaired links."""
     repaired = []
+    moved_by = {j.find("child").get("link"): j.get("name") for j in root.iter("joint")
+                if j.get("type") not in ("fixed", None) and j.find("child") is not None}
     for link in root.iter("link"):
         element = link.find("inertial/inertia")
         mass_el = link.find("inertial/mass")
@@ -144,7 +146,11 @@ def _repair_inertias(root: ET.Element) -> list[str]:
             _write_inertia(element, inertia)
             repaired.append(name)
         if not inertia.any():
-            continue                             # a point mass: MuJoCo takes an all-zero tensor as it is
+            if name in moved_by and mass > 0:
+                raise WorldError(f"link '{name}' ({mass:g} kg) moves on joint '{moved_by[name]}' with no rotational "
+                                 f"inertia: MuJoCo cannot simulate a moving point mass — give it an inertia in the "
+                                 f"robot file")
+            continue                             # a fixed point mass: MuJoCo takes an all-zero tensor as it is
         moments, axes = np.linalg.eigh(inertia)
         if moments.min() >= INERTIA_FLOOR:
             continue

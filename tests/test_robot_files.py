@@ -97,3 +97,14 @@ def test_a_heavy_link_with_an_impossible_inertia_is_refused_at_check(tmp_path, c
     assert "arm.stack:1:1: error: the simulation cannot be built for robot 'arm': link 'antenna' (0.5 kg)" in err
     assert "zero or negative principal moment" in err and "Traceback" not in err
     assert main(["check", "--no-dry-run", str(spec)]) == 0          # only the dry run finds it
+
+
+def test_a_moving_point_mass_is_refused_at_check_with_its_joint(tmp_path, capsys):
+    """icub's links carry round-off (1e-20) off the diagonal of zero inertias: zeroed, a fixed one is a
+    point mass MuJoCo takes, a moving one is refused by name."""
+    point = ('<inertial><mass value="2"/><inertia ixx="0" ixy="0" ixz="1.4e-20" iyy="0" iyz="0" izz="0"/>'
+             '</inertial>')
+    spec = spec_for(tmp_path, ARM.format(upper=point, lower=-2, upper_limit=2))
+    assert main(["check", str(spec)]) == 1
+    err = capsys.readouterr().err
+    assert "link 'upper' (2 kg) moves on joint 'shoulder' with no rotational inertia" in err
