@@ -138,6 +138,22 @@ def _pairs(files: list[str], valid: set[str], spec_robots: dict[str, str]) -> li
     return out
 
 
+def _specs_with_their_scenario(files: list[str], spec_robots: dict[str, str]) -> set[str]:
+    """The specs among ``files`` that a readable scenario among them is written for (its robot, or
+    none named): their dry run is the one with the scenario."""
+    from lexstack.dsl.scenario import load_scenario
+    out = set()
+    for p in files:
+        if not _is_scenario_file(p):
+            continue
+        try:
+            robot = load_scenario(p).robot
+        except SpecError:
+            continue
+        out |= {s for s, name in spec_robots.items() if robot is None or robot == name}
+    return out
+
+
 def _spec_robots(files: list[str]) -> dict[str, str]:
     """Per spec among ``files`` that can be read, its robot name (model, or robot file stem)."""
     from lexstack.dsl import load_spec
@@ -161,8 +177,10 @@ def cmd_check(args) -> int:
     valid = set()
     spec_robots = _spec_robots(args.files) if any(_is_scenario_file(p) for p in args.files) else {}
     robots = set(spec_robots.values())
+    # a spec checked with a scenario is dry-run with it (below); alone only when no scenario is given for it
+    paired = _specs_with_their_scenario(args.files, spec_robots) if args.dry_run else set()
     for path in args.files:
-        ok, text, diags = check_file(path, robots, args.dry_run)
+        ok, text, diags = check_file(path, robots, args.dry_run and path not in paired)
         ok_all &= ok
         if ok:
             valid.add(path)
