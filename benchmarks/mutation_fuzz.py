@@ -1482,7 +1482,11 @@ class Mutator:
             return None
         c = self.rng.choice(cs)
         cls = self._class_of(c)
-        present = {item_key(doc.text, s, c.fmt) for s in c.items} if c.style == "flow" else set()
+        if c.style == "flow":
+            present = {item_key(doc.text, s, c.fmt) for s in c.items}
+        else:
+            lines = doc.text.splitlines()
+            present = {lines[a].strip().split(":")[0] for a, _ in c.items}
         params = list(self.schema["params_of"](cls))
         if not params:
             return None
