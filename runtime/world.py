@@ -11,13 +11,17 @@
   ``<option>`` (timestep, integrator, gravity, contact flags and parameters...) by MuJoCo's
   defaults with lexstack's timestep and integrator, with a warning naming what it set: the
   controller's model knows nothing of them.
-* Robot geoms are in geom group 3 and transparent (drawn only by the video, which makes them
-  opaque for its frames); the skin's rays skip group 3 (:mod:`lexstack.runtime.skin_rays`), so
-  the skin sees obstacles and not the robot, whatever the geoms' materials. Robot collision
-  geoms collide with obstacles and the floor, not with each other; an MJCF's visual geoms
-  (contype and conaffinity 0) collide with nothing.
-* Skin: one site per cell and ray on the cell's link, z axis along the ray (for the viewer);
-  the readings are cast by :class:`lexstack.runtime.skin_rays.SkinRays` from the link poses.
+* Robot geoms are in geom group 3, transparent and without materials (drawn only by the video,
+  which makes them opaque for its frames): MuJoCo's rays skip a geom whose colour — its
+  material's, when it has one — is transparent, so the rangefinders see obstacles and never the
+  robot, whatever the file gave its geoms. Robot collision geoms collide with obstacles and the
+  floor, not with each other; an MJCF's visual geoms (contype and conaffinity 0) collide with
+  nothing.
+* Skin: one site per cell and ray on the cell's link, z axis along the ray, and one
+  ``rangefinder`` per site with the cell's range as cutoff (computed by MuJoCo in each step: 45 µs
+  a step for 320 rays). :class:`lexstack.runtime.skin_rays.SkinRays` casts the same rays on
+  demand, skipping the robot by geom group — what ``lexstack.mujoco`` uses in a model lexstack did
+  not build, and what the video draws.
 * Velocity mode: one ``intvelocity`` actuator per joint — the control is the joint
   velocity command, integrated into a position target tracked by a stiff servo —
   and gravity compensation on every robot body (an ideal velocity-controlled arm
@@ -311,6 +315,9 @@ class World:
     moving: list[MovingObstacle] = field(default_factory=list)
     control_substeps: int = 1
     mode: str = "velocity"
+    #: per skin group, per cell, the sensordata addresses of its rays' rangefinders
+    rangefinders: dict = field(default_factory=dict)
+    _skin_index: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         # per pair of geom ids: is a contact between them the floor touching something not a sole
@@ -370,8 +377,18 @@ class World:
 
     # -- sensors -----------------------------------------------------------------------
     def read_skin(self, group: str) -> np.ndarray:
-        """Raw distances per cell [m]: the minimum over the cell's rays; -1 when no ray hits."""
-        return self.skin.read(self.data, group)
+        """Raw distances per cell [m]: the minimum over the cell's rays; -1 when no ray hits. Read from
+        the rangefinders MuJoCo computed in the last step (the robot's geoms are transparent and have
+        no material: the rays skip them); :attr:`skin` casts the same rays on demand."""
+        idx = self._skin_index.get(group)
+        if idx is None:
+            rays = self.rangefinders[group]
+            width = max(len(r) for r in rays) if rays else 1
+            idx = np.array([r + [r[0]] * (width - len(r)) for r in rays], dtype=int).reshape(len(rays), width)
+            self._skin_index[group] = idx
+        vals = self.data.sensordata[idx]
+        best = np.where(vals >= 0, vals, np.inf).min(axis=1)
+        return np.where(np.isfinite(best), best, -1.0)
 
     def robot_obstacle_contacts(self) -> int:
         """Number of active contacts between robot geoms and obstacles."""
@@ -455,6 +472,8 @@ class SceneSpec:
     sole_names: list[str]
     has_floor: bool
     moving: list
+    #: per skin group, per cell, the rangefinder sensor names of its rays
+    sensors: dict
 
 
 def scene_spec(robot: RobotModel, compiled: CompiledStack, scenario: SC.Scenario | None,
@@ -472,11 +491,11 @@ def scene_spec(robot: RobotModel, compiled: CompiledStack, scenario: SC.Scenario
     floor = scenario.floor.friction if scenario is not None else None
     sole_names = _add_soles(spec, compiled, floor) if torque else []
     has_floor = robot.floating and _add_floor(spec, floor if floor is not None else _softest_sole(compiled))
-    _add_skin(spec, compiled)
+    sensors = _add_skin(spec, compiled)
     moving_specs = _add_obstacles(spec, scenario)
     _add_actuators(spec, robot, torque, spec.option.timestep)
     _add_lights(spec)
-    return SceneSpec(spec, [b.name for b in robot_bodies], sole_names, has_floor, moving_specs)
+    return SceneSpec(spec, [b.name for b in robot_bodies], sole_names, has_floor, moving_specs, sensors)
 
 
 def build_world(robot: RobotModel, compiled: CompiledStack, scenario: SC.Scenario | None,
@@ -545,6 +564,9 @@ def _prepare_robot(spec: "mujoco.MjSpec", robot: RobotModel, torque: bool) -> li
     for b in robot_bodies:
         for g in b.geoms:
             colliding = robot.format == "urdf" or bool(g.contype or g.conaffinity)
+            # transparent, and without the material whose colour MuJoCo's rays would take instead:
+            # the rangefinders skip every robot geom
+            g.material = ""
             g.rgba = [0.7, 0.7, 0.75, 0.0]
             g.contype, g.conaffinity = (ROBOT_CONTYPE, ROBOT_CONAFFINITY) if colliding else (0, 0)
             g.group = 3
@@ -605,15 +627,24 @@ def _add_floor(spec: "mujoco.MjSpec", friction: float) -> bool:
     return True
 
 
-def _add_skin(spec: "mujoco.MjSpec", compiled: CompiledStack) -> None:
-    """One site per skin cell and ray, z along the ray, in site group 4 (drawn by the viewer only)."""
+def _add_skin(spec: "mujoco.MjSpec", compiled: CompiledStack) -> dict[str, list[list[str]]]:
+    """One site per skin cell and ray (z along the ray, site group 4) and one ``rangefinder`` on it with
+    the cell's range as cutoff; returns the sensor names per group and cell."""
+    names: dict[str, list[list[str]]] = {}
     for group, cells in compiled.cells.items():
+        names[group] = []
         for cell in cells:
             body = spec.body(cell.link)
+            rays = []
             for r, direction in enumerate(cell.ray_directions()):
-                body.add_site(name=f"skin_{group}_{cell.index}_{r}", pos=list(cell.position),
-                              quat=_quat_z_to(np.asarray(direction)), size=[0.004, 0.004, 0.004],
-                              rgba=[1, 0.2, 0.2, 1], group=4)
+                name = f"skin_{group}_{cell.index}_{r}"
+                body.add_site(name=name, pos=list(cell.position), quat=_quat_z_to(np.asarray(direction)),
+                              size=[0.004, 0.004, 0.004], rgba=[1, 0.2, 0.2, 1], group=4)
+                spec.add_sensor(name=name, type=mujoco.mjtSensor.mjSENS_RANGEFINDER, objtype=mujoco.mjtObj.mjOBJ_SITE,
+                                objname=name, cutoff=cell.range, intprm=[1, 0, 0])  # data: the distance only
+                rays.append(name)
+            names[group].append(rays)
+    return names
 
 
 def _add_obstacles(spec: "mujoco.MjSpec", scenario: SC.Scenario | None) -> list:
@@ -696,6 +727,8 @@ def _index(model, data, robot: RobotModel, compiled: CompiledStack, scene: Scene
                               dtype=int)
     sole_geoms = np.array([name2id(model, mujoco.mjtObj.mjOBJ_GEOM, s) for s in scene.sole_names], dtype=int)
     skin = SkinRays(model, compiled.cells, robot_body_ids)
+    ranges = {g: [[int(model.sensor_adr[name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, s)]) for s in rays]
+                  for rays in cells] for g, cells in scene.sensors.items()}
     moving = []
     for bname, ob in scene.moving:
         bid = name2id(model, mujoco.mjtObj.mjOBJ_BODY, bname)
@@ -708,4 +741,4 @@ def _index(model, data, robot: RobotModel, compiled: CompiledStack, scene: Scene
     substeps = max(1, int(round(compiled.dt / model.opt.timestep)))
     floor = name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor") if scene.has_floor else -1
     return World(model, data, joints, actuators, robot_geoms, obstacle_geoms, sole_geoms, floor, skin, moving,
-                 substeps, compiled.mode)
+                 substeps, compiled.mode, ranges)

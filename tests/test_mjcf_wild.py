@@ -18,6 +18,7 @@ from lexstack.dsl.errors import SourceText
 from lexstack.dsl.scenario import parse_scenario
 from lexstack.runtime.cli import main
 from lexstack.runtime.loading import prepare
+from lexstack.runtime.skin_rays import SkinRays
 from lexstack.runtime.world import build_world
 
 ROBOTS = Path(__file__).parent / "robots"
@@ -76,27 +77,51 @@ def _world(stack: Path):
 
 
 def test_with_no_obstacle_every_reading_on_the_material_arm_is_at_its_range():
-    """The arm's geoms all have materials (through default classes): a MuJoCo rangefinder, which skips
-    only geoms whose colour or material colour is transparent, sees the robot's own geoms from these
-    cells. The skin's rays must not, in any pose."""
+    """The arm's geoms all have materials (through default classes). Making them transparent through
+    their rgba — what the simulator did before — leaves them visible to MuJoCo's rays, which take a
+    geom's material's colour: in the file's own model, so made transparent, the cells see the robot.
+    In lexstack's scene, both the rangefinders and the skin's own casts read nothing, in any pose."""
     robot, compiled, world = _world(STACKS[0])
-    m, d = world.model, world.data
+    raw = mjcf_spec(WILD_ARM).compile()
+    raw.geom_rgba[:, 3] = 0.0                             # the old way: transparent by rgba alone
+    raw_data = mujoco.MjData(raw)
+    raw_rays = SkinRays(raw, compiled.cells, robot_bodies=())   # no exclusion: what MuJoCo's rays see
     rng = np.random.default_rng(7)
     lo, hi = robot.position_limits()
     self_hits = 0
-    geomid = np.zeros(1, dtype=np.int32)
     for _ in range(12):
-        world.set_state(robot.configuration(rng.uniform(lo, hi)))
+        q = robot.configuration(rng.uniform(lo, hi))
+        world.set_state(q)
+        for joint, value in zip(robot.joints, q):
+            raw_data.qpos[raw.joint(joint).qposadr[0]] = value
+        mujoco.mj_forward(raw, raw_data)
         for group in compiled.cells:
-            raw = world.read_skin(group)
-            assert np.all(raw == -1.0), (group, raw[raw >= 0])
-            origins, directions, _ = world.skin.last[group]
-            for c, origin in enumerate(origins):
-                for r in range(world.skin.groups[group].rays[c]):
-                    hit = mujoco.mj_ray(m, d, origin, directions[c, r], None, 1, -1, geomid)
-                    if 0 <= hit <= world.skin.groups[group].ranges[c] and geomid[0] in world.robot_geoms:
-                        self_hits += 1
+            sensed = world.read_skin(group)
+            assert np.all(sensed == -1.0), (group, sensed[sensed >= 0])
+            assert np.all(world.skin.read(world.data, group) == -1.0)
+            self_hits += int((raw_rays.read(raw_data, group) >= 0).sum())
     assert self_hits > 0, "the test arm no longer shows the trap: its cells see no robot geom without exclusion"
+
+
+def test_the_rangefinders_and_the_skins_own_casts_agree():
+    """The UR5 skin stack in ur5-test2 (a ball by the upper arm): at random poses the simulator's
+    rangefinders and SkinRays' casts give the same readings, some of them hits."""
+    from lexstack.dsl.scenario import load_scenario
+    spec_path = Path(__file__).parents[1] / "specs" / "ur5_skin_full.stack.yaml"
+    scenario = load_scenario(Path(__file__).parents[1] / "specs" / "scenarios" / "ur5-test2.yaml")
+    _, _, robot, compiled = prepare(str(spec_path), None, (), False)
+    world = build_world(robot, compiled, scenario)
+    rng = np.random.default_rng(2)
+    hits = 0
+    for _ in range(20):
+        world.set_state(robot.configuration(np.radians([0, -40, 60, -110, -90, 0]) + rng.normal(scale=0.4, size=6)))
+        for group, cells in compiled.cells.items():
+            a, b = world.read_skin(group), world.skin.read(world.data, group)
+            # MuJoCo's rangefinder reports a hit just beyond its cutoff as the cutoff: nothing within range
+            a = np.where(a >= np.array([c.range for c in cells]) - 1e-12, -1.0, a)
+            np.testing.assert_allclose(a, b, atol=1e-9)
+            hits += int((a >= 0).sum())
+    assert hits > 0
 
 
 def test_the_skin_reads_an_obstacle_at_its_distance():
@@ -107,6 +132,7 @@ def test_the_skin_reads_an_obstacle_at_its_distance():
     world.set_state(q)
     cell = compiled.cells["ring"][2]
     assert world.read_skin("ring")[cell.index] == -1.0
+    world.skin.read(world.data, "ring")
     origins, directions, _ = world.skin.last["ring"]
     centre = origins[cell.index] + 0.12 * directions[cell.index, 0]          # on the cell's normal ray
     text = ("scenario: ball\nrobot: wild_arm\nduration: 1 s\nobstacles:\n"
@@ -132,9 +158,9 @@ def test_the_files_options_do_not_reach_the_simulation(caplog):
 def test_visual_geoms_of_a_file_collide_with_nothing():
     _, _, world = _world(STACKS[0])
     m = world.model
-    visual = [g for g in range(m.ngeom) if m.geom_bodyid[g] > 0 and m.geom_matid[g] >= 0
-              and m.geom_contype[g] == 0]
-    assert visual, "the file's visual geoms are gone"
+    visual = [g for g in range(m.ngeom) if m.geom_bodyid[g] > 0 and m.geom_contype[g] == 0
+              and m.geom_conaffinity[g] == 0 and not (m.geom(g).name or "").startswith("sole_")]
+    assert len(visual) == 3, "the file's three visual geoms are gone"
     colliding = set(world.robot_geoms.tolist())
     assert not colliding.intersection(visual)
     assert len(colliding) == 4                                    # base, shoulder, upper arm, forearm
