@@ -54,7 +54,8 @@ def value_for(p, fieldname: str):
         size = st.just(n) if n is not None else st.integers(0, 6)
         return size.flatmap(lambda m: st.lists(floats(), min_size=m, max_size=m).map(tuple))
     if k == "vecs":
-        return st.lists(st.lists(floats(), min_size=p.length or 3, max_size=p.length or 3).map(tuple),
+        item = floats(p.minimum, p.maximum)
+        return st.lists(st.lists(item, min_size=p.length or 3, max_size=p.length or 3).map(tuple),
                         min_size=1, max_size=4).map(tuple)
     if k == "constraint":
         return constraints()
@@ -145,7 +146,7 @@ def specs(draw):
                                  st.lists(node(S.Cell, normal=st.just((0.0, 0.0, 1.0))), min_size=1,
                                           max_size=3).map(tuple))))
     contacts = [draw(node(S.Sole, fixed={"name": f"c{i}"},
-                          corners=st.lists(st.tuples(floats(), floats(), floats()), min_size=3, max_size=5)
+                          corners=st.lists(st.tuples(*[floats(-10.0, 10.0)] * 3), min_size=3, max_size=5)
                           .map(tuple)))
                 for i in range(draw(st.integers(1 if floating else 0, 2)))]
     uncertainties = [draw(node(S.Polytope, fixed={"name": f"u{i}", "vertices": ()}, mass=floats(0.01, 0.5)))
@@ -161,7 +162,8 @@ def specs(draw):
         draw(st.one_of(st.builds(lambda s: S.JointPosture(name="p0", state=s), identifiers),
                        st.builds(lambda q: S.JointPosture(name="p0", q=tuple(q)),
                                  st.lists(floats(), min_size=1, max_size=4)))),
-        draw(node(S.FrameTarget, fixed={"name": "f0"})),
+        # a relative target is an offset from the pose of the one task using it: several tasks may name f0
+        draw(node(S.FrameTarget, fixed={"name": "f0", "relative": False})),
     ]
 
     names = iter(f"task{i}" for i in range(1000))
