@@ -25,6 +25,8 @@ import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import mujoco
+
 from lexstack.dsl.errors import LexstackError
 
 
@@ -100,27 +102,24 @@ def flat_mjcf_text(path: str | Path) -> str:
 
 def mjcf_spec(path: str | Path):
     """The MJCF file as a ``mujoco.MjSpec`` (includes inlined, folders absolute)."""
-    import mujoco
     try:
         return mujoco.MjSpec.from_string(flat_mjcf_text(path))
     except ValueError as exc:
         raise MjcfError(f"MuJoCo cannot read MJCF file {path}: {exc}") from None
 
 
-def _compiled(path: str | Path):
-    import mujoco
+def _compiled(path: str | Path) -> tuple["mujoco.MjSpec", "mujoco.MjModel"]:
     spec = mjcf_spec(path)
     try:
-        model = spec.compile()
+        return spec, spec.compile()
     except ValueError as exc:
         raise MjcfError(f"MuJoCo cannot compile MJCF file {path}: {exc}") from None
-    return spec, model, mujoco
 
 
 def pinocchio_mjcf(path: str | Path) -> Path:
     """A copy of the MJCF file for pinocchio (see the module docstring), written once per content
     under the temporary folder; returns its path."""
-    spec, model, mujoco = _compiled(path)
+    spec, model = _compiled(path)
     inertials = {}
     for bid in range(1, model.nbody):
         name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, bid)

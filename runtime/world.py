@@ -120,7 +120,7 @@ _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 def _repair_inertias(root: ET.Element) -> list[str]:
     """Give every URDF link whose rotational inertia has a negative or zero principal moment (MuJoCo
     refuses it: "inertia must have positive eigenvalues") the nearest one that has none (the moments'
-    magnitudes, at least INERTIA_FLOOR) when the link is a decoration or a placeholder (mass ≤
+    magnitudes, at least INERTIA_FLOOR) when the link is a decoration or a stand-in (mass ≤
     DECORATION_MASS, as the 1e-6 kg bases of quadrupeds whose mass sits on a fixed child: what it
     weighs cannot matter); a heavier one is a WorldError naming the link, except an all-zero tensor
     (a point mass, which MuJoCo takes). Entries below MuJoCo's precision are zeroed first (round-off).
