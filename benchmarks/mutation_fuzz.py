@@ -1075,24 +1075,29 @@ class Mutator:
         doc.text = "".join(new)
         return f"{doc.role}: swapped blocks at lines {a1 + 1} and {a2 + 1}"
 
-    def op_delete_line(self):
+    def _code_line(self):
+        """(document, its lines, the index of a random non-blank line), or None when it has none."""
         doc = self.pick_doc()
         lines = doc.text.splitlines(keepends=True)
         code = [i for i, ln in enumerate(lines) if not is_blank(ln)]
         if not code:
             return None
-        i = self.rng.choice(code)
+        return doc, lines, self.rng.choice(code)
+
+    def op_delete_line(self):
+        picked = self._code_line()
+        if picked is None:
+            return None
+        doc, lines, i = picked
         gone = lines.pop(i).strip()
         doc.text = "".join(lines)
         return f"{doc.role}:{i + 1}: deleted line '{gone[:50]}'"
 
     def op_duplicate_line(self):
-        doc = self.pick_doc()
-        lines = doc.text.splitlines(keepends=True)
-        code = [i for i, ln in enumerate(lines) if not is_blank(ln)]
-        if not code:
+        picked = self._code_line()
+        if picked is None:
             return None
-        i = self.rng.choice(code)
+        doc, lines, i = picked
         line = lines[i] if lines[i].endswith("\n") else lines[i] + "\n"
         lines[i] = line
         lines.insert(i, line)
