@@ -207,16 +207,19 @@ def dry_run(spec: S.Spec, robot: RobotModel, scenario: SC.Scenario | None = None
     from .references import ReferenceSetupError
 
     rep = reporter_for(spec)
-    for sensor in spec.sensors:
-        try:
-            expand_sensors(_only_sensor(spec, sensor), robot)
-        except SkinError as exc:
-            rep.error(sensor.loc, f"sensor '{sensor.name}': {exc}")
-    rep.raise_if_any()
     key = spec_hash(spec, robot, {"disable": []})
     try:
         compiled = _DRY_RUN_STACKS.get(key) or compile_spec(spec, robot)
     except SpecError:
+        raise
+    except SkinError:
+        # which sensor: its cells alone (done only on failure: a big skin's cells take a while)
+        for sensor in spec.sensors:
+            try:
+                expand_sensors(_only_sensor(spec, sensor), robot)
+            except SkinError as exc:
+                rep.error(sensor.loc, f"sensor '{sensor.name}': {exc}")
+        rep.raise_if_any()
         raise
     except LexstackError as exc:
         raise rep.fail(spec.loc, f"the stack cannot be compiled: {exc}") from None
