@@ -25,8 +25,6 @@ import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-import mujoco
-
 from lexstack.dsl.errors import LexstackError
 
 
@@ -102,6 +100,8 @@ def flat_mjcf_text(path: str | Path) -> str:
 
 def mjcf_spec(path: str | Path):
     """The MJCF file as a ``mujoco.MjSpec`` (includes inlined, folders absolute)."""
+    import mujoco   # here, not at the top: importing the compiler must not import MuJoCo, whose
+                    # import fails outright on a bad MUJOCO_GL before the CLI can say so
     try:
         return mujoco.MjSpec.from_string(flat_mjcf_text(path))
     except ValueError as exc:
@@ -119,6 +119,7 @@ def _compiled(path: str | Path) -> tuple["mujoco.MjSpec", "mujoco.MjModel"]:
 def pinocchio_mjcf(path: str | Path) -> Path:
     """A copy of the MJCF file for pinocchio (see the module docstring), written once per content
     under the temporary folder; returns its path."""
+    import mujoco
     spec, model = _compiled(path)
     inertials = {}
     for bid in range(1, model.nbody):

@@ -32,6 +32,7 @@ leaves the robot stopped; ``automatic_error_recovery`` is the user's call.
 from __future__ import annotations
 
 import dataclasses
+import gc
 import math
 import time
 from urllib.parse import urlparse
@@ -186,6 +187,10 @@ class FrankaDriver:
         motion = None
         torque = ctl.compiled.mode == "torque"
         hold: dict = {}
+        # everything alive now (the compiled stack, the models) moves out of the collector's reach:
+        # a full collection mid-run then walks only what the run itself allocates, not the whole heap
+        gc.collect()
+        gc.freeze()
         try:
             if torque:
                 motion = robot.start_torque_control()
@@ -274,6 +279,7 @@ class FrankaDriver:
                     out.recovered = False
         finally:
             out.wall_s = round(time.perf_counter() - wall0, 3)
+            gc.unfreeze()
         out.robot_time_s = round(robot_t, 6)
         out.stop_ticks = max(0, out.ticks - ticks)
         out.statuses = statuses
