@@ -33,7 +33,7 @@ from .kinematics import SymbolicKinematics, skew
 from .records import TickInput
 from .robots import RobotModel
 from .skin import SkinCell
-from .wrench_cone import spans_wrenches, wrench_cone
+from .wrench_cone import DegenerateConeError, spans_wrenches, wrench_cone
 
 
 @dataclass
@@ -127,8 +127,10 @@ def wrench_contact(spec: S.Spec, name: str) -> bool:
         if isinstance(task, S.FrictionCone) and name in task.contacts:
             try:
                 cone = wrench_cone(corners, task.pyramid_mu(c.mu), task.faces)
-            except QhullError:
-                return False            # a cone Qhull cannot take (nearly degenerate corners): corner forces
+            except (QhullError, DegenerateConeError):
+                # a cone Qhull cannot take, or whose faces are not facets (nearly degenerate corners,
+                # μ near 0): corner forces describe the same wrenches without the cone
+                return False
             if len(cone) > (task.faces + 1) * len(corners):
                 return False
     return True

@@ -56,6 +56,11 @@ def wrench_cone(corners: np.ndarray, mu: float, faces: int) -> np.ndarray:
     return _wrench_cone(key, float(mu), int(faces)).copy()
 
 
+class DegenerateConeError(ValueError):
+    """The faces found do not make the cone (nearly degenerate corners, or a friction coefficient
+    so small that the cone is nearly a ray): a contact then keeps its corner forces."""
+
+
 @functools.lru_cache(maxsize=64)
 def _wrench_cone(corners: tuple[float, ...], mu: float, faces: int) -> np.ndarray:
     G = generators(np.reshape(corners, (-1, 3)), mu, faces)
@@ -71,9 +76,9 @@ def _wrench_cone(corners: tuple[float, ...], mu: float, faces: int) -> np.ndarra
     C = C / np.linalg.norm(C, axis=1, keepdims=True)
     # each row must hold every generator (round-off only) and be tight on 5 independent ones
     if (G @ C.T).max() > 1e-7:
-        raise ValueError("wrench cone: a face cuts a generator (degenerate corners)")
+        raise DegenerateConeError("wrench cone: a face cuts a generator (degenerate corners)")
     for row in C:
         tight = G[np.abs(G @ row) <= 1e-7]
         if np.linalg.matrix_rank(tight, tol=1e-7) != 5:
-            raise ValueError("wrench cone: a face is not a facet (degenerate corners)")
+            raise DegenerateConeError("wrench cone: a face is not a facet (degenerate corners)")
     return C

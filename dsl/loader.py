@@ -362,6 +362,9 @@ def validate(spec: S.Spec, rep: Reporter) -> None:
                 rep.error(w.loc, message)
     for s in spec.sensors:
         if isinstance(s, S.CellList):
+            if not s.cells:
+                rep.error(s.loc_of("cells"), f"'{s.name}' lists no cells",
+                          expected="at least one cell(link L, position [x, y, z], normal [nx, ny, nz])")
             for i, cell in enumerate(s.cells):
                 if sum(x * x for x in cell.normal) < 1e-12:
                     rep.error(cell.loc_of("normal"), f"cell {i} of '{s.name}' has a zero normal")

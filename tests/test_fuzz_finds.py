@@ -62,3 +62,22 @@ def test_an_mjcf_robot_with_a_floating_base_loads(tmp_path, capsys):
     assert main(["check", str(spec)]) == 0
     assert main(["run", str(spec), "--duration", "0.1", "--no-progress", "--json"]) == 0
     assert "Traceback" not in capsys.readouterr().err
+
+
+def test_a_cell_list_without_cells_is_refused_at_its_cells(tmp_path, capsys):
+    text = FR3.replace("level commands {", "sensor s1 = cell_list(cells [], range 0.3)\n"
+                       "level velocity_damper(sensors s1, d_min 200 mm, gain 7 1/s)\nlevel commands {", 1)
+    refused(tmp_path, capsys, "t.stack", text, "'s1' lists no cells", "expected: at least one cell(")
+
+
+def test_a_friction_coefficient_near_zero_keeps_corner_forces_instead_of_failing(tmp_path):
+    """μ = 3e-7 makes the soles' wrench cone nearly a ray, whose faces are not facets: the contact
+    keeps its corner forces (the same wrenches) and the spec compiles."""
+    from lexstack.compiler.resolve import resolve
+    from lexstack.compiler.stack import compile_spec
+    from lexstack.dsl import load_spec
+    path = tmp_path / "t.stack.yaml"
+    path.write_text(TALOS.replace("mu: 0.3", "mu: 3e-07", 1))
+    spec = load_spec(path)
+    compiled = compile_spec(spec, resolve(spec))
+    assert not compiled.contacts["left_sole"]["wrench"] and compiled.contacts["right_sole"]["wrench"]

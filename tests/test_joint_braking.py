@@ -114,7 +114,7 @@ def test_the_one_step_bound_alone_runs_out_of_acceleration(controllers):
 
 @settings(max_examples=60, deadline=None)
 @given(st.sampled_from(BRAKING), st.integers(0, 5), st.floats(-1.0, 1.0), st.floats(-3.0, 3.0))
-def test_braking_only_tightens_the_one_step_rows_and_those_are_the_thesis_ones(controllers, b, joint, s, v_j):
+def test_braking_tightens_the_one_step_rows_up_to_braking_at_b_and_those_are_the_thesis_ones(controllers, b, joint, s, v_j):
     lo, hi = controllers[b, False].robot.position_limits()
     q, v = np.zeros(6), np.zeros(6)
     q[joint] = s * hi[joint]
@@ -123,7 +123,9 @@ def test_braking_only_tightens_the_one_step_rows_and_those_are_the_thesis_ones(c
     np.testing.assert_allclose(ub0, 2 * (hi - q - v * DT) / DT ** 2, rtol=1e-12)
     np.testing.assert_allclose(lb0, 2 * (lo - q - v * DT) / DT ** 2, rtol=1e-12)
     lb, ub = limit_rows(controllers[b, True], q, v)
-    assert np.all(ub <= ub0 + 1e-9) and np.all(lb >= lb0 - 1e-9)
+    # tighter than the one-step rows, except where those ask to brake harder than b (a state that
+    # cannot be saved at b: past a limit, or too fast): there the row asks for b
+    assert np.all(ub <= np.maximum(ub0, -b) + 1e-9) and np.all(lb >= np.minimum(lb0, b) - 1e-9)
     # far from both limits and slow, the viability part bounds nothing tighter than what b allows
     if abs(q[joint]) < 0.5 * hi[joint] and abs(v_j) < 1.0:
         assert ub[joint] > b and lb[joint] < -b
@@ -150,6 +152,9 @@ def test_every_row_is_consistent_even_past_a_limit_and_at_any_speed(controllers,
     v[joint] = v_j
     lb, ub = limit_rows(c, q, v)
     assert np.all(lb <= ub)
+    # and never asks for more than b of braking: an acceleration limit of b always admits the rows
+    # (the state-estimate noise of a joint resting on its limit must not make the level infeasible)
+    assert np.all(ub >= -b - 1e-9) and np.all(lb <= b + 1e-9)
     if lo[joint] <= q[joint] <= hi[joint]:       # inside the range the one-step rows bound it unchanged
         lb0, ub0 = limit_rows(controllers[b, False], q, v)
-        assert lb[joint] >= lb0[joint] - 1e-9 and ub[joint] <= ub0[joint] + 1e-9
+        assert lb[joint] >= min(lb0[joint], b) - 1e-9 and ub[joint] <= max(ub0[joint], -b) + 1e-9

@@ -20,7 +20,10 @@ and the mirror image at q_min. From a viable state (v² ≤ 2 b (q_max − q)) v
 this bound and the one-step one, so with b at most the acceleration limit the rows stay
 feasible together (docs/balance.md, "Joint limits that can always be met"). Past a limit the
 viability bound of the far side never crosses the one-step bound of the near side, so
-lb ≤ ub in every state.
+lb ≤ ub in every state. A state that cannot be saved at b any more (past a limit — after a fall,
+or by a state estimate's noise around a joint resting on its limit — or arriving too fast) is
+asked to brake at b: v̇ ≤ max(bound, −b) and v̇ ≥ min(bound, b), never more than the acceleration
+limits and the braking admit.
 """
 from __future__ import annotations
 
@@ -64,4 +67,9 @@ def lower(task: S.JointLimits, ctx: LoweringContext) -> Rows:
         # one tick can need a speed the far limit cannot stop: the one-step bound of the near
         # limit wins there, so a row never has lb > ub (no slack could meet it)
         upper, lower = ca.fmax(viable_upper, lower), ca.fmin(viable_lower, upper)
+        # a state that can no longer be saved at b (past a limit, or arriving too fast) is asked to
+        # brake at b, not for the impossible: a joint 1 mrad past its limit by a state estimate's
+        # noise would otherwise ask for −500 rad/s², and the level would be relaxed as a whole.
+        # Viable states already admit −b (module docstring): for them this changes nothing
+        upper, lower = ca.fmax(upper, -b), ca.fmin(lower, b)
     return Rows(ctx.on_v(ctx.select(idx)), lower, upper, False, names)
