@@ -24,8 +24,12 @@ import os
 import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from lexstack.dsl.errors import LexstackError
+
+if TYPE_CHECKING:
+    import mujoco
 
 
 class MjcfError(LexstackError, ValueError):

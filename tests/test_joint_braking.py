@@ -114,7 +114,7 @@ def test_the_one_step_bound_alone_runs_out_of_acceleration(controllers):
 
 @settings(max_examples=60, deadline=None)
 @given(st.sampled_from(BRAKING), st.integers(0, 5), st.floats(-1.0, 1.0), st.floats(-3.0, 3.0))
-def test_braking_tightens_the_one_step_rows_up_to_braking_at_b_and_those_are_the_thesis_ones(controllers, b, joint, s, v_j):
+def test_braking_tightens_the_one_step_rows_up_to_b_and_those_are_the_thesis_ones(controllers, b, joint, s, v_j):
     lo, hi = controllers[b, False].robot.position_limits()
     q, v = np.zeros(6), np.zeros(6)
     q[joint] = s * hi[joint]
