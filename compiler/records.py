@@ -292,7 +292,7 @@ class SupportPolygon(TickInput):
                 pose = t.data.oMf[t.frame_ids[f]]
                 contacts.append((corners, pose.translation, pose.rotation, slice(start, start + len(corners))))
                 start += len(corners)
-            memo = (t.data, contacts, None)
+            memo = (t.data, contacts)
             t.memo[key] = memo
         contacts = memo[1]
         pts = np.empty((contacts[-1][3].stop if contacts else 0, 3))      # the corners in the world
@@ -300,17 +300,11 @@ class SupportPolygon(TickInput):
             block = pts[rows]
             np.dot(corners, R.T, out=block)
             block += p
-        # the feet rarely move: reuse the polygon while every corner stays within 0.1 mm of where
-        # it was computed (far below the polygon margin). (Testing the frames' poses first, which
-        # would skip placing the corners, was slower: on a balance trial they move more than such a
-        # test allows on most ticks where the corners stay within 0.1 mm.)
-        last = memo[2]
-        if last is not None and np.abs(pts - last[0]).max() <= 1e-4:
-            return last[1]
+        # every tick, exactly: a memo that reused the polygon while the corners stayed within
+        # 0.1 mm changed the command (up to 13.6 N m on noisy states); the hull of a few corners
+        # is a few microseconds
         B, b = support_polygon(pts[:, :2], self.margin, self.rows)
-        result = (B, b, np.array([pts[:, 2].mean()]))
-        t.memo[key] = (memo[0], memo[1], (pts, result))
-        return result
+        return B, b, np.array([pts[:, 2].mean()])
 
 
 @dataclass(frozen=True)
@@ -435,24 +429,25 @@ COLLINEAR = 1e-14   # [m²] a cross product of hull edges this small is a straig
 def _hull_chain(points_xy: np.ndarray) -> list[tuple[float, float]]:
     """The convex hull of ``points_xy`` (k×2) as a closed chain: its vertices counter-clockwise
     from the lowest-x (then lowest-y) point, collinear points dropped, then that first vertex again
-    (Andrew's monotone chain, on Python floats: a foot's few corners are faster that way than as
-    numpy scalars). One point gives that point alone."""
-    pts = list(dict.fromkeys(sorted(map(tuple, np.round(np.asarray(points_xy, dtype=float), 12).tolist()))))
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
+    (Andrew's monotone chain, on Python floats and without a call per turn: a foot's few corners
+    take a few microseconds that way, every tick). One point gives that point alone."""
+    # rounded to 1e-12 m so that corners equal up to round-off are one point
+    pts = sorted({(round(x, 12), round(y, 12)) for x, y in np.asarray(points_xy, dtype=float).tolist()})
     # a turn smaller than COLLINEAR [m²] is none: corners on one line (two feet side by side) differ
     # from exact collinearity by the round-off of their coordinates, and must still be dropped
-    lower, upper = [], []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= COLLINEAR:
-            lower.pop()
-        lower.append(p)
-    for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= COLLINEAR:
-            upper.pop()
-        upper.append(p)
+    chains = []
+    for order in (pts, pts[::-1]):
+        chain: list[tuple[float, float]] = []
+        for p in order:
+            px, py = p
+            while len(chain) >= 2:
+                (ox, oy), (ax, ay) = chain[-2], chain[-1]
+                if (ax - ox) * (py - oy) - (ay - oy) * (px - ox) > COLLINEAR:
+                    break
+                chain.pop()
+            chain.append(p)
+        chains.append(chain)
+    lower, upper = chains
     return lower[:-1] + upper
 
 
@@ -467,14 +462,18 @@ def support_polygon(points_xy: np.ndarray, margin: float, rows: int) -> tuple[np
     shrunk by ``margin`` [m], padded to ``rows`` with (0, +inf). Row i is the hull edge from
     vertex i to vertex i + 1 (see :func:`convex_hull`); edges past ``rows`` are left out."""
     chain = _hull_chain(points_xy)
-    B = np.zeros((rows, 2))
-    b = np.full(rows, np.inf)
-    for i, ((x0, y0), (x1, y1)) in enumerate(zip(chain[:rows], chain[1:rows + 1])):
+    normals, offsets = [], []
+    for (x0, y0), (x1, y1) in zip(chain[:rows], chain[1:rows + 1]):
         nx, ny = y1 - y0, x0 - x1                   # outward for a counter-clockwise hull
         norm = math.hypot(nx, ny)
         if norm < 1e-12:
+            normals += (0.0, 0.0)
+            offsets.append(math.inf)
             continue
         nx, ny = nx / norm, ny / norm
-        B[i] = nx, ny
-        b[i] = nx * x0 + ny * y0 - margin
+        normals += (nx, ny)
+        offsets.append(nx * x0 + ny * y0 - margin)
+    pad = rows - len(offsets)
+    B = np.array(normals + [0.0, 0.0] * pad).reshape(rows, 2)
+    b = np.array(offsets + [math.inf] * pad)
     return B, b

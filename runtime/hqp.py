@@ -72,11 +72,6 @@ SCREEN_HOLD = 200   # a row active at one of this many last solves is in the nex
 # humanoid's 62 variables × 190 rows, not an arm's 6 × 14 (or 6 × 326: measured slower there)
 SCREEN_MIN_VARIABLES = 32
 SCREEN_MIN_ROWS = 64
-#: δ, the relaxed QP's weight of the last level's objective against the relaxed level's squared
-#: violation (rows scaled to unit length in the objective's metric; :meth:`HQPSolver._relaxed_qp`)
-RELAXED_WEIGHT = 1e-10
-#: a level above the last whose squared violation exceeds this is reported relaxed
-RELAXED_VIOLATION = 1e-10
 
 
 #: one level for one tick: lb ≤ A x ≤ ub; ``eq`` marks equality rows — the compiled stack's own type
@@ -545,19 +540,6 @@ class _Feasible:
         return A @ self.Z, lb - off, ub - off
 
 
-class _ScreenedMemory:
-    """What a screened QP keeps from one tick to the next (see :meth:`HQPSolver._screened`): per
-    row, the solves since it was last active; the rows the last QP held with their read-only
-    equality marks; and the warm start on them. The one QP and the relaxed QP each have their own."""
-
-    __slots__ = ("active", "warm", "held")
-
-    def __init__(self):
-        self.active: np.ndarray | None = None      # per row: solves since it was active
-        self.warm: WarmStart | None = None         # the rows the last QP held, and their multipliers
-        self.held: tuple | None = None             # (mask bytes, row indices, read-only eq marks) of the last QP
-
-
 class _OneQPShape(NamedTuple):
     """What :meth:`HQPSolver._single_qp` decides once per structure of levels (see there)."""
 
@@ -567,9 +549,6 @@ class _OneQPShape(NamedTuple):
     screen: bool
     rows_above: tuple | None        # (A, lb, ub, eq) of the rows above the last level, views of ``stacked``
     damping: np.ndarray
-    #: rows of the lowest soft level above the last one, within the rows above (a slice; None: no
-    #: such level) — the level a relaxed QP gives slack variables (:meth:`HQPSolver._relaxed_qp`)
-    slack_rows: slice | None
 
 
 class HQPSolver:
@@ -582,10 +561,9 @@ class HQPSolver:
         self.optimistic = optimistic
         #: solve the one-QP path with the previous tick's active rows first (module docstring)
         self.screening = screening
-        self._memory = _ScreenedMemory()             # the one QP's rows and warm start, tick to tick
-        self._relaxed_memory = _ScreenedMemory()     # ... and the relaxed QP's (its own backend: see there)
-        self._relaxed_backend: QPBackend | None = None
-        self._relaxed_eq_kept: tuple | None = None   # (the rows above's eq marks, their read-only copy)
+        self._active: np.ndarray | None = None       # per row above the last level: solves since active
+        self._warm: WarmStart | None = None          # the rows the last screened QP held, and their multipliers
+        self._held: tuple | None = None     # (mask bytes, row indices, read-only eq marks) of the last screened QP
         self.backup = make_backend(backup) if backup is not None and backup != self.backend.name else None
         self.backup_solves = 0       # QPs the main backend failed on and the backup solved (counted, logged)
         self._shape_memo = None
@@ -598,10 +576,9 @@ class HQPSolver:
         """Drop everything kept from earlier ticks (the active rows, the warm start, the held QP's
         rows, the one-QP shape): the next solve starts cold. After a backend raised, its kept
         state may be what made it raise."""
-        self._memory = _ScreenedMemory()
-        self._relaxed_memory = _ScreenedMemory()
-        self._relaxed_backend = None
-        self._relaxed_eq_kept = None
+        self._active = None
+        self._warm = None
+        self._held = None
         self._shape_memo = None
 
 
@@ -652,7 +629,7 @@ class HQPSolver:
         if not status:
             last = max((i for i, lv in enumerate(levels) if not lv.hard), default=-1)
             above = [v for i, v in enumerate(viols) if i != last]
-            status = "ok" if all(v <= RELAXED_VIOLATION for v in above) else "relaxed"
+            status = "ok" if all(v <= 1e-10 for v in above) else "relaxed"
         return HQPResult(x, status, viols, self._solves, time.perf_counter() - t0, msg, stalled)
 
     def _single_qp(self, levels: list[LevelProblem], n: int, t0: float, stacked=None,
@@ -673,14 +650,11 @@ class HQPSolver:
             shape_ok = not (last.hard or not last.eq.all() or any(not lv.hard and lv.eq.any() for lv in above))
             r = sum(lv.A.shape[0] for lv in above)
             rows_above = tuple(a[:r] for a in stacked) if above and stacked is not None else None
-            soft = [k for k, lv in enumerate(above) if not lv.hard and lv.A.shape[0]]
-            start = sum(lv.A.shape[0] for lv in above[:soft[-1]]) if soft else 0
             memo = self._shape_memo = _OneQPShape(
                 levels, stacked, shape_ok,
                 screen=self.screening and n >= SCREEN_MIN_VARIABLES and r >= SCREEN_MIN_ROWS,
                 rows_above=rows_above,
-                damping=np.diag(np.full(n, self.damping)),      # ε I, added to the last level's normal matrix
-                slack_rows=slice(start, start + above[soft[-1]].A.shape[0]) if soft else None)
+                damping=np.diag(np.full(n, self.damping)))      # ε I, added to the last level's normal matrix
         if not memo.shape_ok:
             return None
         if memo.rows_above is not None:
@@ -720,12 +694,6 @@ class HQPSolver:
                 x = self._screened(H, f, A, lb, ub, eq, factor)
             else:
                 x = self._one(H, f, A, lb, ub, eq, factor=factor)
-            if x is None and memo.slack_rows is not None:
-                # the rows above cannot all be met: the lowest soft level above the last one is
-                # the usual culprit (the capture point); one QP with slack on its rows
-                x = self._relaxed_qp(memo, (A, lb, ub, eq), (L, b, H, f, factor))
-                if x is not None:
-                    return self._result(levels, x, t0)
         except QPError:
             return None
         if x is None:
@@ -736,125 +704,28 @@ class HQPSolver:
         viols.append(float(w.dot(w)))
         return HQPResult(x, "ok", viols, self._solves, time.perf_counter() - t0)
 
-    def _result(self, levels: list[LevelProblem], x: np.ndarray, t0: float, stalled: bool = False,
-                message: str = "") -> HQPResult:
-        """The result of a solve that may have relaxed a level: every level's violation, and
-        ``relaxed`` when one above the last (soft) level is not met within 1e-10."""
-        viols = []
-        for lv in levels:
-            w = violation(lv, x)
-            viols.append(float(w @ w))
-        last = max((i for i, lv in enumerate(levels) if not lv.hard), default=-1)
-        met = all(v <= RELAXED_VIOLATION for i, v in enumerate(viols) if i != last)
-        status = "relaxed" if stalled or not met else "ok"
-        return HQPResult(x, status, viols, self._solves, time.perf_counter() - t0, message, stalled)
-
-    def _relaxed_qp(self, memo: _OneQPShape, above: tuple, objective: tuple) -> np.ndarray | None:
-        """The hierarchy's x when the rows above the last level cannot all be met but every level
-        above the lowest soft one S can: one least-distance QP with a slack ω_i on each of S's rows,
-
-            min ½‖ω‖² + δ (½‖u‖² + cᵀu)   s.t.  the other rows above met,  â_i u − ω_i ∈ [l̂_i, û_i],
-
-        u = R x the last level's least-distance variables (objective ½‖u‖² + cᵀu, :meth:`_one`)
-        and â_i = a_i R⁻¹ / ‖a_i‖ S's rows scaled to unit length in x (bounds alike: the level's
-        least violation is the same, in units where δ means the same for every row). Its x
-        is exactly the strict hierarchy's for S's violation at the ω it reaches (the conditions
-        of optimality of the two problems coincide, with multipliers ω/δ), and that violation
-        exceeds the least one by at most δ × (the last level's objective range) in ‖ω‖²; δ =
-        RELAXED_WEIGHT. None when it is infeasible (a level above S cannot be met: the cascade
-        decides) or the backend fails. ``above`` — (A, lb, ub, eq) of the rows above the last
-        level; ``objective`` — (L, b, H, f, factor) of the last level as :meth:`_single_qp` has it."""
-        A, lb, ub, eq = above
-        L, b, H, f, factor = objective
-        if factor is None:
-            # no compiled factor (or a backend not in least-distance form): R from H's Cholesky
-            if H is None:
-                return None
-            try:
-                R = np.linalg.cholesky(H).T
-            except np.linalg.LinAlgError:
-                return None
-            factor = np.linalg.solve(R, np.eye(R.shape[0]))
-            c = f.dot(factor)
-        else:
-            c = f
-        if self._relaxed_backend is None:
-            # its own backend: a kept DAQP model of this QP must not replace the one QP's
-            self._relaxed_backend = make_backend(self.backend.name)
-        n = factor.shape[0]
-        sl = memo.slack_rows
-        m = sl.stop - sl.start
-        s = math.sqrt(RELAXED_WEIGHT)
-        Az = np.zeros((A.shape[0], n + m))
-        Az[:, :n] = A.dot(factor)
-        Au = Az[:, :n]
-        norms = np.linalg.norm(A[sl], axis=1)
-        norms[norms == 0.0] = 1.0
-        Au[sl] /= norms[:, None]
-        Au /= s                                   # ũ = √δ u: the objective's H is the identity
-        Az[np.arange(sl.start, sl.stop), n + np.arange(m)] = -1.0
-        lbz, ubz = lb.copy(), ub.copy()
-        for bound in (lbz, ubz):
-            part = bound[sl]
-            finite_ = np.abs(part) < INF
-            part[finite_] /= norms[finite_]
-        fz = np.zeros(n + m)
-        fz[:n] = c
-        fz[:n] *= s
-        eqz = self._relaxed_eq(eq)
-        if memo.screen:
-            z = self._screened(None, fz, Az, lbz, ubz, eqz, memory=self._relaxed_memory,
-                               backend=self._relaxed_backend)
-        else:
-            z = self._one(None, fz, Az, lbz, ubz, eqz, backend=self._relaxed_backend)
-        if z is None:
-            return None
-        return factor.dot(z[:n]) / s
-
-    def _relaxed_eq(self, eq: np.ndarray) -> np.ndarray:
-        """The relaxed QP's equality marks: the rows above's, as one read-only array while they
-        are the same (a backend may key its setup on it)."""
-        kept = self._relaxed_eq_kept
-        if kept is not None and kept[0] is eq:
-            return kept[1]
-        marks = np.array(eq, dtype=bool)
-        marks.flags.writeable = False
-        self._relaxed_eq_kept = (eq, marks)
-        return marks
-
-    def _one(self, H, f, A, lb, ub, eq, check: bool = True, factor=None, start=None,
-             backend: QPBackend | None = None) -> np.ndarray | None:
+    def _one(self, H, f, A, lb, ub, eq, check: bool = True, factor=None, start=None) -> np.ndarray | None:
         """One QP's x, None if infeasible. With ``factor`` R⁻¹ the QP is in least-distance form
-        (H is I and ``f`` is already R⁻ᵀf): its rows are A R⁻¹ u, the same values as A x. With H
-        None (and no factor) it is a least-distance problem in its own variables: A and ``f``
-        are already in them. ``start``: the backend's warm start, as :meth:`QPBackend.solve`;
-        ``backend``: default the solver's."""
+        (H is I and ``f`` is already R⁻ᵀf): its rows are A R⁻¹ u, the same values as A x.
+        ``start``: the backend's warm start, as :meth:`QPBackend.solve`."""
         self._solves += 1
-        backend = self.backend if backend is None else backend
-        if H is None and factor is None:
-            z, ok = backend.solve_ldp(f, A, lb, ub, eq, check=check, start=start)
-            return z if ok else None
         if factor is None:
-            x, ok = backend.solve(H, f, A, lb, ub, eq, check=check, start=start)
+            x, ok = self.backend.solve(H, f, A, lb, ub, eq, check=check, start=start)
             return x if ok else None
-        u, ok = backend.solve_ldp(f, A.dot(factor), lb, ub, eq, check=check, start=start)
+        u, ok = self.backend.solve_ldp(f, A.dot(factor), lb, ub, eq, check=check, start=start)
         return factor.dot(u) if ok else None
 
-    def _screened(self, H, f, A, lb, ub, eq, factor=None, memory: _ScreenedMemory | None = None,
-                  backend: QPBackend | None = None) -> np.ndarray | None:
+    def _screened(self, H, f, A, lb, ub, eq, factor=None) -> np.ndarray | None:
         """The QP's solution from the equalities and the rows active at a recent solve, adding the
         rows it violates until it meets them all (see the module docstring); None if infeasible.
         ``factor`` as in :meth:`_one`. The backend starts from the last solve's working set
         (:class:`WarmStart`). Rows that come and go (a foot corner's friction rows) stay in for
-        SCREEN_HOLD solves. ``memory`` — what is kept between ticks (default: the one QP's);
-        ``backend`` — the backend to solve with (default: the solver's); H None: least-distance
-        form with rows and ``f`` in u already (:meth:`_one`)."""
-        memory = self._memory if memory is None else memory
+        SCREEN_HOLD solves."""
         m = A.shape[0]
-        age = memory.active
+        age = self._active
         if age is None or age.shape != (m,):        # no history: every row, and no guess of the multipliers
-            age = memory.active = np.full(m, SCREEN_HOLD)
-            memory.warm = None
+            age = self._active = np.full(m, SCREEN_HOLD)
+            self._warm = None
             use = np.ones(m, dtype=bool)
         else:
             # rows that bound nothing (both bounds infinite) are never active, so they age out too
@@ -865,23 +736,23 @@ class HQPSolver:
             # from one tick to the next: then their index array and equality marks are the ones of
             # before (the same read-only array, which a backend may key its setup on: DAQP's flags)
             key = use.tobytes()
-            last = memory.held
+            last = self._held
             if last is not None and last[0] == key:
                 rows, eq_rows = last[1], last[2]
             else:
                 rows = use.nonzero()[0]          # one index array for the four row selections
                 eq_rows = eq[rows]
                 eq_rows.flags.writeable = False
-                memory.held = (key, rows, eq_rows)
+                self._held = (key, rows, eq_rows)
             sub = (H, f, A.take(rows, axis=0), lb[rows], ub[rows], eq_rows)
             # the warm start: the last solve's, on the same rows (the same index array), else its
             # multipliers put on these rows (zero for the ones it did not hold)
-            start = memory.warm
+            start = self._warm
             if start is None or start.rows is not rows:
-                start = memory.warm = WarmStart(rows, _moved(start, rows, m))
-            x = self._one(*sub, check=False, factor=factor, start=start, backend=backend)
+                start = self._warm = WarmStart(rows, _moved(start, rows, m))
+            x = self._one(*sub, check=False, factor=factor, start=start)
             if x is None:           # a relaxation is infeasible: so is the whole QP
-                memory.active = None
+                self._active = None
                 return None
             y = A.dot(x)
             over = _excess(y, lb, ub)
@@ -897,9 +768,9 @@ class HQPSolver:
             if (over[use] > ACCEPT_TOL * scale[use]).any():
                 # the backend's answer misses a row it was given: solve again the checked way
                 # (DAQP: one regularised retry, then QPError)
-                x = self._one(*sub, factor=factor, start=start, backend=backend)
+                x = self._one(*sub, factor=factor, start=start)
                 if x is None:
-                    memory.active = None
+                    self._active = None
                     return None
                 y = A.dot(x)
                 over = _excess(y, lb, ub)

@@ -127,3 +127,31 @@ def test_the_tick_reuses_a_polygon_only_while_every_corner_stays_within_a_tenth_
 
 
 _talos: dict = {}
+
+
+def test_the_polygon_rows_of_a_state_do_not_depend_on_the_states_before():
+    """The capture-point rows of a state are the same bit for bit whether the controller saw a state
+    50 µm away just before or nothing: no memo of the feet's corners (one that reused the polygon
+    while they stayed within 0.1 mm changed the command on noisy states)."""
+    import pinocchio as pin
+
+    import lexstack
+    from lexstack.runtime.controller import RobotState
+    from conftest import SPECS
+
+    with lexstack.load(str(SPECS / "talos_balance.stack.yaml")) as warm, \
+            lexstack.load(str(SPECS / "talos_balance.stack.yaml")) as fresh:
+        robot = warm.robot
+        q0 = robot.posture("half_sitting")
+        v = np.zeros(robot.nv)
+        step = np.zeros(robot.nv)
+        step[:3] = (5e-5, -3e-5, 0.0)             # the base (and both soles) 50 µm away
+        q1 = pin.integrate(robot.model, q0, step)
+        warm.reset(RobotState(q0, v))
+        fresh.reset(RobotState(q1, v))
+        warm.step(RobotState(q0, v))
+        a = warm.step(RobotState(q1, v))
+        b = fresh.step(RobotState(q1, v))
+        balance = [i for i, lv in enumerate(warm.compiled.levels) if lv.name == "balance"][0]
+        for x, y in ((a.levels[balance].A, b.levels[balance].A), (a.levels[balance].ub, b.levels[balance].ub)):
+            np.testing.assert_array_equal(x, y)
