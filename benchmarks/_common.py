@@ -15,11 +15,19 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def stats(seconds) -> dict:
-    """Median, p10, p90, p99 [µs] and the count of a sample of durations [s]."""
+    """Median, p10, p90, p99, max [µs] and the count of a sample of durations [s]."""
     a = np.asarray(seconds) * 1e6
     return {"median_us": round(float(np.median(a)), 2), "p10_us": round(float(np.percentile(a, 10)), 2),
             "p90_us": round(float(np.percentile(a, 90)), 2), "p99_us": round(float(np.percentile(a, 99)), 2),
-            "n": int(a.size)}
+            "max_us": round(float(a.max()), 2), "n": int(a.size)}
+
+
+def noisy_states(robot, states, noise=None):
+    """``states`` [(q, v, t)] as the controller would read them through a state estimator's noise
+    (lexstack.runtime.noise; default the good estimator's, seeded): the same list for every peer."""
+    from lexstack.runtime.noise import ESTIMATOR
+    sample = (noise or ESTIMATOR).sampler(robot.model, robot.floating)
+    return [(*sample(q, v), t) for q, v, t in states]
 
 
 def machine_info() -> dict:

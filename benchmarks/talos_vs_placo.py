@@ -60,8 +60,9 @@ import time
 from pathlib import Path
 
 import numpy as np
+from lexstack.runtime.noise import ESTIMATOR
 
-from _common import machine_info, stats, version  # noqa: E402 - this folder's shared helpers
+from _common import machine_info, noisy_states, stats, version  # noqa: E402 - this folder's shared helpers
 
 ROOT = Path(__file__).resolve().parents[1]
 #: PlaCo's "safe" joint deceleration [rad/s²]: lexstack's acceleration limit (PlaCo's default, 1, brakes far earlier)
@@ -222,6 +223,8 @@ def bench_spec(spec_name: str, scenario_path: str, args) -> dict:
 
     spec_path = str(ROOT / "specs" / spec_name)
     scenario, robot, compiled, states, summary = record_states(spec_path, scenario_path, args.codegen)
+    if args.states == "noisy":
+        states = noisy_states(robot, states)
     controller = Controller(compiled, robot, scenario=scenario)
     q0, v0, _ = states[0]
     controller.reset(RobotState(q0, v0))
@@ -232,23 +235,31 @@ def bench_spec(spec_name: str, scenario_path: str, args) -> dict:
                    None)
     n = len(states)
 
+    cpu = {"lexstack": [], "placo": []}
+
     def run_lex(k):
         q, v, t = states[k]
-        t0 = time.perf_counter()
+        c0, t0 = time.thread_time(), time.perf_counter()
         step = controller.step(RobotState(q, v), None, time_s=t)
-        return time.perf_counter() - t0, step
+        t1 = time.perf_counter()
+        cpu["lexstack"].append(time.thread_time() - c0)
+        return t1 - t0, step
 
     def run_placo(k):
         q, v, _ = states[k]
         peer.set_state(q, v)
-        t0 = time.perf_counter()
+        c0, t0 = time.thread_time(), time.perf_counter()
         res = peer.tick()
-        return time.perf_counter() - t0, res
+        t1 = time.perf_counter()
+        cpu["placo"].append(time.thread_time() - c0)
+        return t1 - t0, res
 
     # warm-up (first calls allocate), untimed
     for k in range(min(n, 20)):
         run_lex(k)
         run_placo(k)
+    cpu["lexstack"].clear()
+    cpu["placo"].clear()
 
     ours, theirs, lex_timings = [], [], []
     status_counts = {s.value: 0 for s in StepStatus}
@@ -285,9 +296,12 @@ def bench_spec(spec_name: str, scenario_path: str, args) -> dict:
     lt = np.asarray(lex_timings) * 1e6
     return {
         "spec": spec_name, "scenario": Path(scenario_path).stem, "ticks": n, "repeats": args.repeats,
+        "states": ("replayed through a state estimator's noise: " + ESTIMATOR.describe()) if args.states == "noisy"
+                  else "as recorded (the simulation's exact states)",
         "batch": args.batch, "recording": {k: summary.get(k) for k in ("ticks", "fell", "task_error_mm",
                                                                        "relaxed_ticks", "fallback_ticks")},
-        "lexstack": {**o, "hierarchy": f"strict, {len(compiled.levels)} levels", "solver": controller.solver.name,
+        "lexstack": {**o, "cpu": stats(cpu["lexstack"]), "hierarchy": f"strict, {len(compiled.levels)} levels",
+                     "solver": controller.solver.name,
                      "codegen": bool(compiled.codegen_library),
                      "step_timings_median_us": {"pack": round(float(np.median(lt[:, 0])), 2),
                                                 "evaluate": round(float(np.median(lt[:, 1])), 2),
@@ -297,7 +311,8 @@ def bench_spec(spec_name: str, scenario_path: str, args) -> dict:
                      "solved_strict_hierarchy_with_capture_point_rows":
                          bool(status_counts["ok"] + status_counts["relaxed"] == n and balance is not None),
                      "problem": lexstack_sizes(compiled)},
-        "placo": {**m, "hierarchy": "weighted, 1 QP", "version": version("placo"), "successes": int(placo_ok),
+        "placo": {**m, "cpu": stats(cpu["placo"]), "hierarchy": "weighted, 1 QP", "version": version("placo"),
+                  "successes": int(placo_ok),
                   "problem": peer.sizes()},
         "ratio": round(o["median_us"] / m["median_us"], 3),
         "ratio_p10": round(o["p10_us"] / m["p10_us"], 3), "ratio_p90": round(o["p90_us"] / m["p90_us"], 3),
@@ -377,6 +392,9 @@ def main(argv=None) -> int:
     p.add_argument("--batch", type=int, default=50, help="states per batch (lexstack and PlaCo alternate)")
     p.add_argument("--spec", action="append", choices=SPECS, help="spec(s) to run (default: both)")
     p.add_argument("--scenario", default=str(ROOT / "specs" / "scenarios" / "balance-test2.yaml"))
+    p.add_argument("--states", choices=("noisy", "recorded"), default="noisy",
+                   help="replay the recorded states through a state estimator's noise (default: 0.1 mm / 1 mrad on "
+                        "the base, 1 mrad on the joints, 1 mrad/s on velocities, seeded) or as recorded")
     args = p.parse_args(argv)
     from lexstack.runtime.threads import limit_blas_threads
     limit_blas_threads(1)       # as the CLI does: a tick's matrices are small (docs/api.md, Threads)
@@ -399,11 +417,14 @@ def main(argv=None) -> int:
     else:
         for name, r in report["specs"].items():
             lo, pl = r["lexstack"], r["placo"]
-            print(f"{name} ({r['ticks']} states x {r['repeats']}):")
+            print(f"{name} ({r['ticks']} states x {r['repeats']}, {r['states']}):")
             print(f"  lexstack ({lo['hierarchy']}, {lo['problem']['capture_point_rows']} capture-point rows): "
-                  f"median {lo['median_us']} us [p10 {lo['p10_us']}, p90 {lo['p90_us']}], statuses {lo['statuses']}")
+                  f"median {lo['median_us']} us [p10 {lo['p10_us']}, p90 {lo['p90_us']}, p99 {lo['p99_us']}, "
+                  f"max {lo['max_us']}], CPU median {lo['cpu']['median_us']} p99 {lo['cpu']['p99_us']}, "
+                  f"statuses {lo['statuses']}")
             print(f"  placo {pl['version']} (weighted QP, no capture point): median {pl['median_us']} us "
-                  f"[p10 {pl['p10_us']}, p90 {pl['p90_us']}], {pl['successes']} successes")
+                  f"[p10 {pl['p10_us']}, p90 {pl['p90_us']}, p99 {pl['p99_us']}, max {pl['max_us']}], "
+                  f"{pl['successes']} successes")
             print(f"  ratio lexstack / placo (median): {r['ratio']}")
     return 0
 

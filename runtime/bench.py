@@ -13,12 +13,17 @@ import time
 
 import numpy as np
 
+from lexstack.runtime.noise import ESTIMATOR, StateNoise
+
 #: scenario used by `lexstack bench` when none is given, by robot model
 DEFAULT_BENCH_SCENARIO = {"ur5": "ur5-test1.yaml", "talos": "balance-test2.yaml"}
 
 
 def bench_stack(spec_path: str, scenario_path: str | None = None, ticks: int | None = None, backend: str = "daqp",
-                codegen: bool = False, repeats: int = 1) -> dict:
+                codegen: bool = False, repeats: int = 1, state_noise: "StateNoise | None" = ESTIMATOR) -> dict:
+    """Time the tick over ``repeats`` simulated runs (the module docstring), the controller reading
+    the state through ``state_noise`` (default a good estimator's; None: the simulation's exact
+    state). Returns the report (a dict of JSON values)."""
     from lexstack.runtime.loading import bundled_specs_dir, find_file, load_any_spec, prepare
     from lexstack.runtime.loop import RunOptions, Simulation
 
@@ -30,11 +35,13 @@ def bench_stack(spec_path: str, scenario_path: str | None = None, ticks: int | N
         if default is not None:
             scenario_path = str(bundled_specs_dir() / "scenarios" / default)
     spec, scenario, robot, compiled = prepare(spec_path, scenario_path, (), codegen)
-    samples = {"evaluate": [], "solve": [], "total": [], "qp": [], "pack": []}
+    samples = {"evaluate": [], "solve": [], "total": [], "qp": [], "pack": [], "cpu": []}
     n_ticks = 0
     qp_solves = []
+    statuses: dict[str, int] = {}
     for _ in range(repeats):
-        sim = Simulation(compiled, robot, scenario, RunOptions(backend=backend, clearance=False))
+        sim = Simulation(compiled, robot, scenario, RunOptions(backend=backend, clearance=False,
+                                                               state_noise=state_noise))
         duration = ticks * compiled.dt if ticks is not None else None
         res = sim.run(duration)
         log = res.log
@@ -42,15 +49,22 @@ def bench_stack(spec_path: str, scenario_path: str | None = None, ticks: int | N
         samples["pack"].append(log["t_pack"])
         samples["solve"].append(log["t_solve"])
         samples["total"].append(log["t_total"])
+        samples["cpu"].append(log["cpu"])
         qp_solves.append(log["qp_solves"])
         n_ticks += len(log["t"])
+        for key in ("relaxed_ticks", "fallback_ticks", "solver_failures"):
+            if key in res.summary:
+                statuses[key] = statuses.get(key, 0) + int(res.summary[key])
     report: dict = {"spec": spec_path, "scenario": scenario_path, "robot": robot.name, "mode": compiled.mode,
                     "solver": backend, "codegen": bool(compiled.codegen_library), "ticks": n_ticks,
-                    "variables": compiled.n, "rows": [lv.n_rows for lv in compiled.levels]}
-    for name in ("pack", "evaluate", "solve", "total"):
+                    "state_noise": state_noise.describe() if state_noise is not None else "none (the simulation's "
+                                                                                         "exact state)",
+                    "variables": compiled.n, "rows": [lv.n_rows for lv in compiled.levels], **statuses}
+    for name in ("pack", "evaluate", "solve", "total", "cpu"):
         a = np.concatenate(samples[name]) * 1e6
         report[f"{name}_median_us"] = round(float(np.median(a)), 2)
         report[f"{name}_p99_us"] = round(float(np.percentile(a, 99)), 2)
+        report[f"{name}_max_us"] = round(float(a.max()), 2)
     report["qp_solves_per_tick"] = round(float(np.mean(np.concatenate(qp_solves))), 3)
     raw = _qp_call_time(compiled, robot, scenario, backend)
     report["raw_qp_median_us"] = round(raw * 1e6, 2)

@@ -197,8 +197,9 @@ def _jsonable(obj):
 # -------------------------------------------------------------------------------------------
 def cmd_bench(args) -> int:
     from lexstack.runtime.bench import bench_stack
+    from lexstack.runtime.noise import STATE_NOISE
     report = bench_stack(args.spec, args.scenario, ticks=args.ticks, backend=args.solver, codegen=args.codegen,
-                         repeats=args.repeats)
+                         repeats=args.repeats, state_noise=STATE_NOISE[args.state_noise])
     if args.json:
         print(json.dumps(_jsonable(report), indent=2))
     else:
@@ -286,6 +287,9 @@ def register(sub) -> None:
     b.add_argument("--repeats", type=int, default=1)
     b.add_argument("--solver", default="daqp", choices=("daqp", "clarabel"))
     b.add_argument("--codegen", action="store_true")
+    b.add_argument("--state-noise", choices=("estimator", "none"), default="estimator",
+                   help="noise on the state the controller reads: a good state estimator's (default: 0.1 mm and "
+                        "1 mrad on the base, 1 mrad on the joints, 1 mrad/s on velocities, seeded) or none")
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=cmd_bench)
 

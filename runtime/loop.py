@@ -24,6 +24,7 @@ from lexstack.compiler.stack import CompiledStack
 from lexstack.dsl import scenario as SC
 
 from .controller import Controller, RobotState, Step, StepStatus
+from .noise import StateNoise
 from .loading import sample_model_errors  # noqa: F401  (re-exported for older callers)
 from .planning import PlanningOptions
 from .sensing import SkinSensing
@@ -64,6 +65,8 @@ class RunOptions:
     #: a directory the kept ticks are appended to whenever the ring is full, so that the run's whole log
     #: is there at the end (read back as memory maps) while memory stays bounded; needs ``log_ticks``
     log_stream: str | None = None
+    #: noise on the state the controller reads (a state estimator's; the physics is unchanged), or None
+    state_noise: StateNoise | None = None
 
 
 @dataclass
@@ -162,6 +165,8 @@ class Simulation:
         rss_every = max(1, int(round(RSS_EVERY_S / c.dt)))
         self._peak_rss = {}
         pace = _Pacer(c.dt) if self.options.realtime else None
+        noisy = (self.options.state_noise.sampler(self.robot.model, self.robot.floating)
+                 if self.options.state_noise is not None else None)
         self._wall0 = time.monotonic()
         try:
             for k in range(ticks):
@@ -171,8 +176,9 @@ class Simulation:
                 refs = self.controller.references
                 if refs.planned and self.controller.planning.clock != "arrival":
                     refs.settle(t)              # the simulation's wait for a query's outcome: not the tick's
+                read = RobotState(*noisy(q, v)) if noisy is not None else RobotState(q, v)
                 cpu0 = time.thread_time()
-                step = self.controller.step(RobotState(q, v), distances, time_s=t)
+                step = self.controller.step(read, distances, time_s=t)
                 L.cpu[k] = time.thread_time() - cpu0
                 w.apply(step.command)
                 L.record(k, t, self.robot.joint_positions(q), step, raw, self._joint_reference(t), monitored)

@@ -107,8 +107,12 @@ def test_bench_json(capsys):
     assert main(["bench", UR5, "--ticks", "100", "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
     for key in ("evaluate_median_us", "evaluate_p99_us", "solve_median_us", "solve_p99_us", "total_median_us",
-                "total_p99_us", "overhead_ratio", "whole_qp_median_us", "whole_qp_ratio"):
+                "total_p99_us", "overhead_ratio", "whole_qp_median_us", "whole_qp_ratio", "cpu_median_us",
+                "cpu_p99_us", "total_max_us"):
         assert r[key] > 0
+    assert r["state_noise"].startswith("estimator noise") and r["relaxed_ticks"] >= 0
+    assert main(["bench", UR5, "--ticks", "20", "--json", "--state-noise", "none"]) == 0
+    assert json.loads(capsys.readouterr().out)["state_noise"].startswith("none")
 
 
 TIMING_KEYS = ("evaluate_", "solve_", "total_", "tick_", "peak_rss")
