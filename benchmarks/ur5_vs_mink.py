@@ -28,7 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-from _common import machine_info, stats, version  # noqa: E402 - this folder's shared helpers
+from lexstack.runtime.noise import ESTIMATOR
+
+from _common import machine_info, noisy_states, stats, version  # noqa: E402 - this folder's shared helpers
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -42,6 +44,9 @@ def main(argv=None) -> int:
     p.add_argument("--repeats", type=int, default=3, help="passes over the replayed states")
     p.add_argument("--spec", default=str(ROOT / "specs" / "ur5_skin.stack"))
     p.add_argument("--scenario", default=str(ROOT / "specs" / "scenarios" / "ur5-test1.yaml"))
+    p.add_argument("--states", choices=("noisy", "recorded"), default="noisy",
+                   help="both peers read the joint positions through a state estimator's noise (default: 1 mrad, "
+                        "seeded; the skin reads the recorded state) or as recorded")
     args = p.parse_args(argv)
     from lexstack.runtime.threads import limit_blas_threads
     limit_blas_threads(1)       # as the CLI does: a tick's matrices are small (docs/api.md, Threads)
@@ -79,21 +84,25 @@ def main(argv=None) -> int:
                                            collision_detection_distance=rng)]
 
     ours, theirs, active = [], [], 0
+    cpu = {"lexstack": [], "mink": []}
     v = np.zeros(robot.nv)
+    read = [q for q, _, _ in (noisy_states(robot, [(q, v, 0.0) for q in qs]) if args.states == "noisy"
+                              else [(q, v, 0.0) for q in qs])]
     for rep in range(args.repeats):
-        controller.reset(RobotState(qs[0], v))
+        controller.reset(RobotState(read[0], v))
         for k, q in enumerate(qs):
             t = k * compiled.dt
-            world.set_state(q)                       # mj_forward: sensors for us, kinematics for mink
+            world.set_state(q)                       # the skin reads the recorded state
             distances, _ = sensing.read(t, k)
+            world.set_state(read[k])                 # mj_forward: kinematics for mink, at the state both read
             q_ref = controller.references.joint_refs(t)["trajectory"][0]
-            t0 = time.perf_counter()
-            step = controller.step(RobotState(q, v), distances, time_s=t)
-            t1 = time.perf_counter()
-            configuration.update(q)
+            c0, t0 = time.thread_time(), time.perf_counter()
+            step = controller.step(RobotState(read[k], v), distances, time_s=t)
+            t1, c1 = time.perf_counter(), time.thread_time()
+            configuration.update(read[k])
             posture.set_target(q_ref)
             vel = mink.solve_ik(configuration, [posture], compiled.dt, solver="daqp", damping=1e-6, limits=limits)
-            t2 = time.perf_counter()
+            t2, c2 = time.perf_counter(), time.thread_time()
             if not step.ok or vel is None:
                 raise RuntimeError("a solver failed during the benchmark")
             if rep == 0 and np.isfinite(step.levels[1].ub).any():
@@ -101,14 +110,18 @@ def main(argv=None) -> int:
             if k >= 5 or rep > 0:             # skip warm-up
                 ours.append(t1 - t0)
                 theirs.append(t2 - t1)
+                cpu["lexstack"].append(c1 - c0)
+                cpu["mink"].append(c2 - c1)
     o, m = stats(ours), stats(theirs)
     report = {
         "problem": "UR5, posture + joint limits + collision avoidance against the ur5-test1 box, DAQP",
         "machine": machine_info(),
         "states": int(len(qs)), "ticks_with_active_damper_rows": int(active), "repeats": args.repeats,
-        "lexstack": {**o, "hierarchy": "strict, 3 levels", "cells": int(sum(len(c) for c in compiled.cells.values())),
+        "state_noise": (ESTIMATOR.describe() + " (joints only: a fixed base)") if args.states == "noisy"
+                       else "none",
+        "lexstack": {**o, "cpu": stats(cpu["lexstack"]), "hierarchy": "strict, 3 levels", "cells": int(sum(len(c) for c in compiled.cells.values())),
                      "codegen": bool(compiled.codegen_library)},
-        "mink": {**m, "hierarchy": "weighted, 1 QP", "version": version("mink")},
+        "mink": {**m, "cpu": stats(cpu["mink"]), "hierarchy": "weighted, 1 QP", "version": version("mink")},
         "ratio": round(o["median_us"] / m["median_us"], 3),
         "ratio_mink_over_lexstack_median": round(m["median_us"] / o["median_us"], 3),
     }
@@ -116,7 +129,7 @@ def main(argv=None) -> int:
         print(json.dumps(report, indent=2))
     else:
         print(f"lexstack (strict 3 levels, {report['lexstack']['cells']} cells): median {o['median_us']} us, "
-              f"p99 {o['p99_us']} us")
+              f"p99 {o['p99_us']} us, max {o['max_us']} us, CPU p99 {report['lexstack']['cpu']['p99_us']} us")
         print(f"mink (weighted QP, box distance limit):       median {m['median_us']} us, p99 {m['p99_us']} us")
         print(f"ratio lexstack / mink (median): {report['ratio']}")
     return 0
