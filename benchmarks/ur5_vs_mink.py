@@ -119,7 +119,8 @@ def main(argv=None) -> int:
         "states": int(len(qs)), "ticks_with_active_damper_rows": int(active), "repeats": args.repeats,
         "state_noise": (ESTIMATOR.describe() + " (joints only: a fixed base)") if args.states == "noisy"
                        else "none",
-        "lexstack": {**o, "cpu": stats(cpu["lexstack"]), "hierarchy": "strict, 3 levels", "cells": int(sum(len(c) for c in compiled.cells.values())),
+        "lexstack": {**o, "cpu": stats(cpu["lexstack"]), "hierarchy": "strict, 3 levels",
+                     "cells": int(sum(len(c) for c in compiled.cells.values())),
                      "codegen": bool(compiled.codegen_library)},
         "mink": {**m, "cpu": stats(cpu["mink"]), "hierarchy": "weighted, 1 QP", "version": version("mink")},
         "ratio": round(o["median_us"] / m["median_us"], 3),
