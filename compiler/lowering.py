@@ -381,6 +381,3 @@ def weighted(rows: Rows, weight: float) -> Rows:
     s = float(np.sqrt(weight))
     return Rows(rows.A * s, rows.lb * s, rows.ub * s, rows.eq, rows.names)
 
-
-def inf_column(m: int) -> ca.DM:
-    return ca.DM.inf(m, 1)

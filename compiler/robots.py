@@ -426,10 +426,6 @@ class RobotModel:
                 "states": {k: [float(x) for x in self.joint_positions(q)] for k, q in self.postures.items()},
                 "total_mass": float(sum(i.mass for i in self.model.inertias))}
 
-    def summary(self) -> str:
-        return (f"{self.name}: {self.n_actuated} actuated joints, {'floating' if self.floating else 'fixed'} base, "
-                f"{len(self.links)} links, total mass {sum(i.mass for i in self.model.inertias):.2f} kg")
-
 
 def _has_rotor_params(srdf: Path) -> bool:
     return ET.parse(str(srdf)).getroot().find("rotor_params") is not None

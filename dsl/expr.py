@@ -153,12 +153,6 @@ def walk(e: Expr):
             yield from walk(a)
 
 
-def constraint_nodes(c: Constraint):
-    for part in (c.lhs, c.rhs, c.lo, c.hi):
-        if part is not None:
-            yield from walk(part)
-
-
 # -- dimensions ----------------------------------------------------------------------------
 #
 # Each value of an expression has a dimension where it is plain to see: a number written with a

@@ -20,10 +20,7 @@ from pathlib import Path
 
 from lexstack.dsl import SpecError
 from lexstack.dsl.errors import LexstackError, SpecWarning
-
-
-class UsageError(LexstackError):
-    """Wrong command-line usage (exit code 2)."""
+from lexstack.runtime.usage import UsageError
 
 
 def _is_spec_file(path: str) -> bool:

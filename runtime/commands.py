@@ -55,7 +55,7 @@ def cmd_run(args) -> int:
     video = None
     if args.video:
         if args.viewer:
-            from lexstack.runtime.cli import UsageError
+            from lexstack.runtime.usage import UsageError
             raise UsageError("--video and --viewer cannot be combined: record the run, or watch it")
         video = V.check_request(args.video, args.video_size, args.video_fps)     # before any work is done
     spec, scenario, robot, compiled = prepare(args.spec, args.scenario, args.disable, args.codegen)
@@ -142,7 +142,7 @@ def _run(args, spec, scenario, robot, compiled, options, video) -> int:
 def _run_with_viewer(sim, args) -> int:
     import os
     if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY") and sys.platform.startswith("linux"):
-        from lexstack.runtime.cli import UsageError
+        from lexstack.runtime.usage import UsageError
         raise UsageError("--viewer needs a display (DISPLAY is not set)")
     import mujoco.viewer
     w = sim.world
@@ -150,13 +150,13 @@ def _run_with_viewer(sim, args) -> int:
     # the viewer shows the obstacles, the skin sites and the joint frames
     display = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY") or ""
     if not _window_system_available():
-        from lexstack.runtime.cli import UsageError
+        from lexstack.runtime.usage import UsageError
         raise UsageError(f"--viewer cannot open a window on display {display!r}: no window system answers there; "
                          "check that an X server runs on it, or run without --viewer")
     try:
         viewer = mujoco.viewer.launch_passive(w.model, w.data)
     except Exception as exc:        # GLFW / OpenGL errors come as several types, none of ours
-        from lexstack.runtime.cli import UsageError
+        from lexstack.runtime.usage import UsageError
         raise UsageError(f"--viewer cannot open a window on DISPLAY={os.environ.get('DISPLAY', '')!r} ({exc}); "
                          "check that an X server runs there, or run without --viewer") from None
     with viewer:
@@ -210,7 +210,7 @@ def cmd_bench(args) -> int:
 
 def cmd_robot(args) -> int:
     from lexstack.compiler.robots import ASSETS, load_robot
-    from lexstack.runtime.cli import UsageError
+    from lexstack.runtime.usage import UsageError
     floating = args.base == "floating"
     if args.robot in ASSETS:
         robot = load_robot(model=args.robot, floating=floating if args.base else ASSETS[args.robot].base == "floating")

@@ -177,7 +177,6 @@ class Controller:
         self._last_torque: np.ndarray | None = None
         self._tick = 0
         self._logged = 0
-        self._joint_overrides: dict[str, tuple[np.ndarray, np.ndarray]] = {}
 
     # -- construction ---------------------------------------------------------------------
     @classmethod
@@ -259,7 +258,6 @@ class Controller:
         self.tick_inputs.commands = [c0, c0.copy()]
         self._tick = 0
         self._logged = 0
-        self._joint_overrides = {}
 
     def follow_commands(self, last: np.ndarray, before: np.ndarray) -> None:
         """The robot's own account of the last two joint commands it applied (n_act each; velocity

@@ -809,7 +809,7 @@ class HQPSolver:
             for p in pending:
                 trial.add_inequalities(p.A, p.lb, p.ub)
             is_last = k == last_soft
-            sol = self._solve_level(level, trial, is_last)
+            sol = self._level(level, trial, is_last)
             if sol is None and pending:
                 for p in pending:
                     solp = self._level(p, feas, False)
@@ -818,7 +818,7 @@ class HQPSolver:
                     self._freeze(feas, p, *solp)
                     x = solp[0]
                 pending = []
-                sol = self._solve_level(level, feas, is_last)
+                sol = self._level(level, feas, is_last)
             elif sol is not None:
                 if not is_last:
                     for p in pending:   # their optimal violation is zero: freeze them as met
@@ -834,10 +834,6 @@ class HQPSolver:
             if x is None:
                 return None, "", "hard constraints infeasible"
         return x, "", ""
-
-    def _solve_level(self, level: LevelProblem, feas: _Feasible, last: bool):
-        """One level; the last one with the damping ε‖x‖² that makes its minimiser unique."""
-        return self._level(level, feas, last)
 
     def _min_norm(self, feas: _Feasible) -> np.ndarray | None:
         """argmin ½‖x‖² over ``feas``."""

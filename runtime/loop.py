@@ -32,7 +32,7 @@ from .world import CLEARANCE_CUTOFF, World, build_world
 
 #: per-tick status codes of the log (``status`` column)
 STATUS_CODES = {StepStatus.OK: 0, StepStatus.RELAXED: 1, StepStatus.FALLBACK: 2, StepStatus.FAILED: 2}
-STATUS_OK, STATUS_RELAXED, STATUS_FALLBACK = 0, 1, 2
+STATUS_RELAXED, STATUS_FALLBACK = 1, 2
 
 
 #: a long run reports the process's peak resident memory every this many simulated seconds

@@ -487,7 +487,7 @@ def _controllers(args) -> tuple[str, ...]:
     try:
         return parse_controllers(args.controllers)
     except SweepError as exc:
-        from lexstack.runtime.cli import UsageError
+        from lexstack.runtime.usage import UsageError
         raise UsageError(str(exc)) from None
 
 
@@ -500,7 +500,7 @@ def cmd_sweep(args) -> int:
     try:
         rows = sweep(cfg, args.trials, args.seed, args.workers, args.scheduler, update)
     except SweepError as exc:
-        from lexstack.runtime.cli import UsageError
+        from lexstack.runtime.usage import UsageError
         raise UsageError(str(exc)) from None
     finally:
         if bar is not None:

@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from lexstack.compiler.records import convex_hull
-from lexstack.runtime.cli import UsageError
+from lexstack.runtime.usage import UsageError
 
 #: offscreen backends tried, in order, when MUJOCO_GL is unset
 AUTO_BACKENDS = ("egl", "osmesa")
