@@ -59,8 +59,9 @@ def cmd_run(args) -> int:
             raise UsageError("--video and --viewer cannot be combined: record the run, or watch it")
         video = V.check_request(args.video, args.video_size, args.video_fps)     # before any work is done
     spec, scenario, robot, compiled = prepare(args.spec, args.scenario, args.disable, args.codegen)
+    from lexstack.runtime.noise import STATE_NOISE
     options = RunOptions(backend=args.solver, plan_clock=args.plan_clock, plan_worker=args.plan_worker,
-                         realtime=args.realtime)
+                         realtime=args.realtime, state_noise=STATE_NOISE[args.state_noise])
     stream = None
     if (args.log or args.plot) and not (args.video or args.viewer):
         # the log is written (or drawn) at the end: the ring's ticks go to files beside it as the run goes
@@ -273,6 +274,9 @@ def register(sub) -> None:
                         "10,000 a second (modelled: runs repeat), or after the wall time it took (measured)")
     r.add_argument("--plan-worker", default="process", choices=("process", "thread"),
                    help="where planning queries run beside the loop")
+    r.add_argument("--state-noise", choices=("none", "estimator"), default="none",
+                   help="the controller reads the state through a good state estimator's noise (0.1 mm and 1 mrad on "
+                        "the base, 1 mrad on the joints, 1 mrad/s on velocities, seeded); the physics is unchanged")
     r.add_argument("--realtime", action="store_true",
                    help="pace the simulation to the wall clock, the planner really beside it; reports the ticks "
                         "that missed their period")

@@ -154,3 +154,14 @@ def test_a_streamed_log_is_the_whole_runs_log_in_bounded_memory(tmp_path):
             continue
         assert np.array_equal(streamed.log[key], arr, equal_nan=True), key
     assert sorted(p.name for p in tmp_path.iterdir())[0].endswith(".bin")
+
+
+def test_run_state_noise_changes_what_the_controller_reads_not_the_start(capsys):
+    """`run --state-noise estimator` hands the controller noisy states: the same 0.5 s run ends at
+    another joint error than without noise (and the same one again with noise: seeded)."""
+    out = {}
+    for noise in ("none", "estimator", "estimator"):
+        assert main(["run", UR5, "--duration", "0.5", "--no-progress", "--json", "--state-noise", noise]) == 0
+        out.setdefault(noise, []).append(json.loads(capsys.readouterr().out)["final_joint_error_rad"])
+    assert out["estimator"][0] == out["estimator"][1]
+    assert out["estimator"][0] != out["none"][0]
