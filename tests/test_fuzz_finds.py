@@ -81,3 +81,23 @@ def test_a_friction_coefficient_near_zero_keeps_corner_forces_instead_of_failing
     spec = load_spec(path)
     compiled = compile_spec(spec, resolve(spec))
     assert not compiled.contacts["left_sole"]["wrench"] and compiled.contacts["right_sole"]["wrench"]
+
+
+def test_a_sole_whose_corners_are_nearly_degenerate_keeps_corner_forces():
+    """One corner moved in to x = 1 cm and another lifted by 1 nm: the wrench cone's faces are not
+    facets any more, so the contact keeps its corner forces and the spec compiles."""
+    from lexstack.compiler.resolve import resolve
+    from lexstack.compiler.stack import compile_spec
+    from lexstack.dsl import load_spec
+    import tempfile
+    from pathlib import Path
+    text = TALOS                                  # the fuzzer's was talos_chance: the same contacts
+    old = "corners: [[0.1, 0.065, 0], [0.1, -0.065, 0], [-0.1, -0.065, 0], [-0.1, 0.065, 0]]"
+    new = "corners: [[0.01, 0.065, 0], [0.1, -0.065, 0], [-0.1, -0.065, 1e-09], [-0.1, 0.065, 0]]"
+    head, _, tail = text.rpartition(old)          # the right sole's, as the fuzzer changed it
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "t.stack.yaml"
+        path.write_text(head + new + tail)
+        spec = load_spec(path)
+        compiled = compile_spec(spec, resolve(spec))
+    assert not compiled.contacts["right_sole"]["wrench"]
