@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Sequence
 
+from .limits import MAX_NESTING, MAX_SOURCE_BYTES, line_column, nesting_overflow
+
 
 @dataclass(frozen=True)
 class SourceLoc:
@@ -200,7 +202,6 @@ class Reporter:
 
 def read_source(path: str | Path) -> SourceText:
     """Read a spec/scenario file, turning I/O problems into a SpecError."""
-    from .limits import MAX_SOURCE_BYTES, line_column
     p = Path(path)
     try:
         size = p.stat().st_size
@@ -235,3 +236,21 @@ def read_source(path: str | Path) -> SourceText:
                                     hint="save the file as UTF-8",
                                     source_line=shown[line - 1] if line <= len(shown) else None)]) from None
     return SourceText(str(path), text)
+
+
+def check_nesting(text: str, source, line_offset: int = 0, col_offset: int = 0, **kw) -> None:
+    """Raise a SpecError at the first bracket deeper than MAX_NESTING (``source``: a SourceText;
+    the offsets place ``text`` inside it, for strings embedded in YAML)."""
+    at = nesting_overflow(text, **kw)
+    if at is None:
+        return
+    line, column = line_column(text, at)
+    loc = SourceLoc(source.name, line + line_offset, column + (col_offset if line == 1 else 0))
+    raise Reporter(source).fail(loc, f"brackets nested deeper than {MAX_NESTING} levels",
+                                hint="nothing in a spec needs that much nesting")
+
+
+def too_deep(source, line: int = 1, column: int = 1):
+    """The SpecError for input whose nesting exhausted a recursive parser anyway."""
+    return Reporter(source).fail(SourceLoc(source.name, line, column), "the input is nested too deeply to parse",
+                                 hint=f"keep brackets and indentation under {MAX_NESTING} levels")

@@ -5,7 +5,9 @@
 * YAML aliases: a document expands to at most ``MAX_YAML_NODES`` nodes (a "billion laughs"
   document of a few lines would otherwise expand to billions).
 
-A file beyond a bound is a SpecError at the position where it is crossed.
+A file beyond a bound is a SpecError at the position where it is crossed (raised by
+:func:`lexstack.dsl.errors.check_nesting` and :func:`~lexstack.dsl.errors.too_deep`; this module
+imports nothing of ours).
 """
 from __future__ import annotations
 
@@ -50,23 +52,3 @@ def line_column(text: str, offset: int) -> tuple[int, int]:
     """1-based (line, column) of a character offset."""
     line = text.count("\n", 0, offset) + 1
     return line, offset - (text.rfind("\n", 0, offset) + 1) + 1
-
-
-def check_nesting(text: str, source, line_offset: int = 0, col_offset: int = 0, **kw) -> None:
-    """Raise a SpecError at the first bracket deeper than MAX_NESTING (``source``: a SourceText;
-    the offsets place ``text`` inside it, for strings embedded in YAML)."""
-    from .errors import Reporter, SourceLoc
-    at = nesting_overflow(text, **kw)
-    if at is None:
-        return
-    line, column = line_column(text, at)
-    loc = SourceLoc(source.name, line + line_offset, column + (col_offset if line == 1 else 0))
-    raise Reporter(source).fail(loc, f"brackets nested deeper than {MAX_NESTING} levels",
-                                hint="nothing in a spec needs that much nesting")
-
-
-def too_deep(source, line: int = 1, column: int = 1):
-    """The SpecError for input whose nesting exhausted a recursive parser anyway."""
-    from .errors import Reporter, SourceLoc
-    return Reporter(source).fail(SourceLoc(source.name, line, column), "the input is nested too deeply to parse",
-                                 hint=f"keep brackets and indentation under {MAX_NESTING} levels")

@@ -15,7 +15,7 @@ from lark import Lark, Token, Transformer, v_args
 
 from . import expr as ex
 from .errors import Reporter, SourceLoc, SourceText, SpecError
-from .limits import check_nesting, too_deep
+from .errors import check_nesting, too_deep
 from .syntax import SynArg, SynBool, SynCall, SynExpr, SynList, SynName, SynNumber, SynString
 
 #: how terminals read in "expected ..." messages

@@ -14,7 +14,8 @@ import yaml
 
 from .errors import Reporter, SourceLoc, SourceText
 from .syntax import Syn, SynArg, SynBool, SynList, SynMap, SynName, SynNumber, SynString
-from .limits import MAX_NESTING, MAX_YAML_NODES, check_nesting, line_column, too_deep
+from .errors import check_nesting, too_deep
+from .limits import MAX_NESTING, MAX_YAML_NODES, line_column
 from .units import UNITS
 from .yaml_errors import syntax_error
 
