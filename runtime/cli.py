@@ -58,13 +58,14 @@ def spec_summary(spec, robot) -> str:
 def check_file(path: str, robots: "set[str] | tuple[str, ...]" = (), dry: bool = True) -> tuple[bool, str, list[dict]]:
     """Check one file: (valid, human-readable report, json diagnostics). ``robots``: the robot names
     of the specs checked with it (a scenario may name one of them); ``dry``: a spec is also dry-run
-    (:func:`lexstack.runtime.loading.dry_run`)."""
+    (:func:`lexstack.runtime.dry_run.dry_run`)."""
     from lexstack.compiler.resolve import check_scenario_against, resolve
     from lexstack.compiler.robots import ASSETS, load_robot
     from lexstack.dsl import load_spec
     from lexstack.dsl.errors import Reporter, read_source
     from lexstack.dsl.scenario import load_scenario
-    from lexstack.runtime.loading import dry_run, scenario_robot_error
+    from lexstack.runtime.dry_run import dry_run
+    from lexstack.runtime.loading import scenario_robot_error
 
     try:
         if _is_spec_file(path):
@@ -108,7 +109,8 @@ def check_file(path: str, robots: "set[str] | tuple[str, ...]" = (), dry: bool =
 def check_against(spec_path: str, scenario_path: str, dry: bool = True) -> tuple[bool, str, list[dict]]:
     """Check a scenario against a spec it will run with: robot, overrides, waypoint and
     initial sizes, references, targets and sensors; ``dry``: and dry-run them together."""
-    from lexstack.runtime.loading import check_together, dry_run
+    from lexstack.runtime.dry_run import dry_run
+    from lexstack.runtime.loading import check_together
     try:
         spec, scenario, robot = check_together(spec_path, scenario_path)
         if dry:
