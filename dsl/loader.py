@@ -14,7 +14,7 @@ from typing import Iterable
 from . import spec as S
 from .errors import Reporter, SourceLoc, SourceText, SpecError, read_source
 from .schema import SECTION_REFERS, decode, params_of
-from .syntax import Syn, SynArg, SynBool, SynCall, SynList, SynMap, SynName, SynString
+from .syntax import RESERVED_WORDS, Syn, SynArg, SynBool, SynCall, SynList, SynMap, SynName, SynString
 from .text_frontend import parse_text
 from .yaml_frontend import parse_yaml
 
@@ -433,9 +433,6 @@ def validate(spec: S.Spec, rep: Reporter) -> None:
                      hint=f"name it in a capture-point task's 'robust [{u.name}]' or 'chance [{u.name}]', or remove it")
 
 
-#: words of the text form that cannot name anything (a declaration, task or level)
-RESERVED_WORDS = ("robot", "control", "sensor", "contact", "uncertainty", "reference", "level", "hard", "expr",
-                  "true", "false", "in")
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*[A-Za-z0-9_]|[A-Za-z_]")
 
 

@@ -630,7 +630,6 @@ def _encode_value(v: Any, p: Param) -> tuple[str, Any]:
         return ", ".join(f"{name} {t}" for name, t in items), {name: (t if " " in t else _yaml_num(x))
                                                                for (name, t), (_, x) in zip(items, v)}
     if k == "nodes":
-        from .writer import node_text, node_yaml
         single = len(p.node_types) == 1
         return "[" + ", ".join(node_text(n) for n in v) + "]", [node_yaml(n, single_kind=single) for n in v]
     raise ValueError(k)
@@ -646,3 +645,23 @@ def _yaml_num(x: float):
 
 def _quote(s: str) -> str:
     return '"' + s.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n").replace("\t", "\\t") + '"'
+
+
+def node_text(node, kind: str | None = None, skip=("name",)) -> str:
+    """``kind(positional, key value, ...)`` for one node."""
+    fields = encode_fields(node, skip=skip)
+    parts = []
+    for f in fields:
+        parts.append(f.text if f.positional or f.spread else f"{f.name} {f.text}")
+    return f"{kind or node.KIND}(" + ", ".join(parts) + ")"
+
+
+def node_yaml(node, single_kind: bool = False, skip=("name",)):
+    """``{kind: {key: value}}`` (or the bare mapping when the kind is implied)."""
+    body = {}
+    for f in encode_fields(node, skip=skip):
+        if f.spread:
+            body.update(f.yaml)
+        else:
+            body[f.name] = f.yaml
+    return body if single_kind else {node.KIND: body}

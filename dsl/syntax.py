@@ -161,3 +161,8 @@ class SynExpr(Syn):
     """An already-parsed user expression (text form); ``tree`` is an Expr/Constraint node."""
 
     tree: object
+
+
+#: words of the text form that cannot name anything (a declaration, task or level)
+RESERVED_WORDS = ("robot", "control", "sensor", "contact", "uncertainty", "reference", "level", "hard", "expr",
+                  "true", "false", "in")

@@ -16,7 +16,7 @@ from lark import Lark, Token, Transformer, v_args
 from . import expr as ex
 from .errors import Reporter, SourceLoc, SourceText, SpecError
 from .errors import check_nesting, too_deep
-from .syntax import SynArg, SynBool, SynCall, SynExpr, SynList, SynName, SynNumber, SynString
+from .syntax import RESERVED_WORDS, SynArg, SynBool, SynCall, SynExpr, SynList, SynName, SynNumber, SynString
 
 #: how terminals read in "expected ..." messages
 _TERMINAL_WORDS = {
@@ -534,7 +534,6 @@ def _parse_error(exc: lark.exceptions.LarkError, parsed_text: str, source: Sourc
                             choices=STATEMENT_KEYWORDS, near=str(tok))
         before_text = text_line[:col - 1]
         if tok.type == "LBRACE" and first is not None and first.group() == "level":
-            from .loader import RESERVED_WORDS
             word = re.search(r"([A-Za-z_][A-Za-z0-9_.\-]*)\s*$", before_text)
             if word and word.group(1) in RESERVED_WORDS and word.start(1) >= first_col + len("level"):
                 name = word.group(1)

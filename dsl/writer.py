@@ -5,30 +5,14 @@ with their canonical unit (``0.058 m``); fields at their default are left out.
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import yaml
 
-from . import spec as S
-from .schema import QuotedStr, encode_fields
+from .schema import QuotedStr, encode_fields, node_text, node_yaml
 
-
-def node_text(node, kind: str | None = None, skip=("name",)) -> str:
-    """``kind(positional, key value, ...)`` for one node."""
-    fields = encode_fields(node, skip=skip)
-    parts = []
-    for f in fields:
-        parts.append(f.text if f.positional or f.spread else f"{f.name} {f.text}")
-    return f"{kind or node.KIND}(" + ", ".join(parts) + ")"
-
-
-def node_yaml(node, single_kind: bool = False, skip=("name",)):
-    """``{kind: {key: value}}`` (or the bare mapping when the kind is implied)."""
-    body = {}
-    for f in encode_fields(node, skip=skip):
-        if f.spread:
-            body.update(f.yaml)
-        else:
-            body[f.name] = f.yaml
-    return body if single_kind else {node.KIND: body}
+if TYPE_CHECKING:
+    from . import spec as S
 
 
 def _args_text(node) -> str:
