@@ -116,8 +116,17 @@ def constraints():
     e = expressions()
     return st.one_of(
         st.tuples(st.sampled_from(["==", "<=", ">="]), e, e).map(lambda t: ex.Constraint(t[0], t[1], t[2])),
-        st.tuples(e, e, e).map(lambda t: ex.Constraint("in", t[0], None, t[1], t[2])),
+        st.tuples(e, e, e).map(_interval),
     )
+
+
+def _interval(t):
+    """``t[0] in [t[1], t[2]]``, its ends in order when both are constants (a reversed constant
+    interval is refused at load: no value lies in it)."""
+    lo, hi = ex.constant_value(t[1]), ex.constant_value(t[2])
+    if lo is not None and hi is not None and lo > hi:
+        t = (t[0], t[2], t[1])
+    return ex.Constraint("in", t[0], None, t[1], t[2])
 
 
 # -- whole specs ------------------------------------------------------------------------------
