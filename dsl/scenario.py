@@ -264,7 +264,10 @@ class Scenario(Node):
     name: str = param("string", "scenario name")
     description: str = param("string", "what the scenario shows", default="")
     robot: str | None = param("name", "robot model the scenario is written for", default=None)
-    duration: float = param("quantity", "simulated time", dim=u.TIME, minimum=0.0, exclusive_minimum=True)
+    # at most a day: crossing obstacles' paths are drawn over the whole duration when the file is
+    # read (a duration of 31 years took hours to check)
+    duration: float = param("quantity", "simulated time (at most 24 h)", dim=u.TIME, minimum=0.0,
+                            exclusive_minimum=True, maximum=86400.0)
     seed: int = param("int", "seed of every random choice", minimum=0, default=0)
     timestep: float | None = param("quantity", "physics time step (default: from the spec)", dim=u.TIME,
                                    minimum=0.0, exclusive_minimum=True, default=None)

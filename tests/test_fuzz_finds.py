@@ -101,3 +101,15 @@ def test_a_sole_whose_corners_are_nearly_degenerate_keeps_corner_forces():
         spec = load_spec(path)
         compiled = compile_spec(spec, resolve(spec))
     assert not compiled.contacts["right_sole"]["wrench"]
+
+
+def test_a_scenario_of_31_years_is_refused_at_its_duration(tmp_path, capsys):
+    """A crossing obstacle's path is drawn over the whole duration when the file is read: 10¹² ms
+    took hours to check. At most a day, refused at the value."""
+    text = (SPECS / "scenarios" / "ur5-cell-20min.yaml").read_text().replace("duration: 1200 s",
+                                                                              "duration: 1000000000000 ms")
+    path = tmp_path / "long.yaml"
+    path.write_text(text)
+    assert main(["check", "--no-dry-run", str(path)]) == 1
+    err = capsys.readouterr().err
+    assert "'duration' must be ≤ 86400 s" in err and f"{path}:" in err and "Traceback" not in err
