@@ -303,7 +303,8 @@ class SupportPolygon(TickInput):
         # every tick, exactly: a memo that reused the polygon while the corners stayed within
         # 0.1 mm changed the command (up to 13.6 N m on noisy states); the hull of a few corners
         # is a few microseconds
-        B, b = support_polygon(pts[:, :2], self.margin, self.rows)
+        xy = pts.tolist()                                  # the hull runs on Python floats
+        B, b = support_polygon(xy, self.margin, self.rows)
         return B, b, np.array([pts[:, 2].mean()])
 
 
@@ -426,13 +427,15 @@ def record_from_json(data: dict) -> TickInput:
 COLLINEAR = 1e-14   # [m²] a cross product of hull edges this small is a straight line (see _hull_chain)
 
 
-def _hull_chain(points_xy: np.ndarray) -> list[tuple[float, float]]:
-    """The convex hull of ``points_xy`` (k×2) as a closed chain: its vertices counter-clockwise
+def _hull_chain(points_xy) -> list[tuple[float, float]]:
+    """The convex hull of ``points_xy`` (k×2 array, or a list of rows [x, y, ...]) as a closed chain: its vertices counter-clockwise
     from the lowest-x (then lowest-y) point, collinear points dropped, then that first vertex again
     (Andrew's monotone chain, on Python floats and without a call per turn: a foot's few corners
     take a few microseconds that way, every tick). One point gives that point alone."""
-    # rounded to 1e-12 m so that corners equal up to round-off are one point
-    pts = sorted({(round(x, 12), round(y, 12)) for x, y in np.asarray(points_xy, dtype=float).tolist()})
+    # rounded to 1e-12 m so that corners equal up to round-off are one point (rows of more than two
+    # entries, a list of (x, y, z) corners, are read as their first two)
+    rows = points_xy if isinstance(points_xy, list) else np.asarray(points_xy, dtype=float).tolist()
+    pts = sorted({(round(p[0], 12), round(p[1], 12)) for p in rows})
     # a turn smaller than COLLINEAR [m²] is none: corners on one line (two feet side by side) differ
     # from exact collinearity by the round-off of their coordinates, and must still be dropped
     chains = []
@@ -457,8 +460,9 @@ def convex_hull(points_xy: np.ndarray) -> np.ndarray:
     return np.array(_hull_chain(points_xy)[:-1]).reshape(-1, 2)
 
 
-def support_polygon(points_xy: np.ndarray, margin: float, rows: int) -> tuple[np.ndarray, np.ndarray]:
-    """Half-planes B x ≤ b (outward unit normals) of the convex hull of ``points_xy`` (k×2, m),
+def support_polygon(points_xy, margin: float, rows: int) -> tuple[np.ndarray, np.ndarray]:
+    """Half-planes B x ≤ b (outward unit normals) of the convex hull of ``points_xy`` (k×2 array, m,
+    or a list of rows [x, y, ...]),
     shrunk by ``margin`` [m], padded to ``rows`` with (0, +inf). Row i is the hull edge from
     vertex i to vertex i + 1 (see :func:`convex_hull`); edges past ``rows`` are left out."""
     chain = _hull_chain(points_xy)
