@@ -428,10 +428,11 @@ COLLINEAR = 1e-14   # [m²] a cross product of hull edges this small is a straig
 
 
 def _hull_chain(points_xy) -> list[tuple[float, float]]:
-    """The convex hull of ``points_xy`` (k×2 array, or a list of rows [x, y, ...]) as a closed chain: its vertices counter-clockwise
-    from the lowest-x (then lowest-y) point, collinear points dropped, then that first vertex again
-    (Andrew's monotone chain, on Python floats and without a call per turn: a foot's few corners
-    take a few microseconds that way, every tick). One point gives that point alone."""
+    """The convex hull of ``points_xy`` (k×2 array, or a list of rows [x, y, ...]) as a closed
+    chain: its vertices counter-clockwise from the lowest-x (then lowest-y) point, collinear points
+    dropped, then that first vertex again (Andrew's monotone chain, on Python floats and without a
+    call per turn: a foot's few corners take a few microseconds that way, every tick). One point
+    gives that point alone."""
     # rounded to 1e-12 m so that corners equal up to round-off are one point (rows of more than two
     # entries, a list of (x, y, z) corners, are read as their first two)
     rows = points_xy if isinstance(points_xy, list) else np.asarray(points_xy, dtype=float).tolist()
