@@ -86,8 +86,7 @@ def main(argv=None) -> int:
     ours, theirs, active = [], [], 0
     cpu = {"lexstack": [], "mink": []}
     v = np.zeros(robot.nv)
-    read = [q for q, _, _ in (noisy_states(robot, [(q, v, 0.0) for q in qs]) if args.states == "noisy"
-                              else [(q, v, 0.0) for q in qs])]
+    read = [q for q, _, _ in noisy_states(robot, [(q, v, 0.0) for q in qs])] if args.states == "noisy" else list(qs)
     for rep in range(args.repeats):
         controller.reset(RobotState(read[0], v))
         for k, q in enumerate(qs):

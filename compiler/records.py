@@ -301,8 +301,8 @@ class SupportPolygon(TickInput):
             np.dot(corners, R.T, out=block)
             block += p
         # every tick, exactly: a memo that reused the polygon while the corners stayed within
-        # 0.1 mm changed the command (up to 13.6 N m on noisy states); the hull of a few corners
-        # is a few microseconds
+        # 0.1 mm changed the command (the sole wrenches by up to 116 N on the recorded balance-test2
+        # states); this whole record takes ~30 µs
         xy = pts.tolist()                                  # the hull runs on Python floats
         B, b = support_polygon(xy, self.margin, self.rows)
         return B, b, np.array([pts[:, 2].mean()])
@@ -463,9 +463,9 @@ def convex_hull(points_xy: np.ndarray) -> np.ndarray:
 
 def support_polygon(points_xy, margin: float, rows: int) -> tuple[np.ndarray, np.ndarray]:
     """Half-planes B x ≤ b (outward unit normals) of the convex hull of ``points_xy`` (k×2 array, m,
-    or a list of rows [x, y, ...]),
-    shrunk by ``margin`` [m], padded to ``rows`` with (0, +inf). Row i is the hull edge from
-    vertex i to vertex i + 1 (see :func:`convex_hull`); edges past ``rows`` are left out."""
+    or a list of rows [x, y, ...]), shrunk by ``margin`` [m], padded to ``rows`` with (0, +inf).
+    Row i is the hull edge from vertex i to vertex i + 1 (see :func:`convex_hull`); edges past
+    ``rows`` are left out."""
     chain = _hull_chain(points_xy)
     normals, offsets = [], []
     for (x0, y0), (x1, y1) in zip(chain[:rows], chain[1:rows + 1]):

@@ -244,6 +244,15 @@ def cmd_robot(args) -> int:
     return 0
 
 
+def _state_noise_option(parser, default: str) -> None:
+    """``--state-noise NAME``: the noise on the state the controller reads (never on the physics)."""
+    from lexstack.runtime.noise import ESTIMATOR, STATE_NOISE
+    parser.add_argument("--state-noise", choices=tuple(STATE_NOISE), default=default,
+                        help=f"noise on the state the controller reads, the physics unchanged: 'estimator' is a "
+                             f"good state estimator's ({ESTIMATOR.describe()}), 'none' the exact state "
+                             f"(default: {default})")
+
+
 def register(sub) -> None:
     c = sub.add_parser("compile", help="lower a spec to a compiled stack and print its structure")
     c.add_argument("spec", metavar="SPEC")
@@ -274,9 +283,7 @@ def register(sub) -> None:
                         "10,000 a second (modelled: runs repeat), or after the wall time it took (measured)")
     r.add_argument("--plan-worker", default="process", choices=("process", "thread"),
                    help="where planning queries run beside the loop")
-    r.add_argument("--state-noise", choices=("none", "estimator"), default="none",
-                   help="the controller reads the state through a good state estimator's noise (0.1 mm and 1 mrad on "
-                        "the base, 1 mrad on the joints, 1 mrad/s on velocities, seeded); the physics is unchanged")
+    _state_noise_option(r, default="none")
     r.add_argument("--realtime", action="store_true",
                    help="pace the simulation to the wall clock, the planner really beside it; reports the ticks "
                         "that missed their period")
@@ -291,9 +298,7 @@ def register(sub) -> None:
     b.add_argument("--repeats", type=int, default=1)
     b.add_argument("--solver", default="daqp", choices=("daqp", "clarabel"))
     b.add_argument("--codegen", action="store_true")
-    b.add_argument("--state-noise", choices=("estimator", "none"), default="estimator",
-                   help="noise on the state the controller reads: a good state estimator's (default: 0.1 mm and "
-                        "1 mrad on the base, 1 mrad on the joints, 1 mrad/s on velocities, seeded) or none")
+    _state_noise_option(b, default="estimator")
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=cmd_bench)
 
