@@ -14,7 +14,9 @@ controller's joint velocities as they are. Torque specs run in torque mode: the 
 gravity compensation, so the command is the controller's τ minus the gravity torques of the
 controller's model; libfranka rejects a torque command that changes faster than 1,000 Nm/s
 (``controller_torque_discontinuity``), which a stack for the robot keeps with
-``torque_rate_limits`` (specs/fr3_torque.stack). libfranka rejects a joint velocity command whose
+``torque_rate_limits`` (specs/fr3_torque.stack); the rows continue from the torque the robot
+reports it applied last (``tau_J_d``, which it reuses after a lost packet), not from the command
+sent. libfranka rejects a joint velocity command whose
 acceleration or jerk exceeds the arm's limits (``joint_motion_generator_*_discontinuity``
 reflexes); the driver adds no filter: a stack meant for the robot keeps its commands within
 those limits itself (``acceleration_limits`` and ``jerk_limits``, e.g. specs/fr3_velocity.stack),
@@ -224,6 +226,13 @@ class FrankaDriver:
                     applied = np.asarray(state.dq_d, dtype=float)
                     last, before = applied, applied - np.asarray(state.ddq_d, dtype=float) * PERIOD
                     ctl.follow_commands(last, before)
+                else:
+                    # the robot differences every torque command against the last one it applied (tau_J_d,
+                    # without gravity), which it reuses after a lost packet: the rate rows continue from
+                    # that, with the gravity torques at this q that the command will leave out again
+                    applied = np.asarray(state.tau_J_d, dtype=float) + self._gravity(q)
+                    ctl.follow_commands(applied, last_applied if out.ticks else applied)
+                    last_applied = applied
                 if out.ticks < ticks or (torque and not self._at_rest(v, stopping)):
                     if out.ticks == ticks:
                         # torque mode stops through the hierarchy: every joint reference holds where

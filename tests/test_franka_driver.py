@@ -79,10 +79,12 @@ def franka_sim():
     finally:
         proc.terminate()
         try:
-            proc.wait(timeout=10)
+            out, _ = proc.communicate(timeout=10)
         except subprocess.TimeoutExpired:
             proc.kill()
-            proc.wait(timeout=5)
+            out, _ = proc.communicate(timeout=5)
+        # the server's own account (a reflex names the joint and the value it judged): shown when a test fails
+        print("franka-sim log:\n" + "\n".join((out or "").splitlines()[-40:]))
 
 
 class _RealtimeThread:
