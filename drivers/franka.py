@@ -210,8 +210,8 @@ class FrankaDriver:
             commands.append(held)
             state, period = motion.readOnce()
             q0 = np.asarray(state.q)
-            ctl.reset(RobotState(q0, np.asarray(state.dq)),
-                      last_command=self._gravity(q0) + held if torque else held)
+            applied = self._gravity(q0) + held if torque else held
+            ctl.reset(RobotState(q0, np.asarray(state.dq)), last_command=applied)
             last, before = held, held.copy()
             stopping = 0
             while True:
@@ -230,9 +230,8 @@ class FrankaDriver:
                     # the robot differences every torque command against the last one it applied (tau_J_d,
                     # without gravity), which it reuses after a lost packet: the rate rows continue from
                     # that, with the gravity torques at this q that the command will leave out again
-                    applied = np.asarray(state.tau_J_d, dtype=float) + self._gravity(q)
-                    ctl.follow_commands(applied, last_applied if out.ticks else applied)
-                    last_applied = applied
+                    applied_before, applied = applied, np.asarray(state.tau_J_d, dtype=float) + self._gravity(q)
+                    ctl.follow_commands(applied, applied_before)
                 if out.ticks < ticks or (torque and not self._at_rest(v, stopping)):
                     if out.ticks == ticks:
                         # torque mode stops through the hierarchy: every joint reference holds where
