@@ -49,7 +49,7 @@ from lexstack.compiler.stack import CompiledStack, LevelInfo, LevelRows
 from lexstack.dsl import scenario as SC
 from lexstack.dsl.errors import LexstackError
 
-from .hqp import HQPSolver
+from .hqp import FailureReason, HQPSolver, HQPStatus
 from .planning import PlanningOptions, damper_active, damper_rows
 from .references import References
 
@@ -346,7 +346,7 @@ class Controller:
         t_solve = time.perf_counter()
         if result.x is None:
             self.counters["solver_failures"] += 1
-            if result.reason == "hard_infeasible":
+            if result.reason is FailureReason.HARD_INFEASIBLE:
                 self.counters["hard_infeasible"] += 1
             problem = [r.copy() for r in rows]
             return self._fallback(q, t, StepStatus.FAILED, f"solver: {result.message}", tick0, rows=rows,
@@ -359,7 +359,7 @@ class Controller:
             self.counters["stalls"] += 1
         status = StepStatus.OK
         relaxed: tuple[str, ...] = ()
-        if result.status == "relaxed":
+        if result.status is HQPStatus.RELAXED:
             self.counters["relaxed_ticks"] += 1
             status = StepStatus.RELAXED
             relaxed = self._relaxed_rows(rows, x)

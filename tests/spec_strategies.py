@@ -2,12 +2,13 @@
 from __future__ import annotations
 
 import dataclasses
-
+import warnings
 
 from hypothesis import strategies as st
 
 from lexstack.dsl import expr as ex
 from lexstack.dsl import spec as S
+from lexstack.dsl.errors import Reporter
 from lexstack.dsl.schema import MISSING, field_default, params_of
 
 RESERVED = {"robot", "control", "sensor", "contact", "uncertainty", "reference", "level", "hard", "expr", "true",
@@ -131,11 +132,16 @@ def _interval(t):
 
 # -- whole specs ------------------------------------------------------------------------------
 
-VELOCITY_TASKS = (S.JointLimits, S.VelocityLimits, S.VelocityDamper, S.Posture, S.FramePosition,
-                  S.FrameOrientation, S.CenterOfMass, S.Expression)
-TORQUE_TASKS = (S.JointLimits, S.VelocityLimits, S.AccelerationLimits, S.TorqueLimits, S.Posture,
-                S.FramePosition, S.FrameOrientation, S.CenterOfMass, S.CapturePoint, S.FrictionCone,
-                S.ForceRegularization, S.Expression)
+#: kinds the spec skeleton places itself: every torque spec has exactly one equations_of_motion, in its
+#: hard first level
+PLACED = (S.EquationsOfMotion,)
+
+
+def task_pool(mode: str, floating: bool) -> tuple[type, ...]:
+    """Every registered task kind a spec in ``mode`` may hold (a new kind is drawn without editing
+    this module: the registry, each kind's MODES and FLOATING_ONLY decide)."""
+    return tuple(cls for cls in S.TASK_KINDS
+                 if mode in cls.MODES and (floating or not cls.FLOATING_ONLY) and cls not in PLACED)
 
 
 @st.composite
@@ -176,7 +182,8 @@ def specs(draw):
     ]
 
     names = iter(f"task{i}" for i in range(1000))
-    pool = VELOCITY_TASKS if mode == "velocity" else TORQUE_TASKS
+    declared = {"sensor": sensors, "contact": contacts, "uncertainty": uncertainties, "reference": references}
+    pool = [cls for cls in task_pool(mode, floating) if _drawable(cls, declared)]
     levels = []
     if mode == "torque":
         levels.append(S.Level(name="dyn", hard=True, tasks=(S.EquationsOfMotion(
@@ -185,11 +192,7 @@ def specs(draw):
         tasks = []
         for _ in range(draw(st.integers(1, 3))):
             cls = draw(st.sampled_from(pool))
-            if cls is S.VelocityDamper and not sensors:
-                cls = S.JointLimits
-            if cls in (S.CapturePoint, S.FrictionCone, S.ForceRegularization) and not contacts:
-                cls = S.TorqueLimits
-            t = draw(_task(cls, mode, sensors, contacts, uncertainties, next(names)))
+            t = draw(_task(cls, mode, declared, next(names)))
             tasks.append(draw(_capture_point_variant(t)) if isinstance(t, S.CapturePoint) else t)
         level_name = draw(st.one_of(st.none(), identifiers)) if len(tasks) > 1 else None
         if level_name is not None and (level_name in {lv.label for lv in levels} or level_name.startswith("task")):
@@ -200,10 +203,37 @@ def specs(draw):
                   uncertainties=tuple(uncertainties), references=tuple(references), levels=tuple(levels))
 
 
-def _task(cls, mode, sensors, contacts, uncertainties, name):
+def _drawable(cls, declared: dict) -> bool:
+    """Whether the spec declares what every required reference of ``cls`` names (a damper needs a
+    sensor, a friction cone a contact)."""
+    for f, p in params_of(cls):
+        if p.refers in declared and field_default(f) is MISSING and not _choices(p, declared):
+            return False
+    return True
+
+
+def _choices(p, declared: dict) -> list[str]:
+    """The names a reference parameter may take in this spec: the declarations of the kind it
+    refers to (of its ``refers_kinds``), and its built-in names."""
+    items = declared[p.refers]
+    return [d.name for d in items if not p.refers_kinds or d.KIND in p.refers_kinds] + list(p.builtins)
+
+
+def _task(cls, mode, declared: dict, name):
+    """A strategy for a task of kind ``cls`` whose references name the spec's own declarations."""
     o = {}
     fixed = {"name": name}
-    cnames = [c.name for c in contacts]
+    for f, p in params_of(cls):
+        if p.modes and mode not in p.modes:
+            # parameters that mean something in one control mode only stay at their default in the other
+            fixed[f.name] = f.default
+        elif p.refers in declared:
+            choices = _choices(p, declared)
+            if p.kind == "name":
+                o[f.name] = st.sampled_from(choices)
+            else:
+                # every declaration the parameter may name, in order (a task over all contacts, say)
+                fixed[f.name] = tuple(choices)
     if hasattr(cls, "gain") and cls is not S.VelocityDamper:
         if mode == "velocity":
             o["gain"] = floats(0.01, 100.0)
@@ -215,34 +245,37 @@ def _task(cls, mode, sensors, contacts, uncertainties, name):
         else:
             fixed["kp"] = None
             fixed["kd"] = None
-    # parameters that mean something in one control mode only stay at their default in the other
-    for f, p in params_of(cls):
-        if p.modes and mode not in p.modes:
-            fixed[f.name] = f.default
-    if cls is S.VelocityDamper:
-        chosen = sensors[:1]
-        rng = min(s.range for s in chosen)
+    if "sensors" in fixed:
+        chosen = [s for s in declared["sensor"] if s.name in fixed["sensors"]][:1]
         fixed["sensors"] = tuple(s.name for s in chosen)
-        o["d_min"] = floats(0.001, rng * 0.9)
-    if cls is S.Posture:
-        o["reference"] = st.sampled_from(["t0", "p0", "initial"])
-    if cls in (S.FramePosition, S.FrameOrientation):
-        fixed["target"] = "f0"
-    if cls is S.CenterOfMass:
-        o["target"] = st.sampled_from(["f0", "initial"])
+        if cls is S.VelocityDamper:
+            o["d_min"] = floats(0.001, min(s.range for s in chosen) * 0.9)
     if cls is S.CapturePoint:
-        fixed["support"] = tuple(cnames)
-        names = tuple(u.name for u in uncertainties)
+        names = fixed["robust"]
         # one consistent reading of the polytopes: worst case (with its terms, and accel_step
         # only for terms all), chance (with a risk), or none at all
-        fixed.update(robust=names, chance=(), risk=None, accel_step=None, law=None)
+        fixed.update(chance=(), risk=None, accel_step=None, law=None)
         if names:
             o["terms"] = st.sampled_from(["position", "velocity"])
         else:
             fixed["terms"] = "position"
-    if cls in (S.FrictionCone, S.ForceRegularization):
-        fixed["contacts"] = tuple(cnames)
-    return node(cls, fixed=fixed, **o)
+    return node(cls, fixed=fixed, **o).filter(lambda t: _meets_its_own_rules(t, declared))
+
+
+def _meets_its_own_rules(task, declared: dict) -> bool:
+    """The kind's own cross-field rules (its ``check``: two spheres on one link, a stop distance
+    beyond the sensor's range) hold — what makes the drawn task a valid spec, not what is tested."""
+    refs = {}
+    for f, p in params_of(type(task)):
+        if p.refers in declared:
+            value = getattr(task, f.name)
+            named = (value,) if isinstance(value, str) else tuple(value or ())
+            refs[f.name] = tuple(d for d in declared[p.refers] if d.name in named)
+    rep = Reporter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        task.check(None, refs, rep)
+    return not rep.diagnostics
 
 
 @st.composite

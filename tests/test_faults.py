@@ -177,6 +177,6 @@ def test_a_backend_that_raises_gives_failed_and_the_fallback_and_the_next_tick_s
     step = ctl.step(state, skin)
     assert step.status is StepStatus.FAILED and "solver raised RuntimeError: Model has not been set up" in step.reason
     assert np.all(step.command == 0) and ctl.counters["solver_exceptions"] == 1 == ctl.counters["solver_failures"]
-    assert ctl.solver._warm is None and ctl.solver._active is None
+    assert ctl.solver.screened.warm is None and ctl.solver.screened.age is None
     ctl.solver.solve = solve
     assert ctl.step(state, skin).status is StepStatus.OK and calls == [1]

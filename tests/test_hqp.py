@@ -177,7 +177,7 @@ def test_small_problems_are_not_screened():
     levels = [LevelProblem(A, -np.ones(100), np.ones(100), np.zeros(100, bool), False, "limits"),
               LevelProblem(np.eye(6), np.full(6, 5.0), np.full(6, 5.0), np.ones(6, bool), False, "task")]
     solver.solve(levels, 6)
-    assert solver._active is None
+    assert solver.screened.age is None
 
 
 @pytest.mark.parametrize("x,accepted", [(np.array([0.5, 0.5]), True), (np.array([2.0, 0.0]), False)])

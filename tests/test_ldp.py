@@ -250,13 +250,13 @@ def test_the_warm_started_solve_follows_a_drifting_state(spec_name):
         assert a.status == b.status
         np.testing.assert_allclose(a.x, b.x, atol=1e-6 * (1 + np.abs(b.x).max()))
         kept += model is not None and warm.backend._kept is not None and warm.backend._kept[3] is model
-        if a.status != "ok" or warm._warm is None or warm._warm.duals is None:
+        if a.status != "ok" or warm.screened.warm is None or warm.screened.warm.duals is None:
             continue
         L, target = rows[-1].A, rows[-1].lb
         above = ev.stacked[0].shape[0] - L.shape[0]          # the rows above the last level
         A, lb, ub, eq = (r[:above] for r in ev.stacked)
         lam, x = np.zeros(above), a.x
-        lam[warm._warm.rows] = warm._warm.duals
+        lam[warm.screened.warm.rows] = warm.screened.warm.duals
         residual = (L.T @ (L @ x - target) + eps * x + A.T @ lam)
         assert np.abs(residual).max() <= 1e-6 * (1 + np.abs(L.T @ target).max())
         y = A @ x

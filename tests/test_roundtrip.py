@@ -5,6 +5,7 @@ import pytest
 from hypothesis import given, settings
 
 from lexstack.dsl import load_spec, parse_spec, to_text, to_yaml
+from lexstack.dsl import spec as S
 from lexstack.dsl.errors import SourceText
 
 from conftest import SPECS
@@ -49,3 +50,18 @@ def test_bundled_specs_round_trip(path):
 
 def test_text_and_yaml_bundles_are_the_same_controller():
     assert load_spec(SPECS / "ur5_skin.stack") == load_spec(SPECS / "ur5_skin.stack.yaml")
+
+
+@pytest.mark.filterwarnings("ignore::lexstack.dsl.SpecWarning")
+def test_every_registered_task_kind_is_drawn():
+    """The round trip's specs hold every kind the task registry knows: a new kind is fuzzed without
+    editing the strategies (they read the registry, the kind's modes and its references)."""
+    from hypothesis import HealthCheck
+    seen: set[str] = set()
+
+    @settings(max_examples=400, database=None, derandomize=True, suppress_health_check=list(HealthCheck))
+    @given(specs())
+    def draw(spec):
+        seen.update(t.KIND for _, t in spec.tasks())
+    draw()
+    assert seen == set(S.TASKS_BY_KIND), sorted(set(S.TASKS_BY_KIND) - seen)

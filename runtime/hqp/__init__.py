@@ -1,0 +1,21 @@
+"""Strict hierarchical QP (lexicographic least violation) for the control tick.
+
+Semantics (docs/runtime.md, "Hierarchy semantics and solvers"): level k minimises the squared
+violation ‖w_k‖² of its rows lb ≤ A x ≤ ub (w = A x − proj_[lb,ub](A x)) while every higher
+level keeps its optimal violation; hard levels are never relaxed.
+
+* :mod:`.rows` — a level's rows, violations, the tolerances answers are checked with;
+* :mod:`.backends` — DAQP (default) and Clarabel (reference) behind one interface, warm starts;
+* :mod:`.screened` — one QP, and the same QP screened to the recently active rows, with its memory;
+* :mod:`.cascade` — one QP per level over the minimisers of the levels above (the exact path);
+* :mod:`.solver` — :class:`HQPSolver`, which picks between them each tick.
+"""
+from lexstack.runtime.hqp.backends import (BACKENDS, ClarabelBackend, DaqpBackend, QPBackend, QPError, WarmStart,
+                                           make_backend)
+from lexstack.runtime.hqp.rows import INF, LevelProblem, finite, meets_rows, outside, violation
+from lexstack.runtime.hqp.screened import SCREEN_MIN_ROWS, SCREEN_MIN_VARIABLES
+from lexstack.runtime.hqp.solver import FailureReason, HQPResult, HQPSolver, HQPStatus
+
+__all__ = ["BACKENDS", "ClarabelBackend", "DaqpBackend", "FailureReason", "HQPResult", "HQPSolver", "HQPStatus",
+           "INF", "LevelProblem", "QPBackend", "QPError", "SCREEN_MIN_ROWS", "SCREEN_MIN_VARIABLES", "WarmStart",
+           "finite", "make_backend", "meets_rows", "outside", "violation"]

@@ -1,0 +1,268 @@
+"""The cascade: one QP per level, each over the minimisers of the levels above it.
+
+Level k minimises the squared violation ‖w_k‖² of its rows lb ≤ A x ≤ ub (w = A x − proj_[lb,ub](A x))
+while every higher level keeps its optimal violation. Every soft level is relaxed with slacks, so
+the cascade always has a solution: the hard-constrained optimum when the rows are feasible, the
+least-violation compromise when they are not. Hard levels are never relaxed; if they cannot be
+met the solve fails. Only the last level carries the damping ε‖x‖² (its x is the answer).
+
+Freezing: after level k, its rows are replaced by lb + w*_k ≤ A x ≤ ub + w*_k; the optimal slack
+vector w*_k is unique, so this is exactly the set of minimisers. Equality-only levels are frozen
+through an orthonormal basis of their row space (A x = A x*), which stays well posed when rows are
+linearly dependent.
+
+Shortcut (``optimistic``): inequality-only levels above an equality level are first assumed
+satisfiable and added as hard constraints; if the next QP is feasible that assumption was right
+(their optimal violation is 0) and one QP replaced several. Otherwise the cascade goes back and
+solves them one by one.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from lexstack.runtime.hqp.backends import QPBackend
+from lexstack.runtime.hqp.rows import INF, LevelProblem, is_definite, violation
+
+FREEZE_TOL = 1e-7   # widening of frozen inequality bounds (absolute, plus relative to the slack)
+
+
+class Feasible:
+    """The set every remaining level is solved in: x = x0 + Z y (equalities eliminated, Z orthonormal)
+    and inequalities lb ≤ A x ≤ ub."""
+
+    def __init__(self, n: int):
+        self.n = n
+        self.x0 = np.zeros(n)
+        self.Z = np.eye(n)
+        self.identity = True          # Z = I and x0 = 0: no equality eliminated yet
+        self._A: list = []
+        self._lb: list = []
+        self._ub: list = []
+
+    def copy(self) -> "Feasible":
+        c = Feasible.__new__(Feasible)
+        c.n, c.x0, c.Z, c.identity = self.n, self.x0, self.Z, self.identity
+        c._A, c._lb, c._ub = list(self._A), list(self._lb), list(self._ub)
+        return c
+
+    def add_inequalities(self, A, lb, ub) -> None:
+        if A.shape[0]:
+            self._A.append(A)
+            self._lb.append(lb)
+            self._ub.append(ub)
+
+    @property
+    def A(self):
+        return np.vstack(self._A) if self._A else np.zeros((0, self.n))
+
+    @property
+    def lb(self):
+        return np.concatenate(self._lb) if self._lb else np.zeros(0)
+
+    @property
+    def ub(self):
+        return np.concatenate(self._ub) if self._ub else np.zeros(0)
+
+    def add_equalities(self, A, b, tol: float = 1e-9) -> bool:
+        """Restrict to A x = b; False if that is inconsistent with the current equalities."""
+        if A.shape[0] == 0 or self.Z.shape[1] == 0:
+            return A.shape[0] == 0 or np.allclose(A @ self.x0, b, atol=1e-7 * (1 + np.abs(b).max()))
+        AZ = A @ self.Z
+        r = b - A @ self.x0
+        k, p = AZ.shape
+        if k <= p:
+            # full row rank (the usual case): a complete QR of (AZ)ᵀ gives both the least-norm
+            # solution and the null space, at a fraction of an SVD's cost
+            Q, R = np.linalg.qr(AZ.T, mode="complete")
+            d = np.abs(np.diag(R[:k, :k]))
+            if d.size and d.min() > tol * max(1.0, d.max()):
+                y = Q[:, :k] @ np.linalg.solve(R[:k, :k].T, r)
+                self.x0 = self.x0 + self.Z @ y
+                self.Z = self.Z @ Q[:, k:]
+                self.identity = False
+                return True
+        U, s, Vt = np.linalg.svd(AZ, full_matrices=True)
+        rank = int(np.sum(s > tol * max(1.0, s[0] if s.size else 1.0)))
+        y = Vt[:rank].T @ ((U[:, :rank].T @ r) / s[:rank]) if rank else np.zeros(self.Z.shape[1])
+        if np.abs(AZ @ y - r).max(initial=0.0) > 1e-7 * (1 + np.abs(b).max(initial=0.0)):
+            return False
+        self.x0 = self.x0 + self.Z @ y
+        self.Z = self.Z @ Vt[rank:].T
+        self.identity = False
+        return True
+
+    def reduced(self):
+        """Inequalities in y: lb − A x0 ≤ (A Z) y ≤ ub − A x0."""
+        A, lb, ub = self.A, self.lb, self.ub
+        if self.identity:
+            return A, lb, ub
+        off = A @ self.x0
+        return A @ self.Z, lb - off, ub - off
+
+
+
+class Cascade:
+    """The cascade of QPs on one backend. :meth:`solve` returns (x, status, message): x None when
+    the hard levels cannot be met, status "relaxed" after a numerical stall (else ""); it raises
+    QPError when the backend fails. :attr:`solves` counts the QPs of the last :meth:`solve`."""
+
+    def __init__(self, backend: QPBackend, damping: float, optimistic: bool):
+        self.backend = backend
+        self.damping = damping
+        self.optimistic = optimistic
+        self.solves = 0
+
+    def solve(self, levels: list[LevelProblem], n: int):
+        """The hierarchy's solution over ``levels`` (rows that bound nothing already dropped)."""
+        self.solves = 0
+        return self._cascade(levels, n)
+
+    def _cascade(self, levels: list[LevelProblem], n: int):
+        feas = Feasible(n)
+        pending: list[LevelProblem] = []
+        x = None
+        last_soft = max((i for i, lv in enumerate(levels) if not lv.hard), default=-1)
+        for k, level in enumerate(levels):
+            if level.hard:
+                eq = level.eq
+                feas.add_inequalities(level.A[~eq], level.lb[~eq], level.ub[~eq])
+                if not feas.add_equalities(level.A[eq], level.lb[eq]):
+                    return None, "", f"hard level '{level.name}' is infeasible (inconsistent equalities)"
+                continue
+            if self.optimistic and k != last_soft and not level.eq.any():
+                pending.append(level)
+                continue
+            trial = feas.copy()
+            for p in pending:
+                trial.add_inequalities(p.A, p.lb, p.ub)
+            is_last = k == last_soft
+            sol = self._level(level, trial, is_last)
+            if sol is None and pending:
+                for p in pending:
+                    solp = self._level(p, feas, False)
+                    if solp is None:
+                        return self._stalled(x, feas, p)
+                    self._freeze(feas, p, *solp)
+                    x = solp[0]
+                pending = []
+                sol = self._level(level, feas, is_last)
+            elif sol is not None:
+                if not is_last:
+                    for p in pending:   # their optimal violation is zero: freeze them as met
+                        self._freeze(feas, p, sol[0], np.zeros(p.A.shape[0]))
+                pending = []
+            if sol is None:
+                return self._stalled(x, feas, level)
+            x = sol[0]
+            if not is_last:
+                self._freeze(feas, level, *sol)
+        if x is None or last_soft < 0:
+            x = self._min_norm(feas)
+            if x is None:
+                return None, "", "hard constraints infeasible"
+        return x, "", ""
+
+    def _min_norm(self, feas: Feasible) -> np.ndarray | None:
+        """argmin ½‖x‖² over ``feas``."""
+        Ai, li, ui = feas.reduced()
+        Z, x0 = feas.Z, feas.x0
+        r = Z.shape[1]
+        self.solves += 1
+        if r == 0:
+            A, lb, ub = feas.A, feas.lb, feas.ub
+            inside = A.shape[0] == 0 or (np.all(A @ x0 >= lb - 1e-9 * (1 + np.abs(lb)))
+                                         and np.all(A @ x0 <= ub + 1e-9 * (1 + np.abs(ub))))
+            return x0.copy() if inside else None
+        f = Z.T @ x0
+        y = -f
+        if Ai.shape[0] == 0 or (np.all(Ai @ y >= li - 1e-12) and np.all(Ai @ y <= ui + 1e-12)):
+            return x0 + Z @ y
+        y, ok = self.backend.solve(np.eye(r), f, Ai, li, ui, np.zeros(Ai.shape[0], bool), definite=True)
+        return x0 + Z @ y if ok else None
+
+    def _stalled(self, x, feas: Feasible, level: LevelProblem):
+        """A QP over a set that contains the previous level's solution reported infeasibility.
+
+        That can only be round-off (the set holds x by construction); the previous
+        solution is kept — it is optimal for every level above — and the result says so.
+        With no previous solution the hard levels are infeasible.
+        """
+        if x is None:
+            return None, "", f"hard constraints infeasible while solving level '{level.name}'"
+        return x, "relaxed", f"numerical stall at level '{level.name}': kept the solution of the level above"
+
+    def _level(self, level: LevelProblem, feas: Feasible, last: bool):
+        """Solve one level over ``feas``: returns (x, w) or None if the QP is infeasible.
+
+        Only the last level carries the damping ε‖x‖² (its x is the answer); the others
+        need only their optimal slack, which damping would bias, so they are solved
+        undamped (semidefinite).
+        """
+        Ai, li, ui = feas.reduced()
+        Z, x0 = feas.Z, feas.x0
+        r = Z.shape[1]
+        m = level.A.shape[0]
+        self.solves += 1
+        if r == 0:
+            x = x0.copy()
+            if Ai.shape[0] and (np.any(feas.A @ x < feas.lb - 1e-6) or np.any(feas.A @ x > feas.ub + 1e-6)):
+                return None
+            return x, violation(level, x)
+        AZ = level.A if feas.identity else level.A @ Z
+        eps = self.damping if last else 0.0
+        if m == 0 or level.eq.all():
+            b = level.lb if feas.identity else level.lb - level.A @ x0
+            H = AZ.T @ AZ + eps * np.eye(r)
+            f = -AZ.T @ b if feas.identity else -AZ.T @ b + eps * (Z.T @ x0)
+            # the unconstrained least-squares point first: exact, and usually inside the inequalities
+            if eps > 0:
+                y = np.linalg.solve(H, -f)
+            else:
+                y = np.linalg.lstsq(AZ, b, rcond=None)[0] if m else np.zeros(r)
+            if Ai.shape[0] == 0 or (np.all(Ai @ y >= li - 1e-12) and np.all(Ai @ y <= ui + 1e-12)):
+                return (y if feas.identity else x0 + Z @ y), None
+            if m and np.abs(AZ @ y - b).max() <= 1e-10 * (1 + np.abs(b).max()):
+                # the equalities are consistent: if they can be met inside the inequalities the
+                # level's optimum is exactly zero — check that first, as hard equalities
+                exact = feas.copy()
+                if exact.add_equalities(level.A, level.lb):
+                    xe = self._min_norm(exact)
+                    if xe is not None:
+                        return xe, None
+            y, ok = self.backend.solve(H, f, Ai, li, ui, np.zeros(Ai.shape[0], bool),
+                                       definite=last or is_definite(H))
+            if not ok:
+                return None
+            x = y if feas.identity else x0 + Z @ y
+            return x, None
+        # slack form: z = (y, w), min ½‖w‖² + ½ε‖x‖², lb ≤ A x − w ≤ ub
+        off = level.A @ x0
+        H = np.diag(np.concatenate([np.full(r, eps), np.ones(m)]))
+        f = np.concatenate([eps * (Z.T @ x0), np.zeros(m)])
+        Az = np.block([[Ai, np.zeros((Ai.shape[0], m))], [AZ, -np.eye(m)]])
+        lz = np.concatenate([li, level.lb - off])
+        uz = np.concatenate([ui, level.ub - off])
+        ez = np.concatenate([np.zeros(Ai.shape[0], bool), level.eq])
+        z, ok = self.backend.solve(H, f, Az, lz, uz, ez, definite=last)
+        if not ok:
+            return None
+        x = x0 + Z @ z[:r]
+        return x, None
+
+    def _freeze(self, feas: Feasible, level: LevelProblem, x: np.ndarray, w: np.ndarray | None) -> None:
+        """Restrict ``feas`` to the minimisers of ``level`` (its optimal slack ``w``, reached at ``x``)."""
+        if level.A.shape[0] == 0:
+            return
+        if w is None:
+            w = violation(level, x)
+        eq = level.eq
+        if eq.any():
+            # equality rows (or the whole row space of an equality level): A x = A x*
+            feas.add_equalities(level.A[eq], level.A[eq] @ x)
+        ineq = ~eq
+        if ineq.any():
+            wi = w[ineq]
+            tol = FREEZE_TOL * (1.0 + np.abs(wi))
+            lb = np.where(level.lb[ineq] > -INF, level.lb[ineq] + wi - tol, -INF)
+            ub = np.where(level.ub[ineq] < INF, level.ub[ineq] + wi + tol, INF)
+            feas.add_inequalities(level.A[ineq], lb, ub)

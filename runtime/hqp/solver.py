@@ -1,0 +1,245 @@
+"""The hierarchy solver a controller ticks: one QP when the stack's shape and this tick's rows allow
+it, the cascade otherwise, and a second cascade on the backup backend when the first one's
+backend fails.
+
+One QP: the last level holds only equalities, every soft level above it only inequalities, and
+they can all be met — then they (and the hard levels) are constraints of the last level's
+least-squares QP, solved screened on large problems (:mod:`.screened`) and in least-distance form
+when the compiled stack gives the factor of its objective. When that QP is infeasible (a soft
+level above the last cannot be met) the cascade (:mod:`.cascade`) gives the least-violation
+compromise.
+"""
+from __future__ import annotations
+
+import enum
+import time
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from lexstack.runtime.hqp.backends import QPBackend, QPError, make_backend
+from lexstack.runtime.hqp.cascade import Cascade
+from lexstack.runtime.hqp.rows import LevelProblem, prune, violation
+from lexstack.runtime.hqp.screened import SCREEN_MIN_ROWS, SCREEN_MIN_VARIABLES, ScreenedQP, solve_one
+
+
+class HQPStatus(str, enum.Enum):
+    """What a hierarchy solve reached (equal to its value's string: ``status == "ok"`` holds)."""
+
+    OK = "ok"              #: every level above the last is met (the last is an objective)
+    RELAXED = "relaxed"    #: a level above the last could not be met: the least-violation compromise
+    FAILED = "failed"      #: a hard level cannot be met or the QP solver failed; no x
+
+
+class FailureReason(str, enum.Enum):
+    """Why a solve FAILED."""
+
+    HARD_INFEASIBLE = "hard_infeasible"    #: the hard rows cannot be met
+    QP_ERROR = "qp_error"                  #: the backend (and the backup) failed
+
+
+@dataclass
+class HQPResult:
+    """Solution of one hierarchy solve: ``x`` (n, None when FAILED), its status, ‖w_k‖² per level
+    (``violations``), the QPs it took, its time [s], a message, whether the cascade stalled
+    numerically (it then kept the solution of the level above), and why it FAILED."""
+
+    x: np.ndarray | None
+    status: HQPStatus
+    violations: list[float]
+    qp_solves: int
+    solve_time: float
+    message: str = ""
+    stalled: bool = False
+    reason: FailureReason | None = None
+
+
+class _OneQPShape(NamedTuple):
+    """What the one-QP path decides once per structure of levels (:meth:`HQPSolver._shape`)."""
+
+    key: tuple
+    shape_ok: bool
+    screen: bool
+    rows_above: tuple | None        # (A, lb, ub, eq) of the rows above the last level, views of ``stacked``
+    damping: np.ndarray
+
+
+class HQPSolver:
+    """The hierarchy's solution a tick (module docstring). ``backup``: the backend a second cascade
+    runs on when the main backend fails (counted in :attr:`backup_solves`), None for none."""
+
+    def __init__(self, backend: str | QPBackend = "daqp", damping: float = 1e-8, optimistic: bool = True,
+                 backup: str | None = "clarabel", screening: bool = True):
+        main = make_backend(backend) if isinstance(backend, str) else backend
+        self.damping = damping
+        self.optimistic = optimistic
+        #: solve the one-QP path with the previous tick's active rows first (:mod:`.screened`)
+        self.screening = screening
+        self.cascade = Cascade(main, damping, optimistic)
+        self.backup_cascade = (Cascade(make_backend(backup), damping, optimistic)
+                               if backup is not None and backup != main.name else None)
+        self.screened = ScreenedQP()
+        self.backup_solves = 0       # solves the main backend failed and the backup cascade solved
+        self._shape_memo: _OneQPShape | None = None
+
+    @property
+    def backend(self) -> QPBackend:
+        """The main backend (the one QP and the first cascade)."""
+        return self.cascade.backend
+
+    @backend.setter
+    def backend(self, backend: QPBackend) -> None:
+        self.cascade = Cascade(backend, self.damping, self.optimistic)
+        self.forget()
+
+    @property
+    def backup(self) -> QPBackend | None:
+        return None if self.backup_cascade is None else self.backup_cascade.backend
+
+    @backup.setter
+    def backup(self, backend: QPBackend | None) -> None:
+        self.backup_cascade = None if backend is None else Cascade(backend, self.damping, self.optimistic)
+
+    @property
+    def name(self) -> str:
+        return self.backend.name
+
+    def forget(self) -> None:
+        """Drop everything kept from earlier ticks (the screened QP's active rows, warm start and
+        held rows, the one-QP shape): the next solve starts cold. After a backend raised, its
+        kept state may be what made it raise."""
+        self.screened.forget()
+        self._shape_memo = None
+
+    def solve(self, levels: list[LevelProblem], n: int, stacked=None, normal=None, factor=None,
+              factor_linear=None) -> HQPResult:
+        """The hierarchy's solution. ``stacked`` — optionally (A, lb, ub, eq) of every level's rows
+        one after the other, of which ``levels`` are consecutive row blocks (what a compiled stack
+        evaluates to): the one-QP path then reads the rows above the last level without copying.
+        ``normal`` — optionally (LᵀL, Lᵀb) of the last level's rows L x = b, already computed
+        (a compiled stack's :meth:`~lexstack.compiler.stack.CompiledStack.normal_equations`).
+        ``factor`` — optionally, with ``normal``, R⁻¹ (n×n upper triangular) for LᵀL + ε I = RᵀR,
+        ε this solver's :attr:`damping` (a compiled stack's evaluator's ``factor``, where its
+        ``factor_usable``; :func:`lexstack.compiler.ldp.factor_usable` tests another): the one-QP
+        path is then solved in least-distance form u = R x; ``factor_linear`` — optionally its
+        linear term −R⁻ᵀLᵀb, already computed (the evaluator's)."""
+        t0 = time.perf_counter()
+        solves = 0              # QPs so far: the one-QP attempt's count too when the cascade follows
+        if self.optimistic:
+            fast, solves = self._single_qp(levels, n, t0, stacked, normal, factor, factor_linear)
+            if fast is not None:
+                return fast
+        pruned = [prune(lv) for lv in levels]
+        try:
+            x, stall, msg = self.cascade.solve(pruned, n)
+            solves += self.cascade.solves
+        except QPError as exc:
+            solves += self.cascade.solves
+            if self.backup_cascade is None:
+                return self._failed(t0, solves, str(exc), FailureReason.QP_ERROR)
+            # the whole cascade again on the backup backend (a QP failure is rare: cycling or
+            # iteration limits of the active set); counted so a run reports it
+            try:
+                x, stall, msg = self.backup_cascade.solve(pruned, n)
+            except QPError as exc2:
+                return self._failed(t0, solves + self.backup_cascade.solves,
+                                    f"{exc}; backup {self.backup.name}: {exc2}", FailureReason.QP_ERROR)
+            solves += self.backup_cascade.solves
+            self.backup_solves += 1
+            msg = f"{self.backend.name} failed ({exc}); solved with {self.backup.name}"
+        if x is None:
+            return self._failed(t0, solves, msg, FailureReason.HARD_INFEASIBLE)
+        viols = []
+        for lv in levels:
+            w = violation(lv, x)
+            viols.append(float(w @ w))
+        last = max((i for i, lv in enumerate(levels) if not lv.hard), default=-1)
+        met = all(v <= 1e-10 for i, v in enumerate(viols) if i != last)
+        status = HQPStatus.OK if met and not stall else HQPStatus.RELAXED
+        return HQPResult(x, status, viols, solves, time.perf_counter() - t0, msg, bool(stall))
+
+    @staticmethod
+    def _failed(t0: float, solves: int, message: str, reason: FailureReason) -> HQPResult:
+        return HQPResult(None, HQPStatus.FAILED, [], solves, time.perf_counter() - t0, message, reason=reason)
+
+    def _shape(self, levels: list[LevelProblem], n: int, stacked) -> _OneQPShape:
+        """Whether the one-QP path applies, whether it is screened, the views of the rows above the
+        last level and the damping ε I. They depend only on the levels' structure — their row
+        counts and equality marks and the stacked buffers — so they are decided once per
+        structure; the key holds the marks' contents, not the arrays' identity."""
+        above = levels[:-1]
+        key = (n, tuple((lv.A.shape[0], lv.hard, lv.eq.tobytes()) for lv in levels),
+               None if stacked is None else tuple((a.__array_interface__["data"][0], a.shape) for a in stacked))
+        memo = self._shape_memo
+        if memo is not None and memo.key == key:
+            return memo
+        last = levels[-1]
+        shape_ok = not (last.hard or not last.eq.all() or any(not lv.hard and lv.eq.any() for lv in above))
+        r = sum(lv.A.shape[0] for lv in above)
+        rows_above = tuple(a[:r] for a in stacked) if above and stacked is not None else None
+        memo = self._shape_memo = _OneQPShape(
+            key, shape_ok, screen=self.screening and n >= SCREEN_MIN_VARIABLES and r >= SCREEN_MIN_ROWS,
+            rows_above=rows_above, damping=np.diag(np.full(n, self.damping)))
+        return memo
+
+    def _single_qp(self, levels: list[LevelProblem], n: int, t0: float, stacked=None,
+                   normal=None, factor=None, factor_linear=None) -> tuple[HQPResult | None, int]:
+        """The common case in one QP (module docstring), and the QPs it took. The result is None (go
+        through the cascade) when that QP is infeasible or the stack has another shape."""
+        if not levels:
+            return None, 0
+        memo = self._shape(levels, n, stacked)
+        if not memo.shape_ok:
+            return None, 0
+        above = levels[:-1]
+        A, lb, ub, eq = memo.rows_above if memo.rows_above is not None else _rows(above, n)
+        # rows that bound nothing (both bounds infinite) stay: the backends ignore them (DAQP reads
+        # a bound beyond its infinity as none, Clarabel's cones skip them)
+        L, b = levels[-1].A, levels[-1].lb
+        H, f, factor = self._objective(L, b, memo.damping, normal, factor, factor_linear)
+        screened = memo.screen
+        try:
+            if screened:
+                x = self.screened.solve(self.backend, H, f, A, lb, ub, eq, factor)
+            else:
+                x = solve_one(self.backend, H, f, A, lb, ub, eq, factor=factor)
+        except QPError:
+            x = None
+        solves = self.screened.solves if screened else 1
+        if x is None:
+            return None, solves
+        w = L.dot(x)
+        w -= b
+        return HQPResult(x, HQPStatus.OK, [0.0] * len(above) + [float(w.dot(w))], solves,
+                         time.perf_counter() - t0), solves
+
+    def _objective(self, L, b, damping, normal, factor, factor_linear):
+        """(H, f, factor) of the last level's least squares ½‖L x − b‖² + ½ε‖x‖²: in least-distance
+        form (H None, f = −R⁻ᵀLᵀb) when the factor is given and the backend gains from it, else
+        H = LᵀL + ε I from the normal equations when given, else from L."""
+        if normal is not None and factor is not None and self.backend.least_distance:
+            if factor_linear is not None:
+                return None, factor_linear, factor
+            f = normal[1].dot(factor)
+            np.negative(f, out=f)
+            return None, f, factor
+        if normal is not None:
+            return np.add(normal[0], damping), np.negative(normal[1]), None
+        # ndarray.dot rather than @: the same product, with less call overhead on small matrices
+        H = L.T.dot(L)
+        H += damping
+        f = b.dot(L)
+        np.negative(f, out=f)
+        return H, f, None
+
+
+def _rows(above: list[LevelProblem], n: int) -> tuple:
+    """(A, lb, ub, eq) of the levels ``above`` one after the other."""
+    if not above:
+        return np.zeros((0, n)), np.zeros(0), np.zeros(0), np.zeros(0, dtype=bool)
+    if len(above) == 1:
+        lv = above[0]
+        return lv.A, lv.lb, lv.ub, lv.eq
+    return (np.vstack([lv.A for lv in above]), np.concatenate([lv.lb for lv in above]),
+            np.concatenate([lv.ub for lv in above]), np.concatenate([lv.eq for lv in above]))
