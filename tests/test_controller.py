@@ -128,9 +128,9 @@ def test_load_takes_spec_text_and_from_compiled(tmp_path):
 
 
 def test_failed_steps_carry_the_problem():
-    from lexstack.runtime.hqp import QPError
+    from lexstack.runtime.hqp import QPBackend, QPError
 
-    class Broken:
+    class Broken(QPBackend):
         name = "broken"
 
         def solve(self, *a, **kw):

@@ -8,7 +8,7 @@ import pytest
 
 from lexstack.dsl.scenario import SensorFault
 from lexstack.runtime.loading import prepare
-from lexstack.runtime.hqp import QPError
+from lexstack.runtime.hqp import QPBackend, QPError
 from lexstack.runtime.loop import RunOptions, Simulation
 
 from conftest import SPECS
@@ -37,7 +37,9 @@ def test_sensor_faults_trigger_the_hold_fallback():
     assert not ((t > 2.0) & (t < 2.02)).any()
 
 
-class _Broken:
+class _Broken(QPBackend):
+    """A backend (the interface's defaults for the rest) whose solves fail in bursts."""
+
     name = "broken"
 
     def __init__(self, every: int, burst: int = 4):

@@ -20,19 +20,25 @@ PROXIMAL_MAX_VARIABLES = 24   # semidefinite QPs up to this size are solved exac
 # DAQP eliminates the equality rows before its active set from this many on: the humanoid's one
 # QP (18 dynamics and contact equalities, 62 variables) 165 -> 111 µs CPU per solve, same x to 1e-7
 EQ_REDUCTION_MIN_ROWS = 6
+#: the active-set iterations a kept DAQP model may take in a single warm-started attempt (WarmStart.once)
+ONCE_ITERATIONS = 60
 
 
 class WarmStart:
     """Where a QP's next solve starts: the multipliers ``duals`` (one per row, DAQP's sign: > 0 at
     the upper bound, < 0 at the lower, 0 inactive; None: no guess) of the rows ``rows`` (the
     caller's index of them, or None) at the last solve. A backend reads ``duals`` as its guess
-    and leaves its answer's there."""
+    and leaves its answer's there. ``once``: a started solve that does not end at an optimum is not
+    solved again from nothing; the backend reports it not feasible and sets ``gave_up`` (for a
+    caller that has a cheaper way to tell, e.g. the least-violation QP of a relaxed tick)."""
 
-    __slots__ = ("rows", "duals")
+    __slots__ = ("rows", "duals", "once", "gave_up")
 
-    def __init__(self, rows: np.ndarray | None = None, duals: np.ndarray | None = None):
+    def __init__(self, rows: np.ndarray | None = None, duals: np.ndarray | None = None, once: bool = False):
         self.rows = rows
         self.duals = duals
+        self.once = once
+        self.gave_up = False
 
 
 def moved(start: WarmStart | None, rows: np.ndarray, m: int) -> np.ndarray | None:
@@ -78,6 +84,18 @@ class QPBackend(abc.ABC):
         A backend whose setup factorises H may skip that here."""
         return self.solve(np.eye(f.shape[0]), f, A, lb, ub, eq, True, check, start)
 
+    def solve_bounded(self, H, f, A, lb, ub, eq, iterations: int,
+                      start: WarmStart | None = None) -> np.ndarray | None:
+        """One attempt at a positive definite QP within ``iterations`` of an iterative method, with no
+        retry: x when it ends at an optimum that meets every row (ACCEPT_TOL), else None — for a
+        caller that has its own fallback. ``start`` as in :meth:`solve`. A backend with no such
+        bound solves as :meth:`solve` does (a failure there is None too)."""
+        try:
+            x, ok = self.solve(H, f, A, lb, ub, eq, True, True, start)
+        except QPError:
+            return None
+        return x if ok else None
+
 
 class DaqpBackend(QPBackend):
     name = "daqp"
@@ -90,13 +108,14 @@ class DaqpBackend(QPBackend):
     _PROX = ((0.0, {"eps_prox": 1e-3, "eta_prox": 1e-12}), (0.0, {"eps_prox": 1e-2, "eta_prox": 1e-10}))
     _TIKHONOV = ((1e-9, {}), (1e-7, {}))
     _DEFINITE = ((0.0, {}), (1e-7, {}))
-    # settings of every call (never modified: _attempts merges its extras into a new dict)
-    _PLAIN = {"primal_tol": 1e-9, "iter_limit": 5000, "eps_prox": 0.0}
-    _REDUCING = {**_PLAIN, "eq_reduction": 1}
-    _KEEPING = {**_PLAIN, "eq_reduction": -1}
-
-    def __init__(self):
+    def __init__(self, iter_limit: int = 5000):
+        """``iter_limit``: DAQP's active-set iterations a solve may take (then it counts as failed and
+        the next attempt, regularised, follows)."""
         import daqp
+        # settings of every call (never modified: _attempts merges its extras into a new dict)
+        self._plain = {"primal_tol": 1e-9, "iter_limit": int(iter_limit), "eps_prox": 0.0}
+        self._reducing = {**self._plain, "eq_reduction": 1}
+        self._keeping = {**self._plain, "eq_reduction": -1}
         self._daqp = daqp
         self._structure = None      # (eq, least-distance, sense, settings) of the last read-only eq array seen
         self._eye = np.eye(0)       # the identity H of least-distance problems, of the last size asked
@@ -115,9 +134,9 @@ class DaqpBackend(QPBackend):
         sense = eq.astype(np.intc)
         sense *= 5                               # DAQP: 5 marks an equality row
         if ldp:
-            settings = self._KEEPING
+            settings = self._keeping
         else:
-            settings = self._REDUCING if np.count_nonzero(eq) >= EQ_REDUCTION_MIN_ROWS else self._PLAIN
+            settings = self._reducing if np.count_nonzero(eq) >= EQ_REDUCTION_MIN_ROWS else self._plain
         if not eq.flags.writeable:
             self._structure = (eq, ldp, sense, settings)
         return sense, settings
@@ -136,10 +155,25 @@ class DaqpBackend(QPBackend):
             # a started solve can end nowhere, "infeasible" included: solved again from nothing
             self._kept = None
             start.duals = None
+            if start.once:
+                start.gave_up = True
+                return None, False
         return self._solve(self._eye, f, A, lb, ub, eq, True, check, True, start)
 
     def solve(self, H, f, A, lb, ub, eq, definite=True, check=True, start=None):
         return self._solve(H, f, A, lb, ub, eq, definite, check, False, start)
+
+    def solve_bounded(self, H, f, A, lb, ub, eq, iterations, start=None):
+        sense, settings = self._settings(eq, False)
+        guess = start.duals if start is not None else None
+        extra = {"dual_start": _startable(guess, lb, ub)} if guess is not None else {}
+        x, _, flag, info = self._daqp.solve(np.ascontiguousarray(H), np.ascontiguousarray(f), np.ascontiguousarray(A),
+                                            ub, lb, sense, **{**settings, "iter_limit": int(iterations)}, **extra)
+        if flag in (1, 2) and x.shape == f.shape and meets_rows(x, A, lb, ub, ACCEPT_TOL):
+            _report(start, info["lam"])
+            return x
+        _report(start, None)
+        return None
 
     def _solve(self, H, f, A, lb, ub, eq, definite, check, ldp, start=None):
         n = H.shape[0]
@@ -161,6 +195,10 @@ class DaqpBackend(QPBackend):
             else:
                 x, _, flag, info = self._daqp.solve(np.ascontiguousarray(H), fc, Ac, ub, lb, sense, **settings)
             lam = info["lam"]
+            if guess is not None and not (flag in (1, 2) and finite(x)) and start.once:
+                start.gave_up = True
+                _report(start, None)
+                return None, False
             if guess is not None and not (flag in (1, 2) and finite(x)):
                 # a started solve can end nowhere, "infeasible" included: solved again from nothing
                 x, flag, lam = self._attempts(self._DEFINITE, H, fc, Ac, ub, lb, sense, settings)
@@ -220,6 +258,10 @@ class DaqpBackend(QPBackend):
                 self._kept = None
                 return None, int(setup_flag), None
             self._kept = (eq, A.shape, infinite, model)
+        # a single attempt (WarmStart.once) stops early: a warm start that has not ended within
+        # ONCE_ITERATIONS is not the usual tick (1-10 iterations on Talos), and the caller has a
+        # cheaper way to tell than letting an infeasible QP run to DAQP's verdict
+        model.settings = {**self._keeping, "iter_limit": ONCE_ITERATIONS} if start.once else self._keeping
         x, _, flag, info = model.solve()
         return x, flag, info["lam"]
 

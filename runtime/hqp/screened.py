@@ -59,11 +59,12 @@ class ScreenedQP:
         """The next solve starts cold (all rows, no guess of the multipliers)."""
         self.age = self.warm = self.held = None
 
-    def solve(self, backend: QPBackend, H, f, A, lb, ub, eq, factor=None) -> np.ndarray | None:
+    def solve(self, backend: QPBackend, H, f, A, lb, ub, eq, factor=None, once: bool = False) -> np.ndarray | None:
         """The QP's solution from the equalities and the rows active at a recent solve, adding the
         rows it violates until it meets them all; None if infeasible. ``factor`` as in
         :func:`solve_one`. Rows that come and go (a foot corner's friction rows) stay in for
-        SCREEN_HOLD solves."""
+        SCREEN_HOLD solves. ``once``: a warm-started solve that does not end at an optimum gives
+        None at once (:class:`WarmStart`), the memory kept."""
         m = A.shape[0]
         self.solves = 0
         if self.age is None or self.age.shape != (m,):    # no history: every row, and no guess
@@ -76,8 +77,11 @@ class ScreenedQP:
             use |= eq
         while True:
             sub, start = self._sub_problem(use, H, f, A, lb, ub, eq)
+            start.once, start.gave_up = once, False
             self.solves += 1
             x = solve_one(backend, *sub, check=False, factor=factor, start=start)
+            if x is None and start.gave_up:
+                return None
             if x is None:           # a relaxation is infeasible: so is the whole QP
                 self.age = None
                 return None

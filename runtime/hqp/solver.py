@@ -18,8 +18,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from lexstack.runtime.hqp.backends import QPBackend, QPError, make_backend
+from lexstack.runtime.hqp.backends import QPBackend, QPError, WarmStart, make_backend
 from lexstack.runtime.hqp.cascade import Cascade
+from lexstack.runtime.hqp.relaxed import MET, LeastViolation, relax, starting_duals
 from lexstack.runtime.hqp.rows import LevelProblem, prune, violation
 from lexstack.runtime.hqp.screened import SCREEN_MIN_ROWS, SCREEN_MIN_VARIABLES, ScreenedQP, solve_one
 
@@ -80,6 +81,8 @@ class HQPSolver:
         self.backup_cascade = (Cascade(make_backend(backup), damping, optimistic)
                                if backup is not None and backup != main.name else None)
         self.screened = ScreenedQP()
+        self.least_violation = LeastViolation()
+        self._relaxed_last = False                 # the last tick relaxed (which QP comes first: _fast)
         self.backup_solves = 0       # solves the main backend failed and the backup cascade solved
         self._shape_memo: _OneQPShape | None = None
 
@@ -110,7 +113,9 @@ class HQPSolver:
         held rows, the one-QP shape): the next solve starts cold. After a backend raised, its
         kept state may be what made it raise."""
         self.screened.forget()
+        self.least_violation.forget()
         self._shape_memo = None
+        self._relaxed_last = False
 
     def solve(self, levels: list[LevelProblem], n: int, stacked=None, normal=None, factor=None,
               factor_linear=None) -> HQPResult:
@@ -127,9 +132,11 @@ class HQPSolver:
         t0 = time.perf_counter()
         solves = 0              # QPs so far: the one-QP attempt's count too when the cascade follows
         if self.optimistic:
-            fast, solves = self._single_qp(levels, n, t0, stacked, normal, factor, factor_linear)
+            fast, solves = self._fast(levels, n, t0, stacked, normal, factor, factor_linear)
             if fast is not None:
+                self._relaxed_last = fast.status is HQPStatus.RELAXED
                 return fast
+        self._relaxed_last = False
         pruned = [prune(lv) for lv in levels]
         try:
             x, stall, msg = self.cascade.solve(pruned, n)
@@ -154,10 +161,52 @@ class HQPSolver:
         for lv in levels:
             w = violation(lv, x)
             viols.append(float(w @ w))
-        last = max((i for i, lv in enumerate(levels) if not lv.hard), default=-1)
-        met = all(v <= 1e-10 for i, v in enumerate(viols) if i != last)
-        status = HQPStatus.OK if met and not stall else HQPStatus.RELAXED
-        return HQPResult(x, status, viols, solves, time.perf_counter() - t0, msg, bool(stall))
+        return HQPResult(x, _status(levels, viols, bool(stall)), viols, solves, time.perf_counter() - t0, msg,
+                         bool(stall))
+
+    def _fast(self, levels, n, t0, stacked, normal, factor, factor_linear) -> tuple[HQPResult | None, int]:
+        """The one QP, or the relaxed tick's two (:mod:`.relaxed`) when it is infeasible; (None, the QPs
+        tried) when the cascade must decide. After a relaxed tick the least violation comes first:
+        proving the one QP infeasible costs more (~1 ms on Talos) than the least-violation QP, and when
+        that finds every level met the one QP follows as on any tick — the same QP either way."""
+        if self._relaxed_last:
+            return self._relaxed_qp(levels, n, t0, stacked, normal, factor, factor_linear)
+        fast, solves = self._single_qp(levels, n, t0, stacked, normal, factor, factor_linear, once=True)
+        if fast is None and solves:
+            # the one QP was tried and is infeasible (or its warm start ended nowhere, which on Talos is
+            # how a relaxed tick shows: proving it costs DAQP ~2 ms): the least-violation QP tells
+            fast, more = self._relaxed_qp(levels, n, t0, stacked, normal, factor, factor_linear)
+            solves += more
+        return fast, solves
+
+    def _relaxed_qp(self, levels: list[LevelProblem], n: int, t0: float, stacked, normal, factor,
+                    factor_linear) -> tuple[HQPResult | None, int]:
+        """The relaxed tick in two QPs (:mod:`.relaxed`): the least violation of the level that cannot
+        be met, then the one QP with it frozen there (with H: in least-distance form the frozen rows'
+        thin band reads as infeasible); the one QP as it is when every level is met; (None, its QPs)
+        when the cascade must decide."""
+        memo = self._shape(levels, n, stacked)
+        if not memo.shape_ok:
+            return None, 0
+        rows = memo.rows_above if memo.rows_above is not None else _rows(levels[:-1], n)
+        frozen = relax(self.backend, self.least_violation, levels, rows)
+        solves = self.least_violation.solves
+        if frozen is None:
+            return None, solves
+        if not frozen[2]:
+            result, more = self._single_qp(levels, n, t0, stacked, normal, factor, factor_linear)
+            if result is not None:
+                result.qp_solves += solves
+            return result, solves + more
+        guess = starting_duals(self.least_violation, rows[0].shape[0])
+        if guess is not None:
+            self.screened.warm = WarmStart(np.arange(guess.shape[0]), guess)
+        result, more = self._single_qp(levels, n, t0, stacked, normal, None, None, bounds=frozen[:2])
+        if result is None:
+            return None, solves + more
+        viols = [float(w.dot(w)) for w in (violation(lv, result.x) for lv in levels)]
+        status = _status(levels, viols, False)
+        return HQPResult(result.x, status, viols, solves + more, time.perf_counter() - t0), solves + more
 
     @staticmethod
     def _failed(t0: float, solves: int, message: str, reason: FailureReason) -> HQPResult:
@@ -184,9 +233,12 @@ class HQPSolver:
         return memo
 
     def _single_qp(self, levels: list[LevelProblem], n: int, t0: float, stacked=None,
-                   normal=None, factor=None, factor_linear=None) -> tuple[HQPResult | None, int]:
-        """The common case in one QP (module docstring), and the QPs it took. The result is None (go
-        through the cascade) when that QP is infeasible or the stack has another shape."""
+                   normal=None, factor=None, factor_linear=None, bounds=None,
+                   once: bool = False) -> tuple[HQPResult | None, int]:
+        """The common case in one QP (module docstring), and the QPs it took (0: the stack has another
+        shape). The result is None when that QP is infeasible or not tried. ``bounds``: (lb, ub) of the
+        rows above the last level in place of theirs (the relaxed tick's frozen levels). ``once``: a
+        warm start that ends nowhere gives None at once (the least-violation QP then tells)."""
         if not levels:
             return None, 0
         memo = self._shape(levels, n, stacked)
@@ -194,6 +246,8 @@ class HQPSolver:
             return None, 0
         above = levels[:-1]
         A, lb, ub, eq = memo.rows_above if memo.rows_above is not None else _rows(above, n)
+        if bounds is not None:
+            lb, ub = bounds
         # rows that bound nothing (both bounds infinite) stay: the backends ignore them (DAQP reads
         # a bound beyond its infinity as none, Clarabel's cones skip them)
         L, b = levels[-1].A, levels[-1].lb
@@ -201,7 +255,7 @@ class HQPSolver:
         screened = memo.screen
         try:
             if screened:
-                x = self.screened.solve(self.backend, H, f, A, lb, ub, eq, factor)
+                x = self.screened.solve(self.backend, H, f, A, lb, ub, eq, factor, once)
             else:
                 x = solve_one(self.backend, H, f, A, lb, ub, eq, factor=factor)
         except QPError:
@@ -232,6 +286,13 @@ class HQPSolver:
         f = b.dot(L)
         np.negative(f, out=f)
         return H, f, None
+
+
+def _status(levels: list[LevelProblem], viols: list[float], stalled: bool) -> HQPStatus:
+    """OK when every level above the last soft one is met (‖w‖² ≤ MET) and the cascade did not stall."""
+    last = max((i for i, lv in enumerate(levels) if not lv.hard), default=-1)
+    met = all(v <= MET for i, v in enumerate(viols) if i != last)
+    return HQPStatus.OK if met and not stalled else HQPStatus.RELAXED
 
 
 def _rows(above: list[LevelProblem], n: int) -> tuple:

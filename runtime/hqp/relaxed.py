@@ -1,0 +1,157 @@
+"""The relaxed tick in two QPs: the least violation of the level that cannot be met, then the one QP
+with that level frozen at it.
+
+When the one QP (:mod:`.solver`) is infeasible, a soft inequality level above the last cannot be
+met together with the levels above it. Its least violation comes from one QP in (x, w):
+
+    min ½ c ‖w‖² + ½ δ ‖x‖²   s.t.  the rows of the levels above,  lb ≤ A x − w ≤ ub
+
+(centred at 0, as the cascade's terms are: a tick's answer never depends on the ticks before it).
+The violation w* of the strict hierarchy is unique, and δ/c = 1e-14 leaves
+it unbiased to the accuracy the rows are met with: on 114 relaxed ticks of the noisy Talos robust
+stack, within 0.1 % (median; 2.6× at worst) of the least violation any of several solves found,
+where the cascade's semidefinite levels (a Tikhonov term relative to the trace) were 13× off at
+the median. Larger ratios are cheaper (δ/c = 1e-10: 5 active-set iterations instead of ~160) but
+pull x toward 0 at the cost of w (3× off at the median, up to 6,000×): the variables are torques
+and forces of hundreds while w is a fraction of a millimetre. The level is then frozen as the
+cascade freezes it (lb + w* ≤ A x ≤ ub + w*, widened by FREEZE_TOL) and the one QP solved again
+with it: the same screened QP, in least-distance form, as on a feasible tick.
+
+The deepest soft inequality level is tried first, with every level above it as hard rows: when
+that QP is feasible those levels are met (their optimal violation is 0). When it is not, the
+levels are taken one by one from the top. Any QP of this path that is infeasible or fails sends
+the tick to the cascade.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from lexstack.runtime.hqp.backends import QPBackend, WarmStart
+from lexstack.runtime.hqp.cascade import FREEZE_TOL
+from lexstack.runtime.hqp.rows import INF, LevelProblem, violation
+
+#: the least-violation QP's weights: c on the slacks' squares and δ on x's, first at
+#: δ/c = 1e-10 (a few dozen active-set iterations; w* to ~3× its least squared norm on Talos), then
+#: refined at δ/c = 1e-14 from that QP's active set, within REFINE_ITERATIONS (else the first stays)
+FIRST_WEIGHTS = (1e4, 1e-6)
+REFINED_WEIGHTS = (1e6, 1e-8)
+FIRST_ITERATIONS = 1000
+REFINE_ITERATIONS = 200
+#: a level's least violation ‖w*‖² at most this is "met" (as the hierarchy's status reads it)
+MET = 1e-10
+
+
+class LeastViolation:
+    """The least-violation QPs of a stack's soft inequality levels (module docstring). Counts the
+    solves of the last call, and over its life how many least violations were refined and how many
+    kept the first QP's answer (the refinement ran out of iterations)."""
+
+    def __init__(self):
+        self._duals: dict[int, np.ndarray] = {}     # per level: the first QP's multipliers at its last solve
+        #: the multipliers of the last least violation found (its rows: the levels above, then the level's)
+        self.duals: np.ndarray | None = None
+        self.solves = 0
+        self.refined = 0
+        self.unrefined = 0
+
+    def forget(self) -> None:
+        self._duals.clear()
+
+    def solve(self, backend: QPBackend, rows: tuple, level: LevelProblem, k: int):
+        """w* of ``level`` (the k-th) under ``rows`` (A, lb, ub, eq) of the levels above it, met as
+        hard rows; None when those rows cannot be met (or the backend failed)."""
+        A, lb, ub, eq = rows
+        n, m, r = A.shape[1], level.A.shape[0], A.shape[0]
+        Az = np.zeros((r + m, n + m))
+        Az[:r, :n] = A
+        Az[r:, :n] = level.A
+        Az[r:, n:] = -np.eye(m)
+        lz = np.concatenate([lb, level.lb])
+        uz = np.concatenate([ub, level.ub])
+        ez = np.concatenate([eq, level.eq])
+        last = self._duals.get(k)
+        start = WarmStart(None, last if last is not None and last.shape == (r + m,) else None)
+        z = self._weighted(backend, FIRST_WEIGHTS, n, Az, lz, uz, ez, FIRST_ITERATIONS, start)
+        if z is None and start.duals is not None:
+            start = WarmStart()          # a start that ends nowhere: once more from nothing
+            z = self._weighted(backend, FIRST_WEIGHTS, n, Az, lz, uz, ez, FIRST_ITERATIONS, start)
+        if z is None:
+            self._duals.pop(k, None)
+            return None
+        self._duals[k] = self.duals = start.duals
+        w = violation(level, z[:n])
+        if float(w @ w) <= MET:        # met: so is the least violation (it is no larger)
+            return w
+        refine = WarmStart(None, start.duals)
+        refined = self._weighted(backend, REFINED_WEIGHTS, n, Az, lz, uz, ez, REFINE_ITERATIONS, refine)
+        if refined is not None:
+            self.refined += 1
+            z = refined
+            self.duals = refine.duals
+        else:
+            self.unrefined += 1
+        return violation(level, z[:n])
+
+    def _weighted(self, backend, weights, n, Az, lz, uz, ez, iterations, start):
+        """min ½ c‖w‖² + ½ δ‖x‖² over the rows, (c, δ) = ``weights``, x the first n of z = (x, w):
+        z, or None."""
+        c, delta = weights
+        m = Az.shape[1] - n
+        H = np.diag(np.concatenate([np.full(n, delta), np.full(m, c)]))
+        self.solves += 1
+        return backend.solve_bounded(H, np.zeros(n + m), Az, lz, uz, ez, iterations, start)
+
+
+def frozen_bounds(level: LevelProblem, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(lb, ub) of ``level`` frozen at its least violation ``w`` (as the cascade freezes it)."""
+    tol = FREEZE_TOL * (1.0 + np.abs(w))
+    return (np.where(level.lb > -INF, level.lb + w - tol, level.lb),
+            np.where(level.ub < INF, level.ub + w + tol, level.ub))
+
+
+def relax(solver_backend: QPBackend, least: LeastViolation, levels: list[LevelProblem],
+          rows: tuple) -> tuple[np.ndarray, np.ndarray, bool] | None:
+    """The bounds (lb, ub) of ``rows`` — the rows above the last level, the levels' blocks one after
+    the other — with every soft level that cannot be met frozen at its least violation, and whether
+    any was; None when this path cannot tell (the cascade then takes the tick). The deepest soft
+    level is tried first, every level above it as hard rows; when that fails, each from the top."""
+    above = levels[:-1]
+    starts = np.cumsum([0] + [lv.A.shape[0] for lv in above])
+    soft = [k for k, lv in enumerate(above) if not lv.hard]
+    if not soft:
+        return None
+    A, lb, ub, eq = rows
+    lb, ub = lb.copy(), ub.copy()
+    least.solves = 0
+
+    def freeze(k: int) -> bool | None:
+        s, e = starts[k], starts[k + 1]
+        w = least.solve(solver_backend, (A[:s], lb[:s], ub[:s], eq[:s]), above[k], k)
+        if w is None:
+            return None
+        if float(w @ w) <= MET:
+            return False
+        lb[s:e], ub[s:e] = frozen_bounds(above[k], w)
+        return True
+
+    least.duals = None
+    relaxed = freeze(soft[-1])
+    if relaxed is None:
+        relaxed = False
+        for k in soft:
+            done = freeze(k)
+            if done is None:
+                return None
+            relaxed |= done
+    return lb, ub, relaxed
+
+
+def starting_duals(least: LeastViolation, m: int) -> np.ndarray | None:
+    """A guess of the frozen one QP's multipliers (its m rows above the last level) from the last
+    least violation's: the rows it held are the first ones of these, the frozen level's slack rows
+    standing for that level's rows; 0 for the rows below it."""
+    if least.duals is None or least.duals.shape[0] > m:
+        return None
+    guess = np.zeros(m)
+    guess[:least.duals.shape[0]] = least.duals
+    return guess

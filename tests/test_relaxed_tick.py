@@ -1,0 +1,125 @@
+"""The relaxed tick in two QPs (runtime/hqp/relaxed.py): the least violation of the soft level that
+cannot be met, then the one QP with that level frozen there — against the reference cascade on
+Clarabel on random stacks, and on relaxed Talos ticks recorded from the noisy balance benchmark."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from lexstack.runtime.hqp import HQPSolver, LevelProblem, violation
+
+DATA = Path(__file__).resolve().parent / "data"
+
+
+def _squared(level: LevelProblem, x: np.ndarray) -> float:
+    w = violation(level, x)
+    return float(w @ w)
+
+
+@st.composite
+def one_qp_stacks(draw):
+    """Stacks of the one QP's shape — a hard equality level, soft inequality levels, an equality
+    task last — whose middle level is infeasible with the levels above it (a row pair that asks
+    for a x ≤ lo and a x ≥ hi > lo), so the tick relaxes."""
+    rng = np.random.default_rng(draw(st.integers(0, 2**31 - 1)))
+    n = int(rng.integers(3, 8))
+    hard_rows = int(rng.integers(0, n - 1))
+    A_h = rng.normal(size=(hard_rows, n))
+    b_h = A_h @ rng.normal(size=n)
+    hard = LevelProblem(A_h, b_h, b_h.copy(), np.ones(hard_rows, bool), True, "hard")
+    m1 = int(rng.integers(1, 5))
+    A1 = rng.normal(size=(m1, n))
+    limits = LevelProblem(A1, -np.abs(rng.normal(size=m1)) - 0.5, np.abs(rng.normal(size=m1)) + 0.5,
+                          np.zeros(m1, bool), False, "limits")
+    a = rng.normal(size=n)
+    gap = float(rng.uniform(0.01, 2.0))
+    extra = rng.normal(size=(int(rng.integers(0, 3)), n))
+    A2 = np.vstack([a, a, extra])
+    lb2 = np.concatenate([[-np.inf, gap], -np.abs(rng.normal(size=len(extra))) - 0.1])
+    ub2 = np.concatenate([[0.0, np.inf], np.abs(rng.normal(size=len(extra))) + 0.1])
+    conflict = LevelProblem(A2, lb2, ub2, np.zeros(len(A2), bool), False, "conflict")
+    m3 = int(rng.integers(1, n + 2))
+    A3 = rng.normal(size=(m3, n))
+    b3 = rng.normal(size=m3) * 3
+    task = LevelProblem(A3, b3, b3.copy(), np.ones(m3, bool), False, "task")
+    return n, [hard, limits, conflict, task]
+
+
+@settings(max_examples=120, deadline=None)
+@given(one_qp_stacks())
+def test_the_relaxed_tick_meets_the_reference_cascade(case):
+    """Every level's squared violation as the reference cascade (Clarabel) gives it, the relaxed
+    level's too, the path taken being the two QPs (no cascade), and the status RELAXED."""
+    n, levels = case
+    solver = HQPSolver("daqp", backup=None)
+    got = solver.solve(levels, n)
+    ref = HQPSolver("clarabel", optimistic=False, backup=None).solve(levels, n)
+    assert ref.x is not None and got.x is not None, got.message
+    assert solver.least_violation.solves > 0 and got.status == "relaxed"
+    for k, level in enumerate(levels[:-1]):
+        a, b = _squared(level, got.x), _squared(level, ref.x)
+        assert abs(a - b) <= 1e-4 * b + 1e-7, (level.name, a, b)
+    # the last level: within the reference's own accuracy, and no better than the cascade allows
+    last_got, last_ref = _squared(levels[-1], got.x), _squared(levels[-1], ref.x)
+    assert last_got <= last_ref + 1e-4 * (1 + last_ref), (last_got, last_ref)
+
+
+@settings(max_examples=40, deadline=None)
+@given(one_qp_stacks(), st.integers(0, 3))
+def test_a_relaxed_answer_does_not_depend_on_the_ticks_before(case, history):
+    """The same relaxed tick solved by a fresh solver and by one that has solved other relaxed and
+    feasible ticks before (its warm starts, its one-QP memory, the order of its attempts): the same
+    x, to the solvers' accuracy."""
+    n, levels = case
+    fresh = HQPSolver("daqp", backup=None).solve(levels, n)
+    used = HQPSolver("daqp", backup=None)
+    rng = np.random.default_rng(history)
+    for _ in range(history + 1):
+        shifted = [LevelProblem(lv.A + 0.01 * rng.normal(size=lv.A.shape), lv.lb, lv.ub, lv.eq, lv.hard, lv.name)
+                   for lv in levels]
+        used.solve(shifted, n)
+    again = used.solve(levels, n)
+    assert fresh.status == again.status
+    np.testing.assert_allclose(again.x, fresh.x, atol=1e-5 * (1 + np.abs(fresh.x).max()))
+
+
+def _recorded(name: str):
+    data = np.load(DATA / f"relaxed_talos_{name}.npz")
+    problems = []
+    j = 0
+    while f"p{j}_n" in data:
+        levels, k = [], 0
+        while f"p{j}_l{k}_A" in data:
+            levels.append(LevelProblem(data[f"p{j}_l{k}_A"], data[f"p{j}_l{k}_lb"], data[f"p{j}_l{k}_ub"],
+                                       data[f"p{j}_l{k}_eq"], bool(data[f"p{j}_l{k}_hard"][0]),
+                                       str(data[f"p{j}_l{k}_name"][0])))
+            k += 1
+        problems.append((int(data[f"p{j}_n"][0]), levels, float(data[f"p{j}_least_known"][0]),
+                         float(data[f"p{j}_cascade"][0])))
+        j += 1
+    return problems
+
+
+@pytest.mark.parametrize("name", ["robust", "balance"])
+def test_relaxed_talos_ticks_reach_the_least_violation_known(name):
+    """Relaxed ticks recorded from the noisy Talos balance run: a typical one (the cascade's median
+    miss) and the one the cascade missed most. The rows above the capture-point level are met; the
+    typical tick's squared violation is within 10 % of the least any of several offline solves found
+    (the cascade's: 4-13×), and no tick's is above the cascade's (on the worst, 1.7× and 5,000× the
+    least known, against the cascade's 28,000× and 11,000×: the refinement does not finish there)."""
+    for index, (n, levels, least, cascade) in enumerate(_recorded(name)):
+        solver = HQPSolver("daqp", backup=None)
+        result = solver.solve(levels, n)
+        assert result.status == "relaxed" and solver.least_violation.solves > 0
+        balance = next(k for k, lv in enumerate(levels) if lv.name == "balance")
+        for level in levels[:balance]:
+            y = level.A @ result.x
+            over = np.maximum(y - level.ub, level.lb - y)
+            assert over.max() <= 1e-6 * (1 + np.abs(y).max()), level.name
+        got = _squared(levels[balance], result.x)
+        assert least <= cascade and got <= cascade, (got, least, cascade)
+        if index == 0:
+            assert got <= 1.1 * least, (got, least, cascade)
