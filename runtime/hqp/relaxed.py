@@ -53,6 +53,9 @@ class LeastViolation:
         self.solves = 0
         self.refined = 0
         self.unrefined = 0
+        #: the last call's verdict "not met" rests on a least violation that was not refined: the first
+        #: QP's damping can report a violation where none is needed (its x is pulled toward 0)
+        self.uncertain = False
 
     def forget(self) -> None:
         self._duals.clear()
@@ -90,6 +93,7 @@ class LeastViolation:
             self.duals = refine.duals
         else:
             self.unrefined += 1
+            self.uncertain = True
         return violation(level, z[:n])
 
     def _weighted(self, backend, weights, n, Az, lz, uz, ez, iterations, start):
@@ -123,6 +127,7 @@ def relax(solver_backend: QPBackend, least: LeastViolation, levels: list[LevelPr
     A, lb, ub, eq = rows
     lb, ub = lb.copy(), ub.copy()
     least.solves = 0
+    least.uncertain = False
 
     def freeze(k: int) -> bool | None:
         s, e = starts[k], starts[k + 1]

@@ -54,6 +54,7 @@ class ScreenedQP:
         self.warm: WarmStart | None = None
         self.held: tuple | None = None       # (mask bytes, row indices, read-only eq marks)
         self.solves = 0                      # QPs of the last solve
+        self.gave_up = False                 # the last solve gave up on its warm start (``once``)
 
     def forget(self) -> None:
         """The next solve starts cold (all rows, no guess of the multipliers)."""
@@ -67,6 +68,7 @@ class ScreenedQP:
         None at once (:class:`WarmStart`), the memory kept."""
         m = A.shape[0]
         self.solves = 0
+        self.gave_up = False
         if self.age is None or self.age.shape != (m,):    # no history: every row, and no guess
             self.age = np.full(m, SCREEN_HOLD)
             self.warm = None
@@ -81,6 +83,7 @@ class ScreenedQP:
             self.solves += 1
             x = solve_one(backend, *sub, check=False, factor=factor, start=start)
             if x is None and start.gave_up:
+                self.gave_up = True
                 return None
             if x is None:           # a relaxation is infeasible: so is the whole QP
                 self.age = None

@@ -170,21 +170,23 @@ class HQPSolver:
         proving the one QP infeasible costs more (~1 ms on Talos) than the least-violation QP, and when
         that finds every level met the one QP follows as on any tick — the same QP either way."""
         if self._relaxed_last:
-            return self._relaxed_qp(levels, n, t0, stacked, normal, factor, factor_linear)
+            return self._relaxed_qp(levels, n, t0, stacked, normal, factor, factor_linear, proven=False)
         fast, solves = self._single_qp(levels, n, t0, stacked, normal, factor, factor_linear, once=True)
         if fast is None and solves:
             # the one QP was tried and is infeasible (or its warm start ended nowhere, which on Talos is
             # how a relaxed tick shows: proving it costs DAQP ~2 ms): the least-violation QP tells
-            fast, more = self._relaxed_qp(levels, n, t0, stacked, normal, factor, factor_linear)
+            fast, more = self._relaxed_qp(levels, n, t0, stacked, normal, factor, factor_linear,
+                                          proven=not self.screened.gave_up)
             solves += more
         return fast, solves
 
     def _relaxed_qp(self, levels: list[LevelProblem], n: int, t0: float, stacked, normal, factor,
-                    factor_linear) -> tuple[HQPResult | None, int]:
+                    factor_linear, proven: bool) -> tuple[HQPResult | None, int]:
         """The relaxed tick in two QPs (:mod:`.relaxed`): the least violation of the level that cannot
         be met, then the one QP with it frozen there (with H: in least-distance form the frozen rows'
-        thin band reads as infeasible); the one QP as it is when every level is met; (None, its QPs)
-        when the cascade must decide."""
+        thin band reads as infeasible); the one QP as it is when every level is met, or when the
+        verdict "not met" is uncertain and the one QP was not ``proven`` infeasible this tick — it then
+        decides; (None, its QPs) when the cascade must decide."""
         memo = self._shape(levels, n, stacked)
         if not memo.shape_ok:
             return None, 0
@@ -193,20 +195,23 @@ class HQPSolver:
         solves = self.least_violation.solves
         if frozen is None:
             return None, solves
-        if not frozen[2]:
+        if not frozen[2] or (self.least_violation.uncertain and not proven):
             result, more = self._single_qp(levels, n, t0, stacked, normal, factor, factor_linear)
-            if result is not None:
-                result.qp_solves += solves
-            return result, solves + more
+            solves += more
+            if result is not None or not frozen[2]:
+                if result is not None:
+                    result.qp_solves = solves
+                return result, solves
         guess = starting_duals(self.least_violation, rows[0].shape[0])
         if guess is not None:
             self.screened.warm = WarmStart(np.arange(guess.shape[0]), guess)
         result, more = self._single_qp(levels, n, t0, stacked, normal, None, None, bounds=frozen[:2])
+        solves += more
         if result is None:
-            return None, solves + more
+            return None, solves
         viols = [float(w.dot(w)) for w in (violation(lv, result.x) for lv in levels)]
         status = _status(levels, viols, False)
-        return HQPResult(result.x, status, viols, solves + more, time.perf_counter() - t0), solves + more
+        return HQPResult(result.x, status, viols, solves, time.perf_counter() - t0), solves
 
     @staticmethod
     def _failed(t0: float, solves: int, message: str, reason: FailureReason) -> HQPResult:
