@@ -315,7 +315,13 @@ class Simulation:
         for key in ("solver_failures", "fallback_ticks", "relaxed_ticks", "sensor_faults", "state_faults", "stalls",
                     "hard_infeasible", "nonfinite_rows"):
             s[key] = int(counters[key])
-        s["backup_solves"] = int(self.controller.solver.backup_solves)
+        solver = self.controller.solver
+        s["backup_solves"] = int(solver.backup_solves)
+        # how the relaxed ticks were solved: through the cascade, or in two QPs with a least violation
+        # that was refined (exact) or kept from the first, damped QP (docs/runtime.md, "The relaxed tick")
+        s["cascade_ticks"] = int(solver.cascade_ticks)
+        s["least_violations_refined"] = int(solver.least_violation.refined)
+        s["least_violations_unrefined"] = int(solver.least_violation.unrefined)
         if self._peak_rss:
             s["peak_rss_mb"] = dict(self._peak_rss)      # the process's peak so far, every RSS_EVERY_S of sim time
         cycling = [r for r in refs.planned.values() if hasattr(r, "cycles")]

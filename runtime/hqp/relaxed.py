@@ -1,21 +1,20 @@
 """The relaxed tick in two QPs: the least violation of the level that cannot be met, then the one QP
-with that level frozen at it.
+with that level frozen at it (docs/runtime.md, "The relaxed tick").
 
 When the one QP (:mod:`.solver`) is infeasible, a soft inequality level above the last cannot be
 met together with the levels above it. Its least violation comes from one QP in (x, w):
 
     min ½ c ‖w‖² + ½ δ ‖x‖²   s.t.  the rows of the levels above,  lb ≤ A x − w ≤ ub
 
-(centred at 0, as the cascade's terms are: a tick's answer never depends on the ticks before it).
-The violation w* of the strict hierarchy is unique, and δ/c = 1e-14 leaves
-it unbiased to the accuracy the rows are met with: on 114 relaxed ticks of the noisy Talos robust
-stack, within 0.1 % (median; 2.6× at worst) of the least violation any of several solves found,
-where the cascade's semidefinite levels (a Tikhonov term relative to the trace) were 13× off at
-the median. Larger ratios are cheaper (δ/c = 1e-10: 5 active-set iterations instead of ~160) but
-pull x toward 0 at the cost of w (3× off at the median, up to 6,000×): the variables are torques
-and forces of hundreds while w is a fraction of a millimetre. The level is then frozen as the
-cascade freezes it (lb + w* ≤ A x ≤ ub + w*, widened by FREEZE_TOL) and the one QP solved again
-with it: the same screened QP, in least-distance form, as on a feasible tick.
+centred at 0, as the cascade's terms are: a tick's answer never depends on the ticks before it.
+The violation w* of the strict hierarchy is unique. δ/c = 1e-10 is cheap (a few dozen active-set
+iterations) and tells a met level (its violation is never less than w*), but otherwise pulls x
+toward 0 at the cost of w — the variables are torques and forces of hundreds while w is a
+fraction of a millimetre. So a level it finds violated is refined at δ/c = 1e-14 from its active
+set: on 114 relaxed ticks of the noisy Talos robust stack within 0.1 % (median) of the least
+violation any of several solves found, where the cascade's semidefinite levels (a Tikhonov term
+relative to the trace) were 13× off. The level is then frozen as the cascade freezes it
+(lb + w* ≤ A x ≤ ub + w*, widened by FREEZE_TOL) and the one QP solved again with it.
 
 The deepest soft inequality level is tried first, with every level above it as hard rows: when
 that QP is feasible those levels are met (their optimal violation is 0). When it is not, the
@@ -44,7 +43,7 @@ MET = 1e-10
 class LeastViolation:
     """The least-violation QPs of a stack's soft inequality levels (module docstring). Counts the
     solves of the last call, and over its life how many least violations were refined and how many
-    kept the first QP's answer (the refinement ran out of iterations)."""
+    kept the first QP's answer (the refinement ran out of iterations: ``uncertain``)."""
 
     def __init__(self):
         self._duals: dict[int, np.ndarray] = {}     # per level: the first QP's multipliers at its last solve

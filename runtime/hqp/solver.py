@@ -84,6 +84,7 @@ class HQPSolver:
         self.least_violation = LeastViolation()
         self._relaxed_last = False                 # the last tick relaxed (which QP comes first: _fast)
         self.backup_solves = 0       # solves the main backend failed and the backup cascade solved
+        self.cascade_ticks = 0       # solves that went through the cascade
         self._shape_memo: _OneQPShape | None = None
 
     @property
@@ -138,6 +139,7 @@ class HQPSolver:
                 return fast
         self._relaxed_last = False
         pruned = [prune(lv) for lv in levels]
+        self.cascade_ticks += 1
         try:
             x, stall, msg = self.cascade.solve(pruned, n)
             solves += self.cascade.solves
