@@ -450,6 +450,7 @@ def check_scenario_against(scenario, spec: S.Spec | None, robot: RobotModel | No
         if name in overridden:
             rep.error(overridden[name].loc, message, hint="declare one relative frame_target per task in the spec")
     named = ([(syn, syn.sensor)] if syn is not None else []) + [(f, f.sensor) for f in scenario.sensor_faults]
+    named += [(m, m.sensor) for m in scenario.skin_models]
     for node, name in named:
         if name not in sensors:
             rep.error(node.loc_of("sensor"), f"the spec has no sensor group '{name}'", choices=tuple(sensors),

@@ -108,7 +108,7 @@ def scenario_schema() -> dict:
     head = body(SC.Scenario, rename={"name": "scenario"})
     props = dict(head["properties"])
     listed = {"obstacles": SC.OBSTACLE_KINDS, "perturbations": (SC.Push,), "sensor_faults": (SC.SensorFault,),
-              "phases": (SC.Phase,)}
+              "skin_models": (SC.SkinModel,), "phases": (SC.Phase,)}
     for key, kinds in listed.items():
         items = [wrapped(k) for k in kinds] + ([body(kinds[0])] if len(kinds) == 1 else [])
         props[key] = {"type": "array", "items": {"anyOf": items}}

@@ -203,6 +203,28 @@ class SensorFault(Node):
 
 
 @dataclass(frozen=True)
+class SkinModel(Node):
+    """What a real proximity cell does to its readings, applied to one simulated sensor group's
+    rangefinders (seeded by the scenario's seed): zero-mean Gaussian noise on every return, dropouts
+    (no return, read as nothing seen), a delay, quantization and a maximum sample rate. Without one
+    the readings are exact, every tick."""
+
+    KIND = "skin_model"
+    sensor: str = param("name", "sensor group")
+    noise: float = param("quantity", "standard deviation of the noise on a return", dim=u.LENGTH, minimum=0.0,
+                         maximum=1.0, default=0.0, example="3 mm")
+    dropout: float = param("quantity", "share of readings with no return (read as nothing seen)", dim=u.FRACTION,
+                           minimum=0.0, maximum=1.0, default=0.0, example="2 %")
+    lag: float = param("quantity", "delay of every reading", dim=u.TIME, minimum=0.0, maximum=10.0, default=0.0,
+                       example="20 ms")
+    quantization: float = param("quantity", "resolution of a return", dim=u.LENGTH, minimum=0.0, maximum=1.0,
+                                default=0.0, example="1 mm")
+    rate: float | None = param("quantity", "maximum sample rate (a reading is held between samples; default: "
+                               "every tick)", dim=u.RATE, minimum=0.0, exclusive_minimum=True, default=None,
+                               example="100 Hz")
+
+
+@dataclass(frozen=True)
 class ModelErrors(Node):
     """Errors of the controller's inertial model (the simulator keeps the nominal one), §3.5.1."""
 
@@ -278,6 +300,7 @@ class Scenario(Node):
     synthetic_distances: SyntheticDistances | None = None
     perturbations: tuple[Push, ...] = ()
     sensor_faults: tuple[SensorFault, ...] = ()
+    skin_models: tuple[SkinModel, ...] = ()
     model_errors: ModelErrors | None = None
     fall: Fall = Fall()
     floor: Floor = Floor()
@@ -295,8 +318,8 @@ class Override(Node):
 
 
 SECTIONS = ("scenario", "description", "robot", "duration", "seed", "timestep", "initial", "trajectory",
-            "targets", "obstacles", "synthetic_distances", "perturbations", "sensor_faults", "model_errors",
-            "fall", "floor", "phases", "overrides")
+            "targets", "obstacles", "synthetic_distances", "perturbations", "sensor_faults", "skin_models",
+            "model_errors", "fall", "floor", "phases", "overrides")
 _SCALARS = ("scenario", "description", "robot", "duration", "seed", "timestep")
 
 
@@ -364,6 +387,7 @@ def parse_scenario(source: SourceText) -> Scenario:
     many("obstacles", OBSTACLE_KINDS, "obstacle")
     many("perturbations", (Push,), "perturbation")
     many("sensor_faults", (SensorFault,), "sensor fault")
+    many("skin_models", (SkinModel,), "skin model")
     many("phases", (Phase,), "phase")
     tg = root.get("targets")
     if tg is not None:
@@ -448,6 +472,11 @@ def _validate(s: Scenario, rep: Reporter) -> None:
     for f in s.sensor_faults:
         if f.end < f.start:
             rep.error(f.loc_of("end"), "sensor fault ends before it starts")
+    modelled = set()
+    for m in s.skin_models:
+        if m.sensor in modelled:
+            rep.error(m.loc_of("sensor"), f"sensor group '{m.sensor}' has a skin model already")
+        modelled.add(m.sensor)
     for ph in s.phases:
         if ph.end <= ph.start:
             rep.error(ph.loc_of("end"), f"phase '{ph.name}' ends before it starts")

@@ -107,6 +107,7 @@ class Simulation:
         self.controller = controller
         self.torque = compiled.mode == "torque"
         self._body_ids: dict[str, int] = {}
+        self._sensing: SkinSensing | None = None     # the last run's skin (its models' dropouts)
 
     # -- setup -----------------------------------------------------------------------------
     def initial_configuration(self) -> np.ndarray:
@@ -152,7 +153,9 @@ class Simulation:
         q0 = self._resting_on_floor(q0)
         self._base_z0 = float(q0[2]) if self.robot.floating else 0.0     # the fall test's reference height
         self.controller.reset(RobotState(q0, np.zeros(self.robot.nv)))
-        sensing = SkinSensing(w, {g: len(cells) for g, cells in c.cells.items()}, sc)
+        sensing = self._sensing = SkinSensing(w, {g: len(cells) for g, cells in c.cells.items()}, sc,
+                                              ranges={g: cells[0].range for g, cells in c.cells.items() if cells},
+                                              dt=c.dt)
         monitored = watched_rows(c)
         self._support_z = 0.0
         reach = self._reach_task()
@@ -181,7 +184,8 @@ class Simulation:
                 step = self.controller.step(read, distances, time_s=t)
                 L.cpu[k] = time.thread_time() - cpu0
                 w.apply(step.command)
-                L.record(k, t, self.robot.joint_positions(q), step, raw, self._joint_reference(t), monitored)
+                L.record(k, t, self.robot.joint_positions(q), step, raw, self._joint_reference(t), monitored,
+                         sensing.true_min())
                 w.step(t, pushes)
                 n_done = k + 1
                 if watch.after_physics(L, k, t, q, v):
@@ -297,6 +301,13 @@ class Simulation:
                    "solver": self.controller.solver.name}
         dmins = [min(L.dist_min[g], c.cells[g][0].range if c.cells[g] else np.inf) for g in L.dist]
         s["min_distance_m"] = float(min(dmins)) if dmins else None
+        if dmins:
+            # the skin's true distances (before a scenario's skin models: noise, dropouts, lag)
+            s["min_true_distance_m"] = float(L.true_min_run) if np.isfinite(L.true_min_run) else None
+        sensing = self._sensing
+        if sensing is not None and sensing.effects:
+            s["skin_models"] = {g: e.describe() for g, e in sensing.effects.items()}
+            s["skin_dropouts"] = int(sensing.dropouts)
         s["contacts"] = int(watch.contact_ticks)
         s["min_clearance_m"] = float(watch.min_clearance) if np.isfinite(watch.min_clearance) else None
         if s["min_clearance_m"] is not None:
@@ -531,7 +542,7 @@ class _Log:
 
     #: the per-tick arrays the ring keeps (and a stream appends), besides the readings and monitored rows
     RING = ("t", "q", "base", "q_ref", "cmd", "contacts", "clearance", "reach_pos", "com_est", "com_true", "cp_est",
-            "cp_true", "t_pack", "qp_solves")
+            "cp_true", "t_pack", "qp_solves", "true_min")
     #: the per-tick arrays of every tick of the run, whatever the ring keeps
     EVERY_TICK = ("status", "t_eval", "t_solve", "t_total", "cpu")
 
@@ -560,6 +571,9 @@ class _Log:
         self.cp_true = np.full((cap, 2), np.nan)
         self.t_pack = np.zeros(cap)
         self.qp_solves = np.zeros(cap, dtype=np.int16)
+        #: the smallest true skin distance of the tick [m] (before the cells' effects), and of the run
+        self.true_min = np.full(cap, np.nan)
+        self.true_min_run = np.inf
         # every tick of the run, whatever the ring keeps
         self.status = np.zeros(ticks, dtype=np.int8)
         self.t_eval = np.zeros(ticks, dtype=np.float32)
@@ -581,11 +595,16 @@ class _Log:
         """Where tick k's entries go in the kept arrays."""
         return k % self.capacity
 
-    def record(self, k: int, t: float, q_joints: np.ndarray, step: Step, raw: dict, q_ref, monitored) -> None:
-        """One tick's entries: state, command, status, readings, monitored rows, timings."""
+    def record(self, k: int, t: float, q_joints: np.ndarray, step: Step, raw: dict, q_ref, monitored,
+               true_min: float | None = None) -> None:
+        """One tick's entries: state, command, status, readings (and the smallest true distance),
+        monitored rows, timings."""
         i = k % self.capacity
         if i == 0 and k and self._stream is not None:
             self._flush(k)                  # the ring is full: its ticks go to the stream before slot 0 is reused
+        if true_min is not None:
+            self.true_min[i] = true_min
+            self.true_min_run = min(self.true_min_run, true_min)
         self.t[i] = t
         self.q[i] = q_joints
         self.last_q = q_joints
