@@ -7,6 +7,8 @@ that pinocchio loads from the URDF.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import math
 from dataclasses import dataclass
 
@@ -30,6 +32,9 @@ class SkinCell:
     range: float
     rays: int
     cone: float
+    #: the group's lost-return hold [s] (0: none) and the obstacle speed bound it assumes [m/s]
+    hold: float = 0.0
+    approach: float = 0.5
 
     def ray_directions(self) -> list[tuple[float, float, float]]:
         """Unit ray directions in the link frame: the normal, then rays on the IR cone."""
@@ -248,4 +253,5 @@ def expand_sensors(spec: S.Spec, robot: RobotModel) -> dict[str, list[SkinCell]]
             out[s.name] = cover_cells(s, robot)
         else:  # pragma: no cover - the schema admits no other kinds
             raise SkinError(f"unknown sensor kind {type(s).__name__}")
+        out[s.name] = [dataclasses.replace(c, hold=s.hold, approach=s.approach) for c in out[s.name]]
     return out

@@ -63,6 +63,14 @@ class SensorGroup(Node):
                       minimum=1, maximum=64, default=1)
     cone: float = param("quantity", "half-angle of the IR cone when rays > 1", dim=u.ANGLE, minimum=0.0,
                         maximum=1.5, default=0.0, example="15 deg")
+    hold: float = param("quantity", "how long a lost return is held: a cell that reads nothing sooner after a "
+                        "return than its obstacle could have left the range at 'approach' keeps that return, "
+                        "nearer by 'approach' x the time since; held longer, it is a sensor fault (the fallback). "
+                        "0: every reading as it comes", dim=u.TIME, minimum=0.0, maximum=1.0, default=0.0,
+                        example="50 ms")
+    approach: float = param("quantity", "the fastest an obstacle moves relative to a cell (for 'hold')",
+                            dim=u.SPEED, minimum=0.0, exclusive_minimum=True, maximum=100.0, default=0.5,
+                            example="0.5 m/s")
 
 
 @dataclass(frozen=True)

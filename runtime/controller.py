@@ -52,6 +52,7 @@ from lexstack.dsl.errors import LexstackError
 from .hqp import FailureReason, HQPSolver, HQPStatus
 from .planning import PlanningOptions, damper_active, damper_rows
 from .references import References
+from .skin_hold import ReadingHold
 
 log = logging.getLogger("lexstack.runtime")
 
@@ -89,7 +90,7 @@ class SensorFault:
 
     sensor: str
     cell: int
-    kind: str        # "nan", "inf", "negative", "missing", "shape"
+    kind: str        # "nan", "inf", "negative", "missing", "shape", "lost return held too long"
 
 
 class Timings(NamedTuple):
@@ -146,7 +147,7 @@ class Step:
 
 
 COUNTERS = ("ticks", "sensor_faults", "state_faults", "nonfinite_rows", "solver_failures", "hard_infeasible",
-            "solver_exceptions", "fallback_ticks", "relaxed_ticks", "stalls")
+            "solver_exceptions", "fallback_ticks", "relaxed_ticks", "stalls", "held_returns")
 
 
 class Controller:
@@ -166,6 +167,9 @@ class Controller:
         self.tick_inputs = TickInputs(compiled, robot, self.model)
         self.solver = HQPSolver(solver, damping=compiled.damping)
         self._sensor_cells = {g: len(cells) for g, cells in compiled.cells.items()}
+        #: per sensor group with a ``hold``: its lost returns held (runtime/skin_hold.py)
+        self._holds = {g: ReadingHold(len(cells), cells[0].range, cells[0].hold, cells[0].approach)
+                       for g, cells in compiled.cells.items() if cells and cells[0].hold > 0}
         self._joints = tuple(robot.joints)
         self._n_act = robot.n_actuated
         self._base_nv = robot.base_nv
@@ -248,6 +252,8 @@ class Controller:
             self.references.close()
         self.references = References(self.compiled, self.robot, self.scenario, q, self.planning)
         self.counters = dict.fromkeys(COUNTERS, 0)
+        for hold in self._holds.values():
+            hold.reset()
         self._last_torque = None
         if last_command is not None:
             c0 = self._checked_vector(last_command, self.robot.n_actuated, "last_command").copy()
@@ -315,6 +321,8 @@ class Controller:
         if references:
             jrefs = self._apply_references(references, jrefs)
         distances, faults = self._validated_sensors(sensors)
+        if not faults:
+            faults = self._held(distances, t)
         if faults:
             self.counters["sensor_faults"] += 1
             return self._fallback(q, t, StepStatus.FALLBACK, "sensor fault: " + ", ".join(
@@ -380,6 +388,18 @@ class Controller:
         if arr.shape != (n,):
             raise InputError(f"state.{what} must have shape ({n},) for robot '{self.robot.name}', got {arr.shape}")
         return arr
+
+    def _held(self, distances: dict[str, np.ndarray], t: float) -> list[SensorFault]:
+        """Each ``hold`` group's readings with its lost returns held (in place), and a fault per cell
+        held past its hold."""
+        faults = []
+        before = 0
+        for g, hold in self._holds.items():
+            before += hold.held
+            distances[g], expired = hold.apply(distances[g], t)
+            faults += [SensorFault(g, int(i), "lost return held too long") for i in expired]
+        self.counters["held_returns"] += sum(h.held for h in self._holds.values()) - before
+        return faults
 
     def _validated_sensors(self, sensors: dict | None) -> tuple[dict[str, np.ndarray], list[SensorFault]]:
         """Readings per sensor as the compiled rows expect them, and every fault found."""

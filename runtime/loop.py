@@ -324,7 +324,7 @@ class Simulation:
             s["final_joint_error_rad"] = None
         counters = self.controller.counters
         for key in ("solver_failures", "fallback_ticks", "relaxed_ticks", "sensor_faults", "state_faults", "stalls",
-                    "hard_infeasible", "nonfinite_rows"):
+                    "hard_infeasible", "nonfinite_rows", "held_returns"):
             s[key] = int(counters[key])
         solver = self.controller.solver
         s["backup_solves"] = int(solver.backup_solves)

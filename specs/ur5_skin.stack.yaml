@@ -5,7 +5,8 @@ control: {mode: velocity, dt: 10 ms}
 sensors:
   skin:
     proximity_ring: {link: upper_arm_link, cells: 8, radius: 6 cm, at: 20 cm, range: 6 cm,
-                     rays: 5, cone: 22.5 deg}   # 5 rays model each cell's IR cone
+                     rays: 5, cone: 22.5 deg,   # 5 rays model each cell's IR cone
+                     hold: 50 ms, approach: 0.5 m/s}   # lost returns held (ur5_skin.stack)
 
 references:
   trajectory:

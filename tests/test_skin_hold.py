@@ -1,0 +1,91 @@
+"""Lost returns held (a sensor group's ``hold``, runtime/skin_hold.py): a cell that reads nothing
+sooner than its obstacle could have left the range keeps its last return (nearer by the obstacle
+speed bound), for at most ``hold``; then it is a sensor fault. Checked cell by cell against the
+policy written out here, and through the controller: the damper row of a dropped cell stays on the
+tick it drops."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+import lexstack
+from lexstack.runtime.controller import RobotState, StepStatus
+from lexstack.runtime.skin_hold import ReadingHold
+
+from conftest import SPECS
+
+RANGE, HOLD, SPEED, DT = 0.06, 0.05, 0.5, 0.01
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(0.0, RANGE, exclude_max=True), st.integers(1, 12), st.floats(0.05, 3.0), st.floats(0.0, 0.1))
+def test_a_lost_return_is_held_nearer_by_the_speed_bound_until_it_could_have_left(d, ticks, speed, hold):
+    h = ReadingHold(1, RANGE, hold, speed)
+    h.apply(np.array([d]), 0.0)
+    for k in range(1, ticks + 1):
+        out, expired = h.apply(np.array([math.inf]), k * DT)
+    age = ticks * DT
+    could_have_left = d + speed * age >= RANGE
+    if could_have_left:
+        assert out[0] == math.inf and expired.size == 0
+    elif age > hold:
+        assert expired.tolist() == [0]
+    else:
+        assert out[0] == pytest.approx(max(0.0, d - speed * age)) and expired.size == 0
+
+
+def test_returns_pass_unchanged_and_a_cell_that_never_saw_anything_is_not_held():
+    h = ReadingHold(3, RANGE, HOLD, SPEED)
+    for k in range(5):
+        readings = np.array([0.02 + 0.001 * k, math.inf, 0.05])
+        out, expired = h.apply(readings, k * DT)
+        np.testing.assert_array_equal(out, readings)
+        assert expired.size == 0
+    assert h.held == 0
+
+
+def _ur5():
+    return lexstack.load(str(SPECS / "ur5_skin.stack"))
+
+
+def _step(c, reading, k):
+    q = np.array([0.0, -1.2, 1.0, -1.4, -1.57, 0.0])
+    return c.step(RobotState(q, np.zeros(6)), {"skin": reading}, time_s=k * c.dt)
+
+
+def test_a_dropped_cell_keeps_its_damper_row_on_the_tick_it_drops():
+    """Cell 2 sees the obstacle at 40 mm, then reads nothing. The rows' bounds of that tick are those
+    of a reading of 40 mm − 0.5 m/s × 10 ms = 35 mm, not those of nothing seen, and the tick counts
+    one held return."""
+    c = _ur5()
+    seen = np.full(8, math.inf)
+    seen[2] = 0.04
+    _step(c, seen, 0)
+    dropped = np.full(8, math.inf)
+    step = _step(c, dropped, 1)
+    assert step.status is StepStatus.OK and c.counters["held_returns"] == 1
+    held_bounds = c.tick_inputs.rows.stacked[2].copy()
+    d = _ur5()
+    _step(d, seen, 0)
+    explicit = np.full(8, math.inf)
+    explicit[2] = 0.04 - 0.5 * 0.01
+    _step(d, explicit, 1)
+    np.testing.assert_allclose(held_bounds, d.tick_inputs.rows.stacked[2])
+    free = _ur5()
+    _step(free, np.full(8, math.inf), 0)
+    _step(free, dropped, 1)
+    assert not np.allclose(held_bounds, free.tick_inputs.rows.stacked[2])
+
+
+def test_a_lost_return_held_past_its_hold_is_a_sensor_fault():
+    c = _ur5()
+    seen = np.full(8, math.inf)
+    seen[5] = 0.01          # 1 cm: the obstacle cannot leave 6 cm in 50 ms at 0.5 m/s
+    _step(c, seen, 0)
+    statuses = [_step(c, np.full(8, math.inf), k).status for k in range(1, 8)]
+    assert statuses[:5] == [StepStatus.OK] * 5          # 10-50 ms: held
+    assert statuses[5] is StepStatus.FALLBACK            # 60 ms > hold
+    assert c.counters["sensor_faults"] >= 1 and c.counters["held_returns"] == 5
