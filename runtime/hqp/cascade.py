@@ -261,8 +261,11 @@ class Cascade:
             feas.add_equalities(level.A[eq], level.A[eq] @ x)
         ineq = ~eq
         if ineq.any():
-            wi = w[ineq]
-            tol = FREEZE_TOL * (1.0 + np.abs(wi))
-            lb = np.where(level.lb[ineq] > -INF, level.lb[ineq] + wi - tol, -INF)
-            ub = np.where(level.ub[ineq] < INF, level.ub[ineq] + wi + tol, INF)
-            feas.add_inequalities(level.A[ineq], lb, ub)
+            feas.add_inequalities(level.A[ineq], *frozen_bounds(level.lb[ineq], level.ub[ineq], w[ineq]))
+
+
+def frozen_bounds(lb: np.ndarray, ub: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The bounds of inequality rows frozen at their optimal slack ``w``: lb + w ≤ A x ≤ ub + w,
+    widened by FREEZE_TOL (absolute, plus relative to the slack); an infinite bound stays infinite."""
+    tol = FREEZE_TOL * (1.0 + np.abs(w))
+    return np.where(lb > -INF, lb + w - tol, -INF), np.where(ub < INF, ub + w + tol, INF)

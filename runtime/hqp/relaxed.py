@@ -26,8 +26,8 @@ from __future__ import annotations
 import numpy as np
 
 from lexstack.runtime.hqp.backends import QPBackend, WarmStart
-from lexstack.runtime.hqp.cascade import FREEZE_TOL
-from lexstack.runtime.hqp.rows import INF, LevelProblem, violation
+from lexstack.runtime.hqp.cascade import frozen_bounds
+from lexstack.runtime.hqp.rows import LevelProblem, violation
 
 #: the least-violation QP's weights: c on the slacks' squares and δ on x's, first at
 #: δ/c = 1e-10 (a few dozen active-set iterations; w* to ~3× its least squared norm on Talos), then
@@ -105,13 +105,6 @@ class LeastViolation:
         return backend.solve_bounded(H, np.zeros(n + m), Az, lz, uz, ez, iterations, start)
 
 
-def frozen_bounds(level: LevelProblem, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(lb, ub) of ``level`` frozen at its least violation ``w`` (as the cascade freezes it)."""
-    tol = FREEZE_TOL * (1.0 + np.abs(w))
-    return (np.where(level.lb > -INF, level.lb + w - tol, level.lb),
-            np.where(level.ub < INF, level.ub + w + tol, level.ub))
-
-
 def relax(solver_backend: QPBackend, least: LeastViolation, levels: list[LevelProblem],
           rows: tuple) -> tuple[np.ndarray, np.ndarray, bool] | None:
     """The bounds (lb, ub) of ``rows`` — the rows above the last level, the levels' blocks one after
@@ -135,7 +128,7 @@ def relax(solver_backend: QPBackend, least: LeastViolation, levels: list[LevelPr
             return None
         if float(w @ w) <= MET:
             return False
-        lb[s:e], ub[s:e] = frozen_bounds(above[k], w)
+        lb[s:e], ub[s:e] = frozen_bounds(above[k].lb, above[k].ub, w)
         return True
 
     least.duals = None

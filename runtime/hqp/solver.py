@@ -83,6 +83,7 @@ class HQPSolver:
         self.screened = ScreenedQP()
         self.least_violation = LeastViolation()
         self._relaxed_last = False                 # the last tick relaxed (which QP comes first: _fast)
+        self._proved_infeasible = False            # the last one-QP attempt ended in the backend's "infeasible"
         self.backup_solves = 0       # solves the main backend failed and the backup cascade solved
         self.cascade_ticks = 0       # solves that went through the cascade
         self._shape_memo: _OneQPShape | None = None
@@ -178,7 +179,7 @@ class HQPSolver:
             # the one QP was tried and is infeasible (or its warm start ended nowhere, which on Talos is
             # how a relaxed tick shows: proving it costs DAQP ~2 ms): the least-violation QP tells
             fast, more = self._relaxed_qp(levels, n, t0, stacked, normal, factor, factor_linear,
-                                          proven=not self.screened.gave_up)
+                                          proven=self._proved_infeasible)
             solves += more
         return fast, solves
 
@@ -260,11 +261,14 @@ class HQPSolver:
         L, b = levels[-1].A, levels[-1].lb
         H, f, factor = self._objective(L, b, memo.damping, normal, factor, factor_linear)
         screened = memo.screen
+        self._proved_infeasible = False
         try:
             if screened:
                 x = self.screened.solve(self.backend, H, f, A, lb, ub, eq, factor, once)
             else:
                 x = solve_one(self.backend, H, f, A, lb, ub, eq, factor=factor)
+            # infeasible by the backend's verdict, not a warm start given up on
+            self._proved_infeasible = x is None and not (screened and self.screened.gave_up)
         except QPError:
             x = None
         solves = self.screened.solves if screened else 1
