@@ -393,12 +393,10 @@ class Controller:
         """Each ``hold`` group's readings with its lost returns held (in place), and a fault per cell
         held past its hold."""
         faults = []
-        before = 0
         for g, hold in self._holds.items():
-            before += hold.held
-            distances[g], expired = hold.apply(distances[g], t)
+            distances[g], expired, held = hold.apply(distances[g], t)
+            self.counters["held_returns"] += held
             faults += [SensorFault(g, int(i), "lost return held too long") for i in expired]
-        self.counters["held_returns"] += sum(h.held for h in self._holds.values()) - before
         return faults
 
     def _validated_sensors(self, sensors: dict | None) -> tuple[dict[str, np.ndarray], list[SensorFault]]:

@@ -35,9 +35,10 @@ class ReadingHold:
         self.last_return[:] = np.inf
         self.last_time[:] = -np.inf
 
-    def apply(self, readings: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """(the readings the rows get [m], the cells whose lost return is held past ``hold``) at time
-        ``t`` [s]; ``readings`` [m, inf: nothing seen] are validated (no NaN, none negative)."""
+    def apply(self, readings: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray, int]:
+        """(the readings the rows get [m], the cells whose lost return is held past ``hold``, how many
+        were held) at time ``t`` [s]; ``readings`` [m, inf: nothing seen] are validated (no NaN, none
+        negative)."""
         out = readings.copy()
         seen = np.isfinite(readings)
         self.last_return[seen] = readings[seen]
@@ -47,5 +48,6 @@ class ReadingHold:
         expired = lost & (age > self.hold_s)
         keep = lost & ~expired
         out[keep] = np.maximum(0.0, self.last_return[keep] - self.approach * age[keep])
-        self.held += int(keep.sum())
-        return out, np.nonzero(expired)[0]
+        held = int(keep.sum())
+        self.held += held
+        return out, np.nonzero(expired)[0], held

@@ -26,7 +26,7 @@ def test_a_lost_return_is_held_nearer_by_the_speed_bound_until_it_could_have_lef
     h = ReadingHold(1, RANGE, hold, speed)
     h.apply(np.array([d]), 0.0)
     for k in range(1, ticks + 1):
-        out, expired = h.apply(np.array([math.inf]), k * DT)
+        out, expired, _ = h.apply(np.array([math.inf]), k * DT)
     age = ticks * DT
     could_have_left = d + speed * age >= RANGE
     if could_have_left:
@@ -41,7 +41,7 @@ def test_returns_pass_unchanged_and_a_cell_that_never_saw_anything_is_not_held()
     h = ReadingHold(3, RANGE, HOLD, SPEED)
     for k in range(5):
         readings = np.array([0.02 + 0.001 * k, math.inf, 0.05])
-        out, expired = h.apply(readings, k * DT)
+        out, expired, _ = h.apply(readings, k * DT)
         np.testing.assert_array_equal(out, readings)
         assert expired.size == 0
     assert h.held == 0
