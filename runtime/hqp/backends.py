@@ -1,12 +1,7 @@
-"""QP backends with one interface (:class:`QPBackend`): DAQP (dense active set, the default) and
-Clarabel (interior point, the reference), and the warm start a backend reads and leaves.
-
-DAQP keeps its model while a QP holds the same rows and updates the data in place (on
-least-distance problems), else starts from the held rows' last multipliers. No row ever starts
-at an infinite bound (DAQP ends anywhere from there: NaN or a wrong x, with exit flag 1) — a bound
-that went from finite to infinite starts that QP afresh — and a started solve that does not end at
-a finite optimum is solved again from nothing. Semidefinite QPs: DAQP's proximal-point iterations
-up to PROXIMAL_MAX_VARIABLES, a relative Tikhonov term above."""
+"""The interface every QP backend has (:class:`QPBackend`), the warm start a backend reads and
+leaves (:class:`WarmStart`) and the backends' one error class. The backends: DAQP
+(:mod:`.daqp_backend`, dense active set, the default) and Clarabel (:mod:`.clarabel_backend`,
+interior point, the reference), chosen by name in :mod:`.available`."""
 from __future__ import annotations
 
 import abc
@@ -14,14 +9,7 @@ import abc
 import numpy as np
 
 from lexstack.dsl.errors import LexstackError
-from lexstack.runtime.hqp.rows import ACCEPT_TOL, INF, finite, meets_rows
-
-PROXIMAL_MAX_VARIABLES = 24   # semidefinite QPs up to this size are solved exactly (proximal DAQP)
-# DAQP eliminates the equality rows before its active set from this many on: the humanoid's one
-# QP (18 dynamics and contact equalities, 62 variables) 165 -> 111 µs CPU per solve, same x to 1e-7
-EQ_REDUCTION_MIN_ROWS = 6
-#: the active-set iterations a kept DAQP model may take in a single warm-started attempt (WarmStart.once)
-ONCE_ITERATIONS = 60
+from lexstack.runtime.hqp.rows import INF
 
 
 class WarmStart:
@@ -97,191 +85,7 @@ class QPBackend(abc.ABC):
         return x if ok else None
 
 
-class DaqpBackend(QPBackend):
-    name = "daqp"
-    least_distance = True
-
-    # semidefinite H: small problems use DAQP's proximal-point iterations, which converge to an
-    # exact minimiser; large ones (the humanoid's: ~100 ms that way) a relative Tikhonov term
-    # ρ·tr(H)/n, ~0.3 ms and the same optimum to ~1e-12. Each falls back on the other.
-    # attempts: (Tikhonov factor ρ or 0, proximal settings), tried in order
-    _PROX = ((0.0, {"eps_prox": 1e-3, "eta_prox": 1e-12}), (0.0, {"eps_prox": 1e-2, "eta_prox": 1e-10}))
-    _TIKHONOV = ((1e-9, {}), (1e-7, {}))
-    _DEFINITE = ((0.0, {}), (1e-7, {}))
-    def __init__(self, iter_limit: int = 5000):
-        """``iter_limit``: DAQP's active-set iterations a solve may take (then it counts as failed and
-        the next attempt, regularised, follows)."""
-        import daqp
-        # settings of every call (never modified: _attempts merges its extras into a new dict)
-        self._plain = {"primal_tol": 1e-9, "iter_limit": int(iter_limit), "eps_prox": 0.0}
-        self._reducing = {**self._plain, "eq_reduction": 1}
-        self._keeping = {**self._plain, "eq_reduction": -1}
-        self._daqp = daqp
-        self._structure = None      # (eq, least-distance, sense, settings) of the last read-only eq array seen
-        self._eye = np.eye(0)       # the identity H of least-distance problems, of the last size asked
-        # (read-only eq marks, A's shape, its infinite bounds, daqp.Model) of the last least-distance
-        # problem: see _kept_solve
-        self._kept: tuple | None = None
-
-    def _settings(self, eq: np.ndarray, ldp: bool) -> tuple[np.ndarray, dict]:
-        """DAQP's sense flags and settings for these equality marks. A compiled stack passes the
-        same read-only array every tick, so that case is worked out once. A least-distance problem
-        keeps its equalities in the active set: eliminating them first (DAQP's equality reduction)
-        costs it more than it saves (Talos, 18 equalities: 23 against 16 µs a solve)."""
-        memo = self._structure
-        if memo is not None and memo[0] is eq and memo[1] == ldp:
-            return memo[2], memo[3]
-        sense = eq.astype(np.intc)
-        sense *= 5                               # DAQP: 5 marks an equality row
-        if ldp:
-            settings = self._keeping
-        else:
-            settings = self._reducing if np.count_nonzero(eq) >= EQ_REDUCTION_MIN_ROWS else self._plain
-        if not eq.flags.writeable:
-            self._structure = (eq, ldp, sense, settings)
-        return sense, settings
-
-    def solve_ldp(self, f, A, lb, ub, eq, check=True, start=None):
-        # H = I: DAQP sees a diagonal H and skips its Cholesky factorisation
-        n = f.shape[0]
-        if self._eye.shape[0] != n:
-            self._eye = np.eye(n)
-        if start is not None and not eq.flags.writeable:
-            # the fast path of a tick: the kept model (see _kept_solve)
-            x, flag, lam = self._kept_solve(f, A, lb, ub, eq, start)
-            if flag in (1, 2) and (meets_rows(x, A, lb, ub, ACCEPT_TOL) if check else finite(x)):
-                start.duals = lam
-                return x, True
-            # a started solve can end nowhere, "infeasible" included: solved again from nothing
-            self._kept = None
-            start.duals = None
-            if start.once:
-                start.gave_up = True
-                return None, False
-        return self._solve(self._eye, f, A, lb, ub, eq, True, check, True, start)
-
-    def solve(self, H, f, A, lb, ub, eq, definite=True, check=True, start=None):
-        return self._solve(H, f, A, lb, ub, eq, definite, check, False, start)
-
-    def solve_bounded(self, H, f, A, lb, ub, eq, iterations, start=None):
-        sense, settings = self._settings(eq, False)
-        guess = start.duals if start is not None else None
-        extra = {"dual_start": _startable(guess, lb, ub)} if guess is not None else {}
-        x, _, flag, info = self._daqp.solve(np.ascontiguousarray(H), np.ascontiguousarray(f), np.ascontiguousarray(A),
-                                            ub, lb, sense, **{**settings, "iter_limit": int(iterations)}, **extra)
-        if flag in (1, 2) and x.shape == f.shape and meets_rows(x, A, lb, ub, ACCEPT_TOL):
-            _report(start, info["lam"])
-            return x
-        _report(start, None)
-        return None
-
-    def _solve(self, H, f, A, lb, ub, eq, definite, check, ldp, start=None):
-        n = H.shape[0]
-        if A.shape[0] == 0:
-            A = np.zeros((0, n))
-        # bounds go in as they are: DAQP reads any bound beyond its infinity (1e30), ±inf included,
-        # as no bound (tests/test_hqp.py checks that against clamped bounds)
-        sense, settings = self._settings(eq, ldp)
-        fc, Ac = np.ascontiguousarray(f), np.ascontiguousarray(A)
-        lam = None
-        if definite:
-            # a start from a working set: the kept model's (least-distance problems on the same
-            # rows as the last call), else the rows a guess of the multipliers marks (DAQP's
-            # dual_start). The other attempts start from nothing
-            guess = start.duals if start is not None else None
-            if guess is not None:
-                x, _, flag, info = self._daqp.solve(np.ascontiguousarray(H), fc, Ac, ub, lb, sense,
-                                                    dual_start=_startable(guess, lb, ub), **settings)
-            else:
-                x, _, flag, info = self._daqp.solve(np.ascontiguousarray(H), fc, Ac, ub, lb, sense, **settings)
-            lam = info["lam"]
-            if guess is not None and not (flag in (1, 2) and finite(x)) and start.once:
-                start.gave_up = True
-                _report(start, None)
-                return None, False
-            if guess is not None and not (flag in (1, 2) and finite(x)):
-                # a started solve can end nowhere, "infeasible" included: solved again from nothing
-                x, flag, lam = self._attempts(self._DEFINITE, H, fc, Ac, ub, lb, sense, settings)
-            elif flag not in (1, 2, -1):
-                x, flag, lam = self._attempts(self._DEFINITE[1:], H, fc, Ac, ub, lb, sense, settings)
-        elif n <= PROXIMAL_MAX_VARIABLES:
-            x, flag, lam = self._attempts(self._PROX + self._TIKHONOV, H, fc, Ac, ub, lb, sense, settings)
-        else:
-            x, flag, lam = self._attempts(self._TIKHONOV + self._PROX[:1], H, fc, Ac, ub, lb, sense, settings)
-        if flag > 0 and (meets_rows(x, A, lb, ub, ACCEPT_TOL) if check else finite(x)):
-            # any success flag (DAQP: > 0; 1 optimal, 2 soft optimal) whose answer meets every row
-            _report(start, lam)
-            return x, True
-        if flag > 0:
-            # a "success" outside a row: once more with a small Tikhonov term, then refused
-            x, flag, lam = self._attempts(self._DEFINITE[1:] if definite else self._TIKHONOV[1:],
-                                          H, fc, Ac, ub, lb, sense, settings)
-            if flag > 0 and meets_rows(x, A, lb, ub, ACCEPT_TOL):
-                _report(start, lam)
-                return x, True
-            if flag > 0 and finite(x):
-                y = A.dot(x)
-                raise QPError(f"DAQP ended {np.maximum(y - ub, lb - y).max():.1e} outside a row with exit flag {flag}")
-        _report(start, None)
-        if flag == -1:
-            return None, False
-        raise QPError(f"DAQP exit flag {flag}")
-
-    def _kept_solve(self, f, A, lb, ub, eq, start):
-        """A least-distance problem on a daqp.Model kept from one call to the next while its rows
-        are the same (the same read-only ``eq`` array, as a screened QP passes while it holds the
-        same rows, and the same shape): its data are updated in place and it starts from the last
-        solve's working set, which saves DAQP's setup and most of its iterations (Talos balance:
-        10 -> 1 a tick). A new structure starts a new model from ``start``'s guess. Returns
-        (x, exit flag, multipliers); (None, setup's flag, None) when DAQP refuses the setup.
-
-        No row may start at an infinite bound: DAQP then returns NaN, or on ~1 % of random QPs a
-        wrong x, with exit flag 1 (a bound that goes infinite: a skin cell that stops seeing, a
-        support polygon with fewer edges). The model's working set held finite bounds at its last
-        solve, so the model is kept only while the same bounds are infinite."""
-        infinite = (ub >= INF).tobytes() + (lb <= -INF).tobytes()
-        kept = self._kept
-        fc, Ac = np.ascontiguousarray(f), np.ascontiguousarray(A)
-        if kept is not None and kept[0] is eq and kept[1] == A.shape and kept[2] == infinite:
-            model = kept[3]
-            # DAQP's update ignores an array of another shape: the shape is part of the key above
-            model.update(f=fc, A=Ac, bupper=ub, blower=lb)
-        else:
-            sense, settings = self._settings(eq, True)
-            model = self._daqp.Model()
-            model.settings = settings
-            guess = None if start.duals is None else _startable(start.duals, lb, ub)
-            setup_flag, _ = model.setup(self._eye, fc, Ac, ub, lb, sense, dual_start=guess)
-            if setup_flag < 0:
-                # DAQP refused the problem at setup (e.g. -6: the equalities and the guess's rows are
-                # linearly dependent): nothing is kept, and solving the unset model would raise
-                self._kept = None
-                return None, int(setup_flag), None
-            self._kept = (eq, A.shape, infinite, model)
-        # a single attempt (WarmStart.once) stops early: a warm start that has not ended within
-        # ONCE_ITERATIONS is not the usual tick (1-10 iterations on Talos), and the caller has a
-        # cheaper way to tell than letting an infeasible QP run to DAQP's verdict
-        model.settings = {**self._keeping, "iter_limit": ONCE_ITERATIONS} if start.once else self._keeping
-        x, _, flag, info = model.solve()
-        return x, flag, info["lam"]
-
-    def _attempts(self, attempts, H, f, A, ub, lb, sense, settings):
-        """Try (Tikhonov factor ρ or 0, proximal settings) in order until one ends optimal or
-        infeasible; returns the last (x, exit flag, multipliers)."""
-        n = H.shape[0]
-        for rho, extra in attempts:
-            if rho:
-                Hk = np.array(H, order="C")
-                Hk.flat[::n + 1] += rho * max(1.0, float(np.trace(H)) / max(n, 1))
-            else:
-                Hk = np.ascontiguousarray(H)
-            x, _, flag, info = self._daqp.solve(Hk, f, A, ub, lb, sense, **{**settings, **extra})
-            if flag in (1, 2, -1):
-                break
-        return x, flag, info["lam"]
-
-
-def _startable(duals: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
+def startable(duals: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
     """A copy of the guess ``duals`` without the rows it would start at an infinite (or NaN)
     bound: positive names the upper bound, negative the lower (a NaN guess starts nothing)."""
     guess = np.array(duals, dtype=float)
@@ -290,86 +94,7 @@ def _startable(duals: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
     return guess
 
 
-def _report(start: WarmStart | None, lam: np.ndarray | None) -> None:
+def report(start: WarmStart | None, lam: np.ndarray | None) -> None:
     """Leave a solve's multipliers in the caller's warm start (None when there are none)."""
     if start is not None:
         start.duals = lam
-
-
-class ClarabelBackend(QPBackend):
-    name = "clarabel"
-
-    def __init__(self):
-        import clarabel
-        from scipy import sparse
-        self._clarabel = clarabel
-        self._sparse = sparse
-
-    def solve(self, H, f, A, lb, ub, eq, definite=True, check=True, start=None):
-        _report(start, None)           # takes no guess, reports no working set
-        cl = self._clarabel
-        rows_eq = np.where(eq)[0]
-        up = np.where(~eq & (ub < INF))[0]
-        lo = np.where(~eq & (lb > -INF))[0]
-        blocks = [A[rows_eq], A[up], -A[lo]]
-        Acat = np.vstack(blocks) if any(len(b) for b in blocks) else np.zeros((0, H.shape[0]))
-        b = np.concatenate([lb[rows_eq], ub[up], -lb[lo]])
-        cones = []
-        if len(rows_eq):
-            cones.append(cl.ZeroConeT(len(rows_eq)))
-        if len(up) + len(lo):
-            cones.append(cl.NonnegativeConeT(len(up) + len(lo)))
-        # squared slacks: an objective gap g leaves slacks of order sqrt(g), so ask for tight
-        # tolerances first; if the method stalls there, take its default ones
-        last_status = ""
-        for tol in (1e-11, 1e-8):
-            sol = self._run(H, f, Acat, b, cones, tol)
-            status = str(sol.status)
-            last_status = status
-            if status in ("Solved", "AlmostSolved"):
-                return self._polish(H, f, Acat, b, len(rows_eq), np.asarray(sol.x)), True
-            if "Infeasible" in status:
-                return None, False
-        raise QPError(f"Clarabel status {last_status}")
-
-    def _run(self, H, f, A, b, cones, tol):
-        sp, cl = self._sparse, self._clarabel
-        settings = cl.DefaultSettings()
-        settings.verbose = False
-        settings.tol_gap_abs = tol
-        settings.tol_gap_rel = tol
-        settings.tol_feas = tol
-        solver = cl.DefaultSolver(sp.csc_matrix(np.triu(H)), np.asarray(f, float), sp.csc_matrix(A), b, cones,
-                                  settings)
-        return solver.solve()
-
-    @staticmethod
-    def _polish(H, f, A, b, n_eq, x):
-        """Refine an interior-point solution on its active set (as OSQP does): solve the KKT system
-        of the rows that are (nearly) tight exactly; keep it only if it is feasible and no worse."""
-        r = b - A @ x                      # ≥ 0 for inequalities, 0 for equalities
-        tight = np.abs(r) <= 1e-6 * (1.0 + np.abs(b))
-        tight[:n_eq] = True
-        At, bt = A[tight], b[tight]
-        n, m = H.shape[0], At.shape[0]
-        K = np.block([[H, At.T], [At, np.zeros((m, m))]])
-        rhs = np.concatenate([-f, bt])
-        sol = np.linalg.lstsq(K, rhs, rcond=None)[0]
-        xp = sol[:n]
-        rp = b - A @ xp
-        feasible = np.all(np.abs(rp[:n_eq]) <= 1e-9 * (1 + np.abs(b[:n_eq]))) and np.all(rp[n_eq:] >= -1e-9)
-        def obj(z):
-            return 0.5 * z @ H @ z + f @ z
-        if feasible and obj(xp) <= obj(x) + 1e-9 * (1 + abs(obj(x))):
-            return xp
-        return x
-
-
-BACKENDS = {"daqp": DaqpBackend, "clarabel": ClarabelBackend}
-
-
-def make_backend(name: str) -> QPBackend:
-    try:
-        return BACKENDS[name]()
-    except KeyError:
-        raise ValueError(f"unknown solver backend '{name}' (choices: {', '.join(BACKENDS)})") from None

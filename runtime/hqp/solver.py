@@ -18,7 +18,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from lexstack.runtime.hqp.backends import QPBackend, QPError, WarmStart, make_backend
+from lexstack.runtime.hqp.available import make_backend
+from lexstack.runtime.hqp.backends import QPBackend, QPError, WarmStart
 from lexstack.runtime.hqp.cascade import Cascade
 from lexstack.runtime.hqp.relaxed import MET, LeastViolation, relax, starting_duals
 from lexstack.runtime.hqp.rows import LevelProblem, prune, violation
