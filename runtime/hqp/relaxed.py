@@ -47,8 +47,6 @@ class LeastViolation:
 
     def __init__(self):
         self._duals: dict[int, np.ndarray] = {}     # per level: the first QP's multipliers at its last solve
-        #: the multipliers of the last least violation found (its rows: the levels above, then the level's)
-        self.duals: np.ndarray | None = None
         self.solves = 0
         self.refined = 0
         self.unrefined = 0
@@ -80,7 +78,7 @@ class LeastViolation:
         if z is None:
             self._duals.pop(k, None)
             return None
-        self._duals[k] = self.duals = start.duals
+        self._duals[k] = start.duals
         w = violation(level, z[:n])
         if float(w @ w) <= MET:        # met: so is the least violation (it is no larger)
             return w
@@ -89,7 +87,6 @@ class LeastViolation:
         if refined is not None:
             self.refined += 1
             z = refined
-            self.duals = refine.duals
         else:
             self.unrefined += 1
             self.uncertain = True
@@ -131,7 +128,6 @@ def relax(solver_backend: QPBackend, least: LeastViolation, levels: list[LevelPr
         lb[s:e], ub[s:e] = frozen_bounds(above[k].lb, above[k].ub, w)
         return True
 
-    least.duals = None
     relaxed = freeze(soft[-1])
     if relaxed is None:
         relaxed = False
@@ -141,14 +137,3 @@ def relax(solver_backend: QPBackend, least: LeastViolation, levels: list[LevelPr
                 return None
             relaxed |= done
     return lb, ub, relaxed
-
-
-def starting_duals(least: LeastViolation, m: int) -> np.ndarray | None:
-    """A guess of the frozen one QP's multipliers (its m rows above the last level) from the last
-    least violation's: the rows it held are the first ones of these, the frozen level's slack rows
-    standing for that level's rows; 0 for the rows below it."""
-    if least.duals is None or least.duals.shape[0] > m:
-        return None
-    guess = np.zeros(m)
-    guess[:least.duals.shape[0]] = least.duals
-    return guess

@@ -19,9 +19,9 @@ from typing import NamedTuple
 import numpy as np
 
 from lexstack.runtime.hqp.available import make_backend
-from lexstack.runtime.hqp.backends import QPBackend, QPError, WarmStart
+from lexstack.runtime.hqp.backends import QPBackend, QPError
 from lexstack.runtime.hqp.cascade import Cascade
-from lexstack.runtime.hqp.relaxed import MET, LeastViolation, relax, starting_duals
+from lexstack.runtime.hqp.relaxed import MET, LeastViolation, relax
 from lexstack.runtime.hqp.rows import LevelProblem, prune, violation
 from lexstack.runtime.hqp.screened import SCREEN_MIN_ROWS, SCREEN_MIN_VARIABLES, ScreenedQP, solve_one
 
@@ -206,9 +206,6 @@ class HQPSolver:
                 if result is not None:
                     result.qp_solves = solves
                 return result, solves
-        guess = starting_duals(self.least_violation, rows[0].shape[0])
-        if guess is not None:
-            self.screened.warm = WarmStart(np.arange(guess.shape[0]), guess)
         result, more = self._single_qp(levels, n, t0, stacked, normal, None, None, bounds=frozen[:2])
         solves += more
         if result is None:
