@@ -60,6 +60,29 @@ class DriverError(LexstackError):
     """A robot that cannot be driven with this spec, or a run the robot ended (reflex, network)."""
 
 
+#: the most a torque command may change from one 1 ms cycle to the next [N m]: the FCI's limit of
+#: 1,000 Nm/s, less 1 % for the float32 the command travels in
+TORQUE_RATE_STEP = 0.99
+
+
+def within_rate(command: np.ndarray, references: list[np.ndarray], step: float) -> tuple[np.ndarray, bool]:
+    """``command`` [N m] (7,) clamped per joint to within ``step`` of every torque in ``references``
+    (each (7,), every two within 2 ``step`` of each other, so the interval is never empty), and whether
+    it was.
+
+    The rate rows keep the command within the spec's rate of the torque the robot reported it applied
+    (tau_J_d). After cycles the robot ran without our command in time (missed or late cycles) it may
+    difference the next command against the torque it reports, or against any command we sent since
+    the last cycle that was in time, or the one before it (commands applied late and not taken into
+    its history: what a starved host makes franka-sim do), and a command within the rate of one can
+    be twice it from another."""
+    lo = np.max(references, axis=0) - step
+    hi = np.min(references, axis=0) + step
+    if np.all(command >= lo) and np.all(command <= hi):
+        return command, False
+    return np.clip(command, lo, np.maximum(lo, hi)), True
+
+
 @dataclasses.dataclass
 class DriveResult:
     """What a run on the robot did (:meth:`FrankaDriver.run`)."""
@@ -94,6 +117,9 @@ class DriveResult:
     max_command_rate: float = 0.0
     #: velocity mode: the command's largest jerk [rad/s³] (0 in torque mode)
     max_command_jerk: float = 0.0
+    #: torque mode: cycles on which the command was clamped to within the robot's torque rate of the
+    #: torques it may difference it against (:func:`within_rate`)
+    rate_clamps: int = 0
     #: None, or the libfranka exception that ended the run and the robot's errors then
     error: str | None = None
 
@@ -213,12 +239,15 @@ class FrankaDriver:
             applied = self._gravity(q0) + held if torque else held
             ctl.reset(RobotState(q0, np.asarray(state.dq)), last_command=applied)
             last, before = held, held.copy()
+            unsure: list[np.ndarray] = []           # torque mode: see within_rate
             stopping = 0
             while True:
                 t0 = time.perf_counter()
                 dt_robot = period.to_sec()
                 robot_t += dt_robot
-                out.missed_cycles += max(0, int(round(dt_robot / PERIOD)) - 1)
+                missed = max(0, int(round(dt_robot / PERIOD)) - 1)
+                out.missed_cycles += missed
+                suspect = bool(missed) or (bool(cycle_s) and cycle_s[-1] > PERIOD)
                 q, v = np.asarray(state.q), np.asarray(state.dq)
                 if not torque:
                     # the robot differences every command against the one it applied last (dq_d, with
@@ -252,6 +281,15 @@ class FrankaDriver:
                     command = np.asarray(step.command, dtype=float)
                     if torque:
                         command = command - self._gravity(q)      # the robot adds its own gravity torques
+                        # after missed or late cycles the robot may difference this command against any
+                        # command sent since the last cycle that was in time, or the one it last took
+                        if suspect:
+                            unsure = (unsure or [before]) + [last]
+                        else:
+                            unsure = []
+                        references = [np.asarray(state.tau_J_d, dtype=float), last, *unsure]
+                        command, clamped = within_rate(command, references, TORQUE_RATE_STEP)
+                        out.rate_clamps += clamped
                     done = False
                 elif torque:
                     command, done = np.zeros(n), True

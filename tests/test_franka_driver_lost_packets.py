@@ -4,7 +4,9 @@ command against the torque it applied last (``tau_J_d``), refusing more than 1,0
 here is a stand-in for pylibfranka (no network, no physics: the arm stays where it is, so the posture
 task keeps the torque rate saturated at the stack's 900 Nm/s), which is what makes one lost packet
 matter: continued from the command the driver sent, the next command is 2 × 0.9 N m from the applied
-one, a reflex."""
+one, a reflex. And a robot that applies a late command and reports it (``tau_J_d``) but does not
+record it in the history it differences the next command against (what a starved host makes
+franka-sim do): the driver keeps every command within the robot's rate of both."""
 from __future__ import annotations
 
 import types
@@ -30,16 +32,20 @@ class _Reflex(RuntimeError):
 class _TorqueMotion:
     """A torque motion on an arm at rest that loses the commands of the cycles in ``lost``."""
 
-    def __init__(self, lost: set[int]):
+    def __init__(self, lost: set[int], unrecorded: frozenset[int] = frozenset()):
         self.lost = lost
+        self.unrecorded = unrecorded    # cycles whose command is applied and reported but not differenced against
         self.cycle = 0
-        self.applied = np.zeros(7)
+        self.applied = np.zeros(7)      # what the robot applies and reports (tau_J_d)
+        self.judged = np.zeros(7)       # what it differences the next command against
         self.received: list[tuple[int, np.ndarray]] = []
 
     def readOnce(self):
         state = types.SimpleNamespace(q=list(Q_START), dq=[0.0] * 7, tau_J_d=self.applied.tolist(),
                                       dq_d=[0.0] * 7, ddq_d=[0.0] * 7)
-        period = types.SimpleNamespace(to_sec=lambda: PERIOD)
+        # a command that came too late to be taken into the history came after a missed cycle
+        late = self.cycle in self.unrecorded
+        period = types.SimpleNamespace(to_sec=lambda: 2 * PERIOD if late else PERIOD)
         return state, period
 
     def writeOnce(self, command):
@@ -50,10 +56,12 @@ class _TorqueMotion:
             return                                  # the motion ends: the robot's own gravity compensation
         tau = np.asarray(command.tau, dtype=float)
         self.received.append((self.cycle, tau))
-        rate = np.abs(tau - self.applied).max() / PERIOD
+        rate = np.abs(tau - self.judged).max() / PERIOD
         if rate > MAX_TORQUE_RATE:
             raise _Reflex(f'motion aborted by reflex! ["controller_torque_discontinuity"] ({rate:.0f} Nm/s)')
         self.applied = tau
+        if self.cycle not in self.unrecorded:
+            self.judged = tau
 
 
 def _fake_pylibfranka(motion: _TorqueMotion):
@@ -87,3 +95,23 @@ def test_a_lost_packet_does_not_make_the_next_torque_command_a_reflex(monkeypatc
     assert result.error is None, result.error
     steps = [np.abs(b - a).max() for (_, a), (_, b) in zip(motion.received[1:6], motion.received[2:7])]
     assert min(steps) > 0.85, steps
+
+
+@pytest.mark.parametrize("stale", [frozenset({4}), frozenset({6, 30, 31})], ids=["once", "twice"])
+def test_a_reported_torque_the_robot_does_not_difference_against_is_no_reflex(monkeypatch, stale):
+    """After a missed cycle the robot reports the last torque it applied but differences the next
+    command against the one before: the driver clamps the command to within the robot's rate of
+    both (counted), and no reflex. Without the clamp the same run is a reflex (the test can fail for
+    its reason)."""
+    motion = _TorqueMotion(set(), stale)
+    monkeypatch.setattr(franka_driver, "_pylibfranka", lambda: _fake_pylibfranka(motion))
+    with lexstack.load(str(SPECS / "fr3_torque.stack")) as controller:
+        result = FrankaDriver(controller, "127.0.0.1").run(0.1)
+    assert result.error is None, result.error
+    assert result.rate_clamps >= 1
+    motion = _TorqueMotion(set(), stale)
+    monkeypatch.setattr(franka_driver, "_pylibfranka", lambda: _fake_pylibfranka(motion))
+    monkeypatch.setattr(franka_driver, "within_rate", lambda command, references, step: (command, False))
+    with lexstack.load(str(SPECS / "fr3_torque.stack")) as controller:
+        unclamped = FrankaDriver(controller, "127.0.0.1").run(0.1)
+    assert unclamped.error is not None and "torque_discontinuity" in unclamped.error
