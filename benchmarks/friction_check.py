@@ -51,7 +51,7 @@ def simulate(spec, scenario_name: str):
     q0 = Simulation.initial_configuration_of(robot, scenario)
     world.set_state(q0)
     model, data = robot.model, robot.model.createData()
-    frames = {name: model.getFrameId(c["frame"]) for name, c in compiled.contacts.items()}
+    frames = {name: model.getFrameId(c.frame) for name, c in compiled.contacts.items()}
     out = []
     with Controller(compiled, robot, scenario=scenario) as ctl:
         ctl.reset(RobotState(q0, np.zeros(robot.nv)))
@@ -63,12 +63,12 @@ def simulate(spec, scenario_name: str):
                 tick = {}
                 for name, c in compiled.contacts.items():
                     R = data.oMf[frames[name]].rotation
-                    x = step.x[c["force_start"]: c["force_start"] + c["size"]]
-                    if c["wrench"]:
+                    x = step.x[c.force_start: c.force_start + c.size]
+                    if c.wrench:
                         F, M = x[:3], x[3:]
                     else:
                         f = x.reshape(-1, 3)
-                        corners = np.asarray(c["corners"]) @ R.T
+                        corners = np.asarray(c.corners) @ R.T
                         F, M = f.sum(0), np.cross(corners, f).sum(0)
                     tick[name] = (R.T @ F, R.T @ M)
                 out.append(tick)
@@ -143,8 +143,8 @@ def main(argv=None) -> int:
                 # a sole 1 µm wider per 10 cm: a centre of pressure the QP put on a corner, to its
                 # tolerance, is not read as infeasible (there is no friction that holds a wrench
                 # whose centre of pressure lies a hair outside the sole)
-                corners = np.asarray(c["corners"]) * (1 + CORNER_TOL)
-                ratios.append(needed_mu(F, M, corners, 2 * c["mu"]) / c["mu"])
+                corners = np.asarray(c.corners) * (1 + CORNER_TOL)
+                ratios.append(needed_mu(F, M, corners, 2 * c.mu) / c.mu)
         r = np.array(ratios)
         report["fits"][fit] = {"checked": int(r.size), "worst_mu_needed_over_mu": round(float(r.max()), 4),
                                "median_mu_needed_over_mu": round(float(np.median(r)), 4),

@@ -1,10 +1,20 @@
 """The UR5 skin stack on readings that behave like a real skin's: seeded noise, dropouts (read as
-nothing seen) and lag on the simulated rangefinders (a scenario's ``skin_models``), in the MuJoCo
-run of ur5-test1, ur5-test2 and the detour. Per run: the closest true distance (the rangefinders
-before the effects), the ticks on which it was more than 5 mm inside the damper's d_min, the
-statuses, the returns dropped and the final joint error.
+nothing seen) and lag on the skin's readings, on ur5-test1, ur5-test2 and the detour, in one of two
+loops:
 
-    python benchmarks/skin_realism.py [--spec ur5_skin.stack] [--json out.json]
+* ``--loop mujoco`` (default): ``lexstack``'s own simulation, the effects on the simulated
+  rangefinders (a scenario's ``skin_models``);
+* ``--loop kinematic``: a loop of this script's own, through the public API only — the controller
+  from ``lexstack.load``, the scene from ``lexstack.mujoco.scene``, the readings from
+  ``lexstack.mujoco.attach`` on a model posed (not simulated) at each tick's configuration, the
+  commanded joint velocities integrated exactly (q ← q + dt·q̇), the same seeded effects
+  (``lexstack.runtime.sensing.CellEffects``) on the readings the controller is given.
+
+Per run: the closest true distance (the readings before the effects), the ticks on which it was
+more than 5 mm inside the damper's d_min, the statuses, the returns dropped and the final joint
+error.
+
+    python benchmarks/skin_realism.py [--loop mujoco|kinematic] [--spec ur5_skin.stack] [--json out.json]
 """
 from __future__ import annotations
 
@@ -57,10 +67,61 @@ def run(spec_path: str, scenario_name: str, label: str, noise: float, dropout: f
             "final_joint_error_rad": s.get("final_joint_error_rad")}
 
 
+def run_kinematic(spec_path: str, scenario_name: str, label: str, noise: float, dropout: float,
+                  lag_ticks: int) -> dict:
+    """One row in this script's own kinematic loop (module docstring)."""
+    import mujoco
+
+    import lexstack
+    import lexstack.mujoco
+    from lexstack.runtime.controller import RobotState, StepStatus
+    from lexstack.runtime.sensing import NO_HIT, CellEffects
+
+    scenario_path = str(bundled_specs_dir() / "scenarios" / scenario_name)
+    controller = lexstack.load(spec_path, scenario_path)
+    scenario, robot, dt = controller.scenario, controller.robot, controller.dt
+    model = lexstack.mujoco.scene(controller).compile()
+    data = mujoco.MjData(model)
+    skin = lexstack.mujoco.attach(model, controller, actuators=False)
+    cells = controller.compiled.cells
+    effects = {g: CellEffects(SC.SkinModel(sensor=g, noise=noise, dropout=dropout, lag=lag_ticks * dt), len(cs),
+                              cs[0].range, dt, scenario.seed) for g, cs in cells.items()}
+    q = Simulation.initial_configuration_of(robot, scenario)
+    v = np.zeros(robot.nv)
+    controller.reset(RobotState(q, v))
+    d_min = damper_d_min(lexstack.load_spec(spec_path))
+    ticks = int(round(scenario.duration / dt))
+    closest, inside, statuses = np.inf, 0, {"ok": 0, "relaxed": 0, "fallback": 0}
+    for k in range(ticks):
+        skin.set_state(data, q)                   # the arm is where its commands put it
+        true = skin.readings(data)
+        measured = {}
+        for g, d in true.items():
+            raw = effects[g].apply(np.where(np.isfinite(d), d, NO_HIT), k)
+            measured[g] = np.where(raw >= 0, raw, np.inf)
+        nearest = min(float(d.min()) for d in true.values())
+        closest = min(closest, nearest)
+        inside += nearest < d_min - INSIDE
+        step = controller.step(RobotState(q, v), measured, time_s=k * dt)
+        statuses["ok" if step.status is StepStatus.OK else
+                 "relaxed" if step.status is StepStatus.RELAXED else "fallback"] += 1
+        v = np.asarray(step.command, dtype=float)
+        q = q + dt * v
+    goal = robot.joint_positions(robot.configuration(np.asarray(scenario.trajectory.waypoints[-1].q, dtype=float)))
+    return {"scenario": scenario_name.removesuffix(".yaml"), "readings": label, "loop": "kinematic",
+            "d_min_mm": d_min * 1000, "closest_true_mm": round(closest * 1000, 1), "ticks_inside_d_min_5mm": int(inside),
+            "min_clearance_mm": None, "contacts": None, "ticks": ticks, "relaxed": statuses["relaxed"],
+            "fallback": statuses["fallback"], "dropouts": sum(e.dropouts for e in effects.values()),
+            "held_returns": controller.counters.get("held_returns", 0),
+            "final_joint_error_rad": float(np.abs(robot.joint_positions(q) - goal).max())}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--spec", default=str(bundled_specs_dir() / "ur5_skin.stack"))
     ap.add_argument("--scenarios", nargs="*", default=list(SCENARIOS))
+    ap.add_argument("--loop", choices=("mujoco", "kinematic"), default="mujoco",
+                    help="lexstack's MuJoCo simulation, or this script's own kinematic loop")
     ap.add_argument("--json", help="write the rows here")
     args = ap.parse_args(argv)
     rows = []
@@ -69,7 +130,8 @@ def main(argv=None) -> int:
     print("|---|---|---|---|---|---|---|---|---|")
     for scenario_name in args.scenarios:
         for label, noise, dropout, lag in EFFECTS:
-            r = run(args.spec, scenario_name, label, noise, dropout, lag)
+            r = (run_kinematic if args.loop == "kinematic" else run)(args.spec, scenario_name, label, noise, dropout,
+                                                                     lag)
             rows.append(r)
             ok = r["ticks"] - r["relaxed"] - r["fallback"]
             statuses = f"{ok} ok, {r['relaxed']} relaxed, {r['fallback']} fallback"
@@ -78,7 +140,7 @@ def main(argv=None) -> int:
                   f"| {r['final_joint_error_rad']:.4f} rad |", flush=True)
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"spec": args.spec, "inside_mm": INSIDE * 1000, "rows": rows}, f, indent=1)
+            json.dump({"spec": args.spec, "loop": args.loop, "inside_mm": INSIDE * 1000, "rows": rows}, f, indent=1)
     return 0
 
 

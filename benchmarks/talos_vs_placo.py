@@ -164,13 +164,13 @@ class PlacoTalos:
         s.torque_cost = 0.0
         self.contacts = []
         for cname, info in compiled.contacts.items():
-            frame = info["frame"]
+            frame = info.frame
             task = s.add_frame_task(frame, r.get_T_world_frame(frame))
             task.configure(cname, "hard", 1.0, 1.0)
             for sub in (task.position(), task.orientation()):
                 sub.kp = 30.0
                 sub.kd = 10.0
-            corners = np.asarray(info["corners"], dtype=float)
+            corners = np.asarray(info.corners, dtype=float)
             contact = s.add_planar_contact(task)
             contact.length = float(np.ptp(corners[:, 0]))
             contact.width = float(np.ptp(corners[:, 1]))

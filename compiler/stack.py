@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -34,30 +33,16 @@ from .resolve import reporter_for, resolve
 from .robots import RobotModel, inertia_hash
 from .skin import SkinCell, SkinError, expand_sensors
 from .tasks import FAMILIES, LOWERINGS
+from .stack_records import (ContactRecord, CycleRecord, PlannedRecord, PostureRecord, TargetRecord,
+                            TrajectoryRecord, WaypointRecord, contact_from_json, record_to_json, reference_from_json)
+from .tick_problem import OutputLayout, TickProblem
 
-FORMAT_VERSION = 15     # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
+FORMAT_VERSION = 16     # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
 #                         7: a planned reference's ahead; 8: contacts held as one wrench; 9: an input per parameter;
 #                         10: the inverse Cholesky factor of the last level's objective, and a flat
 #                         function of the rows' non-constant entries only; 11: the least-distance
 #                         linear term −R⁻ᵀLᵀb; 12: the monitored rows of a task and their unit; 13: command limits
-#: the compiled function returns the inverse Cholesky factor of the last level's objective from this
-#: many decision variables on (a humanoid's 50: the solver's own factorisation is most of its setup;
-#: an arm's 6: nothing to save)
-FACTOR_MIN_VARIABLES = 32
-
-
-def emits_normal_equations(levels) -> bool:
-    """Whether the flat function also returns the last level's normal equations (LᵀL, Lᵀb):
-    when that level is soft and all equalities L x = b (a least-squares level), which is the
-    objective of the solver's one-QP path. ``levels``: objects with ``hard`` and ``eq``."""
-    return bool(levels) and not levels[-1].hard and len(levels[-1].eq) > 0 and all(levels[-1].eq)
-
-
-def emits_factor(levels, n: int, damping: float) -> bool:
-    """Whether the flat function also returns R⁻¹ for H = LᵀL + ε I = RᵀR (ε = ``damping``), the
-    last level's objective (:mod:`lexstack.compiler.ldp`): with the normal equations, from
-    :data:`FACTOR_MIN_VARIABLES` decision variables on, when ε > 0 makes H definite."""
-    return emits_normal_equations(levels) and n >= FACTOR_MIN_VARIABLES and damping > 0
+#                         16: references and contacts saved as typed records (compiler/stack_records.py)
 
 
 class CompiledStackError(LexstackError, ValueError):
@@ -139,7 +124,7 @@ class CompiledStack:
     def __init__(self, *, spec_text: str, spec_hash: str, robot: str, floating: bool, mode: str, dt: float,
                  damping: float, n: int, variables: list[Variable], levels: list[LevelInfo],
                  params: list[ParamSlot], function: ca.Function, flat: ca.Function, n_act: int,
-                 cells: dict[str, list[SkinCell]], contacts: dict, references: dict,
+                 cells: dict[str, list[SkinCell]], contacts: dict[str, ContactRecord], references: dict,
                  model_hash: str, inertia_tasks: tuple[str, ...], flat_runs: list[tuple[int, int]],
                  flat_constants: np.ndarray, command_limits: dict | None = None):
         self.spec_text = spec_text
@@ -178,31 +163,13 @@ class CompiledStack:
             self.param_offsets[p.name] = (off, off + p.size)
             off += p.size
         self.n_params = off
-        # output layout: every level's rows stacked into one (M × n) column-major A, then all lb,
-        # then all ub (so the rows of consecutive levels are views of one matrix), then τ's map
-        self._row_starts = [0]
-        for lv in levels:
-            self._row_starts.append(self._row_starts[-1] + lv.n_rows)
-        self.n_rows = M = self._row_starts[-1]
-        off = M * (n + 2)
+        #: where every output lies in the flat function's output vector (one value: the flat
+        #: function is assembled in its order and the evaluator reads its views from it)
+        self.layout = OutputLayout.of(levels, n, mode, n_act, damping)
+        self._row_starts = list(self.layout.row_starts)
+        self.n_rows = self.layout.n_rows
         self.n_act = n_act
-        self._tau_layout = None
-        if mode == "torque":
-            self._tau_layout = (off, off + n_act * n, off + n_act * n + n_act)
-            off += n_act * (n + 1)
-        self._normal_layout = None
-        if emits_normal_equations(levels):
-            self._normal_layout = (off, off + n * n, off + n * (n + 1))
-            off += n * (n + 1)
-        self._factor_layout = None
-        if emits_factor(levels, n, damping):
-            self._factor_layout = (off, off + n * n, off + n * (n + 1))
-            off += n * (n + 1)
-        # the checks of the evaluated rows (see _flat_function): the matrices' sum, the bounds' NaN
-        # count, and whether the factor is usable
-        self._checks_at = off
-        off += 3 if self._factor_layout is not None else 2
-        self.n_out = off
+        self.n_out = off = self.layout.size
         if self.flat_constants.shape != (off,) or (self.flat_runs and self.flat_runs[-1][1] > off):
             raise CompiledStackError(f"the flat function's layout ({self.flat_constants.shape[0]} entries) is not "
                                      f"this stack's ({off})")
@@ -340,7 +307,9 @@ class CompiledStack:
             "params": [{"name": p.name, "rows": p.rows, "cols": p.cols, "input": p.input.to_json(), "doc": p.doc}
                        for p in self.params],
             "cells": {g: [asdict(c) for c in cs] for g, cs in self.cells.items()},
-            "contacts": self.contacts, "references": self.references, "command_limits": self.command_limits,
+            "contacts": {k: record_to_json(c) for k, c in self.contacts.items()},
+            "references": {k: record_to_json(r) for k, r in self.references.items()},
+            "command_limits": self.command_limits,
             "codegen_library": self.codegen_library, "model_hash": self.model_hash,
             "inertia_tasks": list(self.inertia_tasks), "flat_runs": self.flat_runs, "flat_size": self.n_out,
             "flat_constants": {str(i): float(self.flat_constants[i]) for i in np.flatnonzero(self.flat_constants)},
@@ -377,7 +346,8 @@ class CompiledStack:
                     function=ca.Function.load(str(d / "rows.casadi")), flat=flat,
                     cells={g: [SkinCell(**{**c, "position": tuple(c["position"]), "normal": tuple(c["normal"])})
                                for c in cs] for g, cs in meta["cells"].items()},
-                    contacts=meta["contacts"], references=meta["references"],
+                    contacts={k: contact_from_json(c) for k, c in meta["contacts"].items()},
+                    references={k: reference_from_json(r) for k, r in meta["references"].items()},
                     command_limits=meta["command_limits"],
                     model_hash=meta["model_hash"], inertia_tasks=tuple(meta["inertia_tasks"]),
                     flat_runs=[tuple(r) for r in meta["flat_runs"]],
@@ -473,17 +443,17 @@ def compile_spec(spec: S.Spec, robot: RobotModel | None = None, *, disable: tupl
     # expressions may still carry the zero increments of the kinematics: remove them
     outs = [ca.densify(ctx.kin.at_zero(o) if isinstance(o, ca.SX) else ca.SX(o)) for o in outs]
     function = ca.Function("rows", syms, outs, [s.name for s in slots], out_names)
-    flat, flat_runs, flat_constants = _flat_function(syms, outs, len(levels), emits_normal_equations(levels),
-                          spec.control.damping if emits_factor(levels, ctx.n, spec.control.damping) else None)
+    layout = OutputLayout.of(levels, ctx.n, ctx.mode, robot.n_actuated, spec.control.damping)
+    flat, flat_runs, flat_constants = _flat_function(syms, outs, layout, spec.control.damping)
     stack = CompiledStack(
         spec_text=to_text(spec), spec_hash=spec_hash(spec, robot, {"disable": sorted(disable)}), robot=robot.name,
         floating=robot.floating, mode=ctx.mode, dt=ctx.dt, damping=spec.control.damping, n=ctx.n,
         variables=ctx.variables, levels=levels, params=slots, function=function, flat=flat, n_act=robot.n_actuated,
         cells=cells,
-        contacts={name: {"frame": c.frame, "corners": c.corners.tolist(), "mu": c.mu, "force_start": c.force_start,
-                         "wrench": c.wrench, "size": c.size,
-                         "point": c.point, "normal": None if c.normal is None else c.normal.tolist(),
-                         "radius": getattr(spec.contact(name), "radius", None)}
+        contacts={name: ContactRecord(c.frame, tuple(tuple(float(v) for v in p) for p in c.corners), float(c.mu),
+                                      c.force_start, c.wrench, c.size, c.point,
+                                      None if c.normal is None else tuple(float(v) for v in c.normal),
+                                      getattr(spec.contact(name), "radius", None))
                   for name, c in ctx.contacts.items()},
         references=_references(spec), model_hash=inertia_hash(robot.model),
         inertia_tasks=tuple(inertia_tasks), flat_runs=flat_runs, flat_constants=flat_constants,
@@ -550,38 +520,32 @@ class RowsEvaluator:
         self.last_trigger_s = 0.0
         for k, (a, b) in enumerate(stack.flat_runs):
             self._buffer.set_res(k, memoryview(self.out[a:b]))
-        out, n, M = self.out, stack.n, stack.n_rows
-        A, lb, ub = out[:M * n].reshape((M, n), order="F"), out[M * n:M * n + M], out[M * n + M:M * (n + 2)]
+        out, layout = self.out, stack.layout
+        A, lb, ub = layout.view(out, "A"), layout.view(out, "lb"), layout.view(out, "ub")
         eq = np.concatenate(stack._eq) if stack._eq else np.zeros(0, dtype=bool)
-        eq.flags.writeable = False      # fixed at compile time (a solver may key its setup on it)
+        eq.flags.writeable = False      # fixed at compile time
         #: every level's rows as one (A (M×n), lb, ub, eq), see :meth:`CompiledStack.stacked_rows`
         self.stacked = (A, lb, ub, eq)
         #: per level, its rows (views of :attr:`stacked`)
         self.levels = [LevelRows(A[r0:r1], lb[r0:r1], ub[r0:r1], e, lv.hard, lv.name)
                        for lv, r0, r1, e in zip(stack.levels, stack._row_starts, stack._row_starts[1:], stack._eq)]
         self._tau = None
-        if stack._tau_layout is not None:
-            a0, a1, b1 = stack._tau_layout
-            self._tau = (out[a0:a1].reshape((stack.n_act, n), order="F"), out[a1:b1])
-        #: the last level's (LᵀL, Lᵀb), see :meth:`CompiledStack.normal_equations`
-        self.normal = None
-        if stack._normal_layout is not None:
-            a0, a1, b1 = stack._normal_layout
-            # LᵀL is symmetric, so its column-major block read row by row is the same matrix
-            # (to rounding), and a C-contiguous one: what DAQP takes without a copy
-            self.normal = (out[a0:a1].reshape((n, n)), out[a1:b1])
+        if layout.has("tau_A"):
+            self._tau = (layout.view(out, "tau_A"), layout.view(out, "tau_b"))
+        #: the last level's (LᵀL, Lᵀb), see :meth:`CompiledStack.normal_equations`. LᵀL is symmetric,
+        #: so its column-major block read row by row is the same matrix (to rounding), and a
+        #: C-contiguous one: what DAQP takes without a copy
+        self.normal = (layout.view(out, "normal_H"), layout.view(out, "normal_g")) if layout.has("normal_H") else None
         #: R⁻¹ (n×n, upper triangular, C-contiguous) with R⁻ᵀ(LᵀL + ε I)R⁻¹ = I, ε the stack's
         #: damping (:mod:`lexstack.compiler.ldp`); None unless :func:`emits_factor`. Not part of
         #: :meth:`rows_finite`: use it only where :meth:`factor_usable`
-        self.factor = None
+        self.factor = layout.view(out, "factor")
         #: with :attr:`factor`, the linear term −R⁻ᵀLᵀb (n,) of the last level's objective in
         #: least-distance form (u = R x: ½‖u‖² + that term · u)
-        self.factor_linear = None
-        if stack._factor_layout is not None:
-            a0, a1, b1 = stack._factor_layout
-            self.factor = out[a0:a1].reshape((n, n))
-            self.factor_linear = out[a1:b1]
-        self._checks = out[stack._checks_at:]
+        self.factor_linear = layout.view(out, "factor_linear")
+        #: this tick's problem for the hierarchy solver: the same views, refreshed by every evaluation
+        self.problem = TickProblem(self.levels, stack.n, self.stacked, self.normal, self.factor, self.factor_linear,
+                                   stack.damping if self.factor is not None else None, layout.view(out, "checks"))
 
     def slot_view(self, index: int) -> np.ndarray:
         """Parameter ``index``'s own slice of :attr:`packed` (flat, column-major)."""
@@ -629,16 +593,12 @@ class RowsEvaluator:
         return self.levels
 
     def rows_finite(self) -> bool:
-        """After an evaluation: every A entry (the torque map's and the normal equations' too) is
-        finite, and no bound is NaN (bounds may be ±inf) — from the checks the compiled function
-        returns with the rows (the entries' sum; a sum that overflows counts as not finite)."""
-        checks = self._checks
-        return math.isfinite(checks[0]) and checks[1] == 0.0
+        """After an evaluation: :meth:`TickProblem.rows_finite` of :attr:`problem`."""
+        return self.problem.rows_finite()
 
     def factor_usable(self) -> bool:
-        """After an evaluation: :attr:`factor` exists and passes :func:`~lexstack.compiler.ldp.factor_check`
-        (finite, R's pivots no further apart than its tolerance)."""
-        return self.factor is not None and self._checks[2] == 1.0
+        """After an evaluation: :meth:`TickProblem.factor_usable` of :attr:`problem`."""
+        return self.problem.factor_usable()
 
     def torque(self, x: np.ndarray) -> np.ndarray:
         """Torque mode: the joint torques τ = A x + b [N·m] (n_act,) of the decision vector x, with
@@ -656,13 +616,13 @@ class RowsEvaluator:
         return self._tau[0].copy(), self._tau[1].copy()
 
 
-def _flat_function(syms: list[ca.SX], outs: list[ca.SX], n_levels: int, normal: bool,
-                   factor_damping: float | None = None) -> tuple[ca.Function, list[tuple[int, int]], np.ndarray]:
+def _flat_function(syms: list[ca.SX], outs: list[ca.SX], layout: OutputLayout,
+                   damping: float) -> tuple[ca.Function, list[tuple[int, int]], np.ndarray]:
     """The rows as one output vector of the parameters (one input per parameter slot, its matrix
-    read column-major): vec of every level's A stacked (column-major), every lb, every ub, then the
-    torque map's (A, b) if any, then — with ``normal`` — the last level's LᵀL (column-major) and
-    Lᵀb, for its rows L x = lb, then — with ``factor_damping`` ε — R⁻¹ for LᵀL + ε I = RᵀR, row by
-    row (vec of R⁻ᵀ), and −R⁻ᵀLᵀb; then the checks (below).
+    read column-major), in the blocks and order of ``layout`` (:class:`OutputLayout`): every
+    level's A stacked, every lb, every ub, the torque map's (A, b) if any (``outs`` ends with it,
+    after each level's A, lb, ub), the last level's LᵀL and Lᵀb for its rows L x = lb, R⁻¹ for
+    LᵀL + ε I = RᵀR (ε = ``damping``) written row by row (vec of R⁻ᵀ) and −R⁻ᵀLᵀb, and the checks.
 
     Most of that vector is constant (on Talos 14,294 of 18,590 entries: the structural zeros of
     the rows, the selection rows of the posture): the function returns only the rest, as one
@@ -671,39 +631,39 @@ def _flat_function(syms: list[ca.SX], outs: list[ca.SX], n_levels: int, normal: 
     output's (start, stop) in the vector, the vector of constants with 0 elsewhere) — so a tick
     never rewrites a constant, and the generated code holds no store of one (on Talos its
     evaluation 28 -> 16 µs with the caches as a tick leaves them)."""
+    n_levels = len(layout.row_starts) - 1
     level_outs, rest = outs[:3 * n_levels], outs[3 * n_levels:]
     A_all = ca.vertcat(*level_outs[0::3]) if n_levels else ca.SX.zeros(0, 1)
-    matrices = [ca.vec(ca.densify(A_all))]      # blocks that must be finite
-    bounds = [ca.densify(o) for o in level_outs[1::3]] + [ca.densify(o) for o in level_outs[2::3]]  # no NaN
-    pieces_out = [*matrices, *bounds]
-    if rest:                                     # the torque map's (A, b)
-        At, bt = (ca.vec(ca.densify(o)) for o in rest)
-        matrices.append(At)
-        bounds.append(bt)
-        pieces_out += [At, bt]
+    pieces = {"A": ca.vec(ca.densify(A_all)),
+              "lb": ca.densify(ca.vertcat(*level_outs[1::3])) if n_levels else ca.SX(0, 1),
+              "ub": ca.densify(ca.vertcat(*level_outs[2::3])) if n_levels else ca.SX(0, 1)}
+    matrices, bounds = ["A"], ["lb", "ub"]      # blocks that must be finite; blocks with no NaN
+    if layout.has("tau_A"):
+        pieces["tau_A"], pieces["tau_b"] = (ca.vec(ca.densify(o)) for o in rest)
+        matrices.append("tau_A")
+        bounds.append("tau_b")
     X = None
-    if normal:
+    if layout.has("normal_H"):
         # on the sparse L, so the products of its structural zeros are never formed
         L, b = ca.sparsify(level_outs[-3]), level_outs[-2]
         LtL = ca.mtimes(L.T, L)
         Ltb = ca.mtimes(L.T, b)
-        block = [ca.vec(ca.densify(LtL)), ca.densify(Ltb)]
-        matrices += block
-        pieces_out += block
-        if factor_damping is not None:
-            n = LtL.size1()
-            X = inverse_cholesky_factor(LtL + factor_damping * ca.SX.eye(n))
-            pieces_out += [ca.vec(ca.densify(X.T)), ca.densify(-ca.mtimes(X.T, Ltb))]
-    # the checks RowsEvaluator.rows_finite and factor_usable read: the sum of every matrix entry
-    # (not finite when an entry is not, or when it overflows), the number of NaN bounds (±inf is
-    # a bound that bounds nothing) and the factor's check — a few thousand additions in the
-    # compiled function instead of passes over the 150 kB of rows in numpy
-    every_bound = ca.vertcat(*bounds) if bounds else ca.SX(0, 1)
-    pieces_out += [ca.sum1(ca.vertcat(*matrices)),
-                   every_bound.numel() - ca.sum1(ca.fabs(every_bound) <= ca.inf)]
+        pieces["normal_H"], pieces["normal_g"] = ca.vec(ca.densify(LtL)), ca.densify(Ltb)
+        matrices += ["normal_H", "normal_g"]
+        if layout.has("factor"):
+            X = inverse_cholesky_factor(LtL + damping * ca.SX.eye(LtL.size1()))
+            pieces["factor"], pieces["factor_linear"] = ca.vec(ca.densify(X.T)), ca.densify(-ca.mtimes(X.T, Ltb))
+    # the checks TickProblem.rows_finite and factor_usable read: the sum of every matrix entry (not
+    # finite when an entry is not, or when it overflows), the number of NaN bounds (±inf is a bound
+    # that bounds nothing) and the factor's check — a few thousand additions in the compiled
+    # function instead of passes over the 150 kB of rows in numpy
+    every_bound = ca.vertcat(*(pieces[k] for k in bounds))
+    checks = [ca.sum1(ca.vertcat(*(pieces[k] for k in matrices))),
+              every_bound.numel() - ca.sum1(ca.fabs(every_bound) <= ca.inf)]
     if X is not None:
-        pieces_out.append(factor_check(X))
-    entries = ca.densify(ca.vertcat(*pieces_out)).nonzeros()
+        checks.append(factor_check(X))
+    pieces["checks"] = ca.vertcat(*checks)
+    entries = ca.densify(ca.vertcat(*layout.assemble(pieces))).nonzeros()
     variable = np.array([not e.is_constant() for e in entries], dtype=bool)
     constants = np.array([float(e) if e.is_constant() else 0.0 for e in entries])
     starts = np.flatnonzero(variable & ~np.r_[False, variable[:-1]])
@@ -726,21 +686,26 @@ def _constants_from_json(entries: dict, size: int) -> np.ndarray:
 
 
 def _references(spec: S.Spec) -> dict:
+    """The spec's references as the runtime's records, by name."""
     out = {}
     for r in spec.references:
         if isinstance(r, S.JointTrajectory):
-            out[r.name] = {"kind": r.KIND, "waypoints": [{"q": list(w.q), "joints": [list(j) for j in w.joints],
-                                                          "duration": w.duration} for w in r.waypoints]}
+            common = {"waypoints": tuple(WaypointRecord(tuple(w.q), tuple(tuple(j) for j in w.joints), w.duration)
+                                         for w in r.waypoints)}
             if isinstance(r, S.JointCycle):
-                out[r.name].update(speed=r.speed, lead=r.lead, tolerance=r.tolerance)
+                common.update(speed=r.speed, lead=r.lead, tolerance=r.tolerance)
             if isinstance(r, S.PlannedTrajectory):
-                out[r.name].update(goal=list(r.goal), planner=r.planner, stall=r.stall, progress=r.progress,
-                                   clearance=r.clearance, budget=r.budget, seed=r.seed, cycle=r.cycle,
-                                   memory=r.memory, ahead=r.ahead)
+                out[r.name] = PlannedRecord(**common, goal=tuple(r.goal), planner=r.planner, stall=r.stall,
+                                            progress=r.progress, clearance=r.clearance, budget=r.budget, seed=r.seed,
+                                            cycle=r.cycle, memory=r.memory, ahead=r.ahead)
+            elif isinstance(r, S.JointCycle):
+                out[r.name] = CycleRecord(**common)
+            else:
+                out[r.name] = TrajectoryRecord(**common)
         elif isinstance(r, S.JointPosture):
-            out[r.name] = {"kind": r.KIND, "q": list(r.q), "state": r.state}
+            out[r.name] = PostureRecord(tuple(r.q), r.state)
         elif isinstance(r, S.FrameTarget):
-            out[r.name] = {"kind": r.KIND, "position": list(r.position), "rpy": list(r.rpy), "relative": r.relative}
+            out[r.name] = TargetRecord(tuple(r.position), tuple(r.rpy), r.relative)
     return out
 
 

@@ -46,6 +46,7 @@ import pinocchio as pin
 from lexstack.compiler.inputs import TickInputs, perturbed_model
 from lexstack.compiler.robots import RobotModel
 from lexstack.compiler.stack import CompiledStack, LevelInfo, LevelRows
+from lexstack.compiler.stack_records import TargetRecord
 from lexstack.dsl import scenario as SC
 from lexstack.dsl.errors import LexstackError
 
@@ -231,7 +232,7 @@ class Controller:
             out.append(InputInfo(name, "sensor", (n,), "m", "along each cell's normal",
                                  "distance per skin cell; math.inf: nothing within range"))
         for name, ref in self.compiled.references.items():
-            if ref["kind"] == "frame_target":
+            if isinstance(ref, TargetRecord):
                 out.append(InputInfo(name, "target", (3,), "m", "world",
                                      "frame target position, or (position (3,), rotation (3, 3))"))
             else:
@@ -340,11 +341,8 @@ class Controller:
             self.counters["nonfinite_rows"] += 1
             return self._fallback(q, t, StepStatus.FALLBACK, "non-finite rows", tick0, rows=rows,
                                   stamps=(t_pack, t_eval, time.perf_counter()))
-        # the compiled factor is of the stack's damping: a solver given another ε factorises itself,
-        # as it does when the factor fails its check (pivots too far apart: see compiler/ldp.py)
-        factor = ev.factor if self.solver.damping == c.damping and ev.factor_usable() else None
         try:
-            result = self.solver.solve(rows, c.n, ev.stacked, ev.normal, factor, ev.factor_linear)
+            result = self.solver.solve(ev.problem)
         except Exception as exc:   # noqa: BLE001 — a backend's own exception never leaves step()
             self.counters["solver_failures"] += 1
             self.counters["solver_exceptions"] += 1
@@ -427,8 +425,7 @@ class Controller:
         refs = self.references
         jrefs = dict(jrefs)
         for name, value in updates.items():
-            kind = self.compiled.references.get(name, {}).get("kind")
-            if kind == "frame_target":
+            if isinstance(self.compiled.references.get(name), TargetRecord):
                 if isinstance(value, tuple):
                     pos, rot = value
                 else:

@@ -248,8 +248,8 @@ class Simulation:
         pin.framesForwardKinematics(self.robot.model, data, q0)
         pts = []
         for c in self.compiled.contacts.values():
-            M = data.oMf[self.robot.frame_id(c["frame"])]
-            pts += [M.act(np.asarray(p, dtype=float)) for p in c["corners"]]
+            M = data.oMf[self.robot.frame_id(c.frame)]
+            pts += [M.act(np.asarray(p, dtype=float)) for p in c.corners]
         return np.array(pts)
 
     def _log_balance(self, L, k: int, q: np.ndarray, v: np.ndarray) -> None:

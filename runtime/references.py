@@ -8,7 +8,6 @@ the last one the reference holds still.
 from __future__ import annotations
 
 import bisect
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,6 +15,7 @@ import pinocchio as pin
 
 from lexstack.compiler.robots import RobotModel
 from lexstack.compiler.stack import CompiledStack
+from lexstack.compiler.stack_records import CycleRecord, PlannedRecord, PostureRecord, TargetRecord, TrajectoryRecord
 from lexstack.dsl import scenario as SC
 from lexstack.dsl.errors import LexstackError
 
@@ -116,45 +116,42 @@ class References:
         if scenario is not None and scenario.trajectory is not None:
             supplied[scenario.trajectory.reference] = scenario.trajectory.waypoints
         for name, ref in compiled.references.items():
-            kind = ref["kind"]
-            if kind in ("joint_trajectory", "cycle", "planned"):
+            if isinstance(ref, TrajectoryRecord):
                 waypoints = supplied.get(name)
                 if waypoints is None:
-                    waypoints = [_W(np.asarray(w["q"]), tuple(map(tuple, w.get("joints", ()))), w["duration"])
-                                 for w in ref["waypoints"]]
-                if kind == "planned" and not waypoints and not ref["goal"]:
+                    waypoints = [_W(np.asarray(w.q), w.joints, w.duration) for w in ref.waypoints]
+                if isinstance(ref, PlannedRecord) and not waypoints and not ref.goal:
                     raise ReferenceSetupError(f"planned reference '{name}' has no goal: give goal [...] or "
                                               f"waypoints (in the spec or the scenario's trajectory)")
-                cycling = kind == "cycle" or (kind == "planned" and ref["cycle"])
-                if cycling and len(waypoints) < 2:
+                if ref.cycling and len(waypoints) < 2:
                     raise ReferenceSetupError(f"reference '{name}' visits its waypoints in a loop and needs at "
                                               f"least 2, got {len(waypoints)}")
                 if not waypoints:
                     waypoints = [_W(initial, (), 0.0)]
                 sequencer = JointTrajectorySequencer.from_waypoints(waypoints, robot, initial)
-                if kind in ("cycle", "planned"):
-                    sequencer = _follower(name, kind, ref, sequencer, robot, compiled, cycling, planning)
+                if isinstance(ref, CycleRecord):
+                    sequencer = _follower(name, ref, sequencer, robot, compiled, planning)
                     self.planned[name] = sequencer
                 self.trajectories[name] = sequencer
-            elif kind == "joint_posture":
-                if ref["state"] == "initial":
+            elif isinstance(ref, PostureRecord):
+                if ref.state == "initial":
                     self.constants[name] = initial
-                elif ref["state"] is not None:
-                    self.constants[name] = robot.joint_positions(robot.posture(ref["state"]))
+                elif ref.state is not None:
+                    self.constants[name] = robot.joint_positions(robot.posture(ref.state))
                 else:
-                    self.constants[name] = np.asarray(ref["q"], dtype=float)
+                    self.constants[name] = np.asarray(ref.q, dtype=float)
         self.constants["initial"] = initial
         # frame targets: the scenario's value overrides the spec's
         data = robot.model.createData()
         pin.framesForwardKinematics(robot.model, data, q0)
         overrides = {t.name: t for t in (scenario.targets if scenario is not None else ())}
         for name, ref in compiled.references.items():
-            if ref["kind"] != "frame_target":
+            if not isinstance(ref, TargetRecord):
                 continue
             o = overrides.get(name)
-            position = np.asarray(o.position if o is not None else ref["position"], dtype=float)
-            rpy = o.rpy if o is not None and o.rpy is not None else ref["rpy"]
-            relative = o.relative if o is not None else ref["relative"]
+            position = np.asarray(o.position if o is not None else ref.position, dtype=float)
+            rpy = o.rpy if o is not None and o.rpy is not None else ref.rpy
+            relative = o.relative if o is not None else ref.relative
             frame = self._frame_of(name)
             if relative:
                 if frame is None and name in compiled.target_frames():
@@ -217,22 +214,21 @@ class References:
         return None
 
 
-def _follower(name: str, kind: str, ref: dict, sequencer: JointTrajectorySequencer, robot: RobotModel,
-              compiled: CompiledStack, cycling: bool, planning):
+def _follower(name: str, ref: CycleRecord, sequencer: JointTrajectorySequencer, robot: RobotModel,
+              compiled: CompiledStack, planning):
     """The runtime object of a cycle or planned reference."""
     from .planning import CycleReference, PlannedReference, PlanSettings
     settings = None
-    if kind == "planned":
-        settings = PlanSettings(planner=ref["planner"], stall=ref["stall"], progress=ref["progress"],
-                                clearance=ref["clearance"], budget=ref["budget"], seed=ref["seed"],
-                                memory=ref["memory"] if ref.get("memory") is not None else math.inf,
-                                ahead=ref["ahead"])
-    if cycling:
-        return CycleReference(name, sequencer.points.copy(), robot, compiled.cells, compiled.dt, speed=ref["speed"],
-                              lead=ref["lead"], tolerance=ref["tolerance"], settings=settings, options=planning)
-    goal = np.asarray(ref["goal"], dtype=float) if ref["goal"] else sequencer.goal
+    if isinstance(ref, PlannedRecord):
+        settings = PlanSettings(planner=ref.planner, stall=ref.stall, progress=ref.progress,
+                                clearance=ref.clearance, budget=ref.budget, seed=ref.seed,
+                                memory=ref.memory_s, ahead=ref.ahead)
+    if ref.cycling:
+        return CycleReference(name, sequencer.points.copy(), robot, compiled.cells, compiled.dt, speed=ref.speed,
+                              lead=ref.lead, tolerance=ref.tolerance, settings=settings, options=planning)
+    goal = np.asarray(ref.goal, dtype=float) if ref.goal else sequencer.goal
     return PlannedReference(name, sequencer, goal, robot, compiled.cells, compiled.dt, settings=settings,
-                            speed=ref["speed"], lead=ref["lead"], options=planning)
+                            speed=ref.speed, lead=ref.lead, options=planning)
 
 
 @dataclass

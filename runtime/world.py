@@ -584,7 +584,7 @@ SPIN_ROLL_FRICTION = (0.005, 0.0001)
 
 def _softest_sole(compiled: CompiledStack) -> float:
     """The smallest contact ``mu`` of the spec (1.0 without contacts)."""
-    return min((float(c["mu"]) for c in compiled.contacts.values()), default=1.0)
+    return min((c.mu for c in compiled.contacts.values()), default=1.0)
 
 
 def _add_soles(spec: "mujoco.MjSpec", compiled: CompiledStack, floor_friction: float | None) -> list[str]:
@@ -595,17 +595,17 @@ def _add_soles(spec: "mujoco.MjSpec", compiled: CompiledStack, floor_friction: f
     at the friction its controller assumes."""
     names = []
     for name, c in compiled.contacts.items():
-        body = spec.body(c["frame"])
-        corners = np.asarray(c["corners"])
+        body = spec.body(c.frame)
+        corners = np.asarray(c.corners)
         lo, hi = corners.min(0), corners.max(0)
         for b in (body, body.parent):
             if b is not None:
                 for g in b.geoms:
                     g.contype = 0
-        friction = [floor_friction if floor_friction is not None else float(c["mu"]), *SPIN_ROLL_FRICTION]
-        if c.get("point"):
+        friction = [floor_friction if floor_friction is not None else c.mu, *SPIN_ROLL_FRICTION]
+        if c.point:
             # a point contact: a ball centred on the frame origin (the controller's contact point)
-            g = body.add_geom(name=f"sole_{name}", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[float(c["radius"]), 0, 0],
+            g = body.add_geom(name=f"sole_{name}", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[float(c.radius), 0, 0],
                               pos=[0.0, 0.0, 0.0], rgba=[0.3, 0.3, 0.3, 0.0], contype=ROBOT_CONTYPE,
                               conaffinity=ROBOT_CONAFFINITY, friction=friction, mass=0.0)
         else:

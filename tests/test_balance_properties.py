@@ -146,10 +146,10 @@ def test_friction_rows_admit_exactly_the_forces_in_the_pyramid(f, seed):
     q, v = random_state(robot, seed)
     A, lb, ub, ti = rows_of(compiled, robot, q, v, "friction_cone")
     info = compiled.contacts["left_sole"]
-    assert not info["wrench"] and info["size"] == 12
-    mu = info["mu"] * INSCRIBED          # the pyramid's faces: inscribed in the cone by default
+    assert not info.wrench and info.size == 12
+    mu = info.mu * INSCRIBED          # the pyramid's faces: inscribed in the cone by default
     x = np.zeros(compiled.n)
-    x[info["force_start"]: info["force_start"] + 3] = f              # corner 0 of the left sole
+    x[info.force_start: info.force_start + 3] = f              # corner 0 of the left sole
     rows = slice(0, 5)                                               # its 4 faces and its normal row
     y = A[rows] @ x
     inside_rows = bool(np.all(y <= ub[rows] + 1e-9) and np.all(y >= lb[rows] - 1e-9))
@@ -158,7 +158,7 @@ def test_friction_rows_admit_exactly_the_forces_in_the_pyramid(f, seed):
     inside = abs(fl[0]) <= mu * fl[2] + 1e-9 and abs(fl[1]) <= mu * fl[2] + 1e-9 and fl[2] >= 5.0 - 1e-9
     assert inside_rows == inside
     if inside_rows:                                                  # never beyond the true cone
-        assert np.hypot(fl[0], fl[1]) <= info["mu"] * fl[2] + 1e-9
+        assert np.hypot(fl[0], fl[1]) <= info.mu * fl[2] + 1e-9
 
 
 def corner_forces_make(wrench_local, corners, mu, forces=False, slack=0.0):
@@ -194,21 +194,21 @@ def test_a_wrench_contacts_friction_rows_admit_exactly_what_its_corner_forces_ma
     c = stacks()
     robot, compiled = c["robot"], c["classic"]
     info = compiled.contacts["left_sole"]
-    assert info["wrench"] and info["size"] == 6
+    assert info.wrench and info.size == 6
     rng = np.random.default_rng(seed)
     q, v = random_state(robot, seed)
     A, lb, ub, ti = rows_of(compiled, robot, q, v, "friction_cone")
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, q)
     Rs = data.oMf[robot.frame_id("left_sole_link")].rotation
-    corners = np.asarray(info["corners"])
-    G = generators(corners, info["mu"] * INSCRIBED, 4)
+    corners = np.asarray(info.corners)
+    G = generators(corners, info.mu * INSCRIBED, 4)
     picks = rng.choice(len(G), size=rng.integers(1, 7), replace=False)
     w_local = G[picks].T @ rng.uniform(0.1, 1.0, len(picks)) * 400.0
     direction = rng.normal(size=6)
     w_local = w_local + scale * np.linalg.norm(w_local) * direction / np.linalg.norm(direction)
     x = np.zeros(compiled.n)
-    s = info["force_start"]
+    s = info.force_start
     x[s: s + 3], x[s + 3: s + 6] = Rs @ w_local[:3], Rs @ w_local[3:]
     rows = slice(0, 16)                                               # the left sole's cone faces
     y = A[rows] @ x
@@ -216,7 +216,7 @@ def test_a_wrench_contacts_friction_rows_admit_exactly_what_its_corner_forces_ma
     assert np.all(A[16:32] @ x == 0)                                  # the right sole's rows do not see it
     if abs(slack) < 1e-6 * np.linalg.norm(w_local):
         return                                                        # on a face within round-off
-    assert (slack <= 0) == corner_forces_make(w_local, corners, info["mu"] * INSCRIBED)
+    assert (slack <= 0) == corner_forces_make(w_local, corners, info.mu * INSCRIBED)
 
 
 @settings(max_examples=12, deadline=None)
@@ -248,7 +248,7 @@ def test_a_wrench_contact_solves_the_hierarchy_its_corner_forces_solve(seed):
         values = ti.values(q, v, {}, refs, targets)
         levels = [LevelProblem(r.A.copy(), r.lb.copy(), r.ub.copy(), r.eq, r.hard, r.name)
                   for r in compiled.evaluate(values)]
-        res = HQPSolver("clarabel", damping=1e-13).solve(levels, compiled.n)
+        res = HQPSolver("clarabel", damping=1e-13).solve_levels(levels, compiled.n)
         # an interior point at ε = 1e-13 can stall where a level's rows leave a single point (a
         # joint that cannot stop before its limit is asked to brake at exactly its acceleration
         # limit): not what this test is about, and DAQP, the runtime's solver, solves those
@@ -261,15 +261,15 @@ def test_a_wrench_contact_solves_the_hierarchy_its_corner_forces_solve(seed):
     x = np.zeros(corners.n)
     x[: robot.nv] = rw.x[: robot.nv]
     for name, info in corners.contacts.items():
-        s = wrench.contacts[name]["force_start"]
+        s = wrench.contacts[name].force_start
         R = vw[f"{name}_R"]
         local = np.concatenate([R.T @ rw.x[s: s + 3], R.T @ rw.x[s + 3: s + 6]])
         # in the corners' cone: to round-off, for a solution on its faces
-        forces = corner_forces_make(local, np.asarray(info["corners"]), info["mu"] * INSCRIBED, forces=True,
+        forces = corner_forces_make(local, np.asarray(info.corners), info.mu * INSCRIBED, forces=True,
                                     slack=1e-7 * (1 + np.abs(local).max()))
         assert forces is not None
         for k, f in enumerate(forces.reshape(-1, 3)):
-            x[info["force_start"] + 3 * k: info["force_start"] + 3 * k + 3] = R @ f
+            x[info.force_start + 3 * k: info.force_start + 3 * k + 3] = R @ f
     in_corner_rows = [float(w @ w) for w in (violation(lv, x) for lv in lc)]
     # the split's slack (≤ 1e-7 of the wrench on each pyramid row) shows as ≤ 1e-6 N² in the friction rows
     np.testing.assert_allclose(in_corner_rows, rw.violations, rtol=1e-6, atol=1e-6)
@@ -287,7 +287,8 @@ def test_equations_of_motion_hold_at_the_solution(seed):
     refs = {"initial": (robot.posture("half_sitting")[7:], np.zeros(n))}
     targets = {"target": (np.array([0.4, -0.3, 0.8]), np.eye(3))}
     rows = compiled.evaluate(ti.values(q, v, {}, refs, targets))
-    res = HQPSolver("daqp").solve([LevelProblem(r.A, r.lb, r.ub, r.eq, r.hard, r.name) for r in rows], compiled.n)
+    levels = [LevelProblem(r.A, r.lb, r.ub, r.eq, r.hard, r.name) for r in rows]
+    res = HQPSolver("daqp").solve_levels(levels, compiled.n)
     assert res.x is not None
     At, bt = compiled.command_map()
     tau = At @ res.x + bt
@@ -300,10 +301,10 @@ def test_equations_of_motion_hold_at_the_solution(seed):
     pin.framesForwardKinematics(model, data, q)
     generalized = np.concatenate([np.zeros(6), tau])
     for name, info in compiled.contacts.items():
-        fid = robot.frame_id(info["frame"])
+        fid = robot.frame_id(info.frame)
         J6 = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
-        assert info["wrench"]
-        generalized += J6.T @ res.x[info["force_start"]: info["force_start"] + 6]   # force, moment at the origin
+        assert info.wrench
+        generalized += J6.T @ res.x[info.force_start: info.force_start + 6]   # force, moment at the origin
     np.testing.assert_allclose(M @ dv + h, generalized, atol=1e-6 * (1 + np.abs(h).max()))
 
 

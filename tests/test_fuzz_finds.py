@@ -80,7 +80,7 @@ def test_a_friction_coefficient_near_zero_keeps_corner_forces_instead_of_failing
     path.write_text(TALOS.replace("mu: 0.3", "mu: 3e-07", 1))
     spec = load_spec(path)
     compiled = compile_spec(spec, resolve(spec))
-    assert not compiled.contacts["left_sole"]["wrench"] and compiled.contacts["right_sole"]["wrench"]
+    assert not compiled.contacts["left_sole"].wrench and compiled.contacts["right_sole"].wrench
 
 
 def test_a_sole_whose_corners_are_nearly_degenerate_keeps_corner_forces():
@@ -100,7 +100,7 @@ def test_a_sole_whose_corners_are_nearly_degenerate_keeps_corner_forces():
         path.write_text(head + new + tail)
         spec = load_spec(path)
         compiled = compile_spec(spec, resolve(spec))
-    assert not compiled.contacts["right_sole"]["wrench"]
+    assert not compiled.contacts["right_sole"].wrench
 
 
 def test_a_scenario_of_31_years_is_refused_at_its_duration(tmp_path, capsys):

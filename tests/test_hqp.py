@@ -52,7 +52,7 @@ def test_feasible_hierarchy_is_satisfied(case):
     bias of its damping ε‖x‖²: a consistent system keeps a residual of at most ½·sqrt(ε)·‖x‖."""
     n, levels = case
     for name, solver in SOLVERS.items():
-        res = solver.solve(levels, n)
+        res = solver.solve_levels(levels, n)
         assert res.x is not None, name
         for k, lv in enumerate(levels):
             w = violation(lv, res.x)
@@ -68,10 +68,10 @@ def test_feasible_hierarchy_is_satisfied(case):
 def test_lower_levels_never_degrade_higher_ones(case):
     n, levels = case
     for name, solver in SOLVERS.items():
-        full = solver.solve(levels, n)
+        full = solver.solve_levels(levels, n)
         assert full.x is not None, name
         for k in range(len(levels)):
-            alone = solver.solve(levels[: k + 1], n)
+            alone = solver.solve_levels(levels[: k + 1], n)
             best = total(levels[k], alone.x)
             got = total(levels[k], full.x)
             rel = 1e-6 if name != "clarabel" else 1e-4    # interior point: see ROW_TOL
@@ -83,10 +83,10 @@ def test_lower_levels_never_degrade_higher_ones(case):
 def test_backends_agree(case):
     """Same violations per level; on the last level the damping ε‖x‖² may add up to ε‖x*‖²."""
     n, levels = case
-    ref = SOLVERS["daqp-cascade"].solve(levels, n)
+    ref = SOLVERS["daqp-cascade"].solve_levels(levels, n)
     slack = 1e-8 * (1 + float(ref.x @ ref.x))
     for name in ("daqp", "clarabel"):
-        res = SOLVERS[name].solve(levels, n)
+        res = SOLVERS[name].solve_levels(levels, n)
         assert res.x is not None, (name, res.message)
         for k, lv in enumerate(levels):
             a, b = total(lv, res.x), total(lv, ref.x)
@@ -100,7 +100,7 @@ def test_conflicting_inequalities_give_the_least_squares_compromise():
     level = LevelProblem(A, np.array([-np.inf, 2.0]), np.array([1.0, np.inf]), np.zeros(2, bool))
     follow = LevelProblem(np.array([[1.0]]), np.array([5.0]), np.array([5.0]), np.ones(1, bool))
     for name, solver in SOLVERS.items():
-        res = solver.solve([level, follow], 1)
+        res = solver.solve_levels([level, follow], 1)
         assert res.status == "relaxed", name
         assert res.x[0] == pytest.approx(1.5, abs=1e-6), name
 
@@ -111,7 +111,7 @@ def test_priority_is_strict_not_weighted():
     l2 = LevelProblem(np.array([[1.0, 0.0], [0.0, 1.0]]), np.array([1000.0, 3.0]), np.array([1000.0, 3.0]),
                       np.ones(2, bool))
     for name, solver in SOLVERS.items():
-        res = solver.solve([l1, l2], 2)
+        res = solver.solve_levels([l1, l2], 2)
         assert abs(res.x[0]) < 1e-8 and res.x[1] == pytest.approx(3.0, abs=1e-5), name
 
 
@@ -120,7 +120,7 @@ def test_infeasible_hard_level_fails_and_says_so():
                         hard=True)
     soft = LevelProblem(np.array([[1.0]]), np.zeros(1), np.zeros(1), np.ones(1, bool))
     for name, solver in SOLVERS.items():
-        res = solver.solve([hard, soft], 1)
+        res = solver.solve_levels([hard, soft], 1)
         assert res.x is None and res.status == "failed" and res.message, name
 
 
@@ -158,7 +158,7 @@ def test_screened_single_qp_equals_the_full_one_over_a_drifting_sequence(seed):
         levels = [LevelProblem(A_eq, A_eq @ x_feasible, A_eq @ x_feasible, np.ones(m_hard, bool), True, "hard"),
                   LevelProblem(A_in, lb, ub, np.zeros(m_ineq, bool), False, "limits"),
                   LevelProblem(A_task, target, target, np.ones(m_task, bool), False, "task")]
-        a, b, c = screened.solve(levels, n), full.solve(levels, n), oracle.solve(levels, n)
+        a, b, c = screened.solve_levels(levels, n), full.solve_levels(levels, n), oracle.solve_levels(levels, n)
         assert a.status == b.status == c.status
         assert rows_missed(a.x, levels) <= 1e-9
         best = min(objective(x, levels) for x in (b.x, c.x) if rows_missed(x, levels) <= 1e-9)
@@ -176,7 +176,7 @@ def test_small_problems_are_not_screened():
     A = rng.normal(size=(100, 6))
     levels = [LevelProblem(A, -np.ones(100), np.ones(100), np.zeros(100, bool), False, "limits"),
               LevelProblem(np.eye(6), np.full(6, 5.0), np.full(6, 5.0), np.ones(6, bool), False, "task")]
-    solver.solve(levels, 6)
+    solver.solve_levels(levels, 6)
     assert solver.screened.age is None
 
 
@@ -233,7 +233,7 @@ def test_a_daqp_success_outside_a_row_is_retried_then_refused_and_the_backup_sol
     backend._daqp = _ScriptedDaqp([(outside_x, 1)])
     levels = [LevelProblem(A, lb, ub, eq, False, "limit"),
               LevelProblem(np.eye(2), np.array([2.0, 2.0]), np.array([2.0, 2.0]), np.ones(2, bool), False, "task")]
-    result = solver.solve(levels, 2)
+    result = solver.solve_levels(levels, 2)
     assert result.status == "ok" and solver.backup_solves == 1
     np.testing.assert_allclose(result.x, inside_x, atol=1e-6)
 
@@ -263,9 +263,9 @@ def test_daqp_reads_infinite_bounds_as_no_bound(seed, n, m):
     assert np.all(A @ x <= ub + 1e-7) and np.all(A @ x >= lb - 1e-7)
 
 
-def test_the_daqp_setup_is_reused_only_for_a_read_only_equality_mask():
-    """A read-only mask (a compiled stack's) is worked out once; a writeable one is read every call,
-    so changing it in place changes which rows are equalities."""
+def test_the_daqp_setup_is_keyed_on_the_equality_marks_contents():
+    """The sense flags are worked out once per set of marks, by their contents: changing the same
+    array in place changes which rows are equalities, and an equal copy reuses the setup."""
     from lexstack.runtime.hqp import DaqpBackend
     backend = DaqpBackend()
     H, f = np.eye(2), np.zeros(2)
@@ -276,12 +276,35 @@ def test_the_daqp_setup_is_reused_only_for_a_read_only_equality_mask():
     eq[0] = False           # the same array, now an inequality: -1 ≤ x0 ≤ 2 leaves the minimum-norm x0 = 0
     x, _ = backend.solve(H, f, A, np.array([-1.0]), ub, eq)
     assert x[0] == pytest.approx(0.0, abs=1e-12)
-    frozen = np.ones(1, bool)
-    frozen.flags.writeable = False
-    backend.solve(H, f, A, lb, lb, frozen)
-    assert backend._structure is not None and backend._structure[0] is frozen
-    x, _ = backend.solve(H, f, A, np.array([0.5]), np.array([0.5]), frozen)
-    assert x[0] == pytest.approx(0.5)
+    marks = np.ones(1, bool)
+    backend.solve(H, f, A, lb, lb, marks)
+    sense = backend._structure[2]
+    x, _ = backend.solve(H, f, A, np.array([0.5]), np.array([0.5]), marks.copy())
+    assert x[0] == pytest.approx(0.5) and backend._structure[2] is sense
+
+
+def test_the_kept_daqp_model_follows_the_warm_starts_key():
+    """A least-distance model is kept while the warm start's key stays the same, and a new key
+    (other rows, another structure) or none starts afresh; every answer is a cold solve's."""
+    from lexstack.runtime.hqp import DaqpBackend, WarmStart
+    rng = np.random.default_rng(4)
+    backend, cold = DaqpBackend(), DaqpBackend()
+    n, m = 6, 9
+    eq = np.zeros(m, bool)
+    models = []
+    for key in ("a", "a", "b", None, "b"):
+        A, f = rng.normal(size=(m, n)), rng.normal(size=n)
+        lb, ub = -np.abs(rng.normal(size=m)) - 0.1, np.abs(rng.normal(size=m)) + 0.1
+        start = WarmStart(np.arange(m), key=None if key is None else ("structure", key))
+        x, ok = backend.solve_ldp(f, A, lb, ub, eq, start=start)
+        want, ok_cold = cold.solve_ldp(f, A, lb, ub, eq)
+        assert ok and ok_cold
+        np.testing.assert_allclose(x, want, atol=1e-8)
+        models.append(None if backend._kept is None else backend._kept[3])
+    assert models[1] is models[0]                       # same key: the model kept
+    assert models[2] is not models[1]                   # new key: a new model
+    assert models[3] is models[2]                       # no key: nothing kept or replaced
+    assert models[4] is models[2]
 
 
 def test_a_screened_qp_checks_the_rows_it_holds_too():
@@ -301,12 +324,12 @@ def test_a_screened_qp_checks_the_rows_it_holds_too():
     solver = HQPSolver(backend, backup="clarabel")
     assert solver._shape_memo is None
     backend._daqp = _ScriptedDaqp([(outside_x, 1), (outside_x, 1), (inside_x, 1)])
-    result = solver.solve(levels, n)
+    result = solver.solve_levels(levels, n)
     assert solver._shape_memo.screen, "the QP must take the screened path for this test"
     assert result.status == "ok" and backend._daqp.calls == 3 and solver.backup_solves == 0
     np.testing.assert_allclose(result.x, inside_x)
     backend._daqp = _ScriptedDaqp([(outside_x, 1)])         # never inside: the backup solves the tick
-    result = solver.solve(levels, n)
+    result = solver.solve_levels(levels, n)
     assert result.status == "ok" and solver.backup_solves == 1
     np.testing.assert_allclose(result.x, inside_x, atol=1e-6)
 
@@ -372,7 +395,7 @@ def test_a_guess_of_the_multipliers_changes_no_answer(seed, n, m, n_eq, guess, l
 
 
 def test_a_kept_daqp_model_follows_its_data():
-    """Least-distance problems on the same read-only equality marks go to one daqp.Model that is
+    """Least-distance problems whose warm start keeps one key go to one daqp.Model that is
     updated in place and starts from its last working set: each answer must be the one a fresh
     solve gives, while f, A and both bounds drift, through an infeasible problem and back, and
     when the bounds the working set holds go infinite (a row that stops bounding: DAQP would
@@ -382,9 +405,8 @@ def test_a_kept_daqp_model_follows_its_data():
     n, m = 12, 20
     eq = np.zeros(m, bool)
     eq[:2] = True
-    eq.flags.writeable = False
     kept, models = DaqpBackend(), []
-    start = WarmStart(None, np.zeros(m))
+    start = WarmStart(None, np.zeros(m), key=("one structure", "the same rows"))
     A0, f0, x_in = rng.normal(size=(m, n)), rng.normal(size=n) * 4, rng.normal(size=n)
     for tick in range(30):
         A = A0 + 0.05 * np.sin(tick + np.arange(m * n)).reshape(m, n)

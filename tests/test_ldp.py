@@ -11,6 +11,7 @@ from lexstack.compiler import lowering, records
 from lexstack.compiler.inputs import TickInputs
 from lexstack.compiler.ldp import FACTOR_PIVOT_RATIO, factor_check, factor_usable, inverse_cholesky_factor
 from lexstack.compiler.stack import compile_spec
+from lexstack.compiler.tick_problem import TickProblem
 from lexstack.runtime.hqp import HQPSolver, LevelProblem
 
 from test_balance_properties import random_state, stacks
@@ -107,9 +108,12 @@ def test_the_compiled_factor_factorises_the_last_levels_objective(seed):
 @settings(max_examples=15, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), v_scale=st.sampled_from([0.0, 0.2, 1.0]))
 def test_the_least_distance_form_gives_the_hierarchys_solution(seed, v_scale):
-    """DAQP on the least-distance form (u = R x) and DAQP on H give the same status, x and
-    violations on random Talos states, and Clarabel on the levels alone the same status and, where
-    one QP solves the hierarchy, the same optimum; states with v × 1 relax a level (the cascade)."""
+    """DAQP on the least-distance form (u = R x) and DAQP on H give the same status, and where one QP
+    solves the hierarchy the same x and violations, and Clarabel on the levels alone the same
+    optimum; states with v × 1 relax a level. A relaxed tick's answer is compared with the exact
+    cascade in tests/test_relaxed_tick.py: here only its hard levels, which every path meets (the
+    frozen one QP's thin band can read infeasible from one start and not from another, and the
+    cascade then answers: the two forms need not agree there)."""
     c = stacks()
     compiled = c["robust"]
     ev, rows = _tick(compiled, c["robot"], seed, v_scale)
@@ -117,17 +121,20 @@ def test_the_least_distance_form_gives_the_hierarchys_solution(seed, v_scale):
     ldp = HQPSolver("daqp", damping=eps, backup=None)
     plain = HQPSolver("daqp", damping=eps, backup=None)
     oracle = HQPSolver("clarabel", damping=eps, backup=None)
-    a = ldp.solve(rows, compiled.n, ev.stacked, ev.normal, ev.factor)
-    b = plain.solve(rows, compiled.n, ev.stacked, ev.normal)
+    a = ldp.solve(ev.problem)
+    b = plain.solve(TickProblem(rows, compiled.n, ev.stacked, ev.normal))
     copies = [LevelProblem(r.A.copy(), r.lb.copy(), r.ub.copy(), r.eq, r.hard, r.name) for r in rows]
-    o = oracle.solve(copies, compiled.n)
+    o = oracle.solve_levels(copies, compiled.n)
     assert a.status == b.status == o.status
-    np.testing.assert_allclose(a.x, b.x, atol=1e-6 * (1 + np.abs(b.x).max()))
-    np.testing.assert_allclose(a.violations, b.violations, rtol=1e-6, atol=1e-9)
     if a.status == "ok":
+        np.testing.assert_allclose(a.x, b.x, atol=1e-6 * (1 + np.abs(b.x).max()))
+        np.testing.assert_allclose(a.violations, b.violations, rtol=1e-6, atol=1e-9)
         # one QP, which the least-distance form solves: Clarabel's optimum of the last level (its x
         # is not compared: ε 1e-8 leaves directions whose x an interior-point tolerance does not fix)
         np.testing.assert_allclose(a.violations, o.violations, rtol=1e-6, atol=1e-9)
+    else:
+        for result in (a, b):
+            assert all(v <= 1e-10 for v, r in zip(result.violations, rows) if r.hard)
 
 
 def _factors_at_the_edges(n):
@@ -173,7 +180,8 @@ def test_a_factor_that_fails_its_check_is_not_handed_to_the_solver(monkeypatch):
     controller = Controller(compiled, c["robot"])
     given = []
     solve = controller.solver.solve
-    monkeypatch.setattr(controller.solver, "solve", lambda *a: given.append(a[4]) or solve(*a))
+    monkeypatch.setattr(controller.solver, "solve",
+                        lambda problem: given.append(problem.factor_for(controller.solver.damping)) or solve(problem))
     q, v = random_state(c["robot"], 4)
     controller.step(RobotState(q, 0.2 * v))
     assert controller.tick_inputs.rows.factor is not None and not controller.tick_inputs.rows.factor_usable()
@@ -190,8 +198,9 @@ def test_the_solver_takes_the_factor_it_is_given():
     compiled = c["robust"]
     ev, rows = _tick(compiled, c["robot"], 3)
     n = compiled.n
-    want = HQPSolver("daqp", damping=compiled.damping, backup=None).solve(rows, n, ev.stacked, ev.normal, ev.factor)
-    wrong = HQPSolver("daqp", damping=compiled.damping, backup=None).solve(rows, n, ev.stacked, ev.normal, np.eye(n))
+    want = HQPSolver("daqp", damping=compiled.damping, backup=None).solve(ev.problem)
+    wrong = HQPSolver("daqp", damping=compiled.damping, backup=None).solve(
+        TickProblem(rows, n, ev.stacked, ev.normal, np.eye(n), None, compiled.damping))
     assert np.abs(wrong.x - want.x).max() > 1e-3 * (1 + np.abs(want.x).max())
 
 
@@ -245,8 +254,8 @@ def test_the_warm_started_solve_follows_a_drifting_state(spec_name):
         rows = ti.evaluate(q, v, {}, refs, targets)
         ev = ti.rows
         model = warm.backend._kept[3] if warm.backend._kept is not None else None
-        a = warm.solve(rows, compiled.n, ev.stacked, ev.normal, ev.factor, ev.factor_linear)
-        b = HQPSolver("daqp", damping=eps, backup=None).solve(rows, compiled.n, ev.stacked, ev.normal)
+        a = warm.solve(ev.problem)
+        b = HQPSolver("daqp", damping=eps, backup=None).solve(TickProblem(rows, compiled.n, ev.stacked, ev.normal))
         assert a.status == b.status
         np.testing.assert_allclose(a.x, b.x, atol=1e-6 * (1 + np.abs(b.x).max()))
         kept += model is not None and warm.backend._kept is not None and warm.backend._kept[3] is model

@@ -12,6 +12,7 @@ from scipy.spatial import ConvexHull
 
 from lexstack.compiler.resolve import resolve
 from lexstack.compiler.stack import LevelInfo, LevelRows, TaskRows, compile_spec
+from lexstack.compiler.stack_records import PlannedRecord
 from lexstack.dsl import SpecError, parse_spec
 from lexstack.dsl.errors import Reporter, SourceText
 from lexstack.dsl.scenario import parse_scenario
@@ -67,13 +68,13 @@ stack:
     a = _compile(text).references["trajectory"]
     b = _compile(yaml, "yaml").references["trajectory"]
     assert a == b
-    assert a["kind"] == "planned" and a["planner"] == "rrt_star" and a["seed"] == 7
-    assert a["stall"] == 2.0 and a["clearance"] == pytest.approx(0.05) and a["budget"] == 0.5
-    assert a["lead"] == pytest.approx(math.radians(2)) and a["progress"] == pytest.approx(math.radians(1))
-    assert a["ahead"] == pytest.approx(math.radians(20))
-    assert _compile(HEAD + f"reference trajectory = planned(goal {GOAL})\n" + LEVELS).references["trajectory"][
-        "ahead"] == 0.0                                            # by default only a stall replans
-    assert a["goal"] == pytest.approx(np.radians([0, -40, 60, -110, -90, 0]).tolist())
+    assert isinstance(a, PlannedRecord) and a.planner == "rrt_star" and a.seed == 7
+    assert a.stall == 2.0 and a.clearance == pytest.approx(0.05) and a.budget == 0.5
+    assert a.lead == pytest.approx(math.radians(2)) and a.progress == pytest.approx(math.radians(1))
+    assert a.ahead == pytest.approx(math.radians(20))
+    default = _compile(HEAD + f"reference trajectory = planned(goal {GOAL})\n" + LEVELS).references["trajectory"]
+    assert default.ahead == 0.0                                    # by default only a stall replans
+    assert a.goal == pytest.approx(np.radians([0, -40, 60, -110, -90, 0]).tolist())
 
 
 @pytest.mark.parametrize("reference,at,message", [

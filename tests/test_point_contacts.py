@@ -117,7 +117,7 @@ def test_the_pyramid_is_about_the_given_normal(f, tilt):
     A, lb, ub, _ = rows_of(compiled, robot, q, np.zeros(robot.nv), "friction_cone")
     info = compiled.contacts["HL"]
     x = np.zeros(compiled.n)
-    x[info["force_start"]: info["force_start"] + 3] = f
+    x[info.force_start: info.force_start + 3] = f
     k = FEET.index("HL")
     rows = slice(5 * k, 5 * k + 5)                             # 4 faces and the normal row per point
     y = A[rows] @ x
@@ -125,7 +125,7 @@ def test_the_pyramid_is_about_the_given_normal(f, tilt):
     n = np.asarray(tilt) / np.linalg.norm(tilt)
     fn = float(n @ np.asarray(f))
     ft = float(np.linalg.norm(np.asarray(f) - fn * n))
-    mu = info["mu"]
+    mu = info.mu
     if admitted:
         assert ft <= mu * fn + 1e-7
     if ft < mu * math.cos(math.pi / 4) * fn - 1e-7:

@@ -55,8 +55,8 @@ def test_the_relaxed_tick_meets_the_reference_cascade(case):
     level's too, the path taken being the two QPs (no cascade), and the status RELAXED."""
     n, levels = case
     solver = HQPSolver("daqp", backup=None)
-    got = solver.solve(levels, n)
-    ref = HQPSolver("clarabel", optimistic=False, backup=None).solve(levels, n)
+    got = solver.solve_levels(levels, n)
+    ref = HQPSolver("clarabel", optimistic=False, backup=None).solve_levels(levels, n)
     assert ref.x is not None and got.x is not None, got.message
     assert solver.least_violation.solves > 0 and got.status == "relaxed"
     for k, level in enumerate(levels[:-1]):
@@ -74,14 +74,14 @@ def test_a_relaxed_answer_does_not_depend_on_the_ticks_before(case, history):
     feasible ticks before (its warm starts, its one-QP memory, the order of its attempts): the same
     x, to the solvers' accuracy."""
     n, levels = case
-    fresh = HQPSolver("daqp", backup=None).solve(levels, n)
+    fresh = HQPSolver("daqp", backup=None).solve_levels(levels, n)
     used = HQPSolver("daqp", backup=None)
     rng = np.random.default_rng(history)
     for _ in range(history + 1):
         shifted = [LevelProblem(lv.A + 0.01 * rng.normal(size=lv.A.shape), lv.lb, lv.ub, lv.eq, lv.hard, lv.name)
                    for lv in levels]
-        used.solve(shifted, n)
-    again = used.solve(levels, n)
+        used.solve_levels(shifted, n)
+    again = used.solve_levels(levels, n)
     assert fresh.status == again.status
     np.testing.assert_allclose(again.x, fresh.x, atol=1e-5 * (1 + np.abs(fresh.x).max()))
 
@@ -112,7 +112,7 @@ def test_relaxed_talos_ticks_reach_the_least_violation_known(name):
     least known, against the cascade's 28,000× and 11,000×: the refinement does not finish there)."""
     for index, (n, levels, least, cascade) in enumerate(_recorded(name)):
         solver = HQPSolver("daqp", backup=None)
-        result = solver.solve(levels, n)
+        result = solver.solve_levels(levels, n)
         assert result.status == "relaxed" and solver.least_violation.solves > 0
         balance = next(k for k, lv in enumerate(levels) if lv.name == "balance")
         for level in levels[:balance]:

@@ -112,8 +112,8 @@ def test_the_tick_reuses_a_polygon_only_while_every_corner_stays_within_a_tenth_
         pin.framesForwardKinematics(robot.model, data, q)
         pts = []
         for c in compiled.contacts.values():
-            M = data.oMf[robot.frame_id(c["frame"])]
-            pts += [M.act(np.asarray(p, dtype=float)) for p in c["corners"]]
+            M = data.oMf[robot.frame_id(c.frame)]
+            pts += [M.act(np.asarray(p, dtype=float)) for p in c.corners]
         xy = np.array(pts)[:, :2]
         Bg, bg = got["capture_point_B"], got["capture_point_b"]
         used = np.isfinite(bg)

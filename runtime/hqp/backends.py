@@ -18,15 +18,19 @@ class WarmStart:
     caller's index of them, or None) at the last solve. A backend reads ``duals`` as its guess
     and leaves its answer's there. ``once``: a started solve that does not end at an optimum is not
     solved again from nothing; the backend reports it not feasible and sets ``gave_up`` (for a
-    caller that has a cheaper way to tell, e.g. the least-violation QP of a relaxed tick)."""
+    caller that has a cheaper way to tell, e.g. the least-violation QP of a relaxed tick).
+    ``key``: what the rows are (None: not said) — two solves whose starts have equal keys are of the
+    same rows of the same problem structure, so a backend may keep its setup from one to the next."""
 
-    __slots__ = ("rows", "duals", "once", "gave_up")
+    __slots__ = ("rows", "duals", "once", "gave_up", "key")
 
-    def __init__(self, rows: np.ndarray | None = None, duals: np.ndarray | None = None, once: bool = False):
+    def __init__(self, rows: np.ndarray | None = None, duals: np.ndarray | None = None, once: bool = False,
+                 key: tuple | None = None):
         self.rows = rows
         self.duals = duals
         self.once = once
         self.gave_up = False
+        self.key = key
 
 
 def moved(start: WarmStart | None, rows: np.ndarray, m: int) -> np.ndarray | None:

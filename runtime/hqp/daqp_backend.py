@@ -41,19 +41,20 @@ class DaqpBackend(QPBackend):
         self._reducing = {**self._plain, "eq_reduction": 1}
         self._keeping = {**self._plain, "eq_reduction": -1}
         self._daqp = daqp
-        self._structure = None      # (eq, least-distance, sense, settings) of the last read-only eq array seen
+        self._structure = None      # (eq marks' bytes, least-distance, sense, settings) of the last marks seen
         self._eye = np.eye(0)       # the identity H of least-distance problems, of the last size asked
-        # (read-only eq marks, A's shape, its infinite bounds, daqp.Model) of the last least-distance
+        # (the warm start's key, A's shape, its infinite bounds, daqp.Model) of the last least-distance
         # problem: see _kept_solve
         self._kept: tuple | None = None
 
     def _settings(self, eq: np.ndarray, ldp: bool) -> tuple[np.ndarray, dict]:
-        """DAQP's sense flags and settings for these equality marks. A compiled stack passes the
-        same read-only array every tick, so that case is worked out once. A least-distance problem
+        """DAQP's sense flags and settings for these equality marks, worked out once while the marks
+        stay the same (keyed on their contents). A least-distance problem
         keeps its equalities in the active set: eliminating them first (DAQP's equality reduction)
         costs it more than it saves (Talos, 18 equalities: 23 against 16 µs a solve)."""
         memo = self._structure
-        if memo is not None and memo[0] is eq and memo[1] == ldp:
+        marks = eq.tobytes()
+        if memo is not None and memo[0] == marks and memo[1] == ldp:
             return memo[2], memo[3]
         sense = eq.astype(np.intc)
         sense *= 5                               # DAQP: 5 marks an equality row
@@ -61,8 +62,7 @@ class DaqpBackend(QPBackend):
             settings = self._keeping
         else:
             settings = self._reducing if np.count_nonzero(eq) >= EQ_REDUCTION_MIN_ROWS else self._plain
-        if not eq.flags.writeable:
-            self._structure = (eq, ldp, sense, settings)
+        self._structure = (marks, ldp, sense, settings)
         return sense, settings
 
     def solve_ldp(self, f, A, lb, ub, eq, check=True, start=None):
@@ -70,7 +70,7 @@ class DaqpBackend(QPBackend):
         n = f.shape[0]
         if self._eye.shape[0] != n:
             self._eye = np.eye(n)
-        if start is not None and not eq.flags.writeable:
+        if start is not None and start.key is not None:
             # the fast path of a tick: the kept model (see _kept_solve)
             x, flag, lam = self._kept_solve(f, A, lb, ub, eq, start)
             if flag in (1, 2) and (meets_rows(x, A, lb, ub, ACCEPT_TOL) if check else finite(x)):
@@ -153,8 +153,8 @@ class DaqpBackend(QPBackend):
 
     def _kept_solve(self, f, A, lb, ub, eq, start):
         """A least-distance problem on a daqp.Model kept from one call to the next while its rows
-        are the same (the same read-only ``eq`` array, as a screened QP passes while it holds the
-        same rows, and the same shape): its data are updated in place and it starts from the last
+        are the same (``start``'s key: a screened QP's while it holds the same rows of the same
+        problem structure, and the same shape): its data are updated in place and it starts from the last
         solve's working set, which saves DAQP's setup and most of its iterations (Talos balance:
         10 -> 1 a tick). A new structure starts a new model from ``start``'s guess. Returns
         (x, exit flag, multipliers); (None, setup's flag, None) when DAQP refuses the setup.
@@ -166,7 +166,7 @@ class DaqpBackend(QPBackend):
         infinite = (ub >= INF).tobytes() + (lb <= -INF).tobytes()
         kept = self._kept
         fc, Ac = np.ascontiguousarray(f), np.ascontiguousarray(A)
-        if kept is not None and kept[0] is eq and kept[1] == A.shape and kept[2] == infinite:
+        if kept is not None and kept[0] == start.key and kept[1] == A.shape and kept[2] == infinite:
             model = kept[3]
             # DAQP's update ignores an array of another shape: the shape is part of the key above
             model.update(f=fc, A=Ac, bupper=ub, blower=lb)
@@ -181,7 +181,7 @@ class DaqpBackend(QPBackend):
                 # linearly dependent): nothing is kept, and solving the unset model would raise
                 self._kept = None
                 return None, int(setup_flag), None
-            self._kept = (eq, A.shape, infinite, model)
+            self._kept = (start.key, A.shape, infinite, model)
         # a single attempt (WarmStart.once) stops early: a warm start that has not ended within
         # ONCE_ITERATIONS is not the usual tick (1-10 iterations on Talos), and the caller has a
         # cheaper way to tell than letting an infeasible QP run to DAQP's verdict

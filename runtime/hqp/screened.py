@@ -12,9 +12,10 @@ Least-distance form: with R⁻¹ (``factor``) for the objective's H = RᵀR and 
 is ½‖u‖² plus a linear term and a row a x is (a R⁻¹) u, the same value; the rows are mapped, the
 answer u mapped back, and every row is still checked in x.
 
-The memory (:class:`ScreenedQP`) is keyed on what it remembers, never on object identity: the
-rows' age has the QP's row count, the held rows are known by their mask's bytes, and the warm
-start by the index array of the rows it was taken on.
+The memory (:class:`ScreenedQP`) is keyed on what it remembers, never on object identity: it is
+of one problem structure (:attr:`~lexstack.compiler.tick_problem.TickProblem.structure`; another
+one starts it afresh), the held rows are known by their mask's bytes, and the warm start carries
+both as its key (a backend may keep its setup while the key stays the same).
 """
 from __future__ import annotations
 
@@ -45,30 +46,36 @@ def solve_one(backend: QPBackend, H, f, A, lb, ub, eq, check: bool = True, facto
 
 
 class ScreenedQP:
-    """The screened QP's memory from one tick to the next: per row, solves since it was last
-    active; the rows the last QP held (their index array and read-only equality marks, which a
-    backend may key its setup on); and the warm start taken on them."""
+    """The screened QP's memory from one tick to the next, for one problem structure: per row,
+    solves since it was last active; the rows the last QP held (their mask's bytes, index array and
+    equality marks); and the warm start taken on them."""
 
     def __init__(self):
+        self.structure: tuple | None = None  # the problem structure the memory is of
         self.age: np.ndarray | None = None
         self.warm: WarmStart | None = None
-        self.held: tuple | None = None       # (mask bytes, row indices, read-only eq marks)
+        self.held: tuple | None = None       # (mask bytes, row indices, eq marks)
         self.solves = 0                      # QPs of the last solve
         self.gave_up = False                 # the last solve gave up on its warm start (``once``)
 
     def forget(self) -> None:
         """The next solve starts cold (all rows, no guess of the multipliers)."""
-        self.age = self.warm = self.held = None
+        self.age = self.warm = self.held = self.structure = None
 
-    def solve(self, backend: QPBackend, H, f, A, lb, ub, eq, factor=None, once: bool = False) -> np.ndarray | None:
+    def solve(self, backend: QPBackend, H, f, A, lb, ub, eq, factor=None, once: bool = False,
+              structure: tuple | None = None) -> np.ndarray | None:
         """The QP's solution from the equalities and the rows active at a recent solve, adding the
         rows it violates until it meets them all; None if infeasible. ``factor`` as in
         :func:`solve_one`. Rows that come and go (a foot corner's friction rows) stay in for
         SCREEN_HOLD solves. ``once``: a warm-started solve that does not end at an optimum gives
-        None at once (:class:`WarmStart`), the memory kept."""
+        None at once (:class:`WarmStart`), the memory kept. ``structure``: what the rows are (the
+        tick problem's structure); None names no structure, and nothing is kept for the next solve."""
         m = A.shape[0]
         self.solves = 0
         self.gave_up = False
+        if structure is None or structure != self.structure:
+            self.forget()
+            self.structure = structure
         if self.age is None or self.age.shape != (m,):    # no history: every row, and no guess
             self.age = np.full(m, SCREEN_HOLD)
             self.warm = None
@@ -111,20 +118,20 @@ class ScreenedQP:
 
     def _sub_problem(self, use: np.ndarray, H, f, A, lb, ub, eq):
         """The QP on the rows ``use`` marks, and its warm start. The rows rarely change from one tick
-        to the next: then their index array and equality marks are the ones of before (the same
-        read-only array, which a backend may key its setup on: DAQP's flags), and so is the start;
-        else the last multipliers are put on these rows (zero for the ones it did not hold)."""
-        key = use.tobytes()
-        if self.held is not None and self.held[0] == key:
+        to the next: then their index array and equality marks are the ones of before, and so is the
+        start, whose key (the structure and the mask) lets a backend keep its setup; else the last
+        multipliers are put on these rows (zero for the ones it did not hold)."""
+        mask = use.tobytes()
+        if self.held is not None and self.held[0] == mask:
             rows, eq_rows = self.held[1], self.held[2]
         else:
             rows = use.nonzero()[0]          # one index array for the four row selections
             eq_rows = eq[rows]
-            eq_rows.flags.writeable = False
-            self.held = (key, rows, eq_rows)
+            self.held = (mask, rows, eq_rows)
         start = self.warm
-        if start is None or start.rows is not rows:
-            start = self.warm = WarmStart(rows, moved(start, rows, A.shape[0]))
+        key = None if self.structure is None else (self.structure, mask)
+        if start is None or start.key != key or key is None:
+            start = self.warm = WarmStart(rows, moved(start, rows, A.shape[0]), key=key)
         return (H, f, A.take(rows, axis=0), lb[rows], ub[rows], eq_rows), start
 
 

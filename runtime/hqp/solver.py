@@ -18,6 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from lexstack.compiler.tick_problem import TickProblem
 from lexstack.runtime.hqp.available import make_backend
 from lexstack.runtime.hqp.backends import QPBackend, QPError
 from lexstack.runtime.hqp.cascade import Cascade
@@ -60,10 +61,9 @@ class HQPResult:
 class _OneQPShape(NamedTuple):
     """What the one-QP path decides once per structure of levels (:meth:`HQPSolver._shape`)."""
 
-    key: tuple
+    key: tuple                      # the problem's structure
     shape_ok: bool
     screen: bool
-    rows_above: tuple | None        # (A, lb, ub, eq) of the rows above the last level, views of ``stacked``
     damping: np.ndarray
 
 
@@ -120,22 +120,17 @@ class HQPSolver:
         self._shape_memo = None
         self._relaxed_last = False
 
-    def solve(self, levels: list[LevelProblem], n: int, stacked=None, normal=None, factor=None,
-              factor_linear=None) -> HQPResult:
-        """The hierarchy's solution. ``stacked`` — optionally (A, lb, ub, eq) of every level's rows
-        one after the other, of which ``levels`` are consecutive row blocks (what a compiled stack
-        evaluates to): the one-QP path then reads the rows above the last level without copying.
-        ``normal`` — optionally (LᵀL, Lᵀb) of the last level's rows L x = b, already computed
-        (a compiled stack's :meth:`~lexstack.compiler.stack.CompiledStack.normal_equations`).
-        ``factor`` — optionally, with ``normal``, R⁻¹ (n×n upper triangular) for LᵀL + ε I = RᵀR,
-        ε this solver's :attr:`damping` (a compiled stack's evaluator's ``factor``, where its
-        ``factor_usable``; :func:`lexstack.compiler.ldp.factor_usable` tests another): the one-QP
-        path is then solved in least-distance form u = R x; ``factor_linear`` — optionally its
-        linear term −R⁻ᵀLᵀb, already computed (the evaluator's)."""
+    def solve(self, problem: TickProblem) -> HQPResult:
+        """The hierarchy's solution of one tick's ``problem`` (a compiled stack's evaluator's
+        :attr:`~lexstack.compiler.stack.RowsEvaluator.problem`, or :meth:`TickProblem.of_levels`).
+        The one-QP path reads the rows above the last level from its stacked rows without copying,
+        and the last level's objective from its normal equations; in least-distance form u = R x
+        when its factor is of this solver's :attr:`damping` and usable this tick."""
         t0 = time.perf_counter()
         solves = 0              # QPs so far: the one-QP attempt's count too when the cascade follows
+        levels, n = problem.levels, problem.n
         if self.optimistic:
-            fast, solves = self._fast(levels, n, t0, stacked, normal, factor, factor_linear)
+            fast, solves = self._fast(problem, t0)
             if fast is not None:
                 self._relaxed_last = fast.status is HQPStatus.RELAXED
                 return fast
@@ -168,45 +163,47 @@ class HQPSolver:
         return HQPResult(x, _status(levels, viols, bool(stall)), viols, solves, time.perf_counter() - t0, msg,
                          bool(stall))
 
-    def _fast(self, levels, n, t0, stacked, normal, factor, factor_linear) -> tuple[HQPResult | None, int]:
+    def solve_levels(self, levels: list[LevelProblem], n: int) -> HQPResult:
+        """:meth:`solve` of rows no compiled stack evaluated (``levels``: their rows, ``n``: the
+        decision variables), through :meth:`TickProblem.of_levels`."""
+        return self.solve(TickProblem.of_levels(levels, n))
+
+    def _fast(self, problem: TickProblem, t0: float) -> tuple[HQPResult | None, int]:
         """The one QP, or the relaxed tick's two (:mod:`.relaxed`) when it is infeasible; (None, the QPs
         tried) when the cascade must decide. After a relaxed tick the least violation comes first:
         proving the one QP infeasible costs more (~1 ms on Talos) than the least-violation QP, and when
         that finds every level met the one QP follows as on any tick — the same QP either way."""
         if self._relaxed_last:
-            return self._relaxed_qp(levels, n, t0, stacked, normal, factor, factor_linear, proven=False)
-        fast, solves = self._single_qp(levels, n, t0, stacked, normal, factor, factor_linear, once=True)
+            return self._relaxed_qp(problem, t0, proven=False)
+        fast, solves = self._single_qp(problem, t0, once=True)
         if fast is None and solves:
             # the one QP was tried and is infeasible (or its warm start ended nowhere, which on Talos is
             # how a relaxed tick shows: proving it costs DAQP ~2 ms): the least-violation QP tells
-            fast, more = self._relaxed_qp(levels, n, t0, stacked, normal, factor, factor_linear,
-                                          proven=self._proved_infeasible)
+            fast, more = self._relaxed_qp(problem, t0, proven=self._proved_infeasible)
             solves += more
         return fast, solves
 
-    def _relaxed_qp(self, levels: list[LevelProblem], n: int, t0: float, stacked, normal, factor,
-                    factor_linear, proven: bool) -> tuple[HQPResult | None, int]:
+    def _relaxed_qp(self, problem: TickProblem, t0: float, proven: bool) -> tuple[HQPResult | None, int]:
         """The relaxed tick in two QPs (:mod:`.relaxed`): the least violation of the level that cannot
         be met, then the one QP with it frozen there (with H: in least-distance form the frozen rows'
         thin band reads as infeasible); the one QP as it is when every level is met, or when the
         verdict "not met" is uncertain and the one QP was not ``proven`` infeasible this tick — it then
         decides; (None, its QPs) when the cascade must decide."""
-        memo = self._shape(levels, n, stacked)
-        if not memo.shape_ok:
+        if not self._shape(problem).shape_ok:
             return None, 0
-        rows = memo.rows_above if memo.rows_above is not None else _rows(levels[:-1], n)
-        frozen = relax(self.backend, self.least_violation, levels, rows)
+        levels = problem.levels
+        frozen = relax(self.backend, self.least_violation, levels, problem.above)
         solves = self.least_violation.solves
         if frozen is None:
             return None, solves
         if not frozen[2] or (self.least_violation.uncertain and not proven):
-            result, more = self._single_qp(levels, n, t0, stacked, normal, factor, factor_linear)
+            result, more = self._single_qp(problem, t0)
             solves += more
             if result is not None or not frozen[2]:
                 if result is not None:
                     result.qp_solves = solves
                 return result, solves
-        result, more = self._single_qp(levels, n, t0, stacked, normal, None, None, bounds=frozen[:2])
+        result, more = self._single_qp(problem, t0, bounds=frozen[:2], least_distance=False)
         solves += more
         if result is None:
             return None, solves
@@ -218,63 +215,62 @@ class HQPSolver:
     def _failed(t0: float, solves: int, message: str, reason: FailureReason) -> HQPResult:
         return HQPResult(None, HQPStatus.FAILED, [], solves, time.perf_counter() - t0, message, reason=reason)
 
-    def _shape(self, levels: list[LevelProblem], n: int, stacked) -> _OneQPShape:
-        """Whether the one-QP path applies, whether it is screened, the views of the rows above the
-        last level and the damping ε I. They depend only on the levels' structure — their row
-        counts and equality marks and the stacked buffers — so they are decided once per
-        structure; the key holds the marks' contents, not the arrays' identity."""
-        above = levels[:-1]
-        key = (n, tuple((lv.A.shape[0], lv.hard, lv.eq.tobytes()) for lv in levels),
-               None if stacked is None else tuple((a.__array_interface__["data"][0], a.shape) for a in stacked))
+    def _shape(self, problem: TickProblem) -> _OneQPShape:
+        """Whether the one-QP path applies, whether it is screened, and the damping ε I: they depend
+        only on the problem's structure, so they are decided once per :attr:`TickProblem.structure`."""
         memo = self._shape_memo
-        if memo is not None and memo.key == key:
+        if memo is not None and memo.key == problem.structure:
             return memo
-        last = levels[-1]
-        shape_ok = not (last.hard or not last.eq.all() or any(not lv.hard and lv.eq.any() for lv in above))
-        r = sum(lv.A.shape[0] for lv in above)
-        rows_above = tuple(a[:r] for a in stacked) if above and stacked is not None else None
+        levels, n = problem.levels, problem.n
+        above = levels[:-1]
+        last = levels[-1] if levels else None
+        shape_ok = last is not None and not (last.hard or not last.eq.all()
+                                             or any(not lv.hard and lv.eq.any() for lv in above))
+        r = problem.above[0].shape[0]
         memo = self._shape_memo = _OneQPShape(
-            key, shape_ok, screen=self.screening and n >= SCREEN_MIN_VARIABLES and r >= SCREEN_MIN_ROWS,
-            rows_above=rows_above, damping=np.diag(np.full(n, self.damping)))
+            problem.structure, shape_ok, screen=self.screening and n >= SCREEN_MIN_VARIABLES and r >= SCREEN_MIN_ROWS,
+            damping=np.diag(np.full(n, self.damping)))
         return memo
 
-    def _single_qp(self, levels: list[LevelProblem], n: int, t0: float, stacked=None,
-                   normal=None, factor=None, factor_linear=None, bounds=None,
-                   once: bool = False) -> tuple[HQPResult | None, int]:
+    def _single_qp(self, problem: TickProblem, t0: float, bounds=None, once: bool = False,
+                   least_distance: bool = True) -> tuple[HQPResult | None, int]:
         """The common case in one QP (module docstring), and the QPs it took (0: the stack has another
         shape). The result is None when that QP is infeasible or not tried. ``bounds``: (lb, ub) of the
         rows above the last level in place of theirs (the relaxed tick's frozen levels). ``once``: a
-        warm start that ends nowhere gives None at once (the least-violation QP then tells)."""
-        if not levels:
-            return None, 0
-        memo = self._shape(levels, n, stacked)
+        warm start that ends nowhere gives None at once (the least-violation QP then tells).
+        ``least_distance`` False: the objective's H, not its factor."""
+        memo = self._shape(problem)
         if not memo.shape_ok:
             return None, 0
-        above = levels[:-1]
-        A, lb, ub, eq = memo.rows_above if memo.rows_above is not None else _rows(above, n)
+        levels = problem.levels
+        A, lb, ub, eq = problem.above
         if bounds is not None:
             lb, ub = bounds
         # rows that bound nothing (both bounds infinite) stay: the backends ignore them (DAQP reads
         # a bound beyond its infinity as none, Clarabel's cones skip them)
         L, b = levels[-1].A, levels[-1].lb
-        H, f, factor = self._objective(L, b, memo.damping, normal, factor, factor_linear)
+        factor = problem.factor_for(self.damping) if least_distance else None
+        H, f, factor = self._objective(L, b, memo.damping, problem.normal, factor, problem.factor_linear)
         screened = memo.screen
         self._proved_infeasible = False
         try:
             if screened:
-                x = self.screened.solve(self.backend, H, f, A, lb, ub, eq, factor, once)
+                x = self.screened.solve(self.backend, H, f, A, lb, ub, eq, factor, once, problem.structure)
             else:
                 x = solve_one(self.backend, H, f, A, lb, ub, eq, factor=factor)
             # infeasible by the backend's verdict, not a warm start given up on
             self._proved_infeasible = x is None and not (screened and self.screened.gave_up)
         except QPError:
+            # what the screened QP kept (its rows, its warm start) may be what failed: the next
+            # QP of this tick or the next tick starts cold
+            self.screened.forget()
             x = None
         solves = self.screened.solves if screened else 1
         if x is None:
             return None, solves
         w = L.dot(x)
         w -= b
-        return HQPResult(x, HQPStatus.OK, [0.0] * len(above) + [float(w.dot(w))], solves,
+        return HQPResult(x, HQPStatus.OK, [0.0] * (len(levels) - 1) + [float(w.dot(w))], solves,
                          time.perf_counter() - t0), solves
 
     def _objective(self, L, b, damping, normal, factor, factor_linear):
@@ -303,13 +299,3 @@ def _status(levels: list[LevelProblem], viols: list[float], stalled: bool) -> HQ
     met = all(v <= MET for i, v in enumerate(viols) if i != last)
     return HQPStatus.OK if met and not stalled else HQPStatus.RELAXED
 
-
-def _rows(above: list[LevelProblem], n: int) -> tuple:
-    """(A, lb, ub, eq) of the levels ``above`` one after the other."""
-    if not above:
-        return np.zeros((0, n)), np.zeros(0), np.zeros(0), np.zeros(0, dtype=bool)
-    if len(above) == 1:
-        lv = above[0]
-        return lv.A, lv.lb, lv.ub, lv.eq
-    return (np.vstack([lv.A for lv in above]), np.concatenate([lv.lb for lv in above]),
-            np.concatenate([lv.ub for lv in above]), np.concatenate([lv.eq for lv in above]))
