@@ -35,6 +35,9 @@ class SkinCell:
     #: the group's lost-return hold [s] (0: none) and the obstacle speed bound it assumes [m/s]
     hold: float = 0.0
     approach: float = 0.5
+    #: how much nearer every return is taken before the rows read it [m]: the group's declared
+    #: noise (sigmas · σ) and lag (approach · lag), 0 for exact readings
+    margin: float = 0.0
 
     def ray_directions(self) -> list[tuple[float, float, float]]:
         """Unit ray directions in the link frame: the normal, then rays on the IR cone."""
@@ -253,5 +256,6 @@ def expand_sensors(spec: S.Spec, robot: RobotModel) -> dict[str, list[SkinCell]]
             out[s.name] = cover_cells(s, robot)
         else:  # pragma: no cover - the schema admits no other kinds
             raise SkinError(f"unknown sensor kind {type(s).__name__}")
-        out[s.name] = [dataclasses.replace(c, hold=s.hold, approach=s.approach) for c in out[s.name]]
+        out[s.name] = [dataclasses.replace(c, hold=s.hold, approach=s.approach, margin=s.margin())
+                       for c in out[s.name]]
     return out

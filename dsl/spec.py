@@ -68,9 +68,21 @@ class SensorGroup(Node):
                         "nearer by 'approach' x the time since; held longer, it is a sensor fault (the fallback). "
                         "0: every reading as it comes", dim=u.TIME, minimum=0.0, maximum=1.0, default=0.0,
                         example="50 ms")
-    approach: float = param("quantity", "the fastest an obstacle moves relative to a cell (for 'hold')",
+    approach: float = param("quantity", "the fastest an obstacle moves relative to a cell (for 'hold' and 'lag')",
                             dim=u.SPEED, minimum=0.0, exclusive_minimum=True, maximum=100.0, default=0.5,
                             example="0.5 m/s")
+    noise: float = param("quantity", "the cells' reading noise, one standard deviation: every return is taken "
+                         "nearer by 'sigmas' x noise before the rows read it (0: readings are exact)",
+                         dim=u.LENGTH, minimum=0.0, maximum=0.1, default=0.0, example="3 mm")
+    sigmas: float = param("quantity", "how many standard deviations of 'noise' a return is taken nearer by",
+                          minimum=0.0, maximum=10.0, default=2.0)
+    lag: float = param("quantity", "how late the cells' readings arrive: every return is also taken nearer by "
+                       "'approach' x lag, as far as an obstacle can have come since it was read",
+                       dim=u.TIME, minimum=0.0, maximum=1.0, default=0.0, example="20 ms")
+
+    def margin(self) -> float:
+        """How much nearer every return is taken [m]: sigmas · noise + approach · lag."""
+        return self.sigmas * self.noise + self.approach * self.lag
 
 
 @dataclass(frozen=True)
@@ -465,6 +477,12 @@ class VelocityDamper(Task):
             if self.d_min >= sensor.range:
                 rep.error(self.loc_of("d_min"), f"d_min ({self.d_min * 1000:g} mm) must be smaller than the range "
                           f"of sensor '{sensor.name}' ({sensor.range * 1000:g} mm)")
+            elif self.d_min + sensor.margin() >= sensor.range:
+                rep.warn(self.loc_of("d_min"), f"d_min ({self.d_min * 1000:g} mm) and the "
+                         f"{sensor.margin() * 1000:g} mm by which sensor '{sensor.name}' takes its returns "
+                         f"nearer (its noise and lag) reach its range ({sensor.range * 1000:g} mm): every return "
+                         f"reads inside d_min, and the damper backs the robot away from anything the sensor sees",
+                         hint="a longer range, a smaller d_min, or fewer sigmas")
 
 
 @dataclass(frozen=True)

@@ -53,7 +53,7 @@ from lexstack.dsl.errors import LexstackError
 from .hqp import FailureReason, HQPSolver, HQPStatus
 from .planning import PlanningOptions, damper_active, damper_rows
 from .references import References
-from .skin_hold import ReadingHold
+from .skin_hold import ReadingHold, nearer
 
 log = logging.getLogger("lexstack.runtime")
 
@@ -169,8 +169,10 @@ class Controller:
         self.solver = HQPSolver(solver, damping=compiled.damping)
         self._sensor_cells = {g: len(cells) for g, cells in compiled.cells.items()}
         #: per sensor group with a ``hold``: its lost returns held (runtime/skin_hold.py)
-        self._holds = {g: ReadingHold(len(cells), cells[0].range, cells[0].hold, cells[0].approach)
+        self._holds = {g: ReadingHold(len(cells), cells[0].range, cells[0].hold, cells[0].approach, cells[0].margin)
                        for g, cells in compiled.cells.items() if cells and cells[0].hold > 0}
+        #: per sensor group with a declared noise or lag: how much nearer every return is taken [m]
+        self._margins = {g: cells[0].margin for g, cells in compiled.cells.items() if cells and cells[0].margin > 0}
         self._joints = tuple(robot.joints)
         self._n_act = robot.n_actuated
         self._base_nv = robot.base_nv
@@ -388,13 +390,16 @@ class Controller:
         return arr
 
     def _held(self, distances: dict[str, np.ndarray], t: float) -> list[SensorFault]:
-        """Each ``hold`` group's readings with its lost returns held (in place), and a fault per cell
-        held past its hold."""
+        """Each ``hold`` group's readings with its lost returns held, then every return of a group with
+        a declared noise or lag taken nearer by its margin (:func:`~.skin_hold.nearer`), and a fault
+        per cell held past its hold."""
         faults = []
         for g, hold in self._holds.items():
             distances[g], expired, held = hold.apply(distances[g], t)
             self.counters["held_returns"] += held
             faults += [SensorFault(g, int(i), "lost return held too long") for i in expired]
+        for g, margin in self._margins.items():
+            distances[g] = nearer(distances[g], margin)
         return faults
 
     def _validated_sensors(self, sensors: dict | None) -> tuple[dict[str, np.ndarray], list[SensorFault]]:

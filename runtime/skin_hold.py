@@ -1,4 +1,5 @@
-"""Lost returns of a proximity skin, held (a sensor group's ``hold`` and ``approach``).
+"""Readings of a proximity skin as the damper rows take them: lost returns held (a sensor group's
+``hold`` and ``approach``), and every return taken nearer by the group's declared noise and lag.
 
 A real cell sometimes reports nothing where something is: no return, read as "nothing seen"
 (``inf``). Taken as it comes, that reading releases the cell's damper row for the tick, and a
@@ -6,13 +7,21 @@ task pushing the robot toward the obstacle moves it in. The policy, per cell:
 
 * a return (a finite reading) is taken as it is and remembered with its time;
 * a cell that reads nothing ``a`` seconds after a return at ``d`` is believed when its obstacle
-  could have left the range since, ``d + approach·a ≥ range``; otherwise the return was lost: the
+  could have left the range since, ``d − margin + approach·a ≥ range`` (``margin``: how much
+  nearer the return may really have been, from the group's declared noise and lag, below); otherwise
+  the return was lost: the
   cell reads ``max(0, d − approach·a)``, the nearest the obstacle could have come — for at most
   ``hold`` seconds;
 * a lost return held longer than ``hold`` is a sensor fault (the controller's fallback, counted).
 
 Every held reading is counted (``held_returns``). The policy changes nothing while every cell
 returns what it sees, and nothing for a cell that has seen nothing since the controller started.
+
+A group that declares its noise σ (``noise``), ``sigmas`` k and ``lag`` L has every return taken
+nearer by k σ + approach · L (:func:`nearer`; held ones too): the damper then keeps d_min on a
+reading that the true distance exceeds with the probability of k σ of Gaussian noise, and that an
+obstacle approaching at ``approach`` cannot have closed during the lag. Readings of nothing stay
+nothing: a return lost is the hold's business.
 """
 from __future__ import annotations
 
@@ -21,12 +30,14 @@ import numpy as np
 
 class ReadingHold:
     """The policy above for one sensor group: ``range_m`` [m], ``hold_s`` [s], ``approach_mps`` [m/s],
-    ``cells`` readings a tick."""
+    ``margin_m`` [m], ``cells`` readings a tick."""
 
-    def __init__(self, cells: int, range_m: float, hold_s: float, approach_mps: float):
+    def __init__(self, cells: int, range_m: float, hold_s: float, approach_mps: float, margin_m: float = 0.0):
         self.range_m = range_m
         self.hold_s = hold_s
         self.approach = approach_mps
+        #: how much nearer a return may really have been (the group's declared noise and lag) [m]
+        self.margin = margin_m
         self.last_return = np.full(cells, np.inf)
         self.last_time = np.full(cells, -np.inf)
         self.held = 0
@@ -44,10 +55,19 @@ class ReadingHold:
         self.last_return[seen] = readings[seen]
         self.last_time[seen] = t
         age = t - self.last_time
-        lost = ~seen & np.isfinite(self.last_return) & (self.last_return + self.approach * age < self.range_m)
+        lost = ~seen & np.isfinite(self.last_return) & (self.last_return - self.margin + self.approach * age
+                                                          < self.range_m)
         expired = lost & (age > self.hold_s)
         keep = lost & ~expired
         out[keep] = np.maximum(0.0, self.last_return[keep] - self.approach * age[keep])
         held = int(keep.sum())
         self.held += held
         return out, np.nonzero(expired)[0], held
+
+
+def nearer(readings: np.ndarray, margin: float) -> np.ndarray:
+    """``readings`` [m, inf: nothing seen] with every return taken ``margin`` [m] nearer (at least 0):
+    a new array; nothing seen stays inf."""
+    out = readings - margin
+    np.maximum(out, 0.0, out=out)
+    return out
