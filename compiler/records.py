@@ -369,8 +369,10 @@ class ObstacleApproach(TickInput):
     """Per cell of a skin group, the rate [m/s] at which the obstacle it sees approaches by its own
     motion (≤ 0; 0 when it recedes or nothing is seen): the change of the reading since the last
     tick that the robot's motion does not explain, (d_k − d_(k−1))/dt + nᵀ v_cell, with n the cell's
-    outward normal and v_cell its velocity (world frame) now. A cell that starts seeing something
-    has no previous reading: its obstacle is assumed to approach at ``assumed_speed``.
+    outward normal and v_cell its velocity (world frame) now; a reading that fell by less than
+    ``band`` (what the group's declared noise alone can do) counts as unchanged, one that fell by more
+    as fallen by that much less. A cell that starts seeing something has no previous reading: its
+    obstacle is assumed to approach at ``assumed_speed``.
 
     ``cells``: (link, position in the link frame [m], unit normal in the link frame, range [m]) per
     cell; ``dt``: the control period [s]."""
@@ -379,6 +381,9 @@ class ObstacleApproach(TickInput):
     cells: tuple
     assumed_speed: float
     dt: float
+    #: how much two successive readings of a cell may differ by noise alone [m] (the group's declared
+    #: noise: sigmas · σ · √2); a change within it is no approach
+    band: float = 0.0
 
     def frames_read(self):
         return tuple(sorted({c[0] for c in self.cells}))
@@ -408,7 +413,9 @@ class ObstacleApproach(TickInput):
                 links[link] = (t.data.oMf[fid].rotation, twist.linear, twist.angular)
             R, linear, angular = links[link]
             v_cell = linear + np.cross(angular, R @ np.asarray(position))
-            rates[i] = min(0.0, (d[i] - previous[i]) / self.dt + float((R @ np.asarray(normal)) @ v_cell))
+            change = d[i] - previous[i]
+            change = min(0.0, change + self.band) if change < 0 else change
+            rates[i] = min(0.0, change / self.dt + float((R @ np.asarray(normal)) @ v_cell))
         return rates
 
 
@@ -433,24 +440,27 @@ def _hull_chain(points_xy) -> list[tuple[float, float]]:
     dropped, then that first vertex again (Andrew's monotone chain, on Python floats and without a
     call per turn: a foot's few corners take a few microseconds that way, every tick). One point
     gives that point alone."""
-    # rounded to 1e-12 m so that corners equal up to round-off are one point (rows of more than two
-    # entries, a list of (x, y, z) corners, are read as their first two)
+    # on a 1e-12 m grid so that corners equal up to round-off are one point (rows of more than two
+    # entries, a list of (x, y, z) corners, are read as their first two); round(x * 1e12) rather
+    # than round(x, 12), which formats the number and costs ~1.5 µs a call
     rows = points_xy if isinstance(points_xy, list) else np.asarray(points_xy, dtype=float).tolist()
-    pts = sorted({(round(p[0], 12), round(p[1], 12)) for p in rows})
+    pts = [(qx * 1e-12, qy * 1e-12) for qx, qy in sorted({(round(p[0] * 1e12), round(p[1] * 1e12)) for p in rows})]
     # a turn smaller than COLLINEAR [m²] is none: corners on one line (two feet side by side) differ
     # from exact collinearity by the round-off of their coordinates, and must still be dropped
     chains = []
-    for order in (pts, pts[::-1]):
-        chain: list[tuple[float, float]] = []
-        for p in order:
-            px, py = p
-            while len(chain) >= 2:
-                (ox, oy), (ax, ay) = chain[-2], chain[-1]
+    for order in (pts, reversed(pts)):
+        xs: list[float] = []
+        ys: list[float] = []
+        for px, py in order:
+            while len(xs) >= 2:
+                ox, oy, ax, ay = xs[-2], ys[-2], xs[-1], ys[-1]
                 if (ax - ox) * (py - oy) - (ay - oy) * (px - ox) > COLLINEAR:
                     break
-                chain.pop()
-            chain.append(p)
-        chains.append(chain)
+                xs.pop()
+                ys.pop()
+            xs.append(px)
+            ys.append(py)
+        chains.append(list(zip(xs, ys)))
     lower, upper = chains
     return lower[:-1] + upper
 

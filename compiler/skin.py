@@ -38,6 +38,8 @@ class SkinCell:
     #: how much nearer every return is taken before the rows read it [m]: the group's declared
     #: noise (sigmas · σ) and lag (approach · lag), 0 for exact readings
     margin: float = 0.0
+    #: how much two successive readings may differ by the declared noise alone [m] (sigmas · σ · √2)
+    noise_band: float = 0.0
 
     def ray_directions(self) -> list[tuple[float, float, float]]:
         """Unit ray directions in the link frame: the normal, then rays on the IR cone."""
@@ -256,6 +258,7 @@ def expand_sensors(spec: S.Spec, robot: RobotModel) -> dict[str, list[SkinCell]]
             out[s.name] = cover_cells(s, robot)
         else:  # pragma: no cover - the schema admits no other kinds
             raise SkinError(f"unknown sensor kind {type(s).__name__}")
-        out[s.name] = [dataclasses.replace(c, hold=s.hold, approach=s.approach, margin=s.margin())
+        out[s.name] = [dataclasses.replace(c, hold=s.hold, approach=s.approach, margin=s.margin(),
+                                           noise_band=s.sigmas * s.noise * math.sqrt(2.0))
                        for c in out[s.name]]
     return out

@@ -140,3 +140,31 @@ def test_a_larger_declared_noise_keeps_the_arm_farther_from_the_box_on_noisy_rea
             rows.append(skin_realism.run_kinematic(spec, "ur5-test1.yaml", "noisy", 0.005, 0.05, 3))
     assert rows[1]["ticks_inside_d_min_5mm"] < 0.8 * rows[0]["ticks_inside_d_min_5mm"], rows
     assert rows[1]["closest_true_mm"] > rows[0]["closest_true_mm"]
+
+
+@settings(max_examples=30, deadline=None)
+@given(sigma_um=st.integers(0, 10000), sigmas_milli=st.integers(0, 3000), d=st.floats(0.08, 0.15),
+       fall=st.floats(0.0, 0.03))
+def test_a_reading_that_falls_within_the_declared_noise_is_no_approach(sigma_um, sigmas_milli, d, fall):
+    """With ``obstacle_speed``, a still robot's cell whose reading falls by δ from one tick to the next
+    sees its obstacle approach at (δ − b)/dt where δ > b = k σ √2 (what the declared noise alone can
+    do), and at 0 otherwise: the damper row's bound is K (d' − d_min) minus that rate, d' the reading
+    taken nearer by the margin (the oracle written here)."""
+    sigma, sigmas = sigma_um * 1e-6, sigmas_milli * 1e-3
+    text = _text(40, f", noise {sigma_um / 1000:.3f} mm, sigmas {sigmas_milli / 1000:.3f}").replace(
+        "gain 0.5 /s)", "gain 0.5 /s, obstacle_speed 0.5 m/s)")
+    controller = _BASE.get(("approach", text))
+    if controller is None:
+        controller = _BASE[("approach", text)] = lexstack.load(text)
+    controller.reset(RobotState(Q, np.zeros(6)))
+    first = np.full(8, np.inf)
+    first[3] = d
+    second = first.copy()
+    second[3] = d - fall
+    _damper_bounds(controller, first)
+    got = _damper_bounds(controller, second)[3]
+    band = sigmas * sigma * math.sqrt(2.0)
+    rate = -(fall - band) / 0.01 if fall > band else 0.0
+    margin = sigmas * sigma
+    want = 0.5 * (max(0.0, d - fall - margin) - 0.04) + rate
+    assert got == pytest.approx(want, rel=1e-9, abs=1e-9)
