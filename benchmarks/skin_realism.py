@@ -109,7 +109,8 @@ def run_kinematic(spec_path: str, scenario_name: str, label: str, noise: float, 
         q = q + dt * v
     goal = robot.joint_positions(robot.configuration(np.asarray(scenario.trajectory.waypoints[-1].q, dtype=float)))
     return {"scenario": scenario_name.removesuffix(".yaml"), "readings": label, "loop": "kinematic",
-            "d_min_mm": d_min * 1000, "closest_true_mm": round(closest * 1000, 1), "ticks_inside_d_min_5mm": int(inside),
+            "d_min_mm": d_min * 1000, "closest_true_mm": round(closest * 1000, 1),
+            "ticks_inside_d_min_5mm": int(inside),
             "min_clearance_mm": None, "contacts": None, "ticks": ticks, "relaxed": statuses["relaxed"],
             "fallback": statuses["fallback"], "dropouts": sum(e.dropouts for e in effects.values()),
             "held_returns": controller.counters.get("held_returns", 0),

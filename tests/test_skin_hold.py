@@ -20,15 +20,18 @@ from conftest import SPECS
 RANGE, HOLD, SPEED, DT = 0.06, 0.05, 0.5, 0.01
 
 
-@settings(max_examples=200, deadline=None)
-@given(st.floats(0.0, RANGE, exclude_max=True), st.integers(1, 12), st.floats(0.05, 3.0), st.floats(0.0, 0.1))
-def test_a_lost_return_is_held_nearer_by_the_speed_bound_until_it_could_have_left(d, ticks, speed, hold):
-    h = ReadingHold(1, RANGE, hold, speed)
+@settings(max_examples=300, deadline=None)
+@given(st.floats(0.0, RANGE, exclude_max=True), st.integers(1, 12), st.floats(0.05, 3.0), st.floats(0.0, 0.1),
+       st.one_of(st.just(0.0), st.floats(0.0, 0.02)))
+def test_a_lost_return_is_held_nearer_by_the_speed_bound_until_it_could_have_left(d, ticks, speed, hold, margin):
+    """``margin``: how much nearer the group's declared noise and lag say the return may have been; it is
+    believed gone only when even that nearer reading could have left the range."""
+    h = ReadingHold(1, RANGE, hold, speed, margin)
     h.apply(np.array([d]), 0.0)
     for k in range(1, ticks + 1):
         out, expired, _ = h.apply(np.array([math.inf]), k * DT)
     age = ticks * DT
-    could_have_left = d + speed * age >= RANGE
+    could_have_left = d - margin + speed * age >= RANGE
     if could_have_left:
         assert out[0] == math.inf and expired.size == 0
     elif age > hold:

@@ -1,9 +1,9 @@
 """A sensor group's declared noise and lag (``noise``, ``sigmas``, ``lag``; runtime/skin_hold.py):
 every return is taken nearer by sigmas·σ + approach·lag before the damper rows read it. Checked
 against the rule written out here, through the spec language and the controller's rows, over
-the declared σ and the geometry (the readings, d_min); a lost return near the range is believed
-gone only when even its nearest reading could have left; a margin that reaches the range is
-warned about at check."""
+the declared σ and the geometry (the readings, d_min); a margin that reaches the range is warned
+about at check; a fall of a reading within the declared noise is no approach. (The hold's rule with
+a margin: tests/test_skin_hold.py.)"""
 from __future__ import annotations
 
 import copy
@@ -18,7 +18,6 @@ from hypothesis import given, settings, strategies as st
 import lexstack
 from lexstack.dsl import SpecWarning
 from lexstack.runtime.controller import Controller, RobotState
-from lexstack.runtime.skin_hold import ReadingHold
 
 from conftest import SPECS
 
@@ -91,23 +90,6 @@ def test_the_damper_reads_every_return_nearer_by_the_declared_margin(sigma, sigm
     # where the return stays a return with the larger margin, the bound is lower by exactly K·k·Δσ
     kept = np.isfinite(d) & (d - margin - sigmas * more > 0) & (seen < range_m)
     np.testing.assert_allclose((got - wider)[kept], K * sigmas * more, rtol=1e-6, atol=1e-12)
-
-
-@settings(max_examples=200, deadline=None)
-@given(st.floats(0.0, 0.06, exclude_max=True), st.integers(1, 12), st.floats(0.05, 3.0), st.floats(0.0, 0.02))
-def test_a_lost_return_is_believed_gone_only_when_its_nearest_reading_could_have_left(d, ticks, speed, margin):
-    rng, hold, dt = 0.06, 0.05, 0.01
-    h = ReadingHold(1, rng, hold, speed, margin)
-    h.apply(np.array([d]), 0.0)
-    for k in range(1, ticks + 1):
-        out, expired, _ = h.apply(np.array([math.inf]), k * dt)
-    age = ticks * dt
-    if d - margin + speed * age >= rng:
-        assert out[0] == math.inf and expired.size == 0
-    elif age > hold:
-        assert expired.tolist() == [0]
-    else:
-        assert out[0] == pytest.approx(max(0.0, d - speed * age)) and expired.size == 0
 
 
 def test_a_margin_that_reaches_the_range_is_warned_about():
