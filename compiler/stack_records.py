@@ -27,7 +27,7 @@ class WaypointRecord:
     duration: float
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class TrajectoryRecord:
     """A joint-space reference through ``waypoints`` joined by straight lines."""
 
@@ -40,37 +40,38 @@ class TrajectoryRecord:
         return False
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class CycleRecord(TrajectoryRecord):
     """Waypoints visited in a loop at ``speed`` [rad/s], the reference at most ``lead`` [rad] ahead
     of the robot, a waypoint reached within ``tolerance`` [rad]."""
 
     KIND = "cycle"
-    speed: float = 0.3
-    lead: float = 0.05
-    tolerance: float = 0.01
+    speed: float
+    lead: float
+    tolerance: float
 
     @property
     def cycling(self) -> bool:
         return True
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class PlannedRecord(CycleRecord):
     """A trajectory that replans toward ``goal`` [rad] (empty: the last waypoint) when it stalls at a
-    damper; the planner's settings as the spec gives them (``memory`` None: never forget)."""
+    damper; the planner's settings as the spec gives them (``memory`` None: never forget). Every
+    field comes from the spec node: the record holds no defaults of its own."""
 
     KIND = "planned"
-    goal: tuple[float, ...] = ()
-    planner: str = "rrt_connect"
-    stall: float = 0.0
-    progress: float = 0.0
-    clearance: float = 0.0
-    budget: float = 0.0
-    seed: int = 0
-    cycle: bool = False
-    memory: float | None = None
-    ahead: float = 0.0
+    goal: tuple[float, ...]
+    planner: str
+    stall: float
+    progress: float
+    clearance: float
+    budget: float
+    seed: int
+    cycle: bool
+    memory: float | None
+    ahead: float
 
     @property
     def cycling(self) -> bool:
