@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from lexstack.runtime.hqp import HQPSolver, LevelProblem, violation
+from lexstack.runtime.hqp.cascade import FREEZE_TOL
 
 DATA = Path(__file__).resolve().parent / "data"
 
@@ -123,3 +124,67 @@ def test_relaxed_talos_ticks_reach_the_least_violation_known(name):
         assert least <= cascade and got <= cascade, (got, least, cascade)
         if index == 0:
             assert got <= 1.1 * least, (got, least, cascade)
+
+
+def test_a_level_met_only_within_met_is_frozen_not_cascaded():
+    """Two rows of one level that ask a x ≤ 0 and a x ≥ 1e-6: the least violation, w² = 5e-13, is
+    within MET (the level reads met), yet the one QP as it is cannot meet both rows and DAQP proves
+    it infeasible. The tick ends in the frozen QP — not in the cascade — at the least violation, with
+    the task as the reference cascade (Clarabel) solves it, and status OK."""
+    rng = np.random.default_rng(7)
+    n = 6
+    a = rng.normal(size=n)
+    limits = LevelProblem(np.vstack([a, a]), np.array([-np.inf, 1e-6]), np.array([0.0, np.inf]),
+                          np.zeros(2, bool), False, "limits")
+    A_task = rng.normal(size=(3, n))
+    b_task = rng.normal(size=3)
+    task = LevelProblem(A_task, b_task, b_task.copy(), np.ones(3, bool), False, "task")
+    levels = [limits, task]
+    solver = HQPSolver("daqp", backup=None)
+    got = solver.solve_levels(levels, n)
+    ref = HQPSolver("clarabel", optimistic=False, backup=None).solve_levels(levels, n)
+    assert got.status == "ok" and solver.cascade_ticks == 0 and solver.least_violation.solves > 0
+    # the least violation is 5e-7 on each row; the frozen rows are widened by FREEZE_TOL
+    assert 5e-13 * (1 - 1e-6) <= _squared(limits, got.x) <= 2 * (5e-7 + FREEZE_TOL * (1 + 5e-7)) ** 2
+    assert _squared(task, got.x) <= _squared(task, ref.x) + 1e-6 * (1 + _squared(task, ref.x))
+
+
+@pytest.mark.parametrize("name", ["robust", "balance"])
+def test_an_unrefined_violation_costs_one_bounded_attempt(name, monkeypatch):
+    """With the refinement unable to finish (1 iteration), every relaxed Talos tick's verdict "not
+    met" is uncertain: on the tick after a relaxed one (nothing proven infeasible yet) the one QP as
+    it is may then be tried only once from its warm start (a proof of infeasibility costs DAQP
+    milliseconds), and when that attempt does not settle the tick the
+    level is frozen at the first QP's violation — the rows above it met, the level no better than
+    the least violation known and no worse than the first QP found."""
+    from lexstack.runtime.hqp import relaxed, solver as solver_module
+    monkeypatch.setattr(relaxed, "REFINE_ITERATIONS", 1)
+    attempts = []
+    single = solver_module.HQPSolver._single_qp
+
+    def recorded(self, problem, t0, bounds=None, once=False, least_distance=True):
+        attempts.append((bounds is None, once))
+        return single(self, problem, t0, bounds=bounds, once=once, least_distance=least_distance)
+    monkeypatch.setattr(solver_module.HQPSolver, "_single_qp", recorded)
+    for n, levels, least, _cascade in _recorded(name):
+        attempts.clear()
+        solver = HQPSolver("daqp", backup=None)
+        first = relaxed.LeastViolation()
+        balance = next(k for k, lv in enumerate(levels) if lv.name == "balance")
+        above = levels[:balance]
+        rows = tuple(np.concatenate([getattr(lv, f) for lv in above]) for f in ("A", "lb", "ub", "eq"))
+        w_first = first.solve(solver.backend, rows, levels[balance], balance)
+        solver.solve_levels(levels, n)
+        # the tick after a relaxed one starts with the least violation, nothing proven infeasible
+        attempts.clear()
+        result = solver.solve_levels(levels, n)
+        assert solver.least_violation.unrefined >= 2 and solver.cascade_ticks == 0
+        assert attempts and all(once for as_is, once in attempts if as_is), attempts
+        assert result.status == "relaxed"
+        for level in above:
+            y = level.A @ result.x
+            assert np.maximum(y - level.ub, level.lb - y).max() <= 1e-6 * (1 + np.abs(y).max()), level.name
+        got = _squared(levels[balance], result.x)
+        # no worse than the first QP's violation, within the frozen rows' widening (FREEZE_TOL)
+        widened = np.abs(w_first) + FREEZE_TOL * (1 + np.abs(w_first))
+        assert least * (1 - 1e-6) <= got <= float(widened @ widened), (got, least)

@@ -35,7 +35,7 @@ from lexstack.runtime.hqp.rows import LevelProblem, violation
 FIRST_WEIGHTS = (1e4, 1e-6)
 REFINED_WEIGHTS = (1e6, 1e-8)
 FIRST_ITERATIONS = 1000
-REFINE_ITERATIONS = 200
+REFINE_ITERATIONS = 120
 #: a level's least violation ‖w*‖² at most this is "met" (as the hierarchy's status reads it)
 MET = 1e-10
 
@@ -50,6 +50,9 @@ class LeastViolation:
         self.solves = 0
         self.refined = 0
         self.unrefined = 0
+        #: relaxed ticks whose unrefined verdict "not met" neither the one QP's bounded attempt settled
+        #: (it gave up) nor its proof: the level froze at the first QP's violation (HQPSolver)
+        self.unsettled = 0
         #: the last call's verdict "not met" rests on a least violation that was not refined: the first
         #: QP's damping can report a violation where none is needed (its x is pulled toward 0)
         self.uncertain = False
@@ -105,8 +108,8 @@ class LeastViolation:
 def relax(solver_backend: QPBackend, least: LeastViolation, levels: list[LevelProblem],
           rows: tuple) -> tuple[np.ndarray, np.ndarray, bool] | None:
     """The bounds (lb, ub) of ``rows`` — the rows above the last level, the levels' blocks one after
-    the other — with every soft level that cannot be met frozen at its least violation, and whether
-    any was; None when this path cannot tell (the cascade then takes the tick). The deepest soft
+    the other — with every soft level whose least violation was sought frozen at it (a met one within
+    MET), and whether any could not be met; None when this path cannot tell (the cascade then takes the tick). The deepest soft
     level is tried first, every level above it as hard rows; when that fails, each from the top."""
     above = levels[:-1]
     starts = np.cumsum([0] + [lv.A.shape[0] for lv in above])
@@ -123,10 +126,10 @@ def relax(solver_backend: QPBackend, least: LeastViolation, levels: list[LevelPr
         w = least.solve(solver_backend, (A[:s], lb[:s], ub[:s], eq[:s]), above[k], k)
         if w is None:
             return None
-        if float(w @ w) <= MET:
-            return False
+        # a met level is frozen at its violation too (within MET): the frozen QP then admits what the
+        # least-violation QP's x does, when the one QP as it is cannot settle the tick (HQPSolver)
         lb[s:e], ub[s:e] = frozen_bounds(above[k].lb, above[k].ub, w)
-        return True
+        return float(w @ w) > MET
 
     relaxed = freeze(soft[-1])
     if relaxed is None:

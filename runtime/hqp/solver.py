@@ -197,12 +197,19 @@ class HQPSolver:
         if frozen is None:
             return None, solves
         if not frozen[2] or (self.least_violation.uncertain and not proven):
-            result, more = self._single_qp(problem, t0)
+            # every level met: the one QP as on any tick, its rows met exactly; when DAQP proves it
+            # infeasible (a level met only within MET), the frozen QP below. An uncertain "not met":
+            # one warm-started attempt at the one QP (once) — proving it infeasible costs DAQP 2-6 ms
+            # on Talos, and the tick then ends as the frozen QP does; when the attempt gives up, the
+            # level stays frozen at the violation found (no less than the least; the least-violation
+            # QP's x meets the frozen rows), counted in LeastViolation.unsettled
+            result, more = self._single_qp(problem, t0, once=frozen[2])
             solves += more
-            if result is not None or not frozen[2]:
-                if result is not None:
-                    result.qp_solves = solves
+            if result is not None:
+                result.qp_solves = solves
                 return result, solves
+            if frozen[2] and not self._proved_infeasible:
+                self.least_violation.unsettled += 1
         result, more = self._single_qp(problem, t0, bounds=frozen[:2], least_distance=False)
         solves += more
         if result is None:
