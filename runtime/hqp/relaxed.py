@@ -109,8 +109,9 @@ def relax(solver_backend: QPBackend, least: LeastViolation, levels: list[LevelPr
           rows: tuple) -> tuple[np.ndarray, np.ndarray, bool] | None:
     """The bounds (lb, ub) of ``rows`` — the rows above the last level, the levels' blocks one after
     the other — with every soft level whose least violation was sought frozen at it (a met one within
-    MET), and whether any could not be met; None when this path cannot tell (the cascade then takes the tick). The deepest soft
-    level is tried first, every level above it as hard rows; when that fails, each from the top."""
+    MET), and whether any could not be met; None when this path cannot tell (the cascade then takes
+    the tick). The deepest soft level is tried first, every level above it as hard rows; when that
+    fails, each from the top."""
     above = levels[:-1]
     starts = np.cumsum([0] + [lv.A.shape[0] for lv in above])
     soft = [k for k, lv in enumerate(above) if not lv.hard]
