@@ -174,7 +174,7 @@ class PlacoTalos:
             contact = s.add_planar_contact(task)
             contact.length = float(np.ptp(corners[:, 0]))
             contact.width = float(np.ptp(corners[:, 1]))
-            contact.mu = float(info.get("mu", 0.3))
+            contact.mu = float(info.mu)
             # lexstack regularises the tangential force and the moments (weight 1e-5). PlaCo 0.10.2 has no
             # tangential-only weight: weight_tangentials acts on (f_y, f_z) (measured: it evens the normal
             # forces out) and weight_forces on (f_x, f_y, f_z); both would penalise the normal force, which
