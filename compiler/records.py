@@ -372,7 +372,9 @@ class ObstacleApproach(TickInput):
     outward normal and v_cell its velocity (world frame) now; a reading that fell by less than
     ``band`` (what the group's declared noise alone can do) counts as unchanged, one that fell by more
     as fallen by that much less. A cell that starts seeing something has no previous reading: its
-    obstacle is assumed to approach at ``assumed_speed``.
+    obstacle is assumed to approach at ``assumed_speed`` — unless the return, as read before the
+    controller took it ``margin`` nearer, lies within ``band`` of the cell's range: what noise alone
+    can make of a surface at the range's edge (a new return from farther in is assumed to approach).
 
     ``cells``: (link, position in the link frame [m], unit normal in the link frame, range [m]) per
     cell; ``dt``: the control period [s]."""
@@ -384,6 +386,9 @@ class ObstacleApproach(TickInput):
     #: how much two successive readings of a cell may differ by noise alone [m] (the group's declared
     #: noise: sigmas · σ · √2); a change within it is no approach
     band: float = 0.0
+    #: how much nearer the controller takes every return of the group before this record reads it [m]
+    #: (its declared noise and lag: runtime/skin_hold.py ``nearer``)
+    margin: float = 0.0
 
     def frames_read(self):
         return tuple(sorted({c[0] for c in self.cells}))
@@ -405,7 +410,8 @@ class ObstacleApproach(TickInput):
         for i in seen:
             link, position, normal, reach = self.cells[i]
             if previous is None or not previous[i] < reach:
-                rates[i] = -self.assumed_speed
+                # a new return: from the range's edge by noise alone, or an obstacle coming in
+                rates[i] = 0.0 if reach - (d[i] + self.margin) <= self.band else -self.assumed_speed
                 continue
             if link not in links:
                 fid = t.frame_ids[link]

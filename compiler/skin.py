@@ -40,6 +40,8 @@ class SkinCell:
     margin: float = 0.0
     #: how much two successive readings may differ by the declared noise alone [m] (sigmas · σ · √2)
     noise_band: float = 0.0
+    #: the group's rule for a lost return: "cautious" or "plausible" (runtime/skin_hold.py)
+    release: str = "cautious"
 
     def ray_directions(self) -> list[tuple[float, float, float]]:
         """Unit ray directions in the link frame: the normal, then rays on the IR cone."""
@@ -259,6 +261,6 @@ def expand_sensors(spec: S.Spec, robot: RobotModel) -> dict[str, list[SkinCell]]
         else:  # pragma: no cover - the schema admits no other kinds
             raise SkinError(f"unknown sensor kind {type(s).__name__}")
         out[s.name] = [dataclasses.replace(c, hold=s.hold, approach=s.approach, margin=s.margin(),
-                                           noise_band=s.sigmas * s.noise * math.sqrt(2.0))
+                                           noise_band=s.sigmas * s.noise * math.sqrt(2.0), release=s.release)
                        for c in out[s.name]]
     return out

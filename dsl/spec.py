@@ -79,6 +79,12 @@ class SensorGroup(Node):
     lag: float = param("quantity", "how late the cells' readings arrive: every return is also taken nearer by "
                        "'approach' x lag, as far as an obstacle can have come since it was read",
                        dim=u.TIME, minimum=0.0, maximum=1.0, default=0.0, example="20 ms")
+    release: str = param("choice", "when a lost return is believed gone (with 'hold'): 'cautious' once even its "
+                         "nearest plausible distance (the return less the noise and lag margin) could have left "
+                         "the range at 'approach', 'plausible' once its farthest could have (the return plus "
+                         "that margin): fewer held returns and faults from a surface at the range's edge, at the "
+                         "cost of believing a lost return within the margin of the range gone",
+                         choices=("cautious", "plausible"), default="cautious")
 
     def margin(self) -> float:
         """How much nearer every return is taken [m]: sigmas · noise + approach · lag."""

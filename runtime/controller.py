@@ -169,7 +169,8 @@ class Controller:
         self.solver = HQPSolver(solver, damping=compiled.damping)
         self._sensor_cells = {g: len(cells) for g, cells in compiled.cells.items()}
         #: per sensor group with a ``hold``: its lost returns held (runtime/skin_hold.py)
-        self._holds = {g: ReadingHold(len(cells), cells[0].range, cells[0].hold, cells[0].approach, cells[0].margin)
+        self._holds = {g: ReadingHold(len(cells), cells[0].range, cells[0].hold, cells[0].approach, cells[0].margin,
+                                      cells[0].release)
                        for g, cells in compiled.cells.items() if cells and cells[0].hold > 0}
         #: per sensor group with a declared noise or lag: how much nearer every return is taken [m]
         self._margins = {g: cells[0].margin for g, cells in compiled.cells.items() if cells and cells[0].margin > 0}

@@ -7,11 +7,13 @@ task pushing the robot toward the obstacle moves it in. The policy, per cell:
 
 * a return (a finite reading) is taken as it is and remembered with its time;
 * a cell that reads nothing ``a`` seconds after a return at ``d`` is believed when its obstacle
-  could have left the range since, ``d − margin + approach·a ≥ range`` (``margin``: how much
-  nearer the return may really have been, from the group's declared noise and lag, below); otherwise
-  the return was lost: the
-  cell reads ``max(0, d − approach·a)``, the nearest the obstacle could have come — for at most
-  ``hold`` seconds;
+  could have left the range since: by the group's ``release`` rule, ``cautious`` (the default)
+  ``d − margin + approach·a ≥ range`` — even the nearest the return may really have been could
+  have left — or ``plausible`` ``d + margin + approach·a ≥ range`` — the farthest could have
+  (``margin``: how far the return may be off, from the group's declared noise and lag, below; 0
+  for exact readings, where the two agree); otherwise the return was lost: the cell reads
+  ``max(0, d − approach·a)``, the nearest the obstacle could have come — for at most ``hold``
+  seconds;
 * a lost return held longer than ``hold`` is a sensor fault (the controller's fallback, counted).
 
 Every held reading is counted (``held_returns``). The policy changes nothing while every cell
@@ -27,17 +29,32 @@ from __future__ import annotations
 
 import numpy as np
 
+from lexstack.dsl.errors import LexstackError
+
+#: a hold's rules for believing a lost return gone (module docstring)
+RELEASE_RULES = ("cautious", "plausible")
+
+
+class HoldRuleError(LexstackError, ValueError):
+    """A hold made with a release rule it does not know (the spec language admits only RELEASE_RULES)."""
+
 
 class ReadingHold:
     """The policy above for one sensor group: ``range_m`` [m], ``hold_s`` [s], ``approach_mps`` [m/s],
-    ``margin_m`` [m], ``cells`` readings a tick."""
+    ``margin_m`` [m], ``release`` (one of RELEASE_RULES), ``cells`` readings a tick."""
 
-    def __init__(self, cells: int, range_m: float, hold_s: float, approach_mps: float, margin_m: float = 0.0):
+    def __init__(self, cells: int, range_m: float, hold_s: float, approach_mps: float, margin_m: float = 0.0,
+                 release: str = "cautious"):
+        if release not in RELEASE_RULES:
+            raise HoldRuleError(f"release rule {release!r}: expected one of {', '.join(RELEASE_RULES)}")
         self.range_m = range_m
         self.hold_s = hold_s
         self.approach = approach_mps
-        #: how much nearer a return may really have been (the group's declared noise and lag) [m]
+        #: how far a return may be off (the group's declared noise and lag) [m]
         self.margin = margin_m
+        #: the leave rule: the return's distance taken nearer (cautious) or farther (plausible) by the margin
+        self.release = release
+        self._offset = -margin_m if release == "cautious" else margin_m
         self.last_return = np.full(cells, np.inf)
         self.last_time = np.full(cells, -np.inf)
         self.held = 0
@@ -55,7 +72,7 @@ class ReadingHold:
         self.last_return[seen] = readings[seen]
         self.last_time[seen] = t
         age = t - self.last_time
-        lost = ~seen & np.isfinite(self.last_return) & (self.last_return - self.margin + self.approach * age
+        lost = ~seen & np.isfinite(self.last_return) & (self.last_return + self._offset + self.approach * age
                                                           < self.range_m)
         expired = lost & (age > self.hold_s)
         keep = lost & ~expired

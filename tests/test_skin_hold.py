@@ -22,16 +22,19 @@ RANGE, HOLD, SPEED, DT = 0.06, 0.05, 0.5, 0.01
 
 @settings(max_examples=300, deadline=None)
 @given(st.floats(0.0, RANGE, exclude_max=True), st.integers(1, 12), st.floats(0.05, 3.0), st.floats(0.0, 0.1),
-       st.one_of(st.just(0.0), st.floats(0.0, 0.02)))
-def test_a_lost_return_is_held_nearer_by_the_speed_bound_until_it_could_have_left(d, ticks, speed, hold, margin):
-    """``margin``: how much nearer the group's declared noise and lag say the return may have been; it is
-    believed gone only when even that nearer reading could have left the range."""
-    h = ReadingHold(1, RANGE, hold, speed, margin)
+       st.one_of(st.just(0.0), st.floats(0.0, 0.02)), st.sampled_from(["cautious", "plausible"]))
+def test_a_lost_return_is_held_nearer_by_the_speed_bound_until_it_could_have_left(d, ticks, speed, hold, margin,
+                                                                                  release):
+    """``margin``: how far the group's declared noise and lag say the return may be off. ``cautious``:
+    it is believed gone only when even the nearer reading, d − margin, could have left the range;
+    ``plausible``: when the farther one, d + margin, could have."""
+    h = ReadingHold(1, RANGE, hold, speed, margin, release)
     h.apply(np.array([d]), 0.0)
     for k in range(1, ticks + 1):
         out, expired, _ = h.apply(np.array([math.inf]), k * DT)
     age = ticks * DT
-    could_have_left = d - margin + speed * age >= RANGE
+    taken = d - margin if release == "cautious" else d + margin
+    could_have_left = taken + speed * age >= RANGE
     if could_have_left:
         assert out[0] == math.inf and expired.size == 0
     elif age > hold:
@@ -92,3 +95,35 @@ def test_a_lost_return_held_past_its_hold_is_a_sensor_fault():
     assert statuses[:5] == [StepStatus.OK] * 5          # 10-50 ms: held
     assert statuses[5] is StepStatus.FALLBACK            # 60 ms > hold
     assert c.counters["sensor_faults"] >= 1 and c.counters["held_returns"] == 5
+
+
+def test_a_hold_with_a_rule_it_does_not_know_is_refused():
+    from lexstack.dsl.errors import LexstackError
+    with pytest.raises(LexstackError, match="cautious, plausible"):
+        ReadingHold(1, RANGE, HOLD, SPEED, 0.01, "eventually")
+
+
+@pytest.mark.parametrize("form", ["stack", "yaml"])
+def test_the_release_rule_is_declared_with_the_group(form, tmp_path):
+    """``release plausible`` in either spec form reaches the controller's hold: a return 5 mm inside
+    the 6 cm range of a group that declares a 2 mm noise (margin 4 mm at sigmas 2), lost, is believed
+    gone on the tick it drops (55 + 4 + 5 ≥ 60 mm); as ``cautious`` (the default) it is held."""
+    held = {}
+    for release in ("cautious", "plausible"):
+        if form == "stack":
+            text = (SPECS / "ur5_skin.stack").read_text()
+            text = text.replace("range 6 cm,", f"range 6 cm, noise 2 mm, release {release},", 1)
+            path = tmp_path / f"{release}.stack"
+        else:
+            text = (SPECS / "ur5_skin.stack.yaml").read_text()
+            text = text.replace("range: 6 cm", f"range: 6 cm, noise: 2 mm, release: {release}", 1)
+            path = tmp_path / f"{release}.stack.yaml"
+        assert release in text
+        path.write_text(text)
+        c = lexstack.load(str(path))
+        seen = np.full(8, math.inf)
+        seen[2] = 0.055
+        _step(c, seen, 0)
+        _step(c, np.full(8, math.inf), 1)
+        held[release] = c.counters["held_returns"]
+    assert held == {"cautious": 1, "plausible": 0}

@@ -150,3 +150,30 @@ def test_a_reading_that_falls_within_the_declared_noise_is_no_approach(sigma_um,
     margin = sigmas * sigma
     want = 0.5 * (max(0.0, d - fall - margin) - 0.04) + rate
     assert got == pytest.approx(want, rel=1e-9, abs=1e-9)
+
+
+@settings(max_examples=30, deadline=None)
+@given(sigma_um=st.integers(0, 10000), sigmas_milli=st.integers(0, 3000), depth=st.floats(0.0005, 0.05),
+       lag_ms=st.sampled_from([0, 20]))
+def test_a_new_return_at_the_range_edge_within_the_declared_noise_is_no_approach(sigma_um, sigmas_milli,
+                                                                                   depth, lag_ms):
+    """With ``obstacle_speed``, a cell that read nothing and now reads a return ``depth`` inside its
+    range (20 cm) sees its obstacle approach at obstacle_speed — unless depth ≤ k σ √2, what noise
+    alone makes of a surface at the range's edge: then at 0. The reading the rule looks at is the
+    cell's own, before the controller takes it nearer by the margin k σ + approach · lag."""
+    sigma, sigmas = sigma_um * 1e-6, sigmas_milli * 1e-3
+    text = _text(40, f", noise {sigma_um / 1000:.3f} mm, sigmas {sigmas_milli / 1000:.3f}, lag {lag_ms} ms").replace(
+        "gain 0.5 /s)", "gain 0.5 /s, obstacle_speed 0.5 m/s)")
+    controller = _BASE.get(("new return", text))
+    if controller is None:
+        controller = _BASE[("new return", text)] = lexstack.load(text)
+    controller.reset(RobotState(Q, np.zeros(6)))
+    _damper_bounds(controller, np.full(8, np.inf))
+    readings = np.full(8, np.inf)
+    readings[3] = 0.2 - depth
+    got = _damper_bounds(controller, readings)[3]
+    band = sigmas * sigma * math.sqrt(2.0)
+    margin = sigmas * sigma + 0.5 * lag_ms * 1e-3
+    rate = 0.0 if depth <= band else -0.5
+    want = 0.5 * (max(0.0, 0.2 - depth - margin) - 0.04) + rate
+    assert got == pytest.approx(want, rel=1e-9, abs=1e-9)

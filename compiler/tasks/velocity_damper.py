@@ -54,7 +54,7 @@ def lower(task: S.VelocityDamper, ctx: LoweringContext) -> Rows:
         if task.obstacle_speed > 0:
             record = R.ObstacleApproach(group, tuple((c.link, tuple(c.position), tuple(c.normal), c.range)
                                                      for c in cells), task.obstacle_speed, ctx.dt,
-                                        cells[0].noise_band if cells else 0.0)
+                                        cells[0].noise_band if cells else 0.0, cells[0].margin if cells else 0.0)
             approach = ctx.param(f"approach_{group}", len(cells), 1, record,
                                  f"rate at which the obstacle each cell of {group} sees approaches by its own "
                                  f"motion [m/s], <= 0")
