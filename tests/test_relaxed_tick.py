@@ -11,6 +11,7 @@ from hypothesis import given, settings, strategies as st
 
 from lexstack.runtime.hqp import HQPSolver, LevelProblem, violation
 from lexstack.runtime.hqp.cascade import FREEZE_TOL
+from lexstack.runtime.hqp.daqp_backend import PROXIMAL_MAX_VARIABLES
 
 DATA = Path(__file__).resolve().parent / "data"
 
@@ -26,7 +27,9 @@ def one_qp_stacks(draw):
     task last — whose middle level is infeasible with the levels above it (a row pair that asks
     for a x ≤ lo and a x ≥ hi > lo), so the tick relaxes."""
     rng = np.random.default_rng(draw(st.integers(0, 2**31 - 1)))
-    n = int(rng.integers(3, 8))
+    # above DAQP's exact semidefinite size (PROXIMAL_MAX_VARIABLES): below it the cascade is exact and
+    # takes the relaxed tick itself (tests/test_hqp.py)
+    n = int(rng.integers(PROXIMAL_MAX_VARIABLES + 1, PROXIMAL_MAX_VARIABLES + 9))
     hard_rows = int(rng.integers(0, n - 1))
     A_h = rng.normal(size=(hard_rows, n))
     b_h = A_h @ rng.normal(size=n)
@@ -132,8 +135,10 @@ def test_a_level_met_only_within_met_is_frozen_not_cascaded():
     it infeasible. The tick ends in the frozen QP — not in the cascade — at the least violation, with
     the task as the reference cascade (Clarabel) solves it, and status OK."""
     rng = np.random.default_rng(7)
-    n = 6
-    a = rng.normal(size=n)
+    n = PROXIMAL_MAX_VARIABLES + 2
+    # (rows of norm ~0.5: with ~5 the least-violation QP's two near-parallel rows read as infeasible to
+    # DAQP, and the cascade takes the tick)
+    a = 0.1 * rng.normal(size=n)
     limits = LevelProblem(np.vstack([a, a]), np.array([-np.inf, 1e-6]), np.array([0.0, np.inf]),
                           np.zeros(2, bool), False, "limits")
     A_task = rng.normal(size=(3, n))

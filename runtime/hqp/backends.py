@@ -70,6 +70,13 @@ class QPBackend(abc.ABC):
         working set of the last call on the same rows (DAQP's least-distance problems). The
         start changes how fast the answer comes, not the answer."""
 
+    def exact_semidefinite(self, n: int) -> bool:
+        """Whether this backend solves a semidefinite QP in ``n`` variables (a cascade level's) to an
+        exact minimiser rather than a regularised one. Where it does, a relaxed tick's cascade is the
+        hierarchy's own answer, in n variables: the least-violation path, a QP in n + rows variables,
+        would only cost more (:meth:`HQPSolver._relaxed_qp`). An interior-point method does."""
+        return True
+
     def solve_ldp(self, f, A, lb, ub, eq, check: bool = True,
                   start: WarmStart | None = None) -> tuple[np.ndarray | None, bool]:
         """The least-distance QP min ½‖u‖² + fᵀu s.t. lb ≤ A u ≤ ub (H = I), as :meth:`solve`.

@@ -20,9 +20,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from lexstack.runtime.hqp.backends import QPBackend
+from lexstack.runtime.hqp.backends import QPBackend, WarmStart
 from lexstack.runtime.hqp.rows import INF, LevelProblem, is_definite, violation
 
+#: rounds of the violated-set least squares before the slack form decides (Cascade._violated_set_level)
+VIOLATED_SET_ROUNDS = 20
 FREEZE_TOL = 1e-7   # widening of frozen inequality bounds (absolute, plus relative to the slack)
 
 
@@ -235,19 +237,99 @@ class Cascade:
                 return None
             x = y if feas.identity else x0 + Z @ y
             return x, None
-        # slack form: z = (y, w), min ½‖w‖² + ½ε‖x‖², lb ≤ A x − w ≤ ub
+        return self._slack_level(level, feas, AZ, eps, last)
+
+    def _slack_level(self, level: LevelProblem, feas: Feasible, AZ: np.ndarray, eps: float, last: bool):
+        """An inequality level over ``feas`` in slack form: z = (y, w), min ½‖w‖² + ½ε‖x‖² with
+        lb ≤ A x − w ≤ ub — screened. Only the rows in S get a slack; the others are held as hard rows.
+        A hard row whose multiplier is 0 at the answer has w = 0 in the whole problem too (its slack's
+        multiplier would be w itself), so the answer is the whole problem's once no hard row has a
+        multiplier; every row that has one joins S and the QP is solved again. S starts as the rows the
+        point x0 misses and the equalities. A skin of 1,000 cells (171 rows that see something) is a QP
+        in 6 + a few variables instead of 6 + 171. A backend that reports no multipliers, or a screened
+        QP that is infeasible (its hard rows conflict), solves every row in slack form."""
+        Ai, li, ui = feas.reduced()
+        Z, x0 = feas.Z, feas.x0
+        r, m = Z.shape[1], level.A.shape[0]
         off = level.A @ x0
-        H = np.diag(np.concatenate([np.full(r, eps), np.ones(m)]))
-        f = np.concatenate([eps * (Z.T @ x0), np.zeros(m)])
-        Az = np.block([[Ai, np.zeros((Ai.shape[0], m))], [AZ, -np.eye(m)]])
-        lz = np.concatenate([li, level.lb - off])
-        uz = np.concatenate([ui, level.ub - off])
-        ez = np.concatenate([np.zeros(Ai.shape[0], bool), level.eq])
-        z, ok = self.backend.solve(H, f, Az, lz, uz, ez, definite=last)
+        lb, ub = level.lb - off, level.ub - off
+        slack = level.eq | (lb > 0.0) | (ub < 0.0)          # what y = 0 misses
+        if int(slack.sum()) > r:
+            # more rows to relax than variables (a skin whose cells see an obstacle inside d_min): the
+            # same least violation as a least-squares problem in y alone over the violated rows
+            x = self._violated_set_level(Ai, li, ui, AZ, lb, ub, level.eq, slack, eps, feas, last)
+            if x is not None:
+                return x, None
+        while True:
+            start = WarmStart()
+            z, ok = self._slack_qp(Ai, li, ui, AZ, lb, ub, level.eq, slack, eps, feas, last, start)
+            held = ~slack
+            if not held.any():
+                break
+            if not ok or start.duals is None:
+                slack = np.ones(m, bool)                    # every row in slack form, once
+            else:
+                pulled = np.zeros(m, bool)
+                pulled[held] = start.duals[Ai.shape[0] + int(slack.sum()):] != 0.0
+                if not pulled.any():
+                    break
+                slack |= pulled
+            self.solves += 1                                # _level counted the first
         if not ok:
             return None
-        x = x0 + Z @ z[:r]
-        return x, None
+        return x0 + Z @ z[:r], None
+
+    def _violated_set_level(self, Ai, li, ui, AZ, lb, ub, eq, violated, eps, feas, last):
+        """The slack form's answer without slack variables. The least violation's objective
+        F(y) = ½‖(AZ y − b)_V‖² (V the rows violated at y, b the bound each violates; + ½ε‖x‖² on the
+        last level) is convex and once differentiable, with that least squares' gradient: y is the
+        answer when it minimises the least squares of its own V over the feasible set. Newton's method
+        on F: from y, the least squares of V(y) over the feasible set, V taken again at its answer,
+        until V repeats itself. It can cycle where the answer has a row exactly at its bound (a kink
+        of F: ~1 relaxed tick in 100 of a 320-cell ring); a V seen before, or VIOLATED_SET_ROUNDS
+        rounds, end it with None, and the slack form decides. Returns x or None."""
+        Z, x0 = feas.Z, feas.x0
+        r = Z.shape[1]
+        upper = ub < 0.0                     # which bound a row of V is violated at (y = 0: x0)
+        seen = set()
+        for _ in range(VIOLATED_SET_ROUNDS):
+            key = violated.tobytes() + upper.tobytes()
+            if key in seen:
+                return None
+            seen.add(key)
+            b = np.where(eq | ~upper, lb, ub)[violated]
+            AV = AZ[violated]
+            H = AV.T @ AV + eps * np.eye(r)
+            f = -AV.T @ b
+            if eps:
+                f = f + eps * (Z.T @ x0)
+            self.solves += 1
+            y, ok = self.backend.solve(H, f, Ai, li, ui, np.zeros(Ai.shape[0], bool), definite=last or is_definite(H))
+            if not ok:
+                return None
+            v = AZ @ y
+            tol = 1e-9 * (1.0 + np.abs(v))
+            above, below = v > ub + tol, v < lb - tol
+            now = eq | above | below
+            if np.array_equal(now, violated) and np.array_equal(above & ~eq, upper & now & ~eq):
+                return x0 + Z @ y
+            violated, upper = now, above
+        return None
+
+    def _slack_qp(self, Ai, li, ui, AZ, lb, ub, eq, slack, eps, feas, last, start):
+        """One QP of :meth:`_slack_level`: rows of ``feas`` (Ai, li, ui), the level's ``slack`` rows with
+        a slack each, then its other rows held; (z, feasible), the multipliers left in ``start``."""
+        r, k = AZ.shape[1], int(slack.sum())
+        held = ~slack
+        nh = int(held.sum())
+        H = np.diag(np.concatenate([np.full(r, eps), np.ones(k)]))
+        f = np.concatenate([eps * (feas.Z.T @ feas.x0), np.zeros(k)])
+        Az = np.block([[Ai, np.zeros((Ai.shape[0], k))], [AZ[slack], -np.eye(k)], [AZ[held], np.zeros((nh, k))]])
+        lz = np.concatenate([li, lb[slack], lb[held]])
+        uz = np.concatenate([ui, ub[slack], ub[held]])
+        ez = np.concatenate([np.zeros(Ai.shape[0], bool), eq[slack], eq[held]])
+        z, ok = self.backend.solve(H, f, Az, lz, uz, ez, definite=last, start=start)
+        return z, ok
 
     def _freeze(self, feas: Feasible, level: LevelProblem, x: np.ndarray, w: np.ndarray | None) -> None:
         """Restrict ``feas`` to the minimisers of ``level`` (its optimal slack ``w``, reached at ``x``)."""

@@ -65,6 +65,11 @@ class DaqpBackend(QPBackend):
         self._structure = (marks, ldp, sense, settings)
         return sense, settings
 
+    def exact_semidefinite(self, n: int) -> bool:
+        # the proximal-point iterations converge to an exact minimiser; above their size, a relative
+        # Tikhonov term (see the class's attempts)
+        return n <= PROXIMAL_MAX_VARIABLES
+
     def solve_ldp(self, f, A, lb, ub, eq, check=True, start=None):
         # H = I: DAQP sees a diagonal H and skips its Cholesky factorisation
         n = f.shape[0]

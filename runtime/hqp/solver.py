@@ -189,7 +189,9 @@ class HQPSolver:
         thin band reads as infeasible); the one QP as it is when every level is met, or when the
         verdict "not met" is uncertain and the one QP was not ``proven`` infeasible this tick — it then
         decides; (None, its QPs) when the cascade must decide."""
-        if not self._shape(problem).shape_ok:
+        if not self._shape(problem).shape_ok or self.cascade.backend.exact_semidefinite(problem.n):
+            # small problems: the cascade is exact there, in n variables — the least violation's QP has
+            # one more per row of the relaxed level (a UR5 with 320 skin cells: 0.6 s a tick)
             return None, 0
         levels = problem.levels
         frozen = relax(self.backend, self.least_violation, levels, problem.above)
