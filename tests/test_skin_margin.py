@@ -124,6 +124,18 @@ def test_a_larger_declared_noise_keeps_the_arm_farther_from_the_box_on_noisy_rea
     assert rows[1]["closest_true_mm"] > rows[0]["closest_true_mm"]
 
 
+def _approach_controller(sigma_um: int, sigmas_milli: int, lag_ms: int = 0) -> Controller:
+    """The ring (20 cm range, d_min 40 mm, gain 0.5 /s) with ``obstacle_speed 0.5 m/s`` and the
+    declared noise σ [µm], sigmas [1/1000] and lag [ms]; one per declaration, reset still at Q."""
+    text = _text(40, f", noise {sigma_um / 1000:.3f} mm, sigmas {sigmas_milli / 1000:.3f}, lag {lag_ms} ms").replace(
+        "gain 0.5 /s)", "gain 0.5 /s, obstacle_speed 0.5 m/s)")
+    controller = _BASE.get(("approach", text))
+    if controller is None:
+        controller = _BASE[("approach", text)] = lexstack.load(text)
+    controller.reset(RobotState(Q, np.zeros(6)))
+    return controller
+
+
 @settings(max_examples=30, deadline=None)
 @given(sigma_um=st.integers(0, 10000), sigmas_milli=st.integers(0, 3000), d=st.floats(0.08, 0.15),
        fall=st.floats(0.0, 0.03))
@@ -133,12 +145,7 @@ def test_a_reading_that_falls_within_the_declared_noise_is_no_approach(sigma_um,
     do), and at 0 otherwise: the damper row's bound is K (d' − d_min) minus that rate, d' the reading
     taken nearer by the margin (the oracle written here)."""
     sigma, sigmas = sigma_um * 1e-6, sigmas_milli * 1e-3
-    text = _text(40, f", noise {sigma_um / 1000:.3f} mm, sigmas {sigmas_milli / 1000:.3f}").replace(
-        "gain 0.5 /s)", "gain 0.5 /s, obstacle_speed 0.5 m/s)")
-    controller = _BASE.get(("approach", text))
-    if controller is None:
-        controller = _BASE[("approach", text)] = lexstack.load(text)
-    controller.reset(RobotState(Q, np.zeros(6)))
+    controller = _approach_controller(sigma_um, sigmas_milli)
     first = np.full(8, np.inf)
     first[3] = d
     second = first.copy()
@@ -162,12 +169,7 @@ def test_a_new_return_at_the_range_edge_within_the_declared_noise_is_no_approach
     alone makes of a surface at the range's edge: then at 0. The reading the rule looks at is the
     cell's own, before the controller takes it nearer by the margin k σ + approach · lag."""
     sigma, sigmas = sigma_um * 1e-6, sigmas_milli * 1e-3
-    text = _text(40, f", noise {sigma_um / 1000:.3f} mm, sigmas {sigmas_milli / 1000:.3f}, lag {lag_ms} ms").replace(
-        "gain 0.5 /s)", "gain 0.5 /s, obstacle_speed 0.5 m/s)")
-    controller = _BASE.get(("new return", text))
-    if controller is None:
-        controller = _BASE[("new return", text)] = lexstack.load(text)
-    controller.reset(RobotState(Q, np.zeros(6)))
+    controller = _approach_controller(sigma_um, sigmas_milli, lag_ms)
     _damper_bounds(controller, np.full(8, np.inf))
     readings = np.full(8, np.inf)
     readings[3] = 0.2 - depth
