@@ -333,6 +333,7 @@ class Simulation:
         s["cascade_ticks"] = int(solver.cascade_ticks)
         s["least_violations_refined"] = int(solver.least_violation.refined)
         s["least_violations_unrefined"] = int(solver.least_violation.unrefined)
+        s["least_violations_unsettled"] = int(solver.least_violation.unsettled)
         if self._peak_rss:
             s["peak_rss_mb"] = dict(self._peak_rss)      # the process's peak so far, every RSS_EVERY_S of sim time
         cycling = [r for r in refs.planned.values() if hasattr(r, "cycles")]
