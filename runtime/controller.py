@@ -325,6 +325,10 @@ class Controller:
         if references:
             jrefs = self._apply_references(references, jrefs)
         distances, faults = self._validated_sensors(sensors)
+        # what the cells read, for a planned reference's map of sensed points: the hold and the
+        # declared margins are the damper rows' caution, and would add points nothing was seen at
+        # (_held puts new arrays in ``distances``: this copy keeps the readings as given)
+        seen = dict(distances) if refs.planned else distances
         if not faults:
             faults = self._held(distances, t)
         if faults:
@@ -363,7 +367,7 @@ class Controller:
         x = result.x
         self.tick_inputs.previous = x
         if refs.planned:
-            refs.observe(t, q, distances, damper_active(self._damper_rows, rows, x))
+            refs.observe(t, q, seen, damper_active(self._damper_rows, rows, x))
         if result.stalled:
             self.counters["stalls"] += 1
         status = StepStatus.OK

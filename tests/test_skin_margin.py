@@ -179,3 +179,25 @@ def test_a_new_return_at_the_range_edge_within_the_declared_noise_is_no_approach
     rate = 0.0 if depth <= band else -0.5
     want = 0.5 * (max(0.0, 0.2 - depth - margin) - 0.04) + rate
     assert got == pytest.approx(want, rel=1e-9, abs=1e-9)
+
+
+def test_a_planned_reference_maps_what_the_cells_read_not_the_dampers_caution(monkeypatch):
+    """With a declared noise (a 4 mm margin) and a hold, the damper rows read a return 4 mm nearer
+    and a lost one held; the replanner's map of sensed points gets the readings as the cells gave
+    them: 55 mm, then nothing."""
+    from lexstack.runtime import planning
+    text = (SPECS / "ur5_skin_replan.stack").read_text().replace("range 6 cm,", "range 6 cm, noise 2 mm, hold 50 ms,", 1)
+    assert "noise 2 mm" in text
+    seen = []
+    monkeypatch.setattr(planning.Replanner, "see", lambda self, t, q, distances: seen.append(distances["skin"].copy()))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SpecWarning)        # the margin reaches the range: warned at check
+        controller = lexstack.load(text, str(SPECS / "scenarios" / "ur5-test1.yaml"))
+    controller.reset(RobotState(Q, np.zeros(6)))
+    readings = np.full(8, np.inf)
+    readings[2] = 0.055
+    got = _damper_bounds(controller, readings)[2]
+    assert got == pytest.approx(0.1 * (0.055 - 0.004 - 0.058), rel=1e-9)
+    controller.step(RobotState(Q, np.zeros(6)), {"skin": np.full(8, np.inf)}, time_s=controller.dt)
+    assert controller.counters["held_returns"] == 1
+    assert len(seen) == 2 and seen[0][2] == 0.055 and np.isinf(seen[1]).all()
