@@ -61,7 +61,9 @@ def test_the_violated_set_least_squares_is_the_slack_forms_answer(monkeypatch):
     """200 seeded random levels: the cascade's ‖w‖² of the soft level equals the interior-point
     oracle's to 1e-6 (relative), the box is met, and the violated-set iteration settles (no slack
     form) on at least 95 % of them; the task's residual is no worse than the slack form's own where
-    that one ends (DAQP's slack form, semidefinite in n + m variables, fails on some)."""
+    that one ends (DAQP's slack form, semidefinite in n + m variables, fails on some), whose ‖w‖² is the
+    oracle's too (the slack form screened: rows held inside their bounds until their multiplier says
+    otherwise)."""
     settled = compared = relaxed = 0
     calls = []
     slack_qp = cascade_module.Cascade._slack_qp
@@ -86,6 +88,7 @@ def test_the_violated_set_least_squares_is_the_slack_forms_answer(monkeypatch):
             slack = HQPSolver("daqp", optimistic=False, backup=None).solve_levels(levels, n)
         if slack.x is not None:      # the slack form whole is semidefinite in n + m variables: it can fail
             compared += 1
+            assert abs(_squared(soft, slack.x) - want) <= 1e-6 * (1 + want), seed     # the screened slack form too
             assert _squared(task, got.x) <= _squared(task, slack.x) + 1e-6 * (1 + _squared(task, slack.x)), seed
     assert settled >= 190, settled
     assert compared >= 100 and relaxed >= 150, (compared, relaxed)

@@ -245,9 +245,10 @@ class Cascade:
         A hard row whose multiplier is 0 at the answer has w = 0 in the whole problem too (its slack's
         multiplier would be w itself), so the answer is the whole problem's once no hard row has a
         multiplier; every row that has one joins S and the QP is solved again. S starts as the rows the
-        point x0 misses and the equalities. A skin of 1,000 cells (171 rows that see something) is a QP
-        in 6 + a few variables instead of 6 + 171. A backend that reports no multipliers, or a screened
-        QP that is infeasible (its hard rows conflict), solves every row in slack form."""
+        point x0 misses and the equalities. When those are more than the variables, the violated rows'
+        least squares (:meth:`_violated_set_level`) is tried first. A backend that reports no
+        multipliers, or a screened QP that is infeasible (its hard rows conflict), solves every row in
+        slack form."""
         Ai, li, ui = feas.reduced()
         Z, x0 = feas.Z, feas.x0
         r, m = Z.shape[1], level.A.shape[0]
