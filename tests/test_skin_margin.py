@@ -186,7 +186,8 @@ def test_a_planned_reference_maps_what_the_cells_read_not_the_dampers_caution(mo
     and a lost one held; the replanner's map of sensed points gets the readings as the cells gave
     them: 55 mm, then nothing."""
     from lexstack.runtime import planning
-    text = (SPECS / "ur5_skin_replan.stack").read_text().replace("range 6 cm,", "range 6 cm, noise 2 mm, hold 50 ms,", 1)
+    text = (SPECS / "ur5_skin_replan.stack").read_text()
+    text = text.replace("range 6 cm,", "range 6 cm, noise 2 mm, hold 50 ms,", 1)
     assert "noise 2 mm" in text
     seen = []
     monkeypatch.setattr(planning.Replanner, "see", lambda self, t, q, distances: seen.append(distances["skin"].copy()))
