@@ -170,7 +170,14 @@ def _spec_robots(files: list[str]) -> dict[str, str]:
 def cmd_check(args) -> int:
     from lexstack.runtime.loading import find_file
     # a bundled spec or scenario by its name, as run and lexstack.load take it
-    args.files = [str(find_file(p)) for p in args.files]
+    scenarios = [str(find_file(p)) for p in args.scenarios]
+    not_scenarios = [p for p in scenarios if not _is_scenario_file(p)]
+    if not_scenarios:
+        raise UsageError(f"--scenario {not_scenarios[0]}: not a scenario file (a scenario's name ends in .yaml, "
+                         f"a spec's in .stack or .stack.yaml: name a spec as a FILE)")
+    args.files = [str(find_file(p)) for p in args.files] + scenarios
+    if not args.files:
+        raise UsageError("name at least one FILE (a spec or a scenario) or --scenario FILE")
     ok_all = True
     results = []
     valid = set()
@@ -242,7 +249,9 @@ def build_parser(extra_commands=()) -> argparse.ArgumentParser:
                                      "before and at its first tick (compile, build the simulation, one tick); each "
                                      "scenario is also checked against every spec given for its robot (when none "
                                      "is: every spec)")
-    c.add_argument("files", nargs="+", metavar="FILE")
+    c.add_argument("files", nargs="*", metavar="FILE")
+    c.add_argument("--scenario", dest="scenarios", action="append", default=[], metavar="FILE",
+                   help="a scenario file, as run takes it (the same as naming it among the FILEs; repeatable)")
     c.add_argument("--no-dry-run", dest="dry_run", action="store_false",
                    help="parse, validate and resolve only: no compile, no simulation, no tick (fast; what only "
                         "those find is then found by run)")

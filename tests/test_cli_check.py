@@ -105,3 +105,18 @@ def test_an_uncertainty_no_task_uses_is_a_warning_at_its_name_and_check_still_pa
         for p in BUNDLED:
             if ".stack" in p:
                 load_spec(p)
+
+
+def test_check_takes_the_scenario_as_run_does(capsys):
+    """`check SPEC --scenario F` (run's form) checks the pair as `check SPEC F` does; a spec given as
+    --scenario, or nothing to check at all, is a usage error (exit 2) that says what to do."""
+    spec, scenario = str(SPECS / "ur5_skin.stack"), str(SPECS / "scenarios" / "ur5-test1.yaml")
+    assert main(["check", "--no-dry-run", spec, scenario]) == 0
+    as_files = capsys.readouterr().out
+    assert main(["check", "--no-dry-run", spec, "--scenario", scenario]) == 0
+    assert capsys.readouterr().out == as_files
+    assert "ur5-test1.yaml: ok with" in as_files
+    assert main(["check", scenario, "--scenario", spec]) == 2
+    assert "not a scenario file" in capsys.readouterr().err
+    assert main(["check"]) == 2
+    assert "name at least one FILE" in capsys.readouterr().err
