@@ -27,7 +27,8 @@ import numpy as np
 
 from lexstack.runtime.hqp.backends import QPBackend, WarmStart
 from lexstack.runtime.hqp.cascade import frozen_bounds
-from lexstack.runtime.hqp.rows import LevelProblem, violation
+from lexstack.runtime.hqp.rows import LevelProblem, excess, violation
+from lexstack.runtime.hqp.screened import ACTIVE_TOL, SCREEN_HOLD, SCREEN_TOL
 
 #: the least-violation QP's weights: c on the slacks' squares and δ on x's, first at
 #: δ/c = 1e-10 (a few dozen active-set iterations; w* to ~3× its least squared norm on Talos), then
@@ -47,6 +48,7 @@ class LeastViolation:
 
     def __init__(self):
         self._duals: dict[int, np.ndarray] = {}     # per level: the first QP's multipliers at its last solve
+        self._age: dict[int, np.ndarray] = {}       # per level: per row, solves since it was last active
         self.solves = 0
         self.refined = 0
         self.unrefined = 0
@@ -59,6 +61,7 @@ class LeastViolation:
 
     def forget(self) -> None:
         self._duals.clear()
+        self._age.clear()
 
     def solve(self, backend: QPBackend, rows: tuple, level: LevelProblem, k: int):
         """w* of ``level`` (the k-th) under ``rows`` (A, lb, ub, eq) of the levels above it, met as
@@ -74,19 +77,29 @@ class LeastViolation:
         ez = np.concatenate([eq, level.eq])
         last = self._duals.get(k)
         start = WarmStart(None, last if last is not None and last.shape == (r + m,) else None)
-        z = self._weighted(backend, FIRST_WEIGHTS, n, Az, lz, uz, ez, FIRST_ITERATIONS, start)
+        # screened: the level's rows, the equalities and the rows above active at one of the last
+        # SCREEN_HOLD solves (every row the first time), rows left out that the answer misses added
+        age = self._age.get(k)
+        use = np.ones(r + m, bool) if age is None or age.shape != (r + m,) else (age < SCREEN_HOLD) | ez
+        use[r:] = True
+        z, use = self._weighted(backend, FIRST_WEIGHTS, n, Az, lz, uz, ez, FIRST_ITERATIONS, start, use)
         if z is None and start.duals is not None:
-            start = WarmStart()          # a start that ends nowhere: once more from nothing
-            z = self._weighted(backend, FIRST_WEIGHTS, n, Az, lz, uz, ez, FIRST_ITERATIONS, start)
+            start = WarmStart()          # a start that ends nowhere: once more from nothing, every row
+            z, use = self._weighted(backend, FIRST_WEIGHTS, n, Az, lz, uz, ez, FIRST_ITERATIONS, start,
+                                    np.ones(r + m, bool))
         if z is None:
             self._duals.pop(k, None)
+            self._age.pop(k, None)
             return None
         self._duals[k] = start.duals
+        age = np.zeros(r + m) if age is None or age.shape != (r + m,) else age + 1
+        age[excess(Az @ z, lz, uz) >= -ACTIVE_TOL] = 0
+        self._age[k] = age
         w = violation(level, z[:n])
         if float(w @ w) <= MET:        # met: so is the least violation (it is no larger)
             return w
         refine = WarmStart(None, start.duals)
-        refined = self._weighted(backend, REFINED_WEIGHTS, n, Az, lz, uz, ez, REFINE_ITERATIONS, refine)
+        refined, _ = self._weighted(backend, REFINED_WEIGHTS, n, Az, lz, uz, ez, REFINE_ITERATIONS, refine, use)
         if refined is not None:
             self.refined += 1
             z = refined
@@ -95,14 +108,33 @@ class LeastViolation:
             self.uncertain = True
         return violation(level, z[:n])
 
-    def _weighted(self, backend, weights, n, Az, lz, uz, ez, iterations, start):
-        """min ½ c‖w‖² + ½ δ‖x‖² over the rows, (c, δ) = ``weights``, x the first n of z = (x, w):
-        z, or None."""
+    def _weighted(self, backend, weights, n, Az, lz, uz, ez, iterations, start, use):
+        """min ½ c‖w‖² + ½ δ‖x‖² over the rows, (c, δ) = ``weights``, x the first n of z = (x, w),
+        screened: solved on the rows ``use`` marks, every row left out that the answer misses added
+        and the QP solved again (an answer that meets the rows left out is the whole QP's). ``start``
+        holds the multipliers of every row. (z or None, the rows used.)"""
         c, delta = weights
         m = Az.shape[1] - n
         H = np.diag(np.concatenate([np.full(n, delta), np.full(m, c)]))
-        self.solves += 1
-        return backend.solve_bounded(H, np.zeros(n + m), Az, lz, uz, ez, iterations, start)
+        f = np.zeros(n + m)
+        duals = start.duals
+        while True:
+            rows = np.nonzero(use)[0]
+            sub = WarmStart(None, None if duals is None else duals[rows])
+            self.solves += 1
+            z = backend.solve_bounded(H, f, Az[rows], lz[rows], uz[rows], ez[rows], iterations, sub)
+            if z is None:
+                start.duals = None
+                return None, use
+            duals = np.zeros(Az.shape[0])
+            if sub.duals is not None:
+                duals[rows] = sub.duals
+            y = Az @ z
+            missed = ~use & (excess(y, lz, uz) > SCREEN_TOL * (1.0 + np.abs(y)))
+            if not missed.any():
+                start.duals = duals
+                return z, use
+            use = use | missed
 
 
 def relax(solver_backend: QPBackend, least: LeastViolation, levels: list[LevelProblem],
