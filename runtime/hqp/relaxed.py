@@ -27,8 +27,8 @@ import numpy as np
 
 from lexstack.runtime.hqp.backends import QPBackend, WarmStart
 from lexstack.runtime.hqp.cascade import frozen_bounds
-from lexstack.runtime.hqp.rows import LevelProblem, excess, violation
-from lexstack.runtime.hqp.screened import ACTIVE_TOL, SCREEN_HOLD, SCREEN_TOL
+from lexstack.runtime.hqp.rows import LevelProblem, violation
+from lexstack.runtime.hqp.screened import ACTIVE_TOL, SCREEN_HOLD, shortfall
 
 #: the least-violation QP's weights: c on the slacks' squares and δ on x's, first at
 #: δ/c = 1e-10 (a few dozen active-set iterations; w* to ~3× its least squared norm on Talos), then
@@ -82,24 +82,24 @@ class LeastViolation:
         age = self._age.get(k)
         use = np.ones(r + m, bool) if age is None or age.shape != (r + m,) else (age < SCREEN_HOLD) | ez
         use[r:] = True
-        z, use = self._weighted(backend, FIRST_WEIGHTS, n, Az, lz, uz, ez, FIRST_ITERATIONS, start, use)
+        z, use, over = self._weighted(backend, FIRST_WEIGHTS, n, Az, lz, uz, ez, FIRST_ITERATIONS, start, use)
         if z is None and start.duals is not None:
             start = WarmStart()          # a start that ends nowhere: once more from nothing, every row
-            z, use = self._weighted(backend, FIRST_WEIGHTS, n, Az, lz, uz, ez, FIRST_ITERATIONS, start,
-                                    np.ones(r + m, bool))
+            z, use, over = self._weighted(backend, FIRST_WEIGHTS, n, Az, lz, uz, ez, FIRST_ITERATIONS, start,
+                                          np.ones(r + m, bool))
         if z is None:
             self._duals.pop(k, None)
             self._age.pop(k, None)
             return None
         self._duals[k] = start.duals
         age = np.zeros(r + m) if age is None or age.shape != (r + m,) else age + 1
-        age[excess(Az @ z, lz, uz) >= -ACTIVE_TOL] = 0
+        age[over >= -ACTIVE_TOL] = 0
         self._age[k] = age
         w = violation(level, z[:n])
         if float(w @ w) <= MET:        # met: so is the least violation (it is no larger)
             return w
         refine = WarmStart(None, start.duals)
-        refined, _ = self._weighted(backend, REFINED_WEIGHTS, n, Az, lz, uz, ez, REFINE_ITERATIONS, refine, use)
+        refined, _, _ = self._weighted(backend, REFINED_WEIGHTS, n, Az, lz, uz, ez, REFINE_ITERATIONS, refine, use)
         if refined is not None:
             self.refined += 1
             z = refined
@@ -111,8 +111,9 @@ class LeastViolation:
     def _weighted(self, backend, weights, n, Az, lz, uz, ez, iterations, start, use):
         """min ½ c‖w‖² + ½ δ‖x‖² over the rows, (c, δ) = ``weights``, x the first n of z = (x, w),
         screened: solved on the rows ``use`` marks, every row left out that the answer misses added
-        and the QP solved again (an answer that meets the rows left out is the whole QP's). ``start``
-        holds the multipliers of every row. (z or None, the rows used.)"""
+        and the QP solved again (an answer that meets the rows left out is the whole QP's; the rule
+        of :func:`~.screened.shortfall`). ``start`` holds the multipliers of every row. (z or None, the
+        rows used, how far each row lies outside its bounds at z.)"""
         c, delta = weights
         m = Az.shape[1] - n
         H = np.diag(np.concatenate([np.full(n, delta), np.full(m, c)]))
@@ -125,15 +126,15 @@ class LeastViolation:
             z = backend.solve_bounded(H, f, Az[rows], lz[rows], uz[rows], ez[rows], iterations, sub)
             if z is None:
                 start.duals = None
-                return None, use
+                return None, use, None
             duals = np.zeros(Az.shape[0])
             if sub.duals is not None:
                 duals[rows] = sub.duals
-            y = Az @ z
-            missed = ~use & (excess(y, lz, uz) > SCREEN_TOL * (1.0 + np.abs(y)))
-            if not missed.any():
+            _, over, short = shortfall(Az, z, lz, uz)
+            missed = None if short is None else short & ~use
+            if missed is None or not missed.any():
                 start.duals = duals
-                return z, use
+                return z, use, over
             use = use | missed
 
 

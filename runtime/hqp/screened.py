@@ -95,7 +95,7 @@ class ScreenedQP:
             if x is None:           # a relaxation is infeasible: so is the whole QP
                 self.age = None
                 return None
-            y, over, short = _shortfall(A, x, lb, ub)
+            y, over, short = shortfall(A, x, lb, ub)
             if short is not None and (over[use] > ACCEPT_TOL * (np.abs(y[use]) + 1.0)).any():
                 # the backend's answer misses a row it was given: solve again the checked way
                 # (DAQP: one regularised retry, then QPError)
@@ -104,7 +104,7 @@ class ScreenedQP:
                 if x is None:
                     self.age = None
                     return None
-                y, over, short = _shortfall(A, x, lb, ub)
+                y, over, short = shortfall(A, x, lb, ub)
             missed = None if short is None else short & ~use
             if missed is None or not missed.any():
                 break
@@ -135,7 +135,7 @@ class ScreenedQP:
         return (H, f, A.take(rows, axis=0), lb[rows], ub[rows], eq_rows), start
 
 
-def _shortfall(A, x, lb, ub):
+def shortfall(A, x, lb, ub):
     """(A x, how far each row of it lies outside [lb, ub], the rows that miss it by more than
     SCREEN_TOL·(1 + |A x|)) — the last None when none does (the usual case: an answer no row
     misses by SCREEN_TOL itself needs no row-by-row look)."""
