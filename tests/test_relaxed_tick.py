@@ -12,6 +12,7 @@ from hypothesis import given, settings, strategies as st
 from lexstack.runtime.hqp import HQPSolver, LevelProblem, violation
 from lexstack.runtime.hqp.cascade import FREEZE_TOL
 from lexstack.runtime.hqp.daqp_backend import PROXIMAL_MAX_VARIABLES
+from lexstack.runtime.hqp.relaxed import MET
 
 DATA = Path(__file__).resolve().parent / "data"
 
@@ -110,23 +111,24 @@ def _recorded(name: str):
 @pytest.mark.parametrize("name", ["robust", "balance"])
 def test_relaxed_talos_ticks_reach_the_least_violation_known(name):
     """Relaxed ticks recorded from the noisy Talos balance run: a typical one (the cascade's median
-    miss) and the one the cascade missed most. The rows above the capture-point level are met; the
-    typical tick's squared violation is within 10 % of the least any of several offline solves found
-    (the cascade's: 4-13×), and no tick's is above the cascade's (on the worst, 1.7× and 5,000× the
-    least known, against the cascade's 28,000× and 11,000×: the refinement does not finish there)."""
-    for index, (n, levels, least, cascade) in enumerate(_recorded(name)):
+    miss) and the one the cascade missed most. The rows above the capture-point level are met, and
+    every tick's squared violation is within 1 % of the least any of several offline solves found
+    (the cascade's: 4-13× on the typical tick, 28,000× and 11,000× on the worst; the unscaled
+    refinement's 1.7× and 5,000× there, where it did not finish). On the worst two the refinement
+    finds less than that least known, at or under MET (9.9e-11 and 7.8e-11 against 1.1e-10 and
+    2.4e-10): the level reads met there, and the tick OK."""
+    for n, levels, least, cascade in _recorded(name):
         solver = HQPSolver("daqp", backup=None)
         result = solver.solve_levels(levels, n)
-        assert result.status == "relaxed" and solver.least_violation.solves > 0
+        assert solver.least_violation.solves > 0 and solver.least_violation.refined == 1
         balance = next(k for k, lv in enumerate(levels) if lv.name == "balance")
         for level in levels[:balance]:
             y = level.A @ result.x
             over = np.maximum(y - level.ub, level.lb - y)
             assert over.max() <= 1e-6 * (1 + np.abs(y).max()), level.name
         got = _squared(levels[balance], result.x)
-        assert least <= cascade and got <= cascade, (got, least, cascade)
-        if index == 0:
-            assert got <= 1.1 * least, (got, least, cascade)
+        assert least <= cascade and got <= 1.01 * least, (got, least, cascade)
+        assert result.status == ("relaxed" if got > MET else "ok"), (result.status, got)
 
 
 def test_a_level_met_only_within_met_is_frozen_not_cascaded():

@@ -10,11 +10,13 @@ centred at 0, as the cascade's terms are: a tick's answer never depends on the t
 The violation w* of the strict hierarchy is unique. δ/c = 1e-10 is cheap (a few dozen active-set
 iterations) and tells a met level (its violation is never less than w*), but otherwise pulls x
 toward 0 at the cost of w — the variables are torques and forces of hundreds while w is a
-fraction of a millimetre. So a level it finds violated is refined at δ/c = 1e-14 from its active
-set: on 114 relaxed ticks of the noisy Talos robust stack within 0.1 % (median) of the least
-violation any of several solves found, where the cascade's semidefinite levels (a Tikhonov term
-relative to the trace) were 13× off. The level is then frozen as the cascade freezes it
-(lb + w* ≤ A x ≤ ub + w*, widened by FREEZE_TOL) and the one QP solved again with it.
+fraction of a millimetre. So a level it finds violated is refined in the variables scaled by that
+first answer, x̃ = x / s and w̃ = w / ‖w₁‖∞ (s per variable: |x₁| floored at a tenth of its
+largest), where δ/c = 1e-6 is both well conditioned and small: on the 66 relaxed ticks of a noisy
+Talos robust replay no worse than the earlier refinement (δ/c = 1e-14 unscaled) on any, 2.5 %
+less ‖w‖² at the median, in at most 87 active-set iterations where that one cycled on one tick
+in five. The level is then frozen as the cascade freezes it (lb + w* ≤ A x ≤ ub + w*, widened by
+FREEZE_TOL) and the one QP solved again with it.
 
 The deepest soft inequality level is tried first, with every level above it as hard rows: when
 that QP is feasible those levels are met (their optimal violation is 0). When it is not, the
@@ -32,11 +34,14 @@ from lexstack.runtime.hqp.screened import ACTIVE_TOL, SCREEN_HOLD, shortfall
 
 #: the least-violation QP's weights: c on the slacks' squares and δ on x's, first at
 #: δ/c = 1e-10 (a few dozen active-set iterations; w* to ~3× its least squared norm on Talos), then
-#: refined at δ/c = 1e-14 from that QP's active set, within REFINE_ITERATIONS (else the first stays)
+#: refined at δ/c = 1e-6 in the variables scaled by the first answer (module docstring), within
+#: REFINE_ITERATIONS (else the first answer stays)
 FIRST_WEIGHTS = (1e4, 1e-6)
-REFINED_WEIGHTS = (1e6, 1e-8)
+REFINED_WEIGHTS = (1.0, 1e-6)
 FIRST_ITERATIONS = 1000
-REFINE_ITERATIONS = 120
+REFINE_ITERATIONS = 200
+#: the refinement's scale of a variable is its first value's size, floored at this part of the largest
+SCALE_FLOOR = 0.1
 #: a level's least violation ‖w*‖² at most this is "met" (as the hierarchy's status reads it)
 MET = 1e-10
 
@@ -98,8 +103,8 @@ class LeastViolation:
         w = violation(level, z[:n])
         if float(w @ w) <= MET:        # met: so is the least violation (it is no larger)
             return w
-        refine = WarmStart(None, start.duals)
-        refined, _, _ = self._weighted(backend, REFINED_WEIGHTS, n, Az, lz, uz, ez, REFINE_ITERATIONS, refine, use)
+        refined, _, _ = self._weighted(backend, REFINED_WEIGHTS, n, Az, lz, uz, ez, REFINE_ITERATIONS, WarmStart(),
+                                       use, refinement_scale(z[:n], w))
         if refined is not None:
             self.refined += 1
             z = refined
@@ -108,22 +113,26 @@ class LeastViolation:
             self.uncertain = True
         return violation(level, z[:n])
 
-    def _weighted(self, backend, weights, n, Az, lz, uz, ez, iterations, start, use):
+    def _weighted(self, backend, weights, n, Az, lz, uz, ez, iterations, start, use, scale=None):
         """min ½ c‖w‖² + ½ δ‖x‖² over the rows, (c, δ) = ``weights``, x the first n of z = (x, w),
         screened: solved on the rows ``use`` marks, every row left out that the answer misses added
         and the QP solved again (an answer that meets the rows left out is the whole QP's; the rule
-        of :func:`~.screened.shortfall`). ``start`` holds the multipliers of every row. (z or None, the
-        rows used, how far each row lies outside its bounds at z.)"""
+        of :func:`~.screened.shortfall`). With ``scale`` (shape (n + m,), positive) the QP is posed in
+        z̃ = z / scale, the weights applying to z̃. ``start`` holds the multipliers of every row.
+        (z or None, the rows used, how far each row lies outside its bounds at z.)"""
         c, delta = weights
         m = Az.shape[1] - n
         H = np.diag(np.concatenate([np.full(n, delta), np.full(m, c)]))
         f = np.zeros(n + m)
+        posed = Az if scale is None else Az * scale      # the columns of z̃
         duals = start.duals
         while True:
             rows = np.nonzero(use)[0]
             sub = WarmStart(None, None if duals is None else duals[rows])
             self.solves += 1
-            z = backend.solve_bounded(H, f, Az[rows], lz[rows], uz[rows], ez[rows], iterations, sub)
+            z = backend.solve_bounded(H, f, posed[rows], lz[rows], uz[rows], ez[rows], iterations, sub)
+            if z is not None and scale is not None:
+                z = z * scale
             if z is None:
                 start.duals = None
                 return None, use, None
@@ -136,6 +145,16 @@ class LeastViolation:
                 start.duals = duals
                 return z, use, over
             use = use | missed
+
+
+def refinement_scale(x: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """The scale (shape (n + m,)) of z = (x, w) the refinement is posed in: per variable |x_i| of the
+    first answer floored at SCALE_FLOOR of its largest (1 when x is 0), and the first violation's
+    largest |w_i| for every slack (w ≠ 0 here: the level was found violated)."""
+    size = np.abs(x)
+    floor = SCALE_FLOOR * float(size.max(initial=0.0))
+    sx = np.maximum(size, floor if floor > 0.0 else 1.0)
+    return np.concatenate([sx, np.full(w.shape[0], float(np.abs(w).max()))])
 
 
 def relax(solver_backend: QPBackend, least: LeastViolation, levels: list[LevelProblem],
