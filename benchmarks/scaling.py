@@ -58,11 +58,15 @@ level posture(home, gain 1 /s)
 """
 
 
-def ur5_spec(cells: int) -> str:
-    """``specs/ur5_skin.stack`` with its ring declared with ``cells`` cells."""
+def ur5_spec(cells: int, along: str | None = None) -> str:
+    """``specs/ur5_skin.stack`` with its ring declared with ``cells`` cells, and its damper's rows
+    along ``along`` ("normal": one a cell; "rays": one per ray of each cell; None: as bundled)."""
     text = (ROOT / "specs" / "ur5_skin.stack").read_text()
-    if "cells 8," not in text:
-        raise RuntimeError("specs/ur5_skin.stack no longer declares 'cells 8,': update benchmarks/scaling.py")
+    if "cells 8," not in text or ", along rays)" not in text:
+        raise RuntimeError("specs/ur5_skin.stack no longer declares 'cells 8,' and 'along rays':"
+                           " update benchmarks/scaling.py")
+    if along == "normal":
+        text = text.replace(", along rays)", ")", 1)
     return text.replace("cells 8,", f"cells {cells},", 1)
 
 
@@ -320,6 +324,9 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--warmup", type=int, default=20, help="untimed ticks per point first")
     p.add_argument("--codegen", action="store_true", help="use lexstack's generated C for the rows")
+    p.add_argument("--along", choices=("normal", "rays"), default=None,
+                   help="the ring's damper rows: along each cell's normal, or each of its rays (default: as "
+                        "specs/ur5_skin.stack declares, rays)")
     p.add_argument("--plot", metavar="OUT.png", help="draw tick vs cells and tick vs dof (matplotlib)")
     args = p.parse_args(argv)
     from lexstack.runtime.threads import limit_blas_threads
@@ -328,7 +335,7 @@ def main(argv=None) -> int:
         p.error("--ticks must be at least 1000")
 
     n = args.ticks + args.warmup
-    cell_points = [velocity_point(f"ur5_skin_{c}", ur5_spec(c), n, args.seed + i, args.codegen)
+    cell_points = [velocity_point(f"ur5_skin_{c}", ur5_spec(c, args.along), n, args.seed + i, args.codegen)
                    for i, c in enumerate(CELLS)]
     panda = velocity_point("panda_skin_8", PANDA_SPEC, n, args.seed + 100, args.codegen)
     talos = talos_point(n, args.seed + 200, args.codegen)
@@ -348,7 +355,7 @@ def main(argv=None) -> int:
     report = {
         "benchmark": "lexstack Controller.step vs skin cells (UR5) and vs dof (UR5, Panda, Talos)",
         "machine": machine_info(), "ticks_per_point": args.ticks, "batch": args.batch, "seed": args.seed,
-        "codegen": args.codegen,
+        "codegen": args.codegen, "damper_along": args.along or "as bundled (rays)",
         "timings_note": "tick: Controller.step wall time; pack/evaluate/solve: Step.timings; qp_backend: the "
                         "hierarchy's calls of its QP backend (problem preparation + solver), raw_qp: the solver's own "
                         "calls (daqp.solve), each summed over the tick",

@@ -464,7 +464,9 @@ class TorqueLimits(Task):
 
 @dataclass(frozen=True)
 class VelocityDamper(Task):
-    """Per skin cell: n_iᵀ J_i q̇ ≤ K (d_i − d_min) (thesis eq. 2.10, n_i outward cell normal)."""
+    """Per skin cell: n_iᵀ J_i q̇ ≤ K (d_i − d_min) (thesis eq. 2.10, n_i outward cell normal); with
+    ``along rays``, the same bound along each direction the cell casts a ray along (its normal and its
+    cone's rays: a cell's reading may come from any of them)."""
 
     KIND = "velocity_damper"
     MODES = ("velocity",)
@@ -477,6 +479,10 @@ class VelocityDamper(Task):
                                   "readings, and assume an obstacle just seen approaches this fast (0: obstacles "
                                   "stand still, thesis eq. 2.10)", dim=u.SPEED, minimum=0.0, default=0.0,
                                   example="0.5 m/s")
+    along: str = param("choice", "the directions a cell's rows bound its approach along: its normal (one row a "
+                       "cell, thesis eq. 2.10), or every direction it casts a ray along (a row each: the normal "
+                       "and the cone's rays, for cells whose reading may come from anywhere in their cone)",
+                       choices=("normal", "rays"), default="normal")
 
     def check(self, level, declared, rep) -> None:
         for sensor in declared.get("sensors", ()):

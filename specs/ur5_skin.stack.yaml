@@ -15,5 +15,5 @@ references:
 stack:
   - level: joint_limits                                          # T1, with the URDF's 3.15 rad/s
     tasks: [joint_limits: {gain: 0.2 /s}, velocity_limits: {}]
-  - velocity_damper: {sensors: skin, d_min: 58 mm, gain: 0.1 /s}   # T2, eq. 2.10
+  - velocity_damper: {sensors: skin, d_min: 58 mm, gain: 0.1 /s, along: rays}   # T2, eq. 2.10, along every ray of a cell
   - posture: {reference: trajectory, gain: 1 /s}                   # T3

@@ -22,10 +22,10 @@ def test_compile_prints_the_structure_and_saves(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "levels (3):" in text
     assert "1. joint_limits: 12 rows (0 equalities, 12 inequalities)" in text
-    assert "2. velocity_damper: 8 rows (0 equalities, 8 inequalities)" in text
+    assert "2. velocity_damper: 40 rows (0 equalities, 40 inequalities)" in text     # 8 cells × 5 rays
     assert "3. posture: 6 rows (6 equalities, 0 inequalities)" in text
     loaded = CompiledStack.load(out)
-    assert [lv.n_rows for lv in loaded.levels] == [12, 8, 6]
+    assert [lv.n_rows for lv in loaded.levels] == [12, 40, 6]
     p = np.random.default_rng(0).normal(size=loaded.n_params)
     rows = loaded.evaluate_flat(p)
     assert rows[0].A.shape == (12, 6)

@@ -55,8 +55,11 @@ def test_an_obstacle_reading_bounds_the_approach_velocity():
     d[2] = 0.059                                     # 1 mm beyond d_min
     near = c.step(RobotState(np.zeros(6), np.zeros(6)), {"skin": d})
     A, ub = damper_rows(c, near)
-    assert np.isinf(ub_far).all() and np.isfinite(ub[2])
-    assert A[2] @ near.x <= ub[2] + 1e-7
+    rays = c.compiled.cells["skin"][2].rays          # one row per direction the cell looks along
+    cell = slice(2 * rays, 3 * rays)
+    assert np.isinf(ub_far).all() and np.isfinite(ub[cell]).all()
+    assert np.isinf(np.delete(ub, np.arange(2 * rays, 3 * rays))).all()
+    assert (A[cell] @ near.x <= ub[cell] + 1e-7).all()
 
 
 @pytest.mark.parametrize("reading,kind", [
@@ -80,7 +83,7 @@ def test_bad_readings_are_counted_faults_with_the_hold_command(reading, kind):
     ok = c.step(state, {"skin": np.full(8, 0.059)})
     assert ok.ok
     A, ub = damper_rows(c, ok)
-    assert A.shape == (8, 6) and np.isfinite(ub).all()
+    assert A.shape == (8 * c.compiled.cells["skin"][0].rays, 6) and np.isfinite(ub).all()
 
 
 def test_torque_fallback_is_gravity_compensation_then_the_last_torque():

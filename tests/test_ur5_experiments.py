@@ -22,9 +22,11 @@ def run(spec: str, scenario: str, disable=()):
 
 def test_compiled_structure_matches_the_thesis_stack():
     """T1 joint limits (with the UR5's velocity limits beside them: the thesis' T1 has none, the URDF's
-    3.15 rad/s never binds in its experiments), T2 one damper row per cell, T3 the trajectory."""
+    3.15 rad/s never binds in its experiments), T2 one damper row per direction each cell looks
+    along (8 cells, each its normal and 4 rays of its cone: the thesis' cells have the normal only), T3
+    the trajectory."""
     _, _, _, compiled = prepare(str(SPECS / "ur5_skin.stack"), None)
-    assert [(lv.n_rows, lv.n_eq) for lv in compiled.levels] == [(12, 0), (8, 0), (6, 6)]
+    assert [(lv.n_rows, lv.n_eq) for lv in compiled.levels] == [(12, 0), (40, 0), (6, 6)]
     assert [[t.kind for t in lv.tasks] for lv in compiled.levels] == [["joint_limits", "velocity_limits"],
                                                                       ["velocity_damper"], ["posture"]]
     assert compiled.n == 6
@@ -67,8 +69,9 @@ def test_infeasible_damper_rows_still_give_a_command_every_tick():
     # the compromise splits the conflict: cell 0 moves away less than asked, its opposite approaches
     log = r.log
     late = log["t"] > 15
+    rays = prepare(str(SPECS / "ur5_skin.stack"), None).compiled.cells["skin"][0].rays   # cell k's normal: row k · rays
     assert (log["damper_rate"][late, 0] > log["damper_bound"][late, 0]).all()
-    assert (log["damper_rate"][late, 4] > log["damper_bound"][late, 4]).all()
+    assert (log["damper_rate"][late, 4 * rays] > log["damper_bound"][late, 4 * rays]).all()
 
 
 def test_full_skin_runs_test2_without_solver_failures():

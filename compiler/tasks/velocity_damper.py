@@ -1,20 +1,27 @@
-"""Velocity damper per skin cell (thesis eq. 2.8–2.10, §2.4.4.1).
+"""Velocity damper per skin cell (thesis eq. 2.8–2.10, §2.4.4.1): one row per cell along its
+normal, or (``along rays``) one per direction the cell casts a ray along.
 
-For cell i at c_i(q) with outward normal n_i(q) (world frame) reading distance d_i:
+For cell i at c_i(q) reading distance d_i, and its outward normal u_i0 — with ``along rays`` each
+direction u_ik (world frame) it casts a ray along, the normal and its cone's rays (``rays`` > 1):
 
-    n_iᵀ J_i(q) q̇ ≤ K (d_i − d_min)
+    u_ikᵀ J_i(q) q̇ ≤ K (d_i − d_min)
 
-i.e. the cell may approach the obstacle seen along its normal at most at the rate
-that makes d_i − d_min decay like e^{−K t}. In the thesis' notation the distance
-gradient is ∂d_i/∂q = −n_iᵀ J_i (n there points from the obstacle to the cell),
-so this is −∂d_i/∂q q̇ ≤ K (d_i − d_min). A cell that sees nothing (distance +inf,
-or not less than its range) gives an inactive row (ub = +inf).
+i.e. the cell may approach whatever it sees at most at the rate that makes d_i − d_min decay like
+e^{−K t}. In the thesis' notation the distance gradient is ∂d_i/∂q = −n_iᵀ J_i (n there points
+from the obstacle to the cell), so the normal's row is −∂d_i/∂q q̇ ≤ K (d_i − d_min). A cell with a
+cone reads the nearest return over the cone and cannot tell from which direction it came, so the
+bound may be asked along each of the cone's directions: with the normal's row alone, the arm can
+slide so that a ray 22.5° off the normal closes in at 6 mm/s while the normal backs away at
+1.7 mm/s (the UR5 ring on ur5-test2: perfect readings 17 mm inside d_min). It costs a row per ray
+(5,000 for 1,000 cells of 5 rays; the rows of cells that see nothing are dropped before the QP,
+but more rows are tight at once and more ticks relax). A cell that sees
+nothing (distance +inf, or not less than its range) gives inactive rows (ub = +inf).
 
 Moving obstacles (``obstacle_speed`` > 0): the reading changes by the robot's motion,
-−n_iᵀ J_i q̇, and by the obstacle's own, ḋ_obs,i. Asking the total rate to obey the
-damper, −n_iᵀ J_i q̇ + ḋ_obs,i ≥ −K (d_i − d_min), gives
+−u_ikᵀ J_i q̇, and by the obstacle's own, ḋ_obs,i. Asking the total rate to obey the
+damper, −u_ikᵀ J_i q̇ + ḋ_obs,i ≥ −K (d_i − d_min), gives
 
-    n_iᵀ J_i q̇ ≤ K (d_i − d_min) + ḋ_obs,i
+    u_ikᵀ J_i q̇ ≤ K (d_i − d_min) + ḋ_obs,i
 
 with ḋ_obs,i ≤ 0 estimated each tick from successive readings (records.ObstacleApproach):
 an obstacle that approaches makes the bound negative, and the cell backs away at its
@@ -37,12 +44,19 @@ MONITOR = "damper"
 DAMPER = True
 
 
-def cell_point_and_normal(ctx: LoweringContext, cell):
-    """World position (3×1, m) and outward unit normal (3×1) of a cell as functions of q ⊕ increments."""
+def cell_point_and_directions(ctx: LoweringContext, cell):
+    """World position (3×1, m) of a cell as a function of q ⊕ increments, and the unit directions it
+    looks along (k×3, world frame, at q itself) — its outward normal first, then its cone's rays:
+    the link's rotation at q times the directions in the link frame (one substitution per cell)."""
     pose = ctx.kin.frame_pose(cell.link)
     p = pose.point(cell.position)
-    n = pose.R @ ca.DM(list(cell.normal))
-    return p, n
+    directions = ca.DM([list(u) for u in cell.ray_directions()])      # k × 3, link frame
+    return p, directions @ ctx.kin.at_zero(pose.R).T
+
+
+def _directions(task: S.VelocityDamper, directions: ca.DM) -> ca.DM:
+    """The directions the task bounds: the normal (the first) alone, or every one (``along rays``)."""
+    return directions if task.along == "rays" else directions[0, :]
 
 
 def lower(task: S.VelocityDamper, ctx: LoweringContext) -> Rows:
@@ -59,16 +73,19 @@ def lower(task: S.VelocityDamper, ctx: LoweringContext) -> Rows:
                                  f"rate at which the obstacle each cell of {group} sees approaches by its own "
                                  f"motion [m/s], <= 0")
         for cell in cells:
-            p, n = cell_point_and_normal(ctx, cell)
+            p, directions = cell_point_and_directions(ctx, cell)
+            directions = _directions(task, directions)
             J = ctx.kin.jacobian(p)                      # 3 × nv
-            n0 = ctx.kin.at_zero(n)
-            rows_A.append(n0.T @ J)
             di = d[cell.index]
             bound = task.gain * (di - task.d_min)
             if approach is not None:
                 bound = bound + approach[cell.index]
-            ub.append(ca.if_else(di < cell.range, bound, ca.inf))
-            names.append(f"{task.label}[{group}:{cell.index}]")
+            bound = ca.if_else(di < cell.range, bound, ca.inf)
+            rows_A.append(directions @ J)                # k × nv: each direction's approach rate
+            for k in range(directions.shape[0]):
+                ub.append(bound)
+                names.append(f"{task.label}[{group}:{cell.index}]" if k == 0
+                             else f"{task.label}[{group}:{cell.index} ray {k}]")
     A = ca.vertcat(*rows_A)
     m = A.shape[0]
     return Rows(ctx.on_v(A), ca.SX(ca.DM.inf(m, 1) * -1), ca.vertcat(*ub), False, names)

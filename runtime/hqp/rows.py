@@ -66,6 +66,17 @@ def is_definite(H: np.ndarray, ratio: float = 1e-10) -> bool:
     return bool(d.size == 0 or d.min() ** 2 > ratio * d.max() ** 2)
 
 
+def bounding(A: np.ndarray, lb: np.ndarray, ub: np.ndarray, eq: np.ndarray) -> tuple:
+    """(A, lb, ub, eq) without the rows that bound nothing (both bounds infinite: a skin cell that sees
+    nothing), the arrays themselves when every row bounds something. A dense solver's setup grows with
+    its rows: a 1,000-cell skin with a 5-ray cone per cell has 5,000 damper rows, ~850 of them finite."""
+    keep = lb > -INF
+    keep |= ub < INF
+    if keep.all():
+        return A, lb, ub, eq
+    return A[keep], lb[keep], ub[keep], eq[keep]
+
+
 def prune(level: LevelProblem) -> LevelProblem:
     """Drop rows that constrain nothing (both bounds infinite)."""
     keep = (level.lb > -INF) | (level.ub < INF)

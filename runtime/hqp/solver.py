@@ -23,7 +23,7 @@ from lexstack.runtime.hqp.available import make_backend
 from lexstack.runtime.hqp.backends import QPBackend, QPError
 from lexstack.runtime.hqp.cascade import Cascade
 from lexstack.runtime.hqp.relaxed import MET, LeastViolation, relax
-from lexstack.runtime.hqp.rows import LevelProblem, prune, violation
+from lexstack.runtime.hqp.rows import LevelProblem, bounding, prune, violation
 from lexstack.runtime.hqp.screened import SCREEN_MIN_ROWS, SCREEN_MIN_VARIABLES, ScreenedQP, solve_one
 
 
@@ -255,8 +255,8 @@ class HQPSolver:
         A, lb, ub, eq = problem.above
         if bounds is not None:
             lb, ub = bounds
-        # rows that bound nothing (both bounds infinite) stay: the backends ignore them (DAQP reads
-        # a bound beyond its infinity as none, Clarabel's cones skip them)
+        # rows that bound nothing (both bounds infinite): the screened QP leaves them out by their
+        # age, the unscreened one drops them (rows.bounding: a backend's setup grows with its rows)
         L, b = levels[-1].A, levels[-1].lb
         factor = problem.factor_for(self.damping) if least_distance else None
         H, f, factor = self._objective(L, b, memo.damping, problem.normal, factor, problem.factor_linear)
@@ -266,7 +266,7 @@ class HQPSolver:
             if screened:
                 x = self.screened.solve(self.backend, H, f, A, lb, ub, eq, factor, once, problem.structure)
             else:
-                x = solve_one(self.backend, H, f, A, lb, ub, eq, factor=factor)
+                x = solve_one(self.backend, H, f, *bounding(A, lb, ub, eq), factor=factor)
             # infeasible by the backend's verdict, not a warm start given up on
             self._proved_infeasible = x is None and not (screened and self.screened.gave_up)
         except QPError:
