@@ -94,18 +94,22 @@ def test_the_violated_set_least_squares_is_the_slack_forms_answer(monkeypatch):
     assert compared >= 100 and relaxed >= 150, (compared, relaxed)
 
 
-def _ring(cells: int):
+def _ring(cells: int, along: str = "rays"):
     text = (SPECS / "ur5_skin.stack").read_text().replace("cells 8,", f"cells {cells},", 1)
+    if along == "normal":
+        text = text.replace(", along rays)", ")", 1)
     return lexstack.load(text)
 
 
-def test_a_relaxed_tick_of_a_320_cell_ring_has_no_variable_per_row(monkeypatch):
+@pytest.mark.parametrize("along", ["normal", "rays"])
+def test_a_relaxed_tick_of_a_320_cell_ring_has_no_variable_per_row(monkeypatch, along):
     """40 seeded random ticks of a 320-cell ring (the scaling benchmark's: q inside the joint limits,
     a joint reference 0.2 rad off, an obstacle 45-58 mm from the ring seen by the cells within 60°
-    of it, a third of which relax the damper level). No QP of a tick has more than 6 + 24 variables
-    but on at most one tick (where the least squares over the violated rows cycles and the slack
-    form decides): the least-violation QP of a relaxed tick would have one per damper row (6 + 320),
-    the slack form one per violated row (6 + 100 and more)."""
+    of it, a third of which relax the damper level), its damper rows along each cell's normal or
+    along each of its 5 rays. No QP of a tick has more than 6 + 24 variables: the least-violation QP
+    of a relaxed tick would have one per damper row (6 + 320 or 6 + 1,600), the slack form one per
+    violated row (6 + 100 and more) — where the least squares over the violated rows cycles (the
+    union of the cycle's sets settles it) or overshoots (the line search keeps it going down)."""
     sizes = []
     daqp_class = make_backend("daqp").__class__
     backend_solve, bounded = daqp_class.solve, daqp_class.solve_bounded
@@ -119,7 +123,7 @@ def test_a_relaxed_tick_of_a_320_cell_ring_has_no_variable_per_row(monkeypatch):
         return bounded(self, H, *args, **kwargs)
     monkeypatch.setattr(daqp_class, "solve", recorded)
     monkeypatch.setattr(daqp_class, "solve_bounded", recorded_bounded)
-    c = _ring(320)
+    c = _ring(320, along)
     robot = c.robot
     rng = np.random.default_rng(0)
     lo, hi = (np.asarray(x, dtype=float) for x in robot.position_limits())
@@ -141,9 +145,9 @@ def test_a_relaxed_tick_of_a_320_cell_ring_has_no_variable_per_row(monkeypatch):
         sizes.clear()
         step = c.step(RobotState(q, np.zeros(6)), {"skin": d}, {"trajectory": ref}, time_s=k * c.dt)
         relaxed += step.status.name == "RELAXED"
-        big += max(sizes) > 30          # the slack form decided: the least squares cycled
+        big += max(sizes) > 30          # the slack form decided
     assert relaxed >= 5 and c.solver.least_violation.solves == 0, relaxed
-    assert big <= 1, big
+    assert big == 0, big
 
 
 @pytest.mark.parametrize("n", [3, 24])
@@ -160,3 +164,41 @@ def test_a_small_problems_relaxed_tick_is_the_cascades(n):
     got = solver.solve_levels([conflict, LevelProblem(T, t, t.copy(), np.ones(n, bool), False, "task")], n)
     assert got.status == "relaxed" and solver.cascade_ticks == 1 and solver.least_violation.solves == 0
     assert _squared(conflict, got.x) == pytest.approx(0.5, rel=1e-6)
+
+
+def _retreat_case(seed: int):
+    """n variables in a box, a soft level of 100-600 rows that each ask to move away along a direction
+    near one common direction (the cells of a ring around an obstacle), a least-squares task."""
+    rng = np.random.default_rng(seed)
+    n, m = int(rng.integers(2, 7)), int(rng.integers(100, 600))
+    box = LevelProblem(np.vstack([np.eye(n), np.eye(n)]), np.concatenate([np.full(n, -1.0), np.full(n, -np.inf)]),
+                       np.concatenate([np.full(n, np.inf), np.full(n, 1.0)]), np.zeros(2 * n, bool), True, "box")
+    d0 = rng.normal(size=n)
+    d0 /= np.linalg.norm(d0)
+    A = d0 + rng.uniform(0.2, 1.5) * rng.normal(size=(m, n))
+    A /= np.linalg.norm(A, axis=1, keepdims=True)
+    ub = -rng.uniform(0.0, rng.uniform(0.5, 3.0), m)
+    soft = LevelProblem(A, np.full(m, -np.inf), ub, np.zeros(m, bool), False, "soft")
+    T = rng.normal(size=(n, n))
+    t = rng.normal(size=n)
+    return n, [box, soft, LevelProblem(T, t, t.copy(), np.ones(n, bool), False, "task")]
+
+
+def test_a_violated_set_step_that_overshoots_is_shortened_to_the_same_answer():
+    """300 seeded levels of rows that ask to move away along nearby directions: on some (6 of these
+    300) the least squares of the few rows a step leaves violated goes far enough to violate many
+    others (on a 1,000-cell ring: 2 rows, then 1,505, and 200 ms in the slack form); the line search
+    shortens those steps. Where it did, the least violation is the interior-point oracle's."""
+    shortened = 0
+    for seed in range(300):
+        n, levels = _retreat_case(seed)
+        solver = HQPSolver("daqp", optimistic=False, backup=None)
+        got = solver.solve_levels(levels, n)
+        if not solver.cascade.short_steps:
+            continue
+        shortened += 1
+        box, soft, _ = levels
+        want = _oracle(n, box, soft)
+        assert abs(_squared(soft, got.x) - want) <= 1e-6 * (1 + want), (seed, _squared(soft, got.x), want)
+        assert np.all(got.x >= -1 - 1e-9) and np.all(got.x <= 1 + 1e-9)
+    assert shortened >= 5, shortened
