@@ -485,7 +485,12 @@ class VelocityDamper(Task):
                        choices=("normal", "rays"), default="normal")
 
     def check(self, level, declared, rep) -> None:
-        for sensor in declared.get("sensors", ()):
+        sensors = list(declared.get("sensors", ()))
+        if self.along == "rays" and sensors and all(s.rays == 1 or s.cone == 0 for s in sensors):
+            rep.warn(self.loc_of("along"), "'along rays' gives the rows 'along normal' gives: the cells of "
+                     f"{', '.join(repr(s.name) for s in sensors)} cast one ray each, along their normal",
+                     hint="declare the cells' cone (rays, cone) or drop 'along rays'")
+        for sensor in sensors:
             if self.d_min >= sensor.range:
                 rep.error(self.loc_of("d_min"), f"d_min ({self.d_min * 1000:g} mm) must be smaller than the range "
                           f"of sensor '{sensor.name}' ({sensor.range * 1000:g} mm)")

@@ -40,3 +40,16 @@ def test_an_absurd_friction_coefficient_is_refused(tmp_path, capsys):
     spec.write_text(text)
     assert main(["check", str(spec)]) == 1
     assert "'mu' must be ≤ 10, got 1e7" in capsys.readouterr().err
+
+
+def test_rows_along_rays_of_cells_with_one_ray_are_warned_about(tmp_path, capsys):
+    """``along rays`` on cells that cast a single ray changes nothing: check says so at its place."""
+    text = (SPECS / "ur5_skin.stack").read_text().replace("rays 5, cone 22.5 deg, ", "", 1)
+    assert "along rays" in text and "rays 5" not in text
+    spec = tmp_path / "one_ray.stack"
+    spec.write_text(text)
+    assert main(["check", "--no-dry-run", str(spec)]) == 0
+    err = capsys.readouterr().err
+    assert "one_ray.stack:" in err and "'along rays' gives the rows 'along normal' gives" in err
+    assert main(["check", "--no-dry-run", str(SPECS / "ur5_skin.stack")]) == 0
+    assert "along rays" not in capsys.readouterr().err
