@@ -1,5 +1,5 @@
 """The cascade's least violation of an inequality level with more rows to relax than variables
-(runtime/hqp/cascade.py, ``_violated_set_level``): the least squares over the violated rows,
+(runtime/hqp/violated_set.py): the least squares over the violated rows,
 against the slack form solved whole by an interior-point method, on random levels whose rows are
 mostly violated at the start; and the structure that keeps a skin of hundreds of cells cheap —
 on a relaxed UR5 tick with a 320-cell ring no QP has a variable per row, and a small problem's
@@ -15,6 +15,7 @@ import lexstack
 from lexstack.runtime.controller import RobotState
 from lexstack.runtime.hqp import HQPSolver, LevelProblem, violation
 from lexstack.runtime.hqp import cascade as cascade_module
+from lexstack.runtime.hqp import violated_set as violated_set_module
 from lexstack.runtime.hqp.available import make_backend
 
 from conftest import SPECS
@@ -84,7 +85,7 @@ def test_the_violated_set_least_squares_is_the_slack_forms_answer(monkeypatch):
         want = _oracle(n, box, soft)
         assert abs(_squared(soft, got.x) - want) <= 1e-6 * (1 + want), (seed, _squared(soft, got.x), want)
         with monkeypatch.context() as m:
-            m.setattr(cascade_module, "VIOLATED_SET_ROUNDS", 0)       # the slack form alone
+            m.setattr(violated_set_module, "VIOLATED_SET_ROUNDS", 0)       # the slack form alone
             slack = HQPSolver("daqp", optimistic=False, backup=None).solve_levels(levels, n)
         if slack.x is not None:      # the slack form whole is semidefinite in n + m variables: it can fail
             compared += 1
@@ -194,7 +195,7 @@ def test_a_violated_set_step_that_overshoots_is_shortened_to_the_same_answer():
         n, levels = _retreat_case(seed)
         solver = HQPSolver("daqp", optimistic=False, backup=None)
         got = solver.solve_levels(levels, n)
-        if not solver.cascade.short_steps:
+        if not solver.cascade.violated_set.short_steps:
             continue
         shortened += 1
         box, soft, _ = levels

@@ -1,0 +1,129 @@
+"""The least violation of an inequality level as the least squares of the rows it violates: the
+cascade's answer for a level with more rows to relax than variables (a skin whose cells see an
+obstacle inside d_min), without a slack variable per row (docs/runtime.md, the cascade, item 5)."""
+from __future__ import annotations
+
+import numpy as np
+
+from lexstack.runtime.hqp.backends import QPBackend
+from lexstack.runtime.hqp.rows import is_definite
+
+#: rounds of the violated-set least squares before the slack form decides
+VIOLATED_SET_ROUNDS = 20
+#: the line search stops halving a step here (then takes it as it is)
+LINE_SEARCH_MIN = 1e-3
+
+
+class ViolatedSet:
+    """Newton's method on the least violation's objective over a :class:`~.cascade.Feasible` set
+    (:meth:`solve`). :attr:`solves` counts the backend's QPs over its life, :attr:`short_steps` the
+    iterations whose full step did not lower the violation (the line search shortened it)."""
+
+    def __init__(self, backend: QPBackend):
+        self.backend = backend
+        self.solves = 0
+        self.short_steps = 0
+
+    def solve(self, Ai, li, ui, AZ, lb, ub, eq, violated, eps, feas, last):
+        """The slack form's answer without slack variables. The least violation's objective
+        F(y) = ½‖(AZ y − b)_V‖² (V the rows violated at y, b the bound each violates; + ½ε‖x‖² on the
+        last level) is convex and once differentiable, with that least squares' gradient: y is the
+        answer when it minimises the least squares of its own V over the feasible set. Newton's method
+        on F: from y, the least squares of V(y) over the feasible set, V taken again at its answer,
+        until V repeats itself. It can cycle where the answer has a row exactly at its bound (a kink
+        of F: ~1 relaxed tick in 100 of a 320-cell ring): then the least squares of the union of the
+        sets in the cycle, whose answer is F's minimiser when every row of the union is at or beyond
+        the bound it was violated at (a row at its bound adds nothing to the gradient) and no other
+        row is violated. When that fails too, or after VIOLATED_SET_ROUNDS rounds, None: the slack
+        form decides. Returns x or None."""
+        Z, x0 = feas.Z, feas.x0
+        upper = ub < 0.0                     # which bound a row of V is violated at (y = 0: x0)
+        seen: list[bytes] = []
+        sets: list[tuple[np.ndarray, np.ndarray]] = []
+        at = np.zeros(Z.shape[1])            # the current point y (y = 0: x0), feasible
+        cost = self.cost(AZ, lb, ub, eq, at, eps, feas, last)
+        for _ in range(VIOLATED_SET_ROUNDS):
+            key = violated.tobytes() + upper.tobytes()
+            if key in seen:
+                return self._union(Ai, li, ui, AZ, lb, ub, eq, sets[seen.index(key):], eps, feas, last)
+            seen.append(key)
+            sets.append((violated, upper))
+            y = self._squares(Ai, li, ui, AZ, lb, ub, eq, violated, upper, eps, feas, last)
+            if y is None:
+                return None
+            v = AZ @ y
+            tol = 1e-9 * (1.0 + np.abs(v))
+            above, below = v > ub + tol, v < lb - tol
+            now = eq | above | below
+            if np.array_equal(now, violated) and np.array_equal(above & ~eq, upper & now & ~eq):
+                return x0 + Z @ y
+            # a full step can overshoot (the least squares of a few rows ignores the rest, which it
+            # then violates: 2 rows, then 1,505 on a 1,000-cell ring): halve it until F decreases
+            step, new_cost = 1.0, self.cost(AZ, lb, ub, eq, y, eps, feas, last)
+            while new_cost > cost and step > LINE_SEARCH_MIN:
+                step *= 0.5
+                new_cost = self.cost(AZ, lb, ub, eq, at + step * (y - at), eps, feas, last)
+            if step < 1.0:
+                self.short_steps += 1
+                y = at + step * (y - at)
+                v = AZ @ y
+                tol = 1e-9 * (1.0 + np.abs(v))
+                above, below = v > ub + tol, v < lb - tol
+                now = eq | above | below
+            at, cost = y, new_cost
+            violated, upper = now, above
+        return None
+
+    @staticmethod
+    def cost(AZ, lb, ub, eq, y, eps, feas, last) -> float:
+        """F(y) = ½‖(AZ y − b)_V(y)‖² + ½ε‖x0 + Z y‖²: the objective the least squares of
+        :meth:`_squares` takes at y, over the rows y violates (equality rows from either side)."""
+        v = AZ @ y
+        over = np.maximum(np.maximum(v - ub, lb - v), 0.0)
+        over[eq] = np.abs(v - lb)[eq]
+        value = 0.5 * float(over @ over)
+        if eps:
+            x = feas.x0 + feas.Z @ y
+            value += 0.5 * eps * float(x @ x)
+        return value
+
+    def _squares(self, Ai, li, ui, AZ, lb, ub, eq, violated, upper, eps, feas, last):
+        """y minimising the least squares of the rows ``violated`` (each toward the bound ``upper``
+        names, equalities toward theirs; + ½ε‖x‖² on the last level) over the feasible set; None when
+        the backend finds none."""
+        Z, x0 = feas.Z, feas.x0
+        r = Z.shape[1]
+        b = np.where(eq | ~upper, lb, ub)[violated]
+        AV = AZ[violated]
+        H = AV.T @ AV + eps * np.eye(r)
+        f = -AV.T @ b
+        if eps:
+            f = f + eps * (Z.T @ x0)
+        self.solves += 1
+        y, ok = self.backend.solve(H, f, Ai, li, ui, np.zeros(Ai.shape[0], bool), definite=last or is_definite(H))
+        return y if ok else None
+
+    def _union(self, Ai, li, ui, AZ, lb, ub, eq, cycle, eps, feas, last):
+        """The least squares over the union of a cycle's violated sets (:meth:`solve`):
+        x when its answer leaves every row of the union at or beyond the bound it was violated at and
+        violates no other row, else None. A row violated at both bounds in the cycle also gives None."""
+        union = np.zeros_like(cycle[0][0])
+        at_upper = np.zeros_like(union)
+        at_lower = np.zeros_like(union)
+        for violated, upper in cycle:
+            union |= violated
+            at_upper |= violated & upper & ~eq
+            at_lower |= violated & ~upper & ~eq
+        if (at_upper & at_lower).any():
+            return None
+        y = self._squares(Ai, li, ui, AZ, lb, ub, eq, union, at_upper, eps, feas, last)
+        if y is None:
+            return None
+        v = AZ @ y
+        tol = 1e-9 * (1.0 + np.abs(v))
+        outside = (v > ub + tol) | (v < lb - tol)
+        if (outside & ~union).any():
+            return None
+        if (at_upper & (v < ub - tol)).any() or (at_lower & (v > lb + tol)).any():
+            return None
+        return feas.x0 + feas.Z @ y
