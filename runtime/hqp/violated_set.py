@@ -41,7 +41,7 @@ class ViolatedSet:
         seen: list[bytes] = []
         sets: list[tuple[np.ndarray, np.ndarray]] = []
         at = np.zeros(Z.shape[1])            # the current point y (y = 0: x0), feasible
-        cost = self.cost(AZ, lb, ub, eq, at, eps, feas, last)
+        cost = self.cost(AZ, lb, ub, eq, at, eps, feas)
         for _ in range(VIOLATED_SET_ROUNDS):
             key = violated.tobytes() + upper.tobytes()
             if key in seen:
@@ -51,31 +51,27 @@ class ViolatedSet:
             y = self._squares(Ai, li, ui, AZ, lb, ub, eq, violated, upper, eps, feas, last)
             if y is None:
                 return None
-            v = AZ @ y
-            tol = 1e-9 * (1.0 + np.abs(v))
-            above, below = v > ub + tol, v < lb - tol
+            above, below = _outside(AZ @ y, lb, ub)
             now = eq | above | below
             if np.array_equal(now, violated) and np.array_equal(above & ~eq, upper & now & ~eq):
                 return x0 + Z @ y
             # a full step can overshoot (the least squares of a few rows ignores the rest, which it
             # then violates: 2 rows, then 1,505 on a 1,000-cell ring): halve it until F decreases
-            step, new_cost = 1.0, self.cost(AZ, lb, ub, eq, y, eps, feas, last)
+            step, new_cost = 1.0, self.cost(AZ, lb, ub, eq, y, eps, feas)
             while new_cost > cost and step > LINE_SEARCH_MIN:
                 step *= 0.5
-                new_cost = self.cost(AZ, lb, ub, eq, at + step * (y - at), eps, feas, last)
+                new_cost = self.cost(AZ, lb, ub, eq, at + step * (y - at), eps, feas)
             if step < 1.0:
                 self.short_steps += 1
                 y = at + step * (y - at)
-                v = AZ @ y
-                tol = 1e-9 * (1.0 + np.abs(v))
-                above, below = v > ub + tol, v < lb - tol
+                above, below = _outside(AZ @ y, lb, ub)
                 now = eq | above | below
             at, cost = y, new_cost
             violated, upper = now, above
         return None
 
     @staticmethod
-    def cost(AZ, lb, ub, eq, y, eps, feas, last) -> float:
+    def cost(AZ, lb, ub, eq, y, eps, feas) -> float:
         """F(y) = ½‖(AZ y − b)_V(y)‖² + ½ε‖x0 + Z y‖²: the objective the least squares of
         :meth:`_squares` takes at y, over the rows y violates (equality rows from either side)."""
         v = AZ @ y
@@ -120,10 +116,16 @@ class ViolatedSet:
         if y is None:
             return None
         v = AZ @ y
+        above, below = _outside(v, lb, ub)
+        if ((above | below) & ~union).any():
+            return None
         tol = 1e-9 * (1.0 + np.abs(v))
-        outside = (v > ub + tol) | (v < lb - tol)
-        if (outside & ~union).any():
-            return None
         if (at_upper & (v < ub - tol)).any() or (at_lower & (v > lb + tol)).any():
-            return None
+            return None                      # a row of the union back inside the bound it violated
         return feas.x0 + feas.Z @ y
+
+
+def _outside(v: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per row, whether v lies above ub and whether below lb, by more than 1e-9 · (1 + |v|)."""
+    tol = 1e-9 * (1.0 + np.abs(v))
+    return v > ub + tol, v < lb - tol
