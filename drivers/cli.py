@@ -21,7 +21,8 @@ def cmd_drive(args) -> int:
         unit = ("Nm/s" if controller.compiled.mode == "torque"
                 else f"rad/s², jerk {result.max_command_jerk} rad/s³")
         print(f"{result.ticks} ticks ({result.stop_ticks} stopping) in {result.robot_time_s:.3f} s robot time, "
-              f"{result.wall_s:.3f} s wall; missed cycles {result.missed_cycles}; statuses {result.statuses}; "
+              f"{result.wall_s:.3f} s wall; missed cycles {result.missed_cycles}, "
+              f"commands lost {result.lost_commands}; statuses {result.statuses}; "
               f"controller step p50/p99/max {result.tick_us.get('p50')}/{result.tick_us.get('p99')}/"
               f"{result.tick_us.get('max')} µs; the command's largest rate {result.max_command_rate} "
               f"{unit}; "

@@ -54,6 +54,11 @@ STOPPED = 1e-9
 STOP_WITHIN = 2.0
 #: torque mode: joints slower than this are at rest, and the motion is finished [rad/s]
 AT_REST = 0.01
+#: controller steps run at the robot's state before the motion starts (FrankaDriver._warm_up)
+WARM_UP_STEPS = 3
+#: a fall of the robot's control_command_success_rate by more than this is a lost command (the
+#: rate travels as float32; one command in its window of 100 moves it by 0.01)
+SUCCESS_RATE_TOL = 1e-6
 
 
 class DriverError(LexstackError):
@@ -102,6 +107,9 @@ class DriveResult:
     cycle_us: dict = dataclasses.field(default_factory=dict)
     #: cycles whose read-to-write time exceeded the period (the command cannot have been in time)
     late_cycles: int = 0
+    #: commands the robot says did not arrive in time: its ``control_command_success_rate`` (the share
+    #: of recent commands received in time) fell from one state to the next
+    lost_commands: int = 0
     #: whether automatic error recovery was asked for after an error, and its outcome
     recovered: bool | None = None
     #: ticks per status (ok, relaxed, fallback, failed), and the stop's ticks
@@ -188,6 +196,18 @@ class FrankaDriver:
         import pinocchio as pin
         return pin.computeGeneralizedGravity(self.controller.model, self._data, q)
 
+    def _warm_up(self, robot, torque: bool) -> None:
+        """A few controller steps at the robot's present state before the motion starts (their
+        commands are not sent): the first step after a load pays for allocations and a cold
+        solver (~0.5 ms, several ms on a busy host), which inside the robot's loop made the first
+        command late for its cycle. The run's own reset follows at the motion's first state."""
+        state = robot.read_once()
+        q, v = np.asarray(state.q, dtype=float), np.asarray(state.dq, dtype=float)
+        ctl = self.controller
+        ctl.reset(RobotState(q, v), last_command=self._gravity(q) if torque else None)
+        for k in range(WARM_UP_STEPS):
+            ctl.step(RobotState(q, v), time_s=k * PERIOD)
+
     @staticmethod
     def _at_rest(v: np.ndarray, stopping: int) -> bool:
         """Torque mode's end: the joints slower than AT_REST, or the stop took STOP_WITHIN."""
@@ -220,6 +240,7 @@ class FrankaDriver:
         gc.collect()
         gc.freeze()
         try:
+            self._warm_up(robot, torque)
             if torque:
                 motion = robot.start_torque_control()
                 state, period = motion.readOnce()
@@ -235,6 +256,8 @@ class FrankaDriver:
                 motion.writeOnce(plf.JointVelocities(held.tolist()))
             commands.append(held)
             state, period = motion.readOnce()
+            t0 = time.perf_counter()                # the first cycle's time includes the reset
+            rate_before = float(state.control_command_success_rate)
             q0 = np.asarray(state.q)
             applied = self._gravity(q0) + held if torque else held
             ctl.reset(RobotState(q0, np.asarray(state.dq)), last_command=applied)
@@ -242,12 +265,18 @@ class FrankaDriver:
             unsure: list[np.ndarray] = []           # torque mode: see within_rate
             stopping = 0
             while True:
-                t0 = time.perf_counter()
                 dt_robot = period.to_sec()
                 robot_t += dt_robot
                 missed = max(0, int(round(dt_robot / PERIOD)) - 1)
                 out.missed_cycles += missed
-                suspect = bool(missed) or (bool(cycle_s) and cycle_s[-1] > PERIOD)
+                # the robot's share of commands received in time falls only when one was not: the
+                # last command came too late for its cycle even when this client wrote it in time
+                # by its own clock (the state it answered reached it late)
+                rate_now = float(state.control_command_success_rate)
+                lost = rate_now < rate_before - SUCCESS_RATE_TOL
+                rate_before = rate_now
+                out.lost_commands += lost
+                suspect = bool(missed) or lost or (bool(cycle_s) and cycle_s[-1] > PERIOD)
                 q, v = np.asarray(state.q), np.asarray(state.dq)
                 if not torque:
                     # the robot differences every command against the one it applied last (dq_d, with
@@ -310,6 +339,7 @@ class FrankaDriver:
                 if done:
                     break
                 state, period = motion.readOnce()
+                t0 = time.perf_counter()
         except RuntimeError as exc:
             errors = ""
             try:

@@ -30,26 +30,34 @@ class _Reflex(RuntimeError):
 
 
 class _TorqueMotion:
-    """A torque motion on an arm at rest that loses the commands of the cycles in ``lost``."""
+    """A torque motion on an arm at rest that loses the commands of the cycles in ``lost``.
 
-    def __init__(self, lost: set[int], unrecorded: frozenset[int] = frozenset()):
+    ``unrecorded``: cycles whose command is applied and reported but not differenced against (it
+    came too late for its cycle); ``late_shows`` whether the client sees that as a missed cycle in
+    the period it is handed, or only in the robot's share of commands received in time
+    (``control_command_success_rate``, here received / cycles, as franka-sim reports it)."""
+
+    def __init__(self, lost: set[int], unrecorded: frozenset[int] = frozenset(), late_shows: bool = True):
         self.lost = lost
-        self.unrecorded = unrecorded    # cycles whose command is applied and reported but not differenced against
+        self.unrecorded = unrecorded
+        self.late_shows = late_shows
         self.cycle = 0
         self.applied = np.zeros(7)      # what the robot applies and reports (tau_J_d)
         self.judged = np.zeros(7)       # what it differences the next command against
         self.received: list[tuple[int, np.ndarray]] = []
+        self.in_time: list[bool] = []   # per cycle, whether its command arrived in time
 
     def readOnce(self):
+        rate = sum(self.in_time[-100:]) / len(self.in_time[-100:]) if self.in_time else 0.0
         state = types.SimpleNamespace(q=list(Q_START), dq=[0.0] * 7, tau_J_d=self.applied.tolist(),
-                                      dq_d=[0.0] * 7, ddq_d=[0.0] * 7)
-        # a command that came too late to be taken into the history came after a missed cycle
-        late = self.cycle in self.unrecorded
+                                      dq_d=[0.0] * 7, ddq_d=[0.0] * 7, control_command_success_rate=rate)
+        late = self.cycle in self.unrecorded and self.late_shows
         period = types.SimpleNamespace(to_sec=lambda: 2 * PERIOD if late else PERIOD)
         return state, period
 
     def writeOnce(self, command):
         self.cycle += 1
+        self.in_time.append(self.cycle not in self.lost and self.cycle not in self.unrecorded)
         if self.cycle in self.lost:
             return                                  # the robot reuses self.applied
         if command.motion_finished:
@@ -77,7 +85,7 @@ def _fake_pylibfranka(motion: _TorqueMotion):
             return motion
 
         def read_once(self):
-            return types.SimpleNamespace(last_motion_errors="[]")
+            return types.SimpleNamespace(q=list(Q_START), dq=[0.0] * 7, last_motion_errors="[]")
 
     return types.SimpleNamespace(Robot=Robot, Torques=Torques,
                                  RealtimeConfig=types.SimpleNamespace(kIgnore=0, kEnforce=1))
@@ -97,21 +105,31 @@ def test_a_lost_packet_does_not_make_the_next_torque_command_a_reflex(monkeypatc
     assert min(steps) > 0.85, steps
 
 
-@pytest.mark.parametrize("stale", [frozenset({4}), frozenset({6, 30, 31})], ids=["once", "twice"])
-def test_a_reported_torque_the_robot_does_not_difference_against_is_no_reflex(monkeypatch, stale):
-    """After a missed cycle the robot reports the last torque it applied but differences the next
+@pytest.mark.parametrize("late_shows", [True, False], ids=["as a missed cycle", "in the success rate alone"])
+@pytest.mark.parametrize("stale", [frozenset({4}), frozenset({2, 3}), frozenset({6, 30, 31})],
+                         ids=["once", "the first two", "twice"])
+def test_a_reported_torque_the_robot_does_not_difference_against_is_no_reflex(monkeypatch, stale, late_shows):
+    """After a late command the robot reports the last torque it applied but differences the next
     command against the one before: the driver clamps the command to within the robot's rate of
-    both (counted), and no reflex. Without the clamp the same run is a reflex (the test can fail for
-    its reason)."""
-    motion = _TorqueMotion(set(), stale)
-    monkeypatch.setattr(franka_driver, "_pylibfranka", lambda: _fake_pylibfranka(motion))
-    with lexstack.load(str(SPECS / "fr3_torque.stack")) as controller:
-        result = FrankaDriver(controller, "127.0.0.1").run(0.1)
+    both (counted), and no reflex — whether the client sees the late command as a missed cycle or
+    only as a fall of the robot's success rate (a state that reached the client late: CI once
+    ended the torque run on its third tick so, 1,800 Nm/s). Without the clamp the same run is a
+    reflex, and so is the run whose late commands show in the success rate alone when the driver
+    does not read it (the tests can fail for their reasons)."""
+    def drive(motion):
+        monkeypatch.setattr(franka_driver, "_pylibfranka", lambda: _fake_pylibfranka(motion))
+        with lexstack.load(str(SPECS / "fr3_torque.stack")) as controller:
+            return FrankaDriver(controller, "127.0.0.1").run(0.1)
+
+    result = drive(_TorqueMotion(set(), stale, late_shows))
     assert result.error is None, result.error
     assert result.rate_clamps >= 1
-    motion = _TorqueMotion(set(), stale)
-    monkeypatch.setattr(franka_driver, "_pylibfranka", lambda: _fake_pylibfranka(motion))
+    assert result.lost_commands == len(stale)
+    if not late_shows:
+        with monkeypatch.context() as m:
+            m.setattr(franka_driver, "SUCCESS_RATE_TOL", np.inf)
+            blind = drive(_TorqueMotion(set(), stale, late_shows))
+        assert blind.error is not None and "torque_discontinuity" in blind.error
     monkeypatch.setattr(franka_driver, "within_rate", lambda command, references, step: (command, False))
-    with lexstack.load(str(SPECS / "fr3_torque.stack")) as controller:
-        unclamped = FrankaDriver(controller, "127.0.0.1").run(0.1)
+    unclamped = drive(_TorqueMotion(set(), stale, late_shows))
     assert unclamped.error is not None and "torque_discontinuity" in unclamped.error
