@@ -16,7 +16,9 @@ largest), where δ/c = 1e-6 is both well conditioned and small: on the 66 relaxe
 Talos robust replay no worse than the earlier refinement (δ/c = 1e-14 unscaled) on any, 2.5 %
 less ‖w‖² at the median, in at most 87 active-set iterations where that one cycled on one tick
 in five. The level is then frozen as the cascade freezes it (lb + w* ≤ A x ≤ ub + w*, widened by
-FREEZE_TOL) and the one QP solved again with it.
+FREEZE_TOL) and the one QP solved again with it, started from the rows the least-violation QP held
+active, on the sides it held them (the frozen rows where the slack rows pressed): on the same
+noisy replay its active-set iterations fell from a median 47 to 16 (p90 126 → 117).
 
 The deepest soft inequality level is tried first, with every level above it as hard rows: when
 that QP is feasible those levels are met (their optimal violation is 0). When it is not, the
@@ -63,6 +65,9 @@ class LeastViolation:
         #: the last call's verdict "not met" rests on a least violation that was not refined: the first
         #: QP's damping can report a violation where none is needed (its x is pulled toward 0)
         self.uncertain = False
+        #: the multipliers (DAQP's sign) of the rows of the last answer's QP: the rows above its level,
+        #: then the level's own (the frozen QP's start: relax)
+        self.duals: np.ndarray | None = None
 
     def forget(self) -> None:
         self._duals.clear()
@@ -100,13 +105,16 @@ class LeastViolation:
         age = np.zeros(r + m) if age is None or age.shape != (r + m,) else age + 1
         age[over >= -ACTIVE_TOL] = 0
         self._age[k] = age
+        self.duals = start.duals
         w = violation(level, z[:n])
         if float(w @ w) <= MET:        # met: so is the least violation (it is no larger)
             return w
-        refined, _, _ = self._weighted(backend, REFINED_WEIGHTS, n, Az, lz, uz, ez, REFINE_ITERATIONS, WarmStart(),
+        refining = WarmStart()
+        refined, _, _ = self._weighted(backend, REFINED_WEIGHTS, n, Az, lz, uz, ez, REFINE_ITERATIONS, refining,
                                        use, refinement_scale(z[:n], w))
         if refined is not None:
             self.refined += 1
+            self.duals = refining.duals
             z = refined
         else:
             self.unrefined += 1
@@ -158,12 +166,13 @@ def refinement_scale(x: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 
 def relax(solver_backend: QPBackend, least: LeastViolation, levels: list[LevelProblem],
-          rows: tuple) -> tuple[np.ndarray, np.ndarray, bool] | None:
+          rows: tuple) -> tuple[np.ndarray, np.ndarray, bool, np.ndarray] | None:
     """The bounds (lb, ub) of ``rows`` — the rows above the last level, the levels' blocks one after
     the other — with every soft level whose least violation was sought frozen at it (a met one within
-    MET), and whether any could not be met; None when this path cannot tell (the cascade then takes
-    the tick). The deepest soft level is tried first, every level above it as hard rows; when that
-    fails, each from the top."""
+    MET), whether any could not be met, and a start for the frozen QP: per row the multiplier
+    (DAQP's sign) of the last least-violation QP that held it (0 for rows none held); None when
+    this path cannot tell (the cascade then takes the tick). The deepest soft level is tried first,
+    every level above it as hard rows; when that fails, each from the top."""
     above = levels[:-1]
     starts = np.cumsum([0] + [lv.A.shape[0] for lv in above])
     soft = [k for k, lv in enumerate(above) if not lv.hard]
@@ -171,6 +180,7 @@ def relax(solver_backend: QPBackend, least: LeastViolation, levels: list[LevelPr
         return None
     A, lb, ub, eq = rows
     lb, ub = lb.copy(), ub.copy()
+    guess = np.zeros(A.shape[0])
     least.solves = 0
     least.uncertain = False
 
@@ -179,6 +189,9 @@ def relax(solver_backend: QPBackend, least: LeastViolation, levels: list[LevelPr
         w = least.solve(solver_backend, (A[:s], lb[:s], ub[:s], eq[:s]), above[k], k)
         if w is None:
             return None
+        # the level's rows sit at the side of the band they pressed against as slack rows: so does
+        # the frozen row (lb + w* ≤ A x ≤ ub + w*), and the rows above keep their sides
+        guess[:e] = least.duals if least.duals is not None and least.duals.shape == (e,) else 0.0
         # a met level is frozen at its violation too (within MET): the frozen QP then admits what the
         # least-violation QP's x does, when the one QP as it is cannot settle the tick (HQPSolver)
         lb[s:e], ub[s:e] = frozen_bounds(above[k].lb, above[k].ub, w)
@@ -192,4 +205,4 @@ def relax(solver_backend: QPBackend, least: LeastViolation, levels: list[LevelPr
             if done is None:
                 return None
             relaxed |= done
-    return lb, ub, relaxed
+    return lb, ub, relaxed, guess

@@ -70,16 +70,22 @@ def bounding(A: np.ndarray, lb: np.ndarray, ub: np.ndarray, eq: np.ndarray) -> t
     """(A, lb, ub, eq) without the rows that bound nothing (both bounds infinite: a skin cell that sees
     nothing), the arrays themselves when every row bounds something. A dense solver's setup grows with
     its rows: a 1,000-cell skin with a 5-ray cone per cell has 5,000 damper rows, ~850 of them finite."""
-    keep = lb > -INF
-    keep |= ub < INF
+    keep = bounds_something(lb, ub)
     if keep.all():
         return A, lb, ub, eq
     return A[keep], lb[keep], ub[keep], eq[keep]
 
 
+def bounds_something(lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
+    """Per row, whether one of its bounds is finite (the rows :func:`bounding` keeps)."""
+    keep = lb > -INF
+    keep |= ub < INF
+    return keep
+
+
 def prune(level: LevelProblem) -> LevelProblem:
     """Drop rows that constrain nothing (both bounds infinite)."""
-    keep = (level.lb > -INF) | (level.ub < INF)
+    keep = bounds_something(level.lb, level.ub)
     if keep.all():
         return level
     return LevelProblem(level.A[keep], level.lb[keep], level.ub[keep], level.eq[keep], level.hard, level.name)

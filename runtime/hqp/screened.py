@@ -63,13 +63,15 @@ class ScreenedQP:
         self.age = self.warm = self.held = self.structure = None
 
     def solve(self, backend: QPBackend, H, f, A, lb, ub, eq, factor=None, once: bool = False,
-              structure: tuple | None = None) -> np.ndarray | None:
+              structure: tuple | None = None, guess: np.ndarray | None = None) -> np.ndarray | None:
         """The QP's solution from the equalities and the rows active at a recent solve, adding the
         rows it violates until it meets them all; None if infeasible. ``factor`` as in
         :func:`solve_one`. Rows that come and go (a foot corner's friction rows) stay in for
         SCREEN_HOLD solves. ``once``: a warm-started solve that does not end at an optimum gives
         None at once (:class:`WarmStart`), the memory kept. ``structure``: what the rows are (the
-        tick problem's structure); None names no structure, and nothing is kept for the next solve."""
+        tick problem's structure); None names no structure, and nothing is kept for the next solve.
+        ``guess``: multipliers of all m rows (DAQP's sign) to start from in place of the last solve's;
+        the rows it makes active are held too."""
         m = A.shape[0]
         self.solves = 0
         self.gave_up = False
@@ -84,6 +86,8 @@ class ScreenedQP:
             # rows that bound nothing (both bounds infinite) are never active, so they age out too
             use = self.age < SCREEN_HOLD
             use |= eq
+        if guess is not None:
+            self.warm = WarmStart(np.arange(m), guess)
         while True:
             sub, start = self._sub_problem(use, H, f, A, lb, ub, eq)
             start.once, start.gave_up = once, False

@@ -20,10 +20,10 @@ import numpy as np
 
 from lexstack.compiler.tick_problem import TickProblem
 from lexstack.runtime.hqp.available import make_backend
-from lexstack.runtime.hqp.backends import QPBackend, QPError
+from lexstack.runtime.hqp.backends import QPBackend, QPError, WarmStart
 from lexstack.runtime.hqp.cascade import Cascade
 from lexstack.runtime.hqp.relaxed import MET, LeastViolation, relax
-from lexstack.runtime.hqp.rows import LevelProblem, bounding, prune, violation
+from lexstack.runtime.hqp.rows import LevelProblem, bounding, bounds_something, prune, violation
 from lexstack.runtime.hqp.screened import SCREEN_MIN_ROWS, SCREEN_MIN_VARIABLES, ScreenedQP, solve_one
 
 
@@ -199,20 +199,25 @@ class HQPSolver:
         if frozen is None:
             return None, solves
         if not frozen[2] or (self.least_violation.uncertain and not proven):
-            # every level met: the one QP as on any tick, its rows met exactly; when DAQP proves it
-            # infeasible (a level met only within MET), the frozen QP below. An uncertain "not met":
-            # one warm-started attempt at the one QP (once) — proving it infeasible costs DAQP 2-6 ms
-            # on Talos, and the tick then ends as the frozen QP does; when the attempt gives up, the
-            # level stays frozen at the violation found (no less than the least; the least-violation
-            # QP's x meets the frozen rows), counted in LeastViolation.unsettled
-            result, more = self._single_qp(problem, t0, once=frozen[2])
+            # every level met, or an uncertain "not met": one warm-started attempt at the one QP as on
+            # any tick (once). Proving it infeasible from that start costs DAQP 2-6 ms on Talos (a
+            # level met only within MET: 3.8 ms, the worst tick of a noisy robust replay).
+            result, more = self._single_qp(problem, t0, once=True)
             solves += more
+            if result is None and not frozen[2] and not self._proved_infeasible:
+                # every level met and the attempt gave up: the one QP with H from the rows the least-
+                # violation QP held active; infeasible there, the level is met only within MET and
+                # the frozen QP below ends the tick (status OK)
+                result, more = self._single_qp(problem, t0, least_distance=False, guess=frozen[3])
+                solves += more
             if result is not None:
                 result.qp_solves = solves
                 return result, solves
+            # an uncertain level whose attempt gave up stays frozen at the violation found (no less
+            # than the least; the least-violation QP's x meets the frozen rows)
             if frozen[2] and not self._proved_infeasible:
                 self.least_violation.unsettled += 1
-        result, more = self._single_qp(problem, t0, bounds=frozen[:2], least_distance=False)
+        result, more = self._single_qp(problem, t0, bounds=frozen[:2], least_distance=False, guess=frozen[3])
         solves += more
         if result is None:
             return None, solves
@@ -242,12 +247,13 @@ class HQPSolver:
         return memo
 
     def _single_qp(self, problem: TickProblem, t0: float, bounds=None, once: bool = False,
-                   least_distance: bool = True) -> tuple[HQPResult | None, int]:
+                   least_distance: bool = True, guess: np.ndarray | None = None) -> tuple[HQPResult | None, int]:
         """The common case in one QP (module docstring), and the QPs it took (0: the stack has another
         shape). The result is None when that QP is infeasible or not tried. ``bounds``: (lb, ub) of the
         rows above the last level in place of theirs (the relaxed tick's frozen levels). ``once``: a
         warm start that ends nowhere gives None at once (the least-violation QP then tells).
-        ``least_distance`` False: the objective's H, not its factor."""
+        ``least_distance`` False: the objective's H, not its factor. ``guess``: the multipliers (one
+        per row above the last level) to start from instead of the last solve's."""
         memo = self._shape(problem)
         if not memo.shape_ok:
             return None, 0
@@ -264,9 +270,13 @@ class HQPSolver:
         self._proved_infeasible = False
         try:
             if screened:
-                x = self.screened.solve(self.backend, H, f, A, lb, ub, eq, factor, once, problem.structure)
+                x = self.screened.solve(self.backend, H, f, A, lb, ub, eq, factor, once, problem.structure, guess)
             else:
-                x = solve_one(self.backend, H, f, *bounding(A, lb, ub, eq), factor=factor)
+                kept = bounding(A, lb, ub, eq)
+                start = None
+                if guess is not None:
+                    start = WarmStart(None, guess if kept[0] is A else guess[bounds_something(lb, ub)])
+                x = solve_one(self.backend, H, f, *kept, factor=factor, start=start)
             # infeasible by the backend's verdict, not a warm start given up on
             self._proved_infeasible = x is None and not (screened and self.screened.gave_up)
         except QPError:
