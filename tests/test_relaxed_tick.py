@@ -195,3 +195,24 @@ def test_an_unrefined_violation_costs_one_bounded_attempt(name, monkeypatch):
         # no worse than the first QP's violation, within the frozen rows' widening (FREEZE_TOL)
         widened = np.abs(w_first) + FREEZE_TOL * (1 + np.abs(w_first))
         assert least * (1 - 1e-6) <= got <= float(widened @ widened), (got, least)
+
+
+@pytest.mark.parametrize("name", ["robust", "balance"])
+def test_the_frozen_qp_started_from_the_least_violation_qps_rows_gives_the_same_x(name):
+    """On the recorded relaxed Talos ticks the frozen QP started from the least-violation QP's
+    multipliers (relax's guess: its active rows, on their sides) gives the x it gives from nothing,
+    and from a guess with every side reversed: a start changes the active-set path, never the
+    answer."""
+    from lexstack.compiler.tick_problem import TickProblem
+    from lexstack.runtime.hqp.relaxed import LeastViolation, relax
+    for n, levels, _least, _cascade in _recorded(name):
+        problem = TickProblem.of_levels(levels, n)
+        frozen = relax(HQPSolver("daqp", backup=None).backend, LeastViolation(), levels, problem.above)
+        assert frozen is not None and np.count_nonzero(frozen[3]) > 0
+        answers = []
+        for guess in (None, frozen[3], -frozen[3]):
+            result, _ = HQPSolver("daqp", backup=None)._single_qp(problem, 0.0, bounds=frozen[:2],
+                                                                  least_distance=False, guess=guess)
+            answers.append(result.x)
+        for x in answers[1:]:
+            np.testing.assert_allclose(x, answers[0], atol=1e-9 * (1 + np.abs(answers[0]).max()))
