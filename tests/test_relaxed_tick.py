@@ -216,3 +216,40 @@ def test_the_frozen_qp_started_from_the_least_violation_qps_rows_gives_the_same_
             answers.append(result.x)
         for x in answers[1:]:
             np.testing.assert_allclose(x, answers[0], atol=1e-9 * (1 + np.abs(answers[0]).max()))
+
+
+def test_a_met_level_whose_attempt_gives_up_is_answered_by_the_one_qp(monkeypatch):
+    """Every warm-started attempt at the one QP gives up (1 iteration): a tick whose levels can all be
+    met goes to the least-violation QP, which finds them met, and is then answered by the one QP
+    solved with H from the least-violation QP's rows — its rows met exactly (not the frozen QP's
+    answer, whose rows are widened by FREEZE_TOL), the x a solver without that path gives."""
+    from lexstack.runtime.hqp import daqp_backend, solver as solver_module
+    monkeypatch.setattr(daqp_backend, "ONCE_ITERATIONS", 1)
+    relaxed_ticks = []
+    relax = solver_module.relax
+
+    def counted(*args, **kwargs):
+        out = relax(*args, **kwargs)
+        relaxed_ticks.append(out is not None and not out[2])      # the least violation found every level met
+        return out
+    monkeypatch.setattr(solver_module, "relax", counted)
+    rng = np.random.default_rng(3)
+    n, m_hard, m_ineq, m_task = 40, 6, 80, 12
+    A_eq, A_in, A_task = rng.normal(size=(m_hard, n)), rng.normal(size=(m_ineq, n)), rng.normal(size=(m_task, n))
+    x_feasible = rng.normal(size=n)
+    solver = HQPSolver("daqp", backup=None)
+    reference = HQPSolver("clarabel", optimistic=False, backup=None)
+    for tick in range(30):
+        shift = 0.6 * np.sin(0.3 * tick + np.arange(m_ineq))
+        centre = A_in @ x_feasible
+        lb, ub = centre - 0.2 - np.abs(shift), centre + 0.05 + shift * (shift > 0)
+        target = rng.normal(size=m_task) * 3
+        levels = [LevelProblem(A_eq, A_eq @ x_feasible, A_eq @ x_feasible, np.ones(m_hard, bool), True, "hard"),
+                  LevelProblem(A_in, lb, ub, np.zeros(m_ineq, bool), False, "limits"),
+                  LevelProblem(A_task, target, target, np.ones(m_task, bool), False, "task")]
+        got = solver.solve_levels(levels, n)
+        ref = reference.solve_levels(levels, n)
+        assert got.status == "ok" and solver.cascade_ticks == 0
+        assert max(np.abs(violation(lv, got.x)).max() for lv in levels[:2]) <= 1e-9
+        np.testing.assert_allclose(got.x, ref.x, atol=1e-5 * (1 + np.abs(ref.x).max()))
+    assert sum(relaxed_ticks) >= 3, relaxed_ticks
