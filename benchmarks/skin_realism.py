@@ -8,7 +8,10 @@ loops:
   from ``lexstack.load``, the scene from ``lexstack.mujoco.scene``, the readings from
   ``lexstack.mujoco.attach`` on a model posed (not simulated) at each tick's configuration, the
   commanded joint velocities integrated exactly (q ← q + dt·q̇), the same seeded effects
-  (``lexstack.runtime.sensing.CellEffects``) on the readings the controller is given.
+  (``lexstack.runtime.sensing.CellEffects``) on the readings the controller is given. With
+  ``--mean-of N`` the loop hands the controller each cell's mean over its last N readings
+  that were returns (nothing seen when fewer than half of them were): a filter of the loop's
+  own, to measure what averaging buys against noise and costs in lag.
 
 Per run: the closest true distance (the readings before the effects), the ticks on which it was
 more than 5 mm inside the damper's d_min, the statuses, the returns dropped and the final joint
@@ -67,9 +70,20 @@ def run(spec_path: str, scenario_name: str, label: str, noise: float, dropout: f
             "final_joint_error_rad": s.get("final_joint_error_rad")}
 
 
+def mean_of_returns(window: list[np.ndarray]) -> np.ndarray:
+    """Per cell, the mean of the returns (finite readings [m]) in ``window`` (the last readings, each
+    (cells,)), and inf (nothing seen) where fewer than half of them are returns."""
+    stack = np.asarray(window)
+    returns = np.isfinite(stack)
+    count = returns.sum(axis=0)
+    mean = np.where(returns, stack, 0.0).sum(axis=0) / np.maximum(count, 1)
+    return np.where(2 * count >= len(window), mean, np.inf)
+
+
 def run_kinematic(spec_path: str, scenario_name: str, label: str, noise: float, dropout: float,
-                  lag_ticks: int) -> dict:
-    """One row in this script's own kinematic loop (module docstring)."""
+                  lag_ticks: int, mean_of: int = 1) -> dict:
+    """One row in this script's own kinematic loop (module docstring); ``mean_of``: the readings
+    the controller is given are each cell's :func:`mean_of_returns` over its last that many."""
     import mujoco
 
     import lexstack
@@ -92,6 +106,7 @@ def run_kinematic(spec_path: str, scenario_name: str, label: str, noise: float, 
     d_min = damper_d_min(lexstack.load_spec(spec_path))
     ticks = int(round(scenario.duration / dt))
     closest, inside, statuses = np.inf, 0, {"ok": 0, "relaxed": 0, "fallback": 0}
+    windows: dict[str, list[np.ndarray]] = {g: [] for g in cells}
     for k in range(ticks):
         skin.set_state(data, q)                   # the arm is where its commands put it
         true = skin.readings(data)
@@ -99,6 +114,9 @@ def run_kinematic(spec_path: str, scenario_name: str, label: str, noise: float, 
         for g, d in true.items():
             raw = effects[g].apply(np.where(np.isfinite(d), d, NO_HIT), k)
             measured[g] = np.where(raw >= 0, raw, np.inf)
+            if mean_of > 1:
+                windows[g] = (windows[g] + [measured[g]])[-mean_of:]
+                measured[g] = mean_of_returns(windows[g])
         nearest = min(float(d.min()) for d in true.values())
         closest = min(closest, nearest)
         inside += nearest < d_min - INSIDE
@@ -109,6 +127,7 @@ def run_kinematic(spec_path: str, scenario_name: str, label: str, noise: float, 
         q = q + dt * v
     goal = robot.joint_positions(robot.configuration(np.asarray(scenario.trajectory.waypoints[-1].q, dtype=float)))
     return {"scenario": scenario_name.removesuffix(".yaml"), "readings": label, "loop": "kinematic",
+            "mean_of": mean_of,
             "d_min_mm": d_min * 1000, "closest_true_mm": round(closest * 1000, 1),
             "ticks_inside_d_min_5mm": int(inside),
             "min_clearance_mm": None, "contacts": None, "ticks": ticks, "relaxed": statuses["relaxed"],
@@ -123,16 +142,22 @@ def main(argv=None) -> int:
     ap.add_argument("--scenarios", nargs="*", default=list(SCENARIOS))
     ap.add_argument("--loop", choices=("mujoco", "kinematic"), default="mujoco",
                     help="lexstack's MuJoCo simulation, or this script's own kinematic loop")
+    ap.add_argument("--mean-of", type=int, default=1, metavar="N",
+                    help="kinematic loop: give the controller each cell's mean over its last N returns")
     ap.add_argument("--json", help="write the rows here")
     args = ap.parse_args(argv)
+    if args.mean_of < 1 or (args.mean_of > 1 and args.loop != "kinematic"):
+        ap.error("--mean-of N: N >= 1, with --loop kinematic")
     rows = []
     print("| scenario | readings | closest true distance | ticks > 5 mm inside d_min | min clearance | contacts "
           "| statuses | returns dropped | final joint error |")
     print("|---|---|---|---|---|---|---|---|---|")
     for scenario_name in args.scenarios:
         for label, noise, dropout, lag in EFFECTS:
-            r = (run_kinematic if args.loop == "kinematic" else run)(args.spec, scenario_name, label, noise, dropout,
-                                                                     lag)
+            if args.loop == "kinematic":
+                r = run_kinematic(args.spec, scenario_name, label, noise, dropout, lag, args.mean_of)
+            else:
+                r = run(args.spec, scenario_name, label, noise, dropout, lag)
             rows.append(r)
             ok = r["ticks"] - r["relaxed"] - r["fallback"]
             statuses = f"{ok} ok, {r['relaxed']} relaxed, {r['fallback']} fallback"
@@ -141,7 +166,8 @@ def main(argv=None) -> int:
                   f"| {r['final_joint_error_rad']:.4f} rad |", flush=True)
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"spec": args.spec, "loop": args.loop, "inside_mm": INSIDE * 1000, "rows": rows}, f, indent=1)
+            json.dump({"spec": args.spec, "loop": args.loop, "mean_of": args.mean_of, "inside_mm": INSIDE * 1000,
+                       "rows": rows}, f, indent=1)
     return 0
 
 

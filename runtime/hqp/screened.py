@@ -70,8 +70,8 @@ class ScreenedQP:
         SCREEN_HOLD solves. ``once``: a warm-started solve that does not end at an optimum gives
         None at once (:class:`WarmStart`), the memory kept. ``structure``: what the rows are (the
         tick problem's structure); None names no structure, and nothing is kept for the next solve.
-        ``guess``: multipliers of all m rows (DAQP's sign) to start from in place of the last solve's;
-        the rows it makes active are held too."""
+        ``guess``: multipliers of all m rows (DAQP's sign) to start from in place of the last solve's
+        (on the rows the screening holds)."""
         m = A.shape[0]
         self.solves = 0
         self.gave_up = False
