@@ -174,21 +174,23 @@ class HQPSolver:
         proving the one QP infeasible costs more (~1 ms on Talos) than the least-violation QP, and when
         that finds every level met the one QP follows as on any tick — the same QP either way."""
         if self._relaxed_last:
-            return self._relaxed_qp(problem, t0, proven=False)
+            return self._relaxed_qp(problem, t0, proven=False, attempted=False)
         fast, solves = self._single_qp(problem, t0, once=True)
         if fast is None and solves:
             # the one QP was tried and is infeasible (or its warm start ended nowhere, which on Talos is
             # how a relaxed tick shows: proving it costs DAQP ~2 ms): the least-violation QP tells
-            fast, more = self._relaxed_qp(problem, t0, proven=self._proved_infeasible)
+            fast, more = self._relaxed_qp(problem, t0, proven=self._proved_infeasible, attempted=True)
             solves += more
         return fast, solves
 
-    def _relaxed_qp(self, problem: TickProblem, t0: float, proven: bool) -> tuple[HQPResult | None, int]:
+    def _relaxed_qp(self, problem: TickProblem, t0: float, proven: bool,
+                    attempted: bool) -> tuple[HQPResult | None, int]:
         """The relaxed tick in two QPs (:mod:`.relaxed`): the least violation of the level that cannot
         be met, then the one QP with it frozen there (with H: in least-distance form the frozen rows'
         thin band reads as infeasible); the one QP as it is when every level is met, or when the
         verdict "not met" is uncertain and the one QP was not ``proven`` infeasible this tick — it then
-        decides; (None, its QPs) when the cascade must decide."""
+        decides; (None, its QPs) when the cascade must decide. ``attempted``: the one QP's warm-started
+        attempt was made this tick and ended without an answer (it is not made again)."""
         if not self._shape(problem).shape_ok or self.cascade.backend.exact_semidefinite(problem.n):
             # small problems: the cascade is exact there, in n variables — the least violation's QP has
             # one more per row of the relaxed level (a UR5 with 320 skin cells: 0.6 s a tick)
@@ -200,10 +202,14 @@ class HQPSolver:
             return None, solves
         if not frozen[2] or (self.least_violation.uncertain and not proven):
             # every level met, or an uncertain "not met": one warm-started attempt at the one QP as on
-            # any tick (once). Proving it infeasible from that start costs DAQP 2-6 ms on Talos (a
-            # level met only within MET: 3.8 ms, the worst tick of a noisy robust replay).
-            result, more = self._single_qp(problem, t0, once=True)
-            solves += more
+            # any tick (once), unless this tick made it already — a second from where the first gave
+            # up ended without an answer again on 12 of 14 such ticks of a noisy replay (0.2-1.2 ms
+            # each). Proving it infeasible from that start costs DAQP 2-6 ms on Talos (a level met
+            # only within MET: 3.8 ms, the worst tick of a noisy robust replay).
+            result = None
+            if not attempted:
+                result, more = self._single_qp(problem, t0, once=True)
+                solves += more
             if result is None and not frozen[2] and not self._proved_infeasible:
                 # every level met and the attempt gave up: the one QP with H from the rows the least-
                 # violation QP held active; infeasible there, the level is met only within MET and
