@@ -66,26 +66,23 @@ def is_definite(H: np.ndarray, ratio: float = 1e-10) -> bool:
     return bool(d.size == 0 or d.min() ** 2 > ratio * d.max() ** 2)
 
 
-def bounding(A: np.ndarray, lb: np.ndarray, ub: np.ndarray, eq: np.ndarray) -> tuple:
-    """(A, lb, ub, eq) without the rows that bound nothing (both bounds infinite: a skin cell that sees
-    nothing), the arrays themselves when every row bounds something. A dense solver's setup grows with
-    its rows: a 1,000-cell skin with a 5-ray cone per cell has 5,000 damper rows, ~850 of them finite."""
-    keep = bounds_something(lb, ub)
-    if keep.all():
-        return A, lb, ub, eq
-    return A[keep], lb[keep], ub[keep], eq[keep]
-
-
-def bounds_something(lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
-    """Per row, whether one of its bounds is finite (the rows :func:`bounding` keeps)."""
+def bounding(A: np.ndarray, lb: np.ndarray, ub: np.ndarray, eq: np.ndarray,
+             per_row: np.ndarray | None = None) -> tuple:
+    """(A, lb, ub, eq, per_row) without the rows that bound nothing (both bounds infinite: a skin cell
+    that sees nothing), the arrays themselves when every row bounds something; ``per_row`` (one value
+    a row, e.g. a warm start's multipliers, or None) is selected with them. A dense solver's setup
+    grows with its rows: a 1,000-cell skin with a 5-ray cone per cell has 5,000 damper rows, ~850 of
+    them finite."""
     keep = lb > -INF
     keep |= ub < INF
-    return keep
+    if keep.all():
+        return A, lb, ub, eq, per_row
+    return A[keep], lb[keep], ub[keep], eq[keep], None if per_row is None else per_row[keep]
 
 
 def prune(level: LevelProblem) -> LevelProblem:
     """Drop rows that constrain nothing (both bounds infinite)."""
-    keep = bounds_something(level.lb, level.ub)
+    keep = (level.lb > -INF) | (level.ub < INF)
     if keep.all():
         return level
     return LevelProblem(level.A[keep], level.lb[keep], level.ub[keep], level.eq[keep], level.hard, level.name)

@@ -23,7 +23,7 @@ from lexstack.runtime.hqp.available import make_backend
 from lexstack.runtime.hqp.backends import QPBackend, QPError, WarmStart
 from lexstack.runtime.hqp.cascade import Cascade
 from lexstack.runtime.hqp.relaxed import MET, LeastViolation, relax
-from lexstack.runtime.hqp.rows import LevelProblem, bounding, bounds_something, prune, violation
+from lexstack.runtime.hqp.rows import LevelProblem, bounding, prune, violation
 from lexstack.runtime.hqp.screened import SCREEN_MIN_ROWS, SCREEN_MIN_VARIABLES, ScreenedQP, solve_one
 
 
@@ -278,10 +278,8 @@ class HQPSolver:
             if screened:
                 x = self.screened.solve(self.backend, H, f, A, lb, ub, eq, factor, once, problem.structure, guess)
             else:
-                kept = bounding(A, lb, ub, eq)
-                start = None
-                if guess is not None:
-                    start = WarmStart(None, guess if kept[0] is A else guess[bounds_something(lb, ub)])
+                *kept, guessed = bounding(A, lb, ub, eq, guess)
+                start = None if guessed is None else WarmStart(None, guessed)
                 x = solve_one(self.backend, H, f, *kept, factor=factor, start=start)
             # infeasible by the backend's verdict, not a warm start given up on
             self._proved_infeasible = x is None and not (screened and self.screened.gave_up)
