@@ -483,6 +483,10 @@ class VelocityDamper(Task):
                        "cell, thesis eq. 2.10), or every direction it casts a ray along (a row each: the normal "
                        "and the cone's rays, for cells whose reading may come from anywhere in their cone)",
                        choices=("normal", "rays"), default="normal")
+    unseen_speed: float | None = param("quantity", "bound a cell's approach along its rows by this speed while it "
+                                       "sees nothing (default: no bound, thesis eq. 2.10): what it may have coming "
+                                       "that it cannot see yet, beyond its range or behind its lag",
+                                       dim=u.SPEED, minimum=0.0, default=None, example="0.1 m/s")
 
     def check(self, level, declared, rep) -> None:
         sensors = list(declared.get("sensors", ()))

@@ -15,7 +15,9 @@ slide so that a ray 22.5° off the normal closes in at 6 mm/s while the normal b
 1.7 mm/s (the UR5 ring on ur5-test2: perfect readings 17 mm inside d_min). It costs a row per ray
 (5,000 for 1,000 cells of 5 rays; the rows of cells that see nothing are dropped before the QP,
 but more rows are tight at once and more ticks relax). A cell that sees
-nothing (distance +inf, or not less than its range) gives inactive rows (ub = +inf).
+nothing (distance +inf, or not less than its range) gives inactive rows (ub = +inf), or with
+``unseen_speed`` V rows u_ikᵀ J_i q̇ ≤ V: whatever it may have coming that it cannot see yet (beyond
+its range, behind its lag, lost to noise) is met at no more than V.
 
 Moving obstacles (``obstacle_speed`` > 0): the reading changes by the robot's motion,
 −u_ikᵀ J_i q̇, and by the obstacle's own, ḋ_obs,i. Asking the total rate to obey the
@@ -61,6 +63,7 @@ def _directions(task: S.VelocityDamper, directions: ca.DM) -> ca.DM:
 
 def lower(task: S.VelocityDamper, ctx: LoweringContext) -> Rows:
     rows_A, ub, names = [], [], []
+    unseen = ca.inf if task.unseen_speed is None else task.unseen_speed
     for group in task.sensors:
         cells = ctx.cells[group]
         d = ctx.readings(group)
@@ -80,7 +83,7 @@ def lower(task: S.VelocityDamper, ctx: LoweringContext) -> Rows:
             bound = task.gain * (di - task.d_min)
             if approach is not None:
                 bound = bound + approach[cell.index]
-            bound = ca.if_else(di < cell.range, bound, ca.inf)
+            bound = ca.if_else(di < cell.range, bound, unseen)
             rows_A.append(directions @ J)                # k × nv: each direction's approach rate
             for k in range(directions.shape[0]):
                 ub.append(bound)
