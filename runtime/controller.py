@@ -180,6 +180,7 @@ class Controller:
         self._nq, self._nv = robot.nq, robot.nv
         self._last_level = max((i for i, lv in enumerate(compiled.levels) if not lv.hard), default=-1)
         self._damper_rows = damper_rows(compiled.levels)
+        self._row_name_arrays: dict[int, np.ndarray] = {}     # per level index: its row names (_row_names)
         self.counters: dict[str, int] = dict.fromkeys(COUNTERS, 0)
         self.references: References | None = None
         self._last_torque: np.ndarray | None = None
@@ -457,14 +458,24 @@ class Controller:
         return jrefs
 
     def _relaxed_rows(self, rows: list[LevelRows], x: np.ndarray) -> tuple[str, ...]:
-        names = []
+        """The names of the rows above the last level that x misses by more than RELAXED_TOL."""
+        names: list[str] = []
         for li, (lv, r) in enumerate(zip(self.compiled.levels, rows)):
             if li == self._last_level or r.A.shape[0] == 0:
                 continue
             ax = r.A @ x
-            w = np.maximum(ax - r.ub, 0) + np.maximum(r.lb - ax, 0)
-            names += [lv.row_names[i] for i in np.nonzero(w > RELAXED_TOL)[0]]
+            missed = np.flatnonzero(np.maximum(ax - r.ub, r.lb - ax) > RELAXED_TOL)
+            if missed.size:
+                # a 1,000-cell skin's relaxed tick misses hundreds of rows: one gather, not a loop
+                names.extend(self._row_names(li)[missed].tolist())
         return tuple(names)
+
+    def _row_names(self, level: int) -> np.ndarray:
+        """The names of a compiled level's rows as an array (made once per level)."""
+        table = self._row_name_arrays.get(level)
+        if table is None:
+            table = self._row_name_arrays[level] = np.array(self.compiled.levels[level].row_names, dtype=object)
+        return table
 
     def fallback_command(self, q: np.ndarray) -> np.ndarray:
         """The documented safe command (see the module docstring)."""

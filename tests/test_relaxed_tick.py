@@ -159,9 +159,9 @@ def test_a_level_met_only_within_met_is_frozen_not_cascaded():
 @pytest.mark.parametrize("name", ["robust", "balance"])
 def test_an_unrefined_violation_costs_one_bounded_attempt(name, monkeypatch):
     """With the refinement unable to finish (1 iteration), every relaxed Talos tick's verdict "not
-    met" is uncertain: on the tick after a relaxed one (nothing proven infeasible yet) the one QP as
-    it is may then be tried only once from its warm start (a proof of infeasibility costs DAQP
-    milliseconds), and when that attempt does not settle the tick the
+    met" is uncertain: on a tick the predictor calls relaxed (the least violation first, nothing
+    proven infeasible yet) the one QP as it is may then be tried only once from its warm start (a
+    proof of infeasibility costs DAQP milliseconds), and when that attempt does not settle the tick the
     level is frozen at the first QP's violation — the rows above it met, the level no better than
     the least violation known and no worse than the first QP found."""
     from lexstack.runtime.hqp import relaxed, solver as solver_module
@@ -182,9 +182,11 @@ def test_an_unrefined_violation_costs_one_bounded_attempt(name, monkeypatch):
         rows = tuple(np.concatenate([getattr(lv, f) for lv in above]) for f in ("A", "lb", "ub", "eq"))
         w_first = first.solve(solver.backend, rows, levels[balance], balance)
         solver.solve_levels(levels, n)
-        # the tick after a relaxed one starts with the least violation, nothing proven infeasible
+        # a tick the predictor calls relaxed starts with the least violation, nothing proven infeasible
+        solver.predictor.threshold = -np.inf
         attempts.clear()
         result = solver.solve_levels(levels, n)
+        assert solver.predictor.predicted
         assert solver.least_violation.unrefined >= 2 and solver.cascade_ticks == 0
         assert attempts and all(once for as_is, once in attempts if as_is), attempts
         assert result.status == "relaxed"

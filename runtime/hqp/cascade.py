@@ -115,12 +115,14 @@ class Cascade:
         self.solves = 0
         self.violated_set = ViolatedSet(backend)
 
-    def solve(self, levels: list[LevelProblem], n: int):
-        """The hierarchy's solution over ``levels`` (rows that bound nothing already dropped)."""
+    def solve(self, levels: list[LevelProblem], n: int, trial: bool = True):
+        """The hierarchy's solution over ``levels`` (rows that bound nothing already dropped).
+        ``trial`` False: the optimistic QP of the last soft level with every inequality level above it
+        held hard is known to be infeasible (the caller solved that very QP this tick): not tried."""
         self.solves = 0
-        return self._cascade(levels, n)
+        return self._cascade(levels, n, trial)
 
-    def _cascade(self, levels: list[LevelProblem], n: int):
+    def _cascade(self, levels: list[LevelProblem], n: int, trial: bool = True):
         feas = Feasible(n)
         pending: list[LevelProblem] = []
         x = None
@@ -135,11 +137,14 @@ class Cascade:
             if self.optimistic and k != last_soft and not level.eq.any():
                 pending.append(level)
                 continue
-            trial = feas.copy()
-            for p in pending:
-                trial.add_inequalities(p.A, p.lb, p.ub)
             is_last = k == last_soft
-            sol = self._level(level, trial, is_last)
+            if pending and is_last and not trial:
+                sol = None
+            else:
+                held = feas.copy()
+                for p in pending:
+                    held.add_inequalities(p.A, p.lb, p.ub)
+                sol = self._level(level, held, is_last)
             if sol is None and pending:
                 for p in pending:
                     solp = self._level(p, feas, False)
@@ -256,6 +261,10 @@ class Cascade:
         off = level.A @ x0
         lb, ub = level.lb - off, level.ub - off
         slack = level.eq | (lb > 0.0) | (ub < 0.0)          # what y = 0 misses
+        if not last and not slack.any() and (Ai.shape[0] == 0 or (li.max() <= 0.0 and ui.min() >= 0.0)):
+            # y = 0 meets the level and the set it is solved in: its least violation is 0, met at x0 (a
+            # level above the last needs no particular minimiser; UR5: the joint limits at rest)
+            return x0.copy(), np.zeros(m)
         if int(slack.sum()) > r:
             # more rows to relax than variables (a skin whose cells see an obstacle inside d_min): the
             # same least violation as a least-squares problem in y alone over the violated rows

@@ -22,6 +22,7 @@ from lexstack.compiler.tick_problem import TickProblem
 from lexstack.runtime.hqp.available import make_backend
 from lexstack.runtime.hqp.backends import QPBackend, QPError, WarmStart
 from lexstack.runtime.hqp.cascade import Cascade
+from lexstack.runtime.hqp.predictor import RelaxedPredictor
 from lexstack.runtime.hqp.relaxed import MET, LeastViolation, relax
 from lexstack.runtime.hqp.rows import LevelProblem, bounding, prune, violation
 from lexstack.runtime.hqp.screened import SCREEN_MIN_ROWS, SCREEN_MIN_VARIABLES, ScreenedQP, solve_one
@@ -83,8 +84,10 @@ class HQPSolver:
                                if backup is not None and backup != main.name else None)
         self.screened = ScreenedQP()
         self.least_violation = LeastViolation()
-        self._relaxed_last = False                 # the last tick relaxed (which QP comes first: _fast)
+        #: which QP a tick tries first, the one QP or the least violation (:mod:`.predictor`)
+        self.predictor = RelaxedPredictor()
         self._proved_infeasible = False            # the last one-QP attempt ended in the backend's "infeasible"
+        self._one_qp_infeasible = False            # this tick's one QP, with its own bounds, was proved infeasible
         self.backup_solves = 0       # solves the main backend failed and the backup cascade solved
         self.cascade_ticks = 0       # solves that went through the cascade
         self._shape_memo: _OneQPShape | None = None
@@ -117,8 +120,8 @@ class HQPSolver:
         kept state may be what made it raise."""
         self.screened.forget()
         self.least_violation.forget()
+        self.predictor.forget()
         self._shape_memo = None
-        self._relaxed_last = False
 
     def solve(self, problem: TickProblem) -> HQPResult:
         """The hierarchy's solution of one tick's ``problem`` (a compiled stack's evaluator's
@@ -129,16 +132,17 @@ class HQPSolver:
         t0 = time.perf_counter()
         solves = 0              # QPs so far: the one-QP attempt's count too when the cascade follows
         levels, n = problem.levels, problem.n
+        self._one_qp_infeasible = False
         if self.optimistic:
             fast, solves = self._fast(problem, t0)
             if fast is not None:
-                self._relaxed_last = fast.status is HQPStatus.RELAXED
                 return fast
-        self._relaxed_last = False
         pruned = [prune(lv) for lv in levels]
         self.cascade_ticks += 1
         try:
-            x, stall, msg = self.cascade.solve(pruned, n)
+            # the cascade's optimistic first QP at the last level is the one QP itself: not tried again
+            # when this tick proved that infeasible
+            x, stall, msg = self.cascade.solve(pruned, n, trial=not self._one_qp_infeasible)
             solves += self.cascade.solves
         except QPError as exc:
             solves += self.cascade.solves
@@ -147,7 +151,7 @@ class HQPSolver:
             # the whole cascade again on the backup backend (a QP failure is rare: cycling or
             # iteration limits of the active set); counted so a run reports it
             try:
-                x, stall, msg = self.backup_cascade.solve(pruned, n)
+                x, stall, msg = self.backup_cascade.solve(pruned, n, trial=not self._one_qp_infeasible)
             except QPError as exc2:
                 return self._failed(t0, solves + self.backup_cascade.solves,
                                     f"{exc}; backup {self.backup.name}: {exc2}", FailureReason.QP_ERROR)
@@ -170,17 +174,27 @@ class HQPSolver:
 
     def _fast(self, problem: TickProblem, t0: float) -> tuple[HQPResult | None, int]:
         """The one QP, or the relaxed tick's two (:mod:`.relaxed`) when it is infeasible; (None, the QPs
-        tried) when the cascade must decide. After a relaxed tick the least violation comes first:
-        proving the one QP infeasible costs more (~1 ms on Talos) than the least-violation QP, and when
-        that finds every level met the one QP follows as on any tick — the same QP either way."""
-        if self._relaxed_last:
-            return self._relaxed_qp(problem, t0, proven=False, attempted=False)
-        fast, solves = self._single_qp(problem, t0, once=True)
-        if fast is None and solves:
-            # the one QP was tried and is infeasible (or its warm start ended nowhere, which on Talos is
-            # how a relaxed tick shows: proving it costs DAQP ~2 ms): the least-violation QP tells
-            fast, more = self._relaxed_qp(problem, t0, proven=self._proved_infeasible, attempted=True)
-            solves += more
+        tried) when the cascade must decide. The least violation comes first when the predictor
+        (:mod:`.predictor`) expects the tick to relax: proving the one QP infeasible costs more than
+        the least-violation QP, and when that finds every level met the one QP follows as on any
+        tick — the same QP either way."""
+        predictor = self.predictor
+        if predictor.predicts(problem):
+            fast, solves = self._relaxed_qp(problem, t0, proven=False, attempted=False)
+            attempted = False
+        else:
+            fast, solves = self._single_qp(problem, t0, once=True)
+            attempted = solves > 0
+            if fast is None and solves:
+                # the one QP was tried and is infeasible (or its warm start ended nowhere, which on
+                # Talos is how a relaxed tick shows: proving it costs DAQP ~2 ms): the least-violation
+                # QP tells
+                fast, more = self._relaxed_qp(problem, t0, proven=self._proved_infeasible, attempted=True)
+                solves += more
+                if fast is not None:
+                    fast.qp_solves = solves         # the attempt's QPs too
+        predictor.learn(problem, None if fast is None else fast.x,
+                        fast is not None and fast.status is HQPStatus.RELAXED, attempted)
         return fast, solves
 
     def _relaxed_qp(self, problem: TickProblem, t0: float, proven: bool,
@@ -283,6 +297,8 @@ class HQPSolver:
                 x = solve_one(self.backend, H, f, *kept, factor=factor, start=start)
             # infeasible by the backend's verdict, not a warm start given up on
             self._proved_infeasible = x is None and not (screened and self.screened.gave_up)
+            if bounds is None and self._proved_infeasible:
+                self._one_qp_infeasible = True
         except QPError:
             # what the screened QP kept (its rows, its warm start) may be what failed: the next
             # QP of this tick or the next tick starts cold

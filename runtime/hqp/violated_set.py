@@ -6,12 +6,16 @@ from __future__ import annotations
 import numpy as np
 
 from lexstack.runtime.hqp.backends import QPBackend
-from lexstack.runtime.hqp.rows import is_definite
 
 #: rounds of the violated-set least squares before the slack form decides
 VIOLATED_SET_ROUNDS = 20
 #: the line search stops halving a step here (then takes it as it is)
 LINE_SEARCH_MIN = 1e-3
+#: a round's least squares is definite when its smallest eigenvalue exceeds this part of its largest
+#: (the Cholesky test of rows.is_definite, on eigenvalues); smaller ones span its minimisers' set
+DEFINITE_RATIO = 1e-10
+#: how far outside a feasible-set row the least-norm minimiser may lie and still be taken
+INSIDE_TOL = 1e-12
 
 
 class ViolatedSet:
@@ -41,7 +45,8 @@ class ViolatedSet:
         seen: list[bytes] = []
         sets: list[tuple[np.ndarray, np.ndarray]] = []
         at = np.zeros(Z.shape[1])            # the current point y (y = 0: x0), feasible
-        cost = self.cost(AZ, lb, ub, eq, at, eps, feas)
+        v_at = np.zeros(AZ.shape[0])         # its rows AZ y (each point's rows are evaluated once)
+        cost = self.cost_of(v_at, lb, ub, eq, at, eps, feas)
         for _ in range(VIOLATED_SET_ROUNDS):
             key = violated.tobytes() + upper.tobytes()
             if key in seen:
@@ -51,22 +56,25 @@ class ViolatedSet:
             y = self._squares(Ai, li, ui, AZ, lb, ub, eq, violated, upper, eps, feas, last)
             if y is None:
                 return None
-            above, below = _outside(AZ @ y, lb, ub)
+            v = AZ @ y
+            above, below = _outside(v, lb, ub)
             now = eq | above | below
             if np.array_equal(now, violated) and np.array_equal(above & ~eq, upper & now & ~eq):
                 return x0 + Z @ y
             # a full step can overshoot (the least squares of a few rows ignores the rest, which it
-            # then violates: 2 rows, then 1,505 on a 1,000-cell ring): halve it until F decreases
-            step, new_cost = 1.0, self.cost(AZ, lb, ub, eq, y, eps, feas)
+            # then violates: 2 rows, then 1,505 on a 1,000-cell ring): halve it until F decreases. The
+            # rows are linear in y: along the step they are v_at + t (v − v_at)
+            step, new_cost = 1.0, self.cost_of(v, lb, ub, eq, y, eps, feas)
             while new_cost > cost and step > LINE_SEARCH_MIN:
                 step *= 0.5
-                new_cost = self.cost(AZ, lb, ub, eq, at + step * (y - at), eps, feas)
+                new_cost = self.cost_of(v_at + step * (v - v_at), lb, ub, eq, at + step * (y - at), eps, feas)
             if step < 1.0:
                 self.short_steps += 1
                 y = at + step * (y - at)
-                above, below = _outside(AZ @ y, lb, ub)
+                v = v_at + step * (v - v_at)
+                above, below = _outside(v, lb, ub)
                 now = eq | above | below
-            at, cost = y, new_cost
+            at, v_at, cost = y, v, new_cost
             violated, upper = now, above
         return None
 
@@ -74,7 +82,11 @@ class ViolatedSet:
     def cost(AZ, lb, ub, eq, y, eps, feas) -> float:
         """F(y) = ½‖(AZ y − b)_V(y)‖² + ½ε‖x0 + Z y‖²: the objective the least squares of
         :meth:`_squares` takes at y, over the rows y violates (equality rows from either side)."""
-        v = AZ @ y
+        return ViolatedSet.cost_of(AZ @ y, lb, ub, eq, y, eps, feas)
+
+    @staticmethod
+    def cost_of(v, lb, ub, eq, y, eps, feas) -> float:
+        """:meth:`cost` at y from its rows v = AZ y."""
         over = np.maximum(np.maximum(v - ub, lb - v), 0.0)
         over[eq] = np.abs(v - lb)[eq]
         value = 0.5 * float(over @ over)
@@ -86,17 +98,28 @@ class ViolatedSet:
     def _squares(self, Ai, li, ui, AZ, lb, ub, eq, violated, upper, eps, feas, last):
         """y minimising the least squares of the rows ``violated`` (each toward the bound ``upper``
         names, equalities toward theirs; + ½ε‖x‖² on the last level) over the feasible set; None when
-        the backend finds none."""
+        the backend finds none. The least squares' own least-norm minimiser first: when it lies in
+        the feasible set it is a minimiser there (the one a proximal solve from 0 converges to), and no
+        QP is needed (UR5: the joint limits rarely hold a round's answer)."""
         Z, x0 = feas.Z, feas.x0
         r = Z.shape[1]
         b = np.where(eq | ~upper, lb, ub)[violated]
         AV = AZ[violated]
-        H = AV.T @ AV + eps * np.eye(r)
+        H = AV.T @ AV
+        if eps:
+            H += eps * np.eye(r)
         f = -AV.T @ b
         if eps:
             f = f + eps * (Z.T @ x0)
+        values, vectors = np.linalg.eigh(H)
+        top = float(values[-1]) if values.size else 0.0
+        definite = values.size == 0 or float(values[0]) > DEFINITE_RATIO * top
+        kept = values > DEFINITE_RATIO * top
+        y = vectors[:, kept] @ ((vectors[:, kept].T @ -f) / values[kept])
+        if Ai.shape[0] == 0 or (np.all(Ai @ y >= li - INSIDE_TOL) and np.all(Ai @ y <= ui + INSIDE_TOL)):
+            return y
         self.solves += 1
-        y, ok = self.backend.solve(H, f, Ai, li, ui, np.zeros(Ai.shape[0], bool), definite=last or is_definite(H))
+        y, ok = self.backend.solve(H, f, Ai, li, ui, np.zeros(Ai.shape[0], bool), definite=last or definite)
         return y if ok else None
 
     def _union(self, Ai, li, ui, AZ, lb, ub, eq, cycle, eps, feas, last):
