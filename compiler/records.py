@@ -250,65 +250,6 @@ class FrameQuantity(TickInput):
 
 
 @dataclass(frozen=True)
-class SupportPolygon(TickInput):
-    """Half-planes ``B`` x ≤ ``b`` (outward unit normals, world xy, padded to ``rows`` with
-    (0, +inf)) of the convex hull of the contacts' corners, shrunk by ``margin`` [m]; ``z`` is
-    the support height [m]. ``frames`` and ``corners`` (contact frame, m) per contact."""
-
-    label: str
-    frames: tuple[str, ...]
-    corners: tuple[tuple[tuple[float, float, float], ...], ...]
-    margin: float
-    rows: int
-    what: str
-
-    def frames_read(self):
-        return self.frames
-
-    def value(self, t):
-        return self.reader(t.frame_ids)(t)
-
-    def reader(self, frame_ids):
-        index = ("B", "b", "z").index(self.what)
-        key = ("polygon", self.label)
-
-        def read(t):
-            polygon = t.cache.get(key)
-            if polygon is None:
-                polygon = t.cache[key] = self._compute(t)
-            return polygon[index]
-        return read
-
-    def _compute(self, t):
-        key = ("polygon", self.label)
-        memo = t.memo.get(key)
-        if memo is None or memo[0] is not t.data:
-            # per contact: its corners (k, 3), its frame's position and rotation where pinocchio keeps
-            # them (views of the data, updated in place by every tick's kinematics) and the rows of a
-            # (K, 3) array of every contact's corners where they go; kept with the controller's data
-            contacts, start = [], 0
-            for f, c in zip(self.frames, self.corners):
-                corners = np.asarray(c, dtype=float).reshape(-1, 3)
-                pose = t.data.oMf[t.frame_ids[f]]
-                contacts.append((corners, pose.translation, pose.rotation, slice(start, start + len(corners))))
-                start += len(corners)
-            memo = (t.data, contacts)
-            t.memo[key] = memo
-        contacts = memo[1]
-        pts = np.empty((contacts[-1][3].stop if contacts else 0, 3))      # the corners in the world
-        for corners, p, R, rows in contacts:
-            block = pts[rows]
-            np.dot(corners, R.T, out=block)
-            block += p
-        # every tick, exactly: a memo that reused the polygon while the corners stayed within
-        # 0.1 mm changed the command (the sole wrenches by up to 116 N on the recorded balance-test2
-        # states); two soles' hull takes 9.5 µs and its half-planes 14.4 µs with it (idle host)
-        xy = pts.tolist()                                  # the hull runs on Python floats
-        B, b = support_polygon(xy, self.margin, self.rows)
-        return B, b, np.array([pts[:, 2].mean()])
-
-
-@dataclass(frozen=True)
 class UncertainLinks(TickInput):
     """For a robust capture-point task, per uncertain link (pinocchio ``joints``), from the
     controller's model: masses ``m`` (1×L) [kg], CoMs ``c`` (3×L, link frame) [m], and the mass
@@ -426,7 +367,7 @@ class ObstacleApproach(TickInput):
 
 
 RECORDS = {cls.__name__: cls for cls in (StateInput, SensorReadings, JointReference, TargetPose, InitialCom,
-                                         ModelTerm, FrameQuantity, SupportPolygon, UncertainLinks,
+                                         ModelTerm, FrameQuantity, UncertainLinks,
                                          PreviousSolution, LastCommand, ObstacleApproach)}
 
 

@@ -37,13 +37,14 @@ from .stack_records import (ContactRecord, CycleRecord, PlannedRecord, PostureRe
                             TrajectoryRecord, WaypointRecord, contact_from_json, record_to_json, reference_from_json)
 from .tick_problem import OutputLayout, TickProblem
 
-FORMAT_VERSION = 17     # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
+FORMAT_VERSION = 18     # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
 #                         7: a planned reference's ahead; 8: contacts held as one wrench; 9: an input per parameter;
 #                         10: the inverse Cholesky factor of the last level's objective, and a flat
 #                         function of the rows' non-constant entries only; 11: the least-distance
 #                         linear term −R⁻ᵀLᵀb; 12: the monitored rows of a task and their unit; 13: command limits
 #                         16: references and contacts saved as typed records (compiler/stack_records.py)
 #                         17: a damper's obstacle-approach record holds its group's margin
+#                         18: the support polygon is computed in the compiled function (no B, b, z parameters)
 
 
 class CompiledStackError(LexstackError, ValueError):

@@ -3,8 +3,43 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 
 from lexstack.compiler.inputs import TickInputs
+from lexstack.compiler.records import support_polygon
+from lexstack.dsl import load_spec
+
+
+def polygon_at(compiled, model, q, label: str, spec=None):
+    """(B (E×2), b (E), z) of capture-point task ``label``'s support polygon at q, computed here:
+    its contacts' corners where pinocchio's frame placements put them (``model``), their convex
+    hull by the monotone chain of lexstack.compiler.records (the compiled function builds the same
+    polygon in its own code: tests/test_support_polygon.py) shrunk by the task's margin, and their
+    mean height. The support and the margin are the task's in ``spec`` (a dsl Spec; None: the
+    bundled Talos robust stack's, which every Talos variant of these tests shares)."""
+    if spec is None:
+        spec = _talos_spec()
+    task = next(t for _, t in spec.tasks() if getattr(t, "label", None) == label)
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    corners = []
+    for name in task.support:
+        contact = spec.contact(name)
+        placement = data.oMf[model.getFrameId(contact.frame)]
+        corners += [placement.act(np.asarray(c, dtype=float)) for c in contact.corners]
+    pts = np.array(corners)
+    B, b = support_polygon(pts[:, :2], task.margin, len(pts))
+    return B, b, float(pts[:, 2].mean())
+
+
+_specs: dict = {}
+
+
+def _talos_spec():
+    if "talos" not in _specs:
+        from conftest import SPECS
+        _specs["talos"] = load_spec(SPECS / "talos_robust.stack.yaml")
+    return _specs["talos"]
 
 
 def row_bounds(compiled, robot, model, q, v, dv, last_dv=None):
@@ -22,8 +57,7 @@ def row_bounds(compiled, robot, model, q, v, dv, last_dv=None):
     A, lb, ub = (r[task.start:task.stop] for r in (rows[li].A, rows[li].lb, rows[li].ub))
     x = np.zeros(compiled.n)
     x[:robot.nv] = dv
-    B, b = values[f"{task.label}_B"], values[f"{task.label}_b"]
-    z = float(np.ravel(values[f"{task.label}_z"])[0])
+    B, b, z = polygon_at(compiled, model, q, task.label)
     E = B.shape[0]
     finite = np.isfinite(b)
     with np.errstate(invalid="ignore"):

@@ -15,6 +15,7 @@ from lexstack.compiler.stack import compile_spec
 from lexstack.dsl import load_spec
 from lexstack.runtime.hqp import HQPSolver, LevelProblem, violation
 
+from capture_point_rows import polygon_at
 from conftest import SPECS
 
 #: the default friction pyramid's faces are μ cos(π/4): its edges lie on the cone (friction_cone fit inscribed)
@@ -96,7 +97,7 @@ def test_robust_capture_point_rows_cover_every_parameter_in_the_polytopes(seed, 
             N += m * data.oMi[j].act(lever)
             D += m
         c_true = N / D
-        B = ti.last_values["capture_point_B"]
+        B = polygon_at(c["robust"], model, q, "capture_point")[0]
         # the true row: the classic bound with the true CoM in place of the nominal one
         ub_true = ub_c + B @ (c_nom[:2] - c_true[:2])
         finite = np.isfinite(ub_true)

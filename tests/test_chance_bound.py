@@ -23,7 +23,7 @@ from lexstack.compiler.stack import compile_spec
 from lexstack.dsl import load_spec, parse_spec
 from lexstack.dsl.errors import SourceText, SpecError
 
-from capture_point_rows import row_bounds
+from capture_point_rows import polygon_at, row_bounds
 from conftest import SPECS
 
 _cache: dict = {}
@@ -77,7 +77,7 @@ def bound_of(compiled, robot, model, q, v):
     rows = compiled.evaluate(values)
     li, task = next((li, t) for li, lv in enumerate(compiled.levels) for t in lv.tasks if t.kind == "capture_point")
     ub = rows[li].ub[task.start:task.stop]
-    B, b, z = values[f"{task.label}_B"], values[f"{task.label}_b"], float(np.ravel(values[f"{task.label}_z"])[0])
+    B, b, z = polygon_at(compiled, model, q, task.label)
     data = model.createData()
     pin.computeAllTerms(model, data, q, v)
     c, J, dJv = data.com[0], data.Jcom, data.acom[0]

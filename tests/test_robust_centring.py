@@ -24,6 +24,7 @@ from lexstack.compiler.stack import ModelMismatchError, compile_spec
 from lexstack.dsl import load_spec, parse_spec
 from lexstack.dsl.errors import SourceText
 
+from capture_point_rows import polygon_at
 from conftest import SPECS
 from inertia_oracle import max_ratio, sample_truth
 
@@ -83,7 +84,7 @@ def bound_rows(compiled, robot, model, q, v):
         for li, lv in enumerate(stack.levels):
             for t in lv.tasks:
                 if t.kind == "capture_point":
-                    out.append((values[f"{t.label}_B"], rows[li].ub[t.start:t.stop].copy()))
+                    out.append((polygon_at(stack, model, q, t.label)[0], rows[li].ub[t.start:t.stop].copy()))
     (B, ub_robust), (_, ub_classic) = out
     return B, ub_robust, ub_classic
 

@@ -1,12 +1,15 @@
-"""The support polygon's half-planes against an independent convex hull (qhull, through scipy)."""
+"""The support polygon's half-planes against an independent convex hull (qhull, through scipy), the
+compiled function's own hull against them, and the Talos rows against the soles' hull at each state."""
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
 from lexstack.compiler.records import convex_hull, support_polygon
+from lexstack.compiler.support_hull import support_half_planes
 
 ROWS = 8
 MARGIN = 0.01
@@ -78,13 +81,30 @@ def test_duplicate_and_collinear_corners_give_no_degenerate_row(pts):
         assert len(np.unique(np.round(Bu, 9), axis=0)) == len(bu)      # no edge twice
 
 
+@settings(max_examples=200)
+@given(st.one_of(general_points(), awkward_points()), st.sampled_from([0.0, MARGIN]))
+def test_the_compiled_hull_is_the_monotone_chains(pts, margin):
+    """The support polygon the compiled function builds (compiler/support_hull.py: Jarvis's march in
+    branch-free expressions) against the monotone chain above, on points in general position and on
+    a grid with duplicates and collinear corners: the same rows in the same order, to 1e-12."""
+    rows = max(len(pts), 1)
+    x, y = ca.SX.sym("x", len(pts)), ca.SX.sym("y", len(pts))
+    B_sx, b_sx = support_half_planes([x[i] for i in range(len(pts))], [y[i] for i in range(len(pts))], margin, rows)
+    B, b = (np.array(v) for v in ca.Function("hull", [x, y], [B_sx, b_sx])(pts[:, 0], pts[:, 1]))
+    B_ref, b_ref = support_polygon(pts, margin, rows)
+    b = b.ravel()
+    np.testing.assert_array_equal(np.isfinite(b), np.isfinite(b_ref))
+    np.testing.assert_allclose(B, B_ref, atol=1e-12)
+    np.testing.assert_allclose(b[np.isfinite(b)], b_ref[np.isfinite(b_ref)], atol=1e-12)
+
+
 @settings(max_examples=40, deadline=None)
-@given(seed=st.integers(0, 2**31 - 1), size=st.sampled_from([1e-7, 1e-6, 1e-5, 3e-5, 1e-4, 1e-3, 1e-2]))
-def test_the_tick_reuses_a_polygon_only_while_every_corner_stays_within_a_tenth_of_a_millimetre(seed, size):
-    """The Talos stacks' support polygon, filled tick after tick while the legs move by ``size``
-    [rad] per joint: whatever polygon the tick reuses, each of its half-planes touches the hull
-    of the corners where pinocchio puts them now (less the margin) within 0.1 mm, so no move
-    beyond that is hidden by the reuse."""
+@given(seed=st.integers(0, 2**31 - 1), size=st.sampled_from([1e-4, 1e-3, 1e-2, 0.05]))
+def test_the_compiled_rows_bound_the_capture_point_by_the_hull_of_the_soles_now(seed, size):
+    """The Talos balance stack's capture-point rows at rest (v = 0: ξ = c), the legs moved by
+    ``size`` [rad] per joint: each row's bound is b_i − B_i c_xy with (B, b) the hull of the soles'
+    corners where pinocchio puts them at this q (qhull-checked monotone chain above, margin 2 mm)
+    and c pinocchio's CoM — every tick's own polygon, whatever the compiled function saw before."""
     import pinocchio as pin
     from lexstack.compiler.inputs import TickInputs
     from lexstack.compiler.resolve import resolve
@@ -105,25 +125,23 @@ def test_the_tick_reuses_a_polygon_only_while_every_corner_stays_within_a_tenth_
     refs = {"initial": (q[7:], np.zeros(n))}
     targets = {"target": (np.zeros(3), np.eye(3))}
     data = robot.model.createData()
+    li, task = next((li, t) for li, lv in enumerate(compiled.levels) for t in lv.tasks if t.kind == "capture_point")
     for _ in range(6):
         q = q.copy()
         q[7:19] += rng.uniform(-size, size, 12)                # the leg joints
-        got = ti.values(q, np.zeros(robot.nv), {}, refs, targets)
+        rows = compiled.evaluate(ti.values(q, np.zeros(robot.nv), {}, refs, targets))
+        ub = rows[li].ub[task.start:task.stop]
         pin.framesForwardKinematics(robot.model, data, q)
         pts = []
         for c in compiled.contacts.values():
             M = data.oMf[robot.frame_id(c.frame)]
             pts += [M.act(np.asarray(p, dtype=float)) for p in c.corners]
-        xy = np.array(pts)[:, :2]
-        Bg, bg = got["capture_point_B"], got["capture_point_b"]
-        used = np.isfinite(bg)
-        assert used.sum() >= 3
-        # each half-plane the tick uses touches the hull of the corners as they are now, shrunk by
-        # the margin, within 0.1 mm along its normal (up to 0.15 mm with the normal's own error);
-        # counting rows would not do: corners of two feet side by side lie on one line within
-        # round-off, so the hull may keep one more or one less of them from one pose to the next
-        support = (Bg[used] @ xy.T).max(axis=1) - 0.002
-        np.testing.assert_allclose(bg[used], support, atol=1.5e-4)
+        B, b = support_polygon(np.array(pts)[:, :2], 0.002, len(pts))
+        com = pin.centerOfMass(robot.model, data, q)
+        np.testing.assert_array_equal(np.isfinite(ub), np.isfinite(b))
+        finite = np.isfinite(b)
+        assert finite.sum() >= 3
+        np.testing.assert_allclose(ub[finite], (b - B @ com[:2])[finite], atol=1e-9)
 
 
 _talos: dict = {}

@@ -5,7 +5,8 @@ Classic, with ξ = c_xy + ċ_xy/ω, ω = sqrt(g / h_c), the CoM height h_c above
     B (c_xy + α ċ_xy + β) + D v̇ ≤ b,   D = (Δt/ω) B J_com,xy,  β = (Δt/ω) J̇_com,xy v,  α = Δt + 1/ω
 
 where Bx ≤ b is the support polygon (convex hull of the contacts' corners, outward
-unit normals, shrunk by ``margin``), recomputed every tick by the runtime.
+unit normals, shrunk by ``margin``), computed every tick by the compiled function from the
+contacts' poses.
 
 Robust: only c_xy is uncertain (as in the thesis). Row i becomes
 
@@ -36,6 +37,7 @@ from lexstack.dsl import spec as S
 from .. import records as R
 from ..lowering import LoweringContext, LoweringError, Rows
 from ..resolve import uncertain_links
+from ..support_hull import support_half_planes
 
 #: the spec node this family lowers
 TASK = S.CapturePoint
@@ -70,17 +72,22 @@ def com_offsets(poly: S.Polytope) -> np.ndarray:
 
 
 def support_polygon(ctx: LoweringContext, task: S.CapturePoint):
-    """(B (E×2), b (E), z (1)) of the support polygon, filled each tick (one row per corner at most)."""
-    edges = sum(len(ctx.spec.contact(c).corners) for c in task.support)
-    frames = tuple(ctx.spec.contact(c).frame for c in task.support)
-    corners = tuple(tuple(tuple(float(v) for v in x) for x in ctx.spec.contact(c).corners) for c in task.support)
-
-    def polygon(what: str) -> R.SupportPolygon:
-        return R.SupportPolygon(task.label, frames, corners, task.margin, edges, what)
-    B = ctx.param(f"{task.label}_B", edges, 2, polygon("B"), "support polygon outward unit normals (rows), world xy")
-    b = ctx.param(f"{task.label}_b", edges, 1, polygon("b"), "support polygon offsets [m] (+inf for unused rows)")
-    z = ctx.param(f"{task.label}_z", 1, 1, polygon("z"), "height of the support plane, world, m")
-    return B, b, z
+    """(B (E×2), b (E), z (1)) of the support polygon — E the contacts' corners, one row per hull
+    edge at most — as expressions of the contacts' world positions and rotations (tick parameters,
+    read where pinocchio keeps them): the convex hull of the corners, exact every tick
+    (:mod:`lexstack.compiler.support_hull`), and z their mean height [m]."""
+    xs, ys, zs = [], [], []
+    for name in task.support:
+        frame = ctx.spec.contact(name).frame
+        p = ctx.param(f"{name}_p", 3, 1, R.FrameQuantity(frame, "p"), f"position of {name}, world, m")
+        Rw = ctx.param(f"{name}_R", 3, 3, R.FrameQuantity(frame, "R"), f"rotation of {name}")
+        for corner in ctx.spec.contact(name).corners:
+            world = p + Rw @ ca.DM([float(v) for v in corner])
+            xs.append(world[0])
+            ys.append(world[1])
+            zs.append(world[2])
+    B, b = support_half_planes(xs, ys, task.margin, len(xs))
+    return B, b, sum(zs[1:], zs[0]) / len(zs)
 
 
 def lower(task: S.CapturePoint, ctx: LoweringContext) -> Rows:

@@ -73,7 +73,8 @@ class RelaxedPredictor:
                 self.hits += 1
             else:
                 self.false_alarms += 1
-                self.threshold *= STEP
+                if self.threshold is not None:
+                    self.threshold *= STEP
         elif relaxed and attempted_first and signal is not None and signal > 0.0:
             self.misses += 1
             self.threshold = signal if self.threshold is None else self.threshold / STEP

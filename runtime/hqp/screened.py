@@ -87,7 +87,13 @@ class ScreenedQP:
             use = self.age < SCREEN_HOLD
             use |= eq
         if guess is not None:
-            self.warm = WarmStart(np.arange(m), guess)
+            # the rows the guess holds active are held too, from a working set of the rows the
+            # screening's history holds: a guess comes from another QP's answer on these rows (the
+            # relaxed tick's least violation), whose active rows that history may not know, and
+            # whose other rows are a poorer start (noisy Talos replay: a median 13 -> 82 iterations
+            # with them, against one QP a tick instead of up to 7)
+            self.warm = WarmStart(np.arange(m), np.where(use, guess, 0.0))
+            use = use | (guess != 0.0)
         while True:
             sub, start = self._sub_problem(use, H, f, A, lb, ub, eq)
             start.once, start.gave_up = once, False
