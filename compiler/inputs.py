@@ -105,12 +105,13 @@ class TickInputs:
             # 0.6x the time of computeAllTerms on Talos, the same values; tests/test_balance_properties.py):
             # the upper triangle of M and the joint Jacobians (CRBA, world convention; the compiled
             # rows read only that triangle), h = C v + g, the joint placements, velocities and the
-            # accelerations of v̇ = 0 (what J̇v is read from), the frames, and the CoM with its Jacobian.
+            # accelerations of v̇ = 0 (what J̇v is read from), the frames, and the CoM with its Jacobian
+            # from the placements and joint Jacobians already there (no kinematics pass of its own)
             pin.crba(model, data, q, pin.Convention.WORLD)
             pin.nonLinearEffects(model, data, q, v)
             pin.forwardKinematics(model, data, q, v, self._zero_v)
             pin.updateFramePlacements(model, data)
-            pin.jacobianCenterOfMass(model, data, q, False)
+            pin.jacobianCenterOfMass(model, data, False)
             M = data.M
         return TickState(q, v, sensors, refs, targets, M, model, data, self._frame_ids, self.initial_pose,
                          self.com_initial, self._memo, self.previous, self._run, self.commands)
