@@ -178,8 +178,10 @@ class HQPSolver:
         (:mod:`.predictor`) expects the tick to relax: proving the one QP infeasible costs more than
         the least-violation QP, and when that finds every level met the one QP follows as on any
         tick — the same QP either way."""
-        predictor = self.predictor
-        if predictor.predicts(problem):
+        # the predictor orders the one QP and the relaxed tick's least violation; where the cascade
+        # takes a relaxed tick (small problems, where it is exact) there is nothing to order
+        predictor = self.predictor if self._relaxed_path(problem) else None
+        if predictor is not None and predictor.predicts(problem):
             fast, solves = self._relaxed_qp(problem, t0, proven=False, attempted=False)
             attempted = False
         else:
@@ -193,9 +195,15 @@ class HQPSolver:
                 solves += more
                 if fast is not None:
                     fast.qp_solves = solves         # the attempt's QPs too
-        predictor.learn(problem, None if fast is None else fast.x,
-                        fast is not None and fast.status is HQPStatus.RELAXED, attempted)
+        if predictor is not None:
+            predictor.learn(problem, None if fast is None else fast.x,
+                            fast is not None and fast.status is HQPStatus.RELAXED, attempted)
         return fast, solves
+
+    def _relaxed_path(self, problem: TickProblem) -> bool:
+        """Whether a relaxed tick of this problem takes the least-violation QP (:meth:`_relaxed_qp`):
+        the one QP's shape, above the size the cascade's backend solves exactly."""
+        return self._shape(problem).shape_ok and not self.cascade.backend.exact_semidefinite(problem.n)
 
     def _relaxed_qp(self, problem: TickProblem, t0: float, proven: bool,
                     attempted: bool) -> tuple[HQPResult | None, int]:
@@ -205,7 +213,7 @@ class HQPSolver:
         verdict "not met" is uncertain and the one QP was not ``proven`` infeasible this tick — it then
         decides; (None, its QPs) when the cascade must decide. ``attempted``: the one QP's warm-started
         attempt was made this tick and ended without an answer (it is not made again)."""
-        if not self._shape(problem).shape_ok or self.cascade.backend.exact_semidefinite(problem.n):
+        if not self._relaxed_path(problem):
             # small problems: the cascade is exact there, in n variables — the least violation's QP has
             # one more per row of the relaxed level (a UR5 with 320 skin cells: 0.6 s a tick)
             return None, 0
