@@ -66,20 +66,35 @@ class ReadingHold:
     def apply(self, readings: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray, int]:
         """(the readings the rows get [m], the cells whose lost return is held past ``hold``, how many
         were held) at time ``t`` [s]; ``readings`` [m, inf: nothing seen] are validated (no NaN, none
-        negative)."""
+        negative).
+
+        A return believed gone is forgotten (its cell remembers nothing): once its obstacle could have
+        left the range it could have at any later time too (the rule only grows with the age), so the
+        answer is the same, and a skin that sees nothing costs a few array operations a tick."""
         out = readings.copy()
         seen = np.isfinite(readings)
-        self.last_return[seen] = readings[seen]
-        self.last_time[seen] = t
+        remembered = np.isfinite(self.last_return)
+        remembered &= ~seen
+        if seen.any():
+            self.last_return[seen] = readings[seen]
+            self.last_time[seen] = t
+        if not remembered.any():
+            return out, _NONE, 0
         age = t - self.last_time
-        lost = ~seen & np.isfinite(self.last_return) & (self.last_return + self._offset + self.approach * age
-                                                          < self.range_m)
+        lost = remembered & (self.last_return + self._offset + self.approach * age < self.range_m)
+        self.last_return[remembered & ~lost] = np.inf          # believed gone: forgotten
+        if not lost.any():
+            return out, _NONE, 0
         expired = lost & (age > self.hold_s)
         keep = lost & ~expired
         out[keep] = np.maximum(0.0, self.last_return[keep] - self.approach * age[keep])
         held = int(keep.sum())
         self.held += held
         return out, np.nonzero(expired)[0], held
+
+
+_NONE = np.zeros(0, dtype=np.intp)      # no cell (the expired cells' indices when none expired)
+_NONE.flags.writeable = False
 
 
 def nearer(readings: np.ndarray, margin: float) -> np.ndarray:

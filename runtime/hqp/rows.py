@@ -77,7 +77,9 @@ def bounding(A: np.ndarray, lb: np.ndarray, ub: np.ndarray, eq: np.ndarray,
     keep |= ub < INF
     if keep.all():
         return A, lb, ub, eq, per_row
-    return A[keep], lb[keep], ub[keep], eq[keep], None if per_row is None else per_row[keep]
+    rows = np.flatnonzero(keep)          # one index array for the selections (faster than the mask)
+    return (A.take(rows, axis=0), lb.take(rows), ub.take(rows), eq.take(rows),
+            None if per_row is None else per_row.take(rows))
 
 
 def prune(level: LevelProblem) -> LevelProblem:

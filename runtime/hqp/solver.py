@@ -28,6 +28,12 @@ from lexstack.runtime.hqp.rows import LevelProblem, bounding, prune, violation
 from lexstack.runtime.hqp.screened import SCREEN_MIN_ROWS, SCREEN_MIN_VARIABLES, ScreenedQP, solve_one
 
 
+#: the unscreened one QP keeps the rows that bound nothing up to this many rows: DAQP reads them as no
+#: bound, and on the UR5's 52 rows (40 of them a skin ring's rows, seeing nothing) 40 such rows cost it
+#: 0.4 µs against 3.7 µs to select the others out
+BOUNDING_MIN_ROWS = 64
+
+
 class HQPStatus(str, enum.Enum):
     """What a hierarchy solve reached (equal to its value's string: ``status == "ok"`` holds)."""
 
@@ -290,7 +296,8 @@ class HQPSolver:
         if bounds is not None:
             lb, ub = bounds
         # rows that bound nothing (both bounds infinite): the screened QP leaves them out by their
-        # age, the unscreened one drops them (rows.bounding: a backend's setup grows with its rows)
+        # age, the unscreened one drops them when it has more than BOUNDING_MIN_ROWS (rows.bounding:
+        # a backend's setup grows with its rows; below that, dropping costs more than it saves)
         L, b = levels[-1].A, levels[-1].lb
         factor = problem.factor_for(self.damping) if least_distance else None
         H, f, factor = self._objective(L, b, memo.damping, problem.normal, factor, problem.factor_linear)
@@ -300,7 +307,10 @@ class HQPSolver:
             if screened:
                 x = self.screened.solve(self.backend, H, f, A, lb, ub, eq, factor, once, problem.structure, guess)
             else:
-                *kept, guessed = bounding(A, lb, ub, eq, guess)
+                if A.shape[0] > BOUNDING_MIN_ROWS:
+                    *kept, guessed = bounding(A, lb, ub, eq, guess)
+                else:
+                    kept, guessed = (A, lb, ub, eq), guess
                 start = None if guessed is None else WarmStart(None, guessed)
                 x = solve_one(self.backend, H, f, *kept, factor=factor, start=start)
             # infeasible by the backend's verdict, not a warm start given up on
