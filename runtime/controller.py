@@ -403,7 +403,8 @@ class Controller:
         for g, hold in self._holds.items():
             distances[g], expired, held = hold.apply(distances[g], t)
             self.counters["held_returns"] += held
-            faults += [SensorFault(g, int(i), "lost return held too long") for i in expired]
+            if expired.size:
+                faults += [SensorFault(g, int(i), "lost return held too long") for i in expired]
         for g, margin in self._margins.items():
             distances[g] = nearer(distances[g], margin)
         return faults
