@@ -72,28 +72,9 @@ class ScreenedQP:
         tick problem's structure); None names no structure, and nothing is kept for the next solve.
         ``guess``: multipliers of all m rows (DAQP's sign) to start from in place of the last solve's
         (on the rows the screening holds)."""
-        m = A.shape[0]
         self.solves = 0
         self.gave_up = False
-        if structure is None or structure != self.structure:
-            self.forget()
-            self.structure = structure
-        if self.age is None or self.age.shape != (m,):    # no history: every row, and no guess
-            self.age = np.full(m, SCREEN_HOLD)
-            self.warm = None
-            use = np.ones(m, dtype=bool)
-        else:
-            # rows that bound nothing (both bounds infinite) are never active, so they age out too
-            use = self.age < SCREEN_HOLD
-            use |= eq
-        if guess is not None:
-            # the rows the guess holds active are held too, from a working set of the rows the
-            # screening's history holds: a guess comes from another QP's answer on these rows (the
-            # relaxed tick's least violation), whose active rows that history may not know, and
-            # whose other rows are a poorer start (noisy Talos replay: a median 13 -> 82 iterations
-            # with them, against one QP a tick instead of up to 7)
-            self.warm = WarmStart(np.arange(m), np.where(use, guess, 0.0))
-            use = use | (guess != 0.0)
+        use = self._held_rows(eq, structure, guess)
         while True:
             sub, start = self._sub_problem(use, H, f, A, lb, ub, eq)
             start.once, start.gave_up = once, False
@@ -125,6 +106,33 @@ class ScreenedQP:
         self.age += 1
         self.age[over >= -ACTIVE_TOL] = 0
         return x
+
+    def _held_rows(self, eq: np.ndarray, structure: tuple | None, guess: np.ndarray | None) -> np.ndarray:
+        """The rows the first QP of a solve holds (a mask over the ``eq`` marks' m rows): the
+        equalities and the rows active at one of the last SCREEN_HOLD solves of this structure (every
+        row without that history), and the rows ``guess`` holds active; the warm start set from the
+        guess, when given."""
+        m = eq.shape[0]
+        if structure is None or structure != self.structure:
+            self.forget()
+            self.structure = structure
+        if self.age is None or self.age.shape != (m,):    # no history: every row, and no guess
+            self.age = np.full(m, SCREEN_HOLD)
+            self.warm = None
+            use = np.ones(m, dtype=bool)
+        else:
+            # rows that bound nothing (both bounds infinite) are never active, so they age out too
+            use = self.age < SCREEN_HOLD
+            use |= eq
+        if guess is not None:
+            # the rows the guess holds active are held too, from a working set of the rows the
+            # screening's history holds: a guess comes from another QP's answer on these rows (the
+            # relaxed tick's least violation), whose active rows that history may not know, and
+            # whose other rows are a poorer start (noisy Talos replay: a median 13 -> 82 iterations
+            # with them, against one QP a tick instead of up to 7)
+            self.warm = WarmStart(np.arange(m), np.where(use, guess, 0.0))
+            use = use | (guess != 0.0)
+        return use
 
     def _sub_problem(self, use: np.ndarray, H, f, A, lb, ub, eq):
         """The QP on the rows ``use`` marks, and its warm start. The rows rarely change from one tick

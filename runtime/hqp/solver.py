@@ -11,9 +11,7 @@ compromise.
 """
 from __future__ import annotations
 
-import enum
 import time
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -23,7 +21,8 @@ from lexstack.runtime.hqp.available import make_backend
 from lexstack.runtime.hqp.backends import QPBackend, QPError, WarmStart
 from lexstack.runtime.hqp.cascade import Cascade
 from lexstack.runtime.hqp.predictor import RelaxedPredictor
-from lexstack.runtime.hqp.relaxed import MET, LeastViolation, relax
+from lexstack.runtime.hqp.relaxed import LeastViolation, relax
+from lexstack.runtime.hqp.result import FailureReason, HQPResult, HQPStatus, status_of
 from lexstack.runtime.hqp.rows import LevelProblem, bounding, prune, violation
 from lexstack.runtime.hqp.screened import SCREEN_MIN_ROWS, SCREEN_MIN_VARIABLES, ScreenedQP, solve_one
 
@@ -32,37 +31,6 @@ from lexstack.runtime.hqp.screened import SCREEN_MIN_ROWS, SCREEN_MIN_VARIABLES,
 #: bound, and on the UR5's 52 rows (40 of them a skin ring's rows, seeing nothing) 40 such rows cost it
 #: 0.4 µs against 3.7 µs to select the others out
 BOUNDING_MIN_ROWS = 64
-
-
-class HQPStatus(str, enum.Enum):
-    """What a hierarchy solve reached (equal to its value's string: ``status == "ok"`` holds)."""
-
-    OK = "ok"              #: every level above the last is met (the last is an objective)
-    RELAXED = "relaxed"    #: a level above the last could not be met: the least-violation compromise
-    FAILED = "failed"      #: a hard level cannot be met or the QP solver failed; no x
-
-
-class FailureReason(str, enum.Enum):
-    """Why a solve FAILED."""
-
-    HARD_INFEASIBLE = "hard_infeasible"    #: the hard rows cannot be met
-    QP_ERROR = "qp_error"                  #: the backend (and the backup) failed
-
-
-@dataclass
-class HQPResult:
-    """Solution of one hierarchy solve: ``x`` (n, None when FAILED), its status, ‖w_k‖² per level
-    (``violations``), the QPs it took, its time [s], a message, whether the cascade stalled
-    numerically (it then kept the solution of the level above), and why it FAILED."""
-
-    x: np.ndarray | None
-    status: HQPStatus
-    violations: list[float]
-    qp_solves: int
-    solve_time: float
-    message: str = ""
-    stalled: bool = False
-    reason: FailureReason | None = None
 
 
 class _OneQPShape(NamedTuple):
@@ -170,7 +138,7 @@ class HQPSolver:
         for lv in levels:
             w = violation(lv, x)
             viols.append(float(w @ w))
-        return HQPResult(x, _status(levels, viols, bool(stall)), viols, solves, time.perf_counter() - t0, msg,
+        return HQPResult(x, status_of(levels, viols, bool(stall)), viols, solves, time.perf_counter() - t0, msg,
                          bool(stall))
 
     def solve_levels(self, levels: list[LevelProblem], n: int) -> HQPResult:
@@ -256,7 +224,7 @@ class HQPSolver:
         if result is None:
             return None, solves
         viols = [float(w.dot(w)) for w in (violation(lv, result.x) for lv in levels)]
-        status = _status(levels, viols, False)
+        status = status_of(levels, viols, False)
         return HQPResult(result.x, status, viols, solves, time.perf_counter() - t0), solves
 
     @staticmethod
@@ -348,11 +316,3 @@ class HQPSolver:
         f = b.dot(L)
         np.negative(f, out=f)
         return H, f, None
-
-
-def _status(levels: list[LevelProblem], viols: list[float], stalled: bool) -> HQPStatus:
-    """OK when every level above the last soft one is met (‖w‖² ≤ MET) and the cascade did not stall."""
-    last = max((i for i, lv in enumerate(levels) if not lv.hard), default=-1)
-    met = all(v <= MET for i, v in enumerate(viols) if i != last)
-    return HQPStatus.OK if met and not stalled else HQPStatus.RELAXED
-
