@@ -11,9 +11,8 @@ import pytest
 
 import lexstack
 from lexstack.runtime.hqp.relaxed import MET
-from lexstack.runtime.loading import find_file, prepare
-from lexstack.runtime.loop import RunOptions, Simulation
-from lexstack.runtime.noise import ESTIMATOR
+
+from noisy_replay import noisy_talos_run
 
 TICKS = 400     # the capture-point rows are first active on tick ~154 of this run
 #: a level's ‖w‖² above this (w ~ 10× DAQP's primal tolerance) and at most MET is met only within MET
@@ -24,18 +23,7 @@ EDGE = 1e-16
 def noisy_run(request):
     """(spec path, scenario path, the states a closed-loop run's controller read through the
     estimator's noise)."""
-    spec, scenario = str(find_file(request.param)), str(find_file("balance-test2.yaml"))
-    _, sc, robot, compiled = prepare(spec, scenario, (), False)
-    sim = Simulation(compiled, robot, sc, RunOptions(clearance=False, detailed_log=False, state_noise=ESTIMATOR))
-    states = []
-    inner = sim.controller.step
-
-    def recording(state, sensors=None, references=None, *, time_s=None):
-        states.append((np.array(state.q), np.array(state.v), time_s))
-        return inner(state, sensors, references, time_s=time_s)
-    sim.controller.step = recording
-    sim.run(TICKS * compiled.dt)
-    return spec, scenario, states
+    return noisy_talos_run(request.param, TICKS)
 
 
 def _replay(spec, scenario, states, before_tick=None):

@@ -11,9 +11,8 @@ from lexstack.compiler.tick_problem import TickProblem
 from lexstack.runtime.hqp import LevelProblem
 from lexstack.runtime.hqp.predictor import STEP, RelaxedPredictor
 from lexstack.runtime.hqp.relaxed import MET
-from lexstack.runtime.loading import find_file, prepare
-from lexstack.runtime.loop import RunOptions, Simulation
-from lexstack.runtime.noise import ESTIMATOR
+
+from noisy_replay import noisy_talos_run
 
 TICKS = 500     # the capture-point rows are first active on tick ~154 of this run
 EDGE = 1e-16    # a level's ‖w‖² above this and at most MET is met only within MET (test_memos_keep_the_command)
@@ -21,18 +20,7 @@ EDGE = 1e-16    # a level's ‖w‖² above this and at most MET is met only wit
 
 @pytest.fixture(scope="module", params=["talos_robust.stack.yaml", "talos_balance.stack.yaml"])
 def noisy_states(request):
-    spec, scenario = str(find_file(request.param)), str(find_file("balance-test2.yaml"))
-    _, sc, robot, compiled = prepare(spec, scenario, (), False)
-    sim = Simulation(compiled, robot, sc, RunOptions(clearance=False, detailed_log=False, state_noise=ESTIMATOR))
-    states = []
-    inner = sim.controller.step
-
-    def recording(state, sensors=None, references=None, *, time_s=None):
-        states.append((np.array(state.q), np.array(state.v), time_s))
-        return inner(state, sensors, references, time_s=time_s)
-    sim.controller.step = recording
-    sim.run(TICKS * compiled.dt)
-    return spec, scenario, states
+    return noisy_talos_run(request.param, TICKS)
 
 
 def _replay(spec, scenario, states, predicting: bool):
