@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import lexstack
+from lexstack.compiler.tick_problem import TickProblem
 from lexstack.runtime.controller import RobotState
 from lexstack.runtime.hqp import HQPSolver, LevelProblem, violation
 from lexstack.runtime.hqp import cascade as cascade_module
@@ -203,3 +204,45 @@ def test_a_violated_set_step_that_overshoots_is_shortened_to_the_same_answer():
         assert abs(_squared(soft, got.x) - want) <= 1e-6 * (1 + want), (seed, _squared(soft, got.x), want)
         assert np.all(got.x >= -1 - 1e-9) and np.all(got.x <= 1 + 1e-9)
     assert shortened >= 5, shortened
+
+
+def test_a_relaxed_small_tick_takes_no_qp_twice_and_its_rounds_mostly_none():
+    """On the random relaxed levels above, solved the way a tick solves them (the one QP first): the
+    cascade does not solve again the one QP the tick just proved infeasible, and the violated set's
+    rounds take a QP only when their least-norm point leaves the box — the same x as a cascade that
+    tries everything (to 1e-9), in fewer QPs."""
+    backend_calls = []
+    daqp = make_backend("daqp")
+    kinds = (type(daqp).solve, type(daqp).solve_ldp)
+
+    def counting(method):
+        def wrapped(self, *args, **kwargs):
+            backend_calls.append(1)
+            return method(self, *args, **kwargs)
+        return wrapped
+    rounds = saved = 0
+    squares = violated_set_module.ViolatedSet._squares
+    for seed in range(60):
+        n, levels = _case(seed)
+        solver = HQPSolver("daqp", backup=None)
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(type(daqp), "solve", counting(kinds[0]))
+            mp.setattr(type(daqp), "solve_ldp", counting(kinds[1]))
+            counted_rounds = []
+            mp.setattr(violated_set_module.ViolatedSet, "_squares",
+                       lambda self, *a: (counted_rounds.append(1), squares(self, *a))[1])
+            backend_calls.clear()
+            got = solver.solve_levels(levels, n)
+            ours = len(backend_calls)
+            rounds += len(counted_rounds)
+            saved += len(counted_rounds) - (solver.cascade.violated_set.solves)
+            backend_calls.clear()
+            full = HQPSolver("daqp", backup=None)
+            full._single_qp(TickProblem.of_levels(levels, n), 0.0, once=True)
+            x_full, _, _ = full.cascade.solve(levels, n, trial=True)
+            theirs = len(backend_calls)
+        if got.status != "relaxed":
+            continue
+        assert ours < theirs, (seed, ours, theirs)
+        np.testing.assert_allclose(got.x, x_full, atol=1e-9 * (1 + np.abs(x_full).max()))
+    assert rounds > 0 and saved > 0.5 * rounds, (rounds, saved)
