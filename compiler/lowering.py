@@ -297,11 +297,24 @@ class LoweringContext:
     def contact_terms(self, name: str):
         """(J6 (6×nv), dJ6v (6), R (3×3 world from contact frame), p (3)) of a contact frame."""
         frame = self.spec.contact(name).frame
-        p = self.param(f"{name}_p", 3, 1, R.FrameQuantity(frame, "p"), f"position of {name}, world, m")
+        p = self._contact_position(name)
         return (self.frame_jacobian(frame, p),
                 self.param(f"{name}_dJv", 6, 1, R.FrameQuantity(frame, "dJv"), f"J̇v of {name}, world-aligned"),
-                self.param(f"{name}_R", 3, 3, R.FrameQuantity(frame, "R"), f"rotation of {name}"),
+                self._contact_rotation(name),
                 p)
+
+    def contact_pose(self, name: str):
+        """(p (3) [m], R (3×3 world from contact frame)) of a contact frame: the parameters
+        :meth:`contact_terms` reads, without its Jacobian."""
+        return self._contact_position(name), self._contact_rotation(name)
+
+    def _contact_position(self, name: str) -> ca.SX:
+        frame = self.spec.contact(name).frame
+        return self.param(f"{name}_p", 3, 1, R.FrameQuantity(frame, "p"), f"position of {name}, world, m")
+
+    def _contact_rotation(self, name: str) -> ca.SX:
+        frame = self.spec.contact(name).frame
+        return self.param(f"{name}_R", 3, 3, R.FrameQuantity(frame, "R"), f"rotation of {name}")
 
     def contact_axes(self, name: str):
         """(t1, t2, n) of a contact, world frame (3-vectors): a sole's frame axes x, y, z; for a point

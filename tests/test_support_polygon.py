@@ -103,19 +103,21 @@ def test_the_compiled_hull_is_the_monotone_chains(pts, margin):
 def test_the_compiled_rows_bound_the_capture_point_by_the_hull_of_the_soles_now(seed, size):
     """The Talos balance stack's capture-point rows at rest (v = 0: ξ = c), the legs moved by
     ``size`` [rad] per joint: each row's bound is b_i − B_i c_xy with (B, b) the hull of the soles'
-    corners where pinocchio puts them at this q (qhull-checked monotone chain above, margin 2 mm)
-    and c pinocchio's CoM — every tick's own polygon, whatever the compiled function saw before."""
+    corners where pinocchio puts them at this q (the qhull-checked monotone chain above, the task's
+    2 mm margin: tests/capture_point_rows.polygon_at) and c pinocchio's CoM — every tick's own
+    polygon, whatever the compiled function saw before."""
     import pinocchio as pin
     from lexstack.compiler.inputs import TickInputs
     from lexstack.compiler.resolve import resolve
     from lexstack.compiler.stack import compile_spec
     from lexstack.dsl import load_spec
 
+    from capture_point_rows import polygon_at
     from conftest import SPECS
     if "stack" not in _talos:
         spec = load_spec(SPECS / "talos_balance.stack.yaml")
         robot = resolve(spec)
-        _talos.update(stack=compile_spec(spec, robot), robot=robot)
+        _talos.update(stack=compile_spec(spec, robot), robot=robot, spec=spec)
     compiled, robot = _talos["stack"], _talos["robot"]
     rng = np.random.default_rng(seed)
     q = robot.posture("half_sitting").copy()
@@ -131,12 +133,7 @@ def test_the_compiled_rows_bound_the_capture_point_by_the_hull_of_the_soles_now(
         q[7:19] += rng.uniform(-size, size, 12)                # the leg joints
         rows = compiled.evaluate(ti.values(q, np.zeros(robot.nv), {}, refs, targets))
         ub = rows[li].ub[task.start:task.stop]
-        pin.framesForwardKinematics(robot.model, data, q)
-        pts = []
-        for c in compiled.contacts.values():
-            M = data.oMf[robot.frame_id(c.frame)]
-            pts += [M.act(np.asarray(p, dtype=float)) for p in c.corners]
-        B, b = support_polygon(np.array(pts)[:, :2], 0.002, len(pts))
+        B, b, _ = polygon_at(compiled, robot.model, q, task.label, _talos["spec"])
         com = pin.centerOfMass(robot.model, data, q)
         np.testing.assert_array_equal(np.isfinite(ub), np.isfinite(b))
         finite = np.isfinite(b)

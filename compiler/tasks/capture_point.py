@@ -78,9 +78,7 @@ def support_polygon(ctx: LoweringContext, task: S.CapturePoint):
     (:mod:`lexstack.compiler.support_hull`), and z their mean height [m]."""
     xs, ys, zs = [], [], []
     for name in task.support:
-        frame = ctx.spec.contact(name).frame
-        p = ctx.param(f"{name}_p", 3, 1, R.FrameQuantity(frame, "p"), f"position of {name}, world, m")
-        Rw = ctx.param(f"{name}_R", 3, 3, R.FrameQuantity(frame, "R"), f"rotation of {name}")
+        p, Rw = ctx.contact_pose(name)
         for corner in ctx.spec.contact(name).corners:
             world = p + Rw @ ca.DM([float(v) for v in corner])
             xs.append(world[0])

@@ -46,7 +46,7 @@ class ViolatedSet:
         sets: list[tuple[np.ndarray, np.ndarray]] = []
         at = np.zeros(Z.shape[1])            # the current point y (y = 0: x0), feasible
         v_at = np.zeros(AZ.shape[0])         # its rows AZ y (each point's rows are evaluated once)
-        cost = self.cost_of(v_at, lb, ub, eq, at, eps, feas)
+        cost = self.cost(v_at, lb, ub, eq, at, eps, feas)
         for _ in range(VIOLATED_SET_ROUNDS):
             key = violated.tobytes() + upper.tobytes()
             if key in seen:
@@ -64,10 +64,10 @@ class ViolatedSet:
             # a full step can overshoot (the least squares of a few rows ignores the rest, which it
             # then violates: 2 rows, then 1,505 on a 1,000-cell ring): halve it until F decreases. The
             # rows are linear in y: along the step they are v_at + t (v − v_at)
-            step, new_cost = 1.0, self.cost_of(v, lb, ub, eq, y, eps, feas)
+            step, new_cost = 1.0, self.cost(v, lb, ub, eq, y, eps, feas)
             while new_cost > cost and step > LINE_SEARCH_MIN:
                 step *= 0.5
-                new_cost = self.cost_of(v_at + step * (v - v_at), lb, ub, eq, at + step * (y - at), eps, feas)
+                new_cost = self.cost(v_at + step * (v - v_at), lb, ub, eq, at + step * (y - at), eps, feas)
             if step < 1.0:
                 self.short_steps += 1
                 y = at + step * (y - at)
@@ -79,14 +79,10 @@ class ViolatedSet:
         return None
 
     @staticmethod
-    def cost(AZ, lb, ub, eq, y, eps, feas) -> float:
-        """F(y) = ½‖(AZ y − b)_V(y)‖² + ½ε‖x0 + Z y‖²: the objective the least squares of
-        :meth:`_squares` takes at y, over the rows y violates (equality rows from either side)."""
-        return ViolatedSet.cost_of(AZ @ y, lb, ub, eq, y, eps, feas)
-
-    @staticmethod
-    def cost_of(v, lb, ub, eq, y, eps, feas) -> float:
-        """:meth:`cost` at y from its rows v = AZ y."""
+    def cost(v, lb, ub, eq, y, eps, feas) -> float:
+        """F(y) = ½‖(AZ y − b)_V(y)‖² + ½ε‖x0 + Z y‖² from the rows v = AZ y: the objective the least
+        squares of :meth:`_squares` takes at y, over the rows y violates (equality rows from either
+        side)."""
         over = np.maximum(np.maximum(v - ub, lb - v), 0.0)
         if eq.any():
             over[eq] = np.abs(v - lb)[eq]
