@@ -17,7 +17,7 @@ Per run: the closest true distance (the readings before the effects), the ticks 
 more than 5 mm inside the damper's d_min, the statuses, the returns dropped and the final joint
 error.
 
-    python benchmarks/skin_realism.py [--loop mujoco|kinematic] [--spec ur5_skin.stack] [--json out.json]
+    python benchmarks/skin_realism.py [--loop mujoco|kinematic] [--spec ur5_skin.stack] [--duration S] [--json out.json]
 """
 from __future__ import annotations
 
@@ -50,9 +50,14 @@ def damper_d_min(spec) -> float:
     return min(t.d_min for t in dampers)
 
 
-def run(spec_path: str, scenario_name: str, label: str, noise: float, dropout: float, lag_ticks: int) -> dict:
+def run(spec_path: str, scenario_name: str, label: str, noise: float, dropout: float, lag_ticks: int,
+        duration: float | None = None) -> dict:
+    """One row in lexstack's MuJoCo simulation; ``duration`` [s]: the run's length in place of the
+    scenario's (None: the scenario's)."""
     scenario_path = str(bundled_specs_dir() / "scenarios" / scenario_name)
     spec, scenario, robot, compiled = prepare(spec_path, scenario_path, (), False)
+    if duration is not None:
+        scenario = dataclasses.replace(scenario, duration=duration)
     groups = list(compiled.cells)
     models = tuple(SC.SkinModel(sensor=g, noise=noise, dropout=dropout, lag=lag_ticks * compiled.dt) for g in groups)
     if noise or dropout or lag_ticks:
@@ -61,7 +66,8 @@ def run(spec_path: str, scenario_name: str, label: str, noise: float, dropout: f
     s, log = res.summary, res.log
     d_min = damper_d_min(spec)
     true_min = np.asarray(log["true_min"])
-    return {"scenario": scenario_name.removesuffix(".yaml"), "readings": label, "d_min_mm": d_min * 1000,
+    return {"scenario": scenario_name.removesuffix(".yaml"), "readings": label, "duration_s": scenario.duration,
+            "d_min_mm": d_min * 1000,
             "closest_true_mm": round(float(np.nanmin(true_min)) * 1000, 1),
             "ticks_inside_d_min_5mm": int(np.sum(true_min < d_min - INSIDE)),
             "min_clearance_mm": round(s["min_clearance_m"] * 1000, 1) if s.get("min_clearance_m") is not None else None,
@@ -81,9 +87,10 @@ def mean_of_returns(window: list[np.ndarray]) -> np.ndarray:
 
 
 def run_kinematic(spec_path: str, scenario_name: str, label: str, noise: float, dropout: float,
-                  lag_ticks: int, mean_of: int = 1) -> dict:
+                  lag_ticks: int, mean_of: int = 1, duration: float | None = None) -> dict:
     """One row in this script's own kinematic loop (module docstring); ``mean_of``: the readings
-    the controller is given are each cell's :func:`mean_of_returns` over its last that many."""
+    the controller is given are each cell's :func:`mean_of_returns` over its last that many;
+    ``duration`` [s] as in :func:`run`."""
     import mujoco
 
     import lexstack
@@ -104,7 +111,7 @@ def run_kinematic(spec_path: str, scenario_name: str, label: str, noise: float, 
     v = np.zeros(robot.nv)
     controller.reset(RobotState(q, v))
     d_min = damper_d_min(lexstack.load_spec(spec_path))
-    ticks = int(round(scenario.duration / dt))
+    ticks = int(round((scenario.duration if duration is None else duration) / dt))
     closest, inside, statuses = np.inf, 0, {"ok": 0, "relaxed": 0, "fallback": 0}
     windows: dict[str, list[np.ndarray]] = {g: [] for g in cells}
     for k in range(ticks):
@@ -127,6 +134,7 @@ def run_kinematic(spec_path: str, scenario_name: str, label: str, noise: float, 
         q = q + dt * v
     goal = robot.joint_positions(robot.configuration(np.asarray(scenario.trajectory.waypoints[-1].q, dtype=float)))
     return {"scenario": scenario_name.removesuffix(".yaml"), "readings": label, "loop": "kinematic",
+            "duration_s": ticks * dt,
             "mean_of": mean_of,
             "d_min_mm": d_min * 1000, "closest_true_mm": round(closest * 1000, 1),
             "ticks_inside_d_min_5mm": int(inside),
@@ -144,10 +152,15 @@ def main(argv=None) -> int:
                     help="lexstack's MuJoCo simulation, or this script's own kinematic loop")
     ap.add_argument("--mean-of", type=int, default=1, metavar="N",
                     help="kinematic loop: give the controller each cell's mean over its last N returns")
+    ap.add_argument("--duration", type=float, metavar="S",
+                    help="run every scenario for S seconds instead of its own duration (tells an arm that is "
+                         "slowed from one that is stuck)")
     ap.add_argument("--json", help="write the rows here")
     args = ap.parse_args(argv)
     if args.mean_of < 1 or (args.mean_of > 1 and args.loop != "kinematic"):
         ap.error("--mean-of N: N >= 1, with --loop kinematic")
+    if args.duration is not None and not args.duration > 0:
+        ap.error("--duration S: S > 0")
     rows = []
     print("| scenario | readings | closest true distance | ticks > 5 mm inside d_min | min clearance | contacts "
           "| statuses | returns dropped | final joint error |")
@@ -155,9 +168,9 @@ def main(argv=None) -> int:
     for scenario_name in args.scenarios:
         for label, noise, dropout, lag in EFFECTS:
             if args.loop == "kinematic":
-                r = run_kinematic(args.spec, scenario_name, label, noise, dropout, lag, args.mean_of)
+                r = run_kinematic(args.spec, scenario_name, label, noise, dropout, lag, args.mean_of, args.duration)
             else:
-                r = run(args.spec, scenario_name, label, noise, dropout, lag)
+                r = run(args.spec, scenario_name, label, noise, dropout, lag, args.duration)
             rows.append(r)
             ok = r["ticks"] - r["relaxed"] - r["fallback"]
             statuses = f"{ok} ok, {r['relaxed']} relaxed, {r['fallback']} fallback"
@@ -166,7 +179,8 @@ def main(argv=None) -> int:
                   f"| {r['final_joint_error_rad']:.4f} rad |", flush=True)
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"spec": args.spec, "loop": args.loop, "mean_of": args.mean_of, "inside_mm": INSIDE * 1000,
+            json.dump({"spec": args.spec, "loop": args.loop, "mean_of": args.mean_of, "duration_s": args.duration,
+                       "inside_mm": INSIDE * 1000,
                        "rows": rows}, f, indent=1)
     return 0
 
