@@ -29,7 +29,9 @@ class FailureReason(str, enum.Enum):
 class HQPResult:
     """Solution of one hierarchy solve: ``x`` (n, None when FAILED), its status, ‖w_k‖² per level
     (``violations``), the QPs it took, its time [s], a message, whether the cascade stalled
-    numerically (it then kept the solution of the level above), and why it FAILED."""
+    numerically (it then kept the solution of the level above), why it FAILED, and per level the
+    signed violation w of its rows at x (``row_violations``: rows.violation of each level, where the
+    solve computed them for its status — a relaxed tick's — else None)."""
 
     x: np.ndarray | None
     status: HQPStatus
@@ -39,6 +41,7 @@ class HQPResult:
     message: str = ""
     stalled: bool = False
     reason: FailureReason | None = None
+    row_violations: list[np.ndarray] | None = None
 
 
 def status_of(levels: list[LevelProblem], viols: list[float], stalled: bool) -> HQPStatus:

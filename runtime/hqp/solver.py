@@ -134,12 +134,10 @@ class HQPSolver:
             msg = f"{self.backend.name} failed ({exc}); solved with {self.backup.name}"
         if x is None:
             return self._failed(t0, solves, msg, FailureReason.HARD_INFEASIBLE)
-        viols = []
-        for lv in levels:
-            w = violation(lv, x)
-            viols.append(float(w @ w))
+        rows = [violation(lv, x) for lv in levels]
+        viols = [float(w @ w) for w in rows]
         return HQPResult(x, status_of(levels, viols, bool(stall)), viols, solves, time.perf_counter() - t0, msg,
-                         bool(stall))
+                         bool(stall), row_violations=rows)
 
     def solve_levels(self, levels: list[LevelProblem], n: int) -> HQPResult:
         """:meth:`solve` of rows no compiled stack evaluated (``levels``: their rows, ``n``: the
@@ -223,9 +221,10 @@ class HQPSolver:
         solves += more
         if result is None:
             return None, solves
-        viols = [float(w.dot(w)) for w in (violation(lv, result.x) for lv in levels)]
+        rows = [violation(lv, result.x) for lv in levels]
+        viols = [float(w.dot(w)) for w in rows]
         status = status_of(levels, viols, False)
-        return HQPResult(result.x, status, viols, solves, time.perf_counter() - t0), solves
+        return HQPResult(result.x, status, viols, solves, time.perf_counter() - t0, row_violations=rows), solves
 
     @staticmethod
     def _failed(t0: float, solves: int, message: str, reason: FailureReason) -> HQPResult:
