@@ -221,7 +221,7 @@ class PlacoTalos:
 def bench_spec(spec_name: str, scenario_path: str, args) -> dict:
     from lexstack.runtime.controller import Controller, RobotState, StepStatus
 
-    spec_path = str(ROOT / "specs" / spec_name)
+    spec_path = spec_name if Path(spec_name).is_file() else str(ROOT / "specs" / spec_name)
     scenario, robot, compiled, states, summary = record_states(spec_path, scenario_path, args.codegen)
     if args.states == "noisy":
         states = noisy_states(robot, states)
@@ -390,12 +390,17 @@ def main(argv=None) -> int:
     p.add_argument("--codegen", action="store_true", help="use lexstack's generated C for the rows")
     p.add_argument("--repeats", type=int, default=3, help="passes over the replayed states")
     p.add_argument("--batch", type=int, default=50, help="states per batch (lexstack and PlaCo alternate)")
-    p.add_argument("--spec", action="append", choices=SPECS, help="spec(s) to run (default: both)")
+    p.add_argument("--spec", action="append",
+                   help=f"spec(s) to run: {' or '.join(SPECS)} (default: both), or the path of a variant of one "
+                        "(the same robot, contacts and tasks; PlaCo solves the bundled problem)")
     p.add_argument("--scenario", default=str(ROOT / "specs" / "scenarios" / "balance-test2.yaml"))
     p.add_argument("--states", choices=("noisy", "recorded"), default="noisy",
                    help="replay the recorded states through a state estimator's noise (default: 0.1 mm / 1 mrad on "
                         "the base, 1 mrad on the joints, 1 mrad/s on velocities, seeded) or as recorded")
     args = p.parse_args(argv)
+    for name in args.spec or ():
+        if name not in SPECS and not Path(name).is_file():
+            p.error(f"--spec {name}: neither {' nor '.join(SPECS)} nor a file")
     from lexstack.runtime.threads import limit_blas_threads
     limit_blas_threads(1)       # as the CLI does: a tick's matrices are small (docs/api.md, Threads)
 
