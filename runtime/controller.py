@@ -376,7 +376,7 @@ class Controller:
         if result.status is HQPStatus.RELAXED:
             self.counters["relaxed_ticks"] += 1
             status = StepStatus.RELAXED
-            relaxed = self._relaxed_rows(rows, x, result.row_violations)
+            relaxed = self._relaxed_rows(result.row_violations)
         if c.mode == "torque":
             command = ev.torque(x)
             self._last_torque = command
@@ -458,20 +458,15 @@ class Controller:
                                  f"{', '.join(list(jrefs) + list(refs.targets))}")
         return jrefs
 
-    def _relaxed_rows(self, rows: list[LevelRows], x: np.ndarray,
-                      violations: list[np.ndarray] | None = None) -> tuple[str, ...]:
-        """The names of the rows above the last level that x misses by more than RELAXED_TOL;
-        ``violations``: per level the signed violation of its rows at x, when the solver has them
-        (HQPResult.row_violations: not computed again)."""
+    def _relaxed_rows(self, violations: list[np.ndarray]) -> tuple[str, ...]:
+        """The names of the rows above the last level missed by more than RELAXED_TOL; ``violations``:
+        per level the signed violation of its rows at the answer (HQPResult.row_violations, which
+        a relaxed result carries: not computed again here)."""
         names: list[str] = []
-        for li, (lv, r) in enumerate(zip(self.compiled.levels, rows)):
-            if li == self._last_level or r.A.shape[0] == 0:
+        for li, w in enumerate(violations):
+            if li == self._last_level or w.size == 0:
                 continue
-            if violations is not None:
-                missed = np.flatnonzero(np.abs(violations[li]) > RELAXED_TOL)
-            else:
-                ax = r.A @ x
-                missed = np.flatnonzero(np.maximum(ax - r.ub, r.lb - ax) > RELAXED_TOL)
+            missed = np.flatnonzero(np.abs(w) > RELAXED_TOL)
             if missed.size:
                 # a 1,000-cell skin's relaxed tick misses hundreds of rows: one gather, not a loop
                 names.extend(self._row_names(li)[missed].tolist())

@@ -30,8 +30,9 @@ class HQPResult:
     """Solution of one hierarchy solve: ``x`` (n, None when FAILED), its status, ‖w_k‖² per level
     (``violations``), the QPs it took, its time [s], a message, whether the cascade stalled
     numerically (it then kept the solution of the level above), why it FAILED, and per level the
-    signed violation w of its rows at x (``row_violations``: rows.violation of each level, where the
-    solve computed them for its status — a relaxed tick's — else None)."""
+    signed violation w of its rows at x (``row_violations``: rows.violation of each level). Every
+    result status_of judged carries them (the cascade's and the relaxed tick's, so every RELAXED
+    one); the one QP's OK answer and a FAILED one have None."""
 
     x: np.ndarray | None
     status: HQPStatus
