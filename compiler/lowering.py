@@ -258,6 +258,10 @@ class LoweringContext:
     def model_h(self) -> ca.SX:
         return self.param("h", self.nv, 1, R.ModelTerm("h"), "bias forces h(q, v) = C v + g")
 
+    def model_g(self) -> ca.SX:
+        """g(q) [N m] (nv): the generalized gravity torques alone."""
+        return self.param("g", self.nv, 1, R.ModelTerm("g"), "gravity torques g(q)")
+
     def joint_jacobians(self) -> ca.SX:
         """Torque mode: the joints' world Jacobians (6 × nv; column k the spatial velocity at the
         world origin, linear then angular, per unit v_k), pinocchio's data.J."""

@@ -162,7 +162,7 @@ class InitialCom(TickInput):
 @dataclass(frozen=True)
 class ModelTerm(TickInput):
     """A dynamics term of the controller's model: ``M`` (nv×nv, only its upper triangle is filled),
-    ``h`` = C v + g (nv), ``com`` (3),
+    ``h`` = C v + g (nv), ``g`` the gravity torques alone (nv), ``com`` (3),
     ``J_com`` (3×nv), ``dJcom_v`` (3), world frame; ``J_joints`` (6×nv), column k the spatial
     velocity (at the world origin, world axes) that unit v_k gives every joint it moves, and its
     time variation ``dJ_joints`` (6×nv)."""
@@ -200,10 +200,22 @@ def _com_acceleration_at_rest(t: TickState) -> np.ndarray:
     return t.cache["dJcom_v"]
 
 
+def _gravity_torques(t: TickState) -> np.ndarray:
+    # its own pinocchio data: the gravity pass (RNEA at v = 0, v̇ = 0) would overwrite the joint
+    # velocities and accelerations in the tick's data that other records read
+    if "g" not in t.cache:
+        scratch = t.memo.get("gravity_data")
+        if scratch is None:
+            scratch = t.memo["gravity_data"] = t.model.createData()
+        t.cache["g"] = pin.computeGeneralizedGravity(t.model, scratch, t.q)
+    return t.cache["g"]
+
+
 #: ModelTerm.what -> its reader (the data's terms after the tick's computeAllTerms)
 _MODEL_TERMS = {
     "M": lambda t: t.M,
     "h": lambda t: t.data.nle,
+    "g": _gravity_torques,
     "com": lambda t: t.data.com[0],
     "J_com": lambda t: t.data.Jcom,
     "J_joints": lambda t: t.data.J,

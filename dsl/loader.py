@@ -411,6 +411,8 @@ def validate(spec: S.Spec, rep: Reporter) -> None:
             used.update(node.name for nodes in refs.values() for node in nodes
                         if isinstance(node, S.UNCERTAINTY_KINDS))
             t.check(level, refs, rep)
+            if control is not None:
+                t.check_control(control, rep)
     active = {c for _, t in spec.tasks() if isinstance(t, S.EquationsOfMotion) for c in t.contacts}
     for _, t in spec.tasks():
         if isinstance(t, (S.FrictionCone, S.ForceRegularization)):

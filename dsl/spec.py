@@ -380,6 +380,10 @@ class Task(Node):
         """Rules of this kind beyond its parameters', reported to ``rep`` (a Reporter); ``declared``
         maps each declaration-referring field to the nodes it names. Nothing by default."""
 
+    def check_control(self, control: "Control", rep) -> None:
+        """Rules of this kind that depend on the spec's control block (its mode and period),
+        reported to ``rep``. Nothing by default."""
+
 
 @dataclass(frozen=True)
 class JointLimits(Task):
@@ -401,15 +405,25 @@ class JointLimits(Task):
 
 @dataclass(frozen=True)
 class VelocityLimits(Task):
-    """|q̇| ≤ scale · v_max from the model (velocity mode) or the acceleration that keeps it (torque)."""
+    """|q̇| ≤ scale · v_max from the model (velocity mode) or the acceleration that keeps it (torque):
+    v̇ ≤ (v_max − q̇) / horizon, so the velocity approaches its limit no faster than exponentially."""
 
     KIND = "velocity_limits"
     scale: float = param("quantity", "fraction of the model velocity limits", dim=u.FRACTION, minimum=0.0,
                          exclusive_minimum=True, default=1.0)
     max: float | None = param("quantity", "uniform limit replacing the model's", dim=u.ANGULAR_SPEED, minimum=0.0,
                               exclusive_minimum=True, default=None)
+    horizon: float | None = param("quantity", "torque mode: the time over which the joint may close its gap to the "
+                                  "limit (at least the control period; unset: one period)", dim=u.TIME, minimum=0.0,
+                                  exclusive_minimum=True, default=None, example="50 ms", modes=("torque",))
     joints: tuple[str, ...] = param("strings", "joint name patterns (default all)", default=("*",),
                                     refers="joint pattern")
+
+    def check_control(self, control, rep) -> None:
+        if self.horizon is not None and control.dt is not None and self.horizon < control.dt * (1 - 1e-9):
+            rep.error(self.loc_of("horizon"), f"horizon {self.horizon * 1e3:g} ms is shorter than the control period "
+                      f"{control.dt * 1e3:g} ms: the velocity could pass its limit within one period",
+                      expected=f"a horizon of at least {control.dt * 1e3:g} ms")
 
 
 @dataclass(frozen=True)
@@ -454,12 +468,18 @@ class TorqueRateLimits(Task):
 
 @dataclass(frozen=True)
 class TorqueLimits(Task):
-    """|τ| ≤ scale · τ_max from the model's effort limits (torque mode)."""
+    """|τ| ≤ scale · τ_max from the model's effort limits (torque mode); with ``gravity excluded``
+    the bound is on τ − g(q), with ``both`` on the two."""
 
     KIND = "torque_limits"
     MODES = ("torque",)
     scale: float = param("quantity", "fraction of the model effort limits", dim=u.FRACTION, minimum=0.0,
                          exclusive_minimum=True, default=1.0)
+    gravity: str = param("choice", "what the bounded torque contains: included (the joint torque τ the "
+                         "motors give), excluded (τ − g(q): the command of a robot that adds its own gravity "
+                         "torques and checks what it receives, a Franka), or both", choices=("included", "excluded",
+                                                                                             "both"),
+                         default="included")
 
 
 @dataclass(frozen=True)

@@ -192,7 +192,7 @@ def specs(draw):
         tasks = []
         for _ in range(draw(st.integers(1, 3))):
             cls = draw(st.sampled_from(pool))
-            t = draw(_task(cls, mode, declared, next(names)))
+            t = draw(_task(cls, control, declared, next(names)))
             tasks.append(draw(_capture_point_variant(t)) if isinstance(t, S.CapturePoint) else t)
         level_name = draw(st.one_of(st.none(), identifiers)) if len(tasks) > 1 else None
         if level_name is not None and (level_name in {lv.label for lv in levels} or level_name.startswith("task")):
@@ -219,8 +219,10 @@ def _choices(p, declared: dict) -> list[str]:
     return [d.name for d in items if not p.refers_kinds or d.KIND in p.refers_kinds] + list(p.builtins)
 
 
-def _task(cls, mode, declared: dict, name):
-    """A strategy for a task of kind ``cls`` whose references name the spec's own declarations."""
+def _task(cls, control, declared: dict, name):
+    """A strategy for a task of kind ``cls`` whose references name the spec's own declarations,
+    valid under the spec's ``control`` block."""
+    mode = control.mode
     o = {}
     fixed = {"name": name}
     for f, p in params_of(cls):
@@ -259,12 +261,13 @@ def _task(cls, mode, declared: dict, name):
             o["terms"] = st.sampled_from(["position", "velocity"])
         else:
             fixed["terms"] = "position"
-    return node(cls, fixed=fixed, **o).filter(lambda t: _meets_its_own_rules(t, declared))
+    return node(cls, fixed=fixed, **o).filter(lambda t: _meets_its_own_rules(t, declared, control))
 
 
-def _meets_its_own_rules(task, declared: dict) -> bool:
+def _meets_its_own_rules(task, declared: dict, control) -> bool:
     """The kind's own cross-field rules (its ``check``: two spheres on one link, a stop distance
-    beyond the sensor's range) hold — what makes the drawn task a valid spec, not what is tested."""
+    beyond the sensor's range; its ``check_control``: a horizon shorter than the period) hold —
+    what makes the drawn task a valid spec, not what is tested."""
     refs = {}
     for f, p in params_of(type(task)):
         if p.refers in declared:
@@ -275,6 +278,7 @@ def _meets_its_own_rules(task, declared: dict) -> bool:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         task.check(None, refs, rep)
+        task.check_control(control, rep)
     return not rep.diagnostics
 
 

@@ -157,6 +157,14 @@ CASES = [
     ("polytope mass error of 100 %", "yaml", TALOS_YAML + "uncertainties:\n  u: {polytope: {links: [\"*\"], "
      "mass: 100 %}}\nstack:\n  - level: d\n    hard: true\n    tasks: [{equations_of_motion: {contacts: [lf]}}]\n",
      6, 38, "'mass' must be ≤ 99 %", None),
+    ("a velocity horizon shorter than the period", "stack", "robot fr3\ncontrol torque, dt 1 ms\n"
+     "level hard equations_of_motion()\nlevel velocity_limits(scale 90 %, horizon 0.5 ms)\n", 4, 43,
+     "horizon 0.5 ms is shorter than the control period 1 ms", "at least 1 ms"),
+    ("a velocity horizon in velocity mode", "stack", UR5 + "level velocity_limits(horizon 50 ms)\n", 5, 23,
+     "'horizon' of task 'velocity_limits' applies in torque", None),
+    ("an unknown gravity choice of torque_limits", "stack", "robot fr3\ncontrol torque, dt 1 ms\n"
+     "level hard equations_of_motion()\nlevel torque_limits(gravity without)\n", 4, 29,
+     "gravity", "excluded"),
 ]
 
 

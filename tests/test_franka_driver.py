@@ -166,6 +166,35 @@ def test_the_fr3_follows_its_posture_in_torque_mode(franka_sim):
     assert result.final_joint_error_rad < 0.02
 
 
+def test_a_starved_client_in_torque_mode_keeps_the_robots_limits(franka_sim):
+    """Every 4th tick of the first 400 the client stalls 1.8 ms before stepping (a host that
+    starves it): the robot runs cycles on stale torques and the arm drifts from what the
+    controller expected. The torque spec keeps the torques as the robot checks them (without its
+    gravity torques) and their rate in one top level that holding the last torque always meets,
+    and approaches the velocity limits over 100 ms, so no tick is relaxed and no motion-limit
+    reflex stops the run. Only the communication constraint (20 lost cycles in a row) may end it:
+    the host's failure, not the hierarchy's. With the torque limits below the rate level, bounding
+    τ only, and a one-period velocity bound, the same stalls end in tau_J_range or
+    joint_velocity reflexes."""
+    with lexstack.load(str(SPECS / "fr3_torque.stack")) as controller, _RealtimeThread():
+        step, count = controller.step, [0]
+
+        def starved_step(state, *a, **k):
+            count[0] += 1
+            if count[0] <= 400 and count[0] % 4 == 0:
+                t0 = time.perf_counter()
+                while time.perf_counter() - t0 < 0.0018:
+                    pass
+            return step(state, *a, **k)
+        controller.step = starved_step
+        result = FrankaDriver(controller, "127.0.0.1").run(1.0)
+    print(result.as_dict())
+    assert result.lost_commands >= 20, "the stalls did not starve the robot of commands"
+    if result.error is not None:
+        assert "communication_constraints_violation" in result.error, result.error
+    assert result.statuses.get("relaxed", 0) == 0
+
+
 def _faulty(controller, at: int, fault):
     """``controller`` whose step number ``at`` goes through ``fault(state) -> state`` first."""
     step, count = controller.step, [0]
