@@ -35,6 +35,13 @@ def polygon_at(compiled, model, q, label: str, spec=None):
 _specs: dict = {}
 
 
+def capture_point_horizon(spec) -> float:
+    """Δt of eq. 3.2 [s] that ``spec``'s capture point looks ahead: its ``horizon``, else the
+    control period (the oracles' capture point ξ = c + (Δt + s) ċ + s Δt c̈ uses the same)."""
+    task = next(t for _, t in spec.tasks() if t.KIND == "capture_point")
+    return task.horizon if task.horizon is not None else spec.control.dt
+
+
 def _talos_spec():
     if "talos" not in _specs:
         from conftest import SPECS

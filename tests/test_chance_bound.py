@@ -23,7 +23,7 @@ from lexstack.compiler.stack import compile_spec
 from lexstack.dsl import load_spec, parse_spec
 from lexstack.dsl.errors import SourceText, SpecError
 
-from capture_point_rows import polygon_at, row_bounds
+from capture_point_rows import capture_point_horizon, polygon_at, row_bounds
 from conftest import SPECS
 
 _cache: dict = {}
@@ -69,8 +69,9 @@ def state(robot, seed):
     return q, rng.normal(scale=0.2, size=robot.nv)
 
 
-def bound_of(compiled, robot, model, q, v):
-    """(B, the row's bound on B_i c_xy) per finite edge: ub = b − B(α ċ + β) − bound."""
+def bound_of(compiled, robot, model, q, v, horizon):
+    """(B, the row's bound on B_i c_xy) per finite edge: ub = b − B(α ċ + β) − bound; ``horizon``
+    [s] the capture point's Δt."""
     ti = TickInputs(compiled, robot, model)
     ti.reset(q)
     values = ti.values(q, v, {}, {"initial": (q[7:], np.zeros(robot.n_actuated))}, {"target": (np.zeros(3), np.eye(3))})
@@ -82,7 +83,7 @@ def bound_of(compiled, robot, model, q, v):
     pin.computeAllTerms(model, data, q, v)
     c, J, dJv = data.com[0], data.Jcom, data.acom[0]
     omega = np.sqrt(9.81 / (c[2] - z))
-    alpha, dt = compiled.dt + 1 / omega, compiled.dt
+    alpha, dt = horizon + 1 / omega, horizon
     rest = B @ (alpha * (J @ v)[:2] + (dt / omega) * dJv[:2])
     finite = np.isfinite(b)
     return B[finite], b[finite] - rest[finite] - ub[finite]
@@ -126,8 +127,9 @@ def test_the_empirical_violation_rate_stays_within_the_risk(errors):
     for seed in range(4):
         model = controller_model(robot, seed)
         q, v = state(robot, seed)
-        B, bound = bound_of(c["stacks"][("chance",) + errors], robot, model, q, v)
-        _, worst = bound_of(c["stacks"][("robust",) + errors], robot, model, q, v)
+        horizon = capture_point_horizon(c["spec"])
+        B, bound = bound_of(c["stacks"][("chance",) + errors], robot, model, q, v, horizon)
+        _, worst = bound_of(c["stacks"][("robust",) + errors], robot, model, q, v, horizon)
         nominal = B @ pin.centerOfMass(model, model.createData(), q)[:2]
         assert np.all(bound > nominal) and np.all(bound <= worst + 1e-12)   # between the nominal CoM and the worst case
         coms = sampled_coms(model, robot, q, mass, com, 5000, rng)
@@ -254,7 +256,7 @@ def test_the_whole_capture_point_passes_a_chance_edge_within_the_risk(errors):
         _, _, worst, _ = row_bounds(c["all"][("robust",) + errors], robot, model, q, v, dv, last_dv)
         _, _, nominal, _ = row_bounds(c["all"]["classic"], robot, model, q, v, dv, None)
         assert np.all(bound > nominal) and np.all(bound <= worst + 1e-12)
-        xi = sampled_capture_points(model, robot, q, v, dv, z, c["all"]["classic"].dt, mass, com, 5000, rng)
+        xi = sampled_capture_points(model, robot, q, v, dv, z, capture_point_horizon(c["spec"]), mass, com, 5000, rng)
         proj = xi[:, :2] @ B.T                                            # (n, edges)
         hits += int((proj > bound).sum())
         nominal_hits += int((proj > nominal).sum())
@@ -343,9 +345,10 @@ def test_the_uniform_law_is_broken_by_the_vertex_law_and_any_is_not():
         for seed in range(4):
             model = controller_model(robot, seed)
             q, v = state(robot, seed)
-            B, bound = bound_of(compiled, robot, model, q, v)
+            B, bound = bound_of(compiled, robot, model, q, v, capture_point_horizon(spec))
             z = 0.0
-            xi = sampled_capture_points(model, robot, q, 0 * v, 0 * v, z, compiled.dt, 0.1, 0.01, 5000, rng,
+            xi = sampled_capture_points(model, robot, q, 0 * v, 0 * v, z, capture_point_horizon(spec), 0.1, 0.01,
+                                        5000, rng,
                                         "vertex")
             # position rows: the CoM, not the capture point (v = 0, v̇ = 0 makes them the same up to s)
             proj = xi[:, :2] @ B.T

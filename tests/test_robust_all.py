@@ -33,7 +33,7 @@ from lexstack.dsl import load_spec, parse_spec
 from lexstack.dsl.errors import SourceText, SpecError
 
 from conftest import SPECS
-from capture_point_rows import row_bounds
+from capture_point_rows import capture_point_horizon, row_bounds
 from inertia_oracle import max_ratio, sample_truth
 
 GRAVITY = 9.81
@@ -131,7 +131,7 @@ def test_no_parameter_set_in_the_polytopes_puts_the_capture_point_past_the_bound
         dv = np.clip(dv, -STEP, STEP)
     B, z, bound, _ = row_bounds(compiled, robot, ctrl, q, v, dv, last_dv if terms == "all" else None)
     links = sorted(set(moving_links(robot).values()))
-    dt = compiled.dt
+    dt = capture_point_horizon(c["spec"])
     for _ in range(40):
         truth = sample_truth(ctrl, links, rng, mass, com, vertex_share)
         xi = true_capture_point(truth, q, v, dv, z, dt, jacobian_model=ctrl if terms == "velocity" else None)
@@ -160,10 +160,11 @@ def test_terms_all_covers_the_jacobian_error_that_terms_velocity_leaves_out():
         kin = [vertex_kinematics(ctrl, q, v, dv, {j: np.asarray(ctrl.inertias[j].lever) + d
                                                   for j in range(1, ctrl.njoints)}) for d in corners]
         s = np.sqrt((pin.centerOfMass(ctrl, ctrl.createData(), q)[2] - z) / GRAVITY)
-        k1, k2 = compiled.dt + s, s * compiled.dt
+        horizon = capture_point_horizon(c["spec"])
+        k1, k2 = horizon + s, s * horizon
         for Bi in B:
             b3 = np.array([Bi[0], Bi[1], 0.0])
-            t = b3 @ true_capture_point(ctrl, q, v, dv, z, compiled.dt)
+            t = b3 @ true_capture_point(ctrl, q, v, dv, z, horizon)
             truth = ctrl.copy()
             for j in links:
                 inertia = ctrl.inertias[j]
@@ -172,7 +173,7 @@ def test_terms_all_covers_the_jacobian_error_that_terms_velocity_leaves_out():
                           for (p, vp, ap), d in ((k[j], d) for k, d in zip(kin, corners))]
                 _, m, d = max(shares, key=lambda x: x[0])
                 truth.inertias[j] = pin.Inertia(m, np.asarray(inertia.lever) + d, np.asarray(inertia.inertia))
-            xi = true_capture_point(truth, q, v, dv, z, compiled.dt)
+            xi = true_capture_point(truth, q, v, dv, z, horizon)
             assert np.all(B @ xi[:2] <= all_bound + 1e-9)
             escaped += int(np.any(B @ xi[:2] > vel_bound + 1e-9))
     assert escaped > 0
@@ -228,7 +229,7 @@ def test_the_bound_is_above_the_exact_maximum_and_close_to_it(errors, seed):
     robot = c["robot"]
     mass, com = errors
     compiled = c["stacks"][("all", mass, com)]
-    dt = compiled.dt
+    dt = capture_point_horizon(c["spec"])
     ctrl = controller_model(robot, 50 + seed, 0.2, 0.03)
     q, v, dv = moving_state(robot, seed, 0.3)
     last_dv = dv + np.random.default_rng(seed).normal(scale=0.3, size=dv.shape)
