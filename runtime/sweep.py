@@ -16,6 +16,13 @@ controller of the sweep (``controllers``, from :data:`CONTROLLERS`):
 * **classic** — the same spec with the ``robust`` part of every capture-point task
   removed (eq. 3.2 instead of eqs. 3.3–3.6).
 
+Every controller keeps the spec's capture-point ``horizon`` (eq. 3.2's Δt) except the two over the
+whole capture point (robust-all, chance), which look one control period ahead, as the bundled
+talos_robust_all and talos_chance specs do: their reserve for the change of v̇ within
+``accel_step`` grows with the horizon (s Δt Σ γ ρ), and at 20 ms (the bundled talos_robust's)
+it leaves no room in the support polygon at 20 % / 40 mm errors even standing still
+(docs/balance.md).
+
 Trials run in local worker processes (``workers``) or on a Dask distributed
 cluster (``scheduler``); every worker compiles the stacks once.
 """
@@ -131,10 +138,10 @@ def controller_specs(spec, mass_error: float, com_error: float,
         "classic": lambda: with_capture_point((), changes=lambda t: {"robust": (), "terms": "position"}),
         "robust": lambda: dataclasses.replace(spec, uncertainties=polys),
         "robust-velocity": lambda: with_capture_point(polys, changes=lambda t: {"terms": "velocity"}),
-        "robust-all": lambda: with_capture_point(polys, changes=lambda t: {"terms": "all"}),
+        "robust-all": lambda: with_capture_point(polys, changes=lambda t: {"terms": "all", "horizon": None}),
         "chance": lambda: with_capture_point(polys, changes=lambda t: {"chance": t.robust, "robust": (),
                                                                         "terms": "all", "risk": CHANCE_RISK,
-                                                                        "law": CHANCE_LAW}),
+                                                                        "law": CHANCE_LAW, "horizon": None}),
     }
     return {name: variants[name]() for name in controllers}
 

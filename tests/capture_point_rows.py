@@ -42,6 +42,15 @@ def capture_point_horizon(spec) -> float:
     return task.horizon if task.horizon is not None else spec.control.dt
 
 
+def with_horizon(spec, horizon):
+    """``spec`` with its capture points' ``horizon`` set to ``horizon`` [s] (None: the control period)."""
+    import dataclasses
+    levels = tuple(dataclasses.replace(lv, tasks=tuple(
+        dataclasses.replace(t, horizon=horizon) if t.KIND == "capture_point" else t for t in lv.tasks))
+        for lv in spec.levels)
+    return dataclasses.replace(spec, levels=levels)
+
+
 def _talos_spec():
     if "talos" not in _specs:
         from conftest import SPECS

@@ -23,7 +23,7 @@ from lexstack.compiler.stack import compile_spec
 from lexstack.dsl import load_spec, parse_spec
 from lexstack.dsl.errors import SourceText, SpecError
 
-from capture_point_rows import capture_point_horizon, polygon_at, row_bounds
+from capture_point_rows import capture_point_horizon, polygon_at, row_bounds, with_horizon
 from conftest import SPECS
 
 _cache: dict = {}
@@ -168,7 +168,9 @@ STEP = 1e-3
 def stacks_all():
     c = stacks()
     if "all" not in c:
-        spec, robot = c["spec"], c["robot"]
+        # over the whole capture point: one control period ahead, as the bundled talos_chance
+        spec, robot = with_horizon(c["spec"], None), c["robot"]
+        c["spec_all"] = spec
         out = {}
         for errors in ((0.1, 0.01), (0.25, 0.04), (0.0, 0.0)):
             out[("chance",) + errors] = variant(spec, robot, *errors, robust=(), chance=("links",), risk=RISK,
@@ -256,7 +258,8 @@ def test_the_whole_capture_point_passes_a_chance_edge_within_the_risk(errors):
         _, _, worst, _ = row_bounds(c["all"][("robust",) + errors], robot, model, q, v, dv, last_dv)
         _, _, nominal, _ = row_bounds(c["all"]["classic"], robot, model, q, v, dv, None)
         assert np.all(bound > nominal) and np.all(bound <= worst + 1e-12)
-        xi = sampled_capture_points(model, robot, q, v, dv, z, capture_point_horizon(c["spec"]), mass, com, 5000, rng)
+        xi = sampled_capture_points(model, robot, q, v, dv, z, capture_point_horizon(c["spec_all"]), mass, com, 5000,
+                                    rng)
         proj = xi[:, :2] @ B.T                                            # (n, edges)
         hits += int((proj > bound).sum())
         nominal_hits += int((proj > nominal).sum())

@@ -33,7 +33,7 @@ from lexstack.dsl import load_spec, parse_spec
 from lexstack.dsl.errors import SourceText, SpecError
 
 from conftest import SPECS
-from capture_point_rows import capture_point_horizon, row_bounds
+from capture_point_rows import capture_point_horizon, row_bounds, with_horizon
 from inertia_oracle import max_ratio, sample_truth
 
 GRAVITY = 9.81
@@ -52,7 +52,9 @@ def with_terms(spec, terms, mass=None, com=None):
 
 def setup():
     if not _cache:
-        spec = load_spec(SPECS / "talos_robust.stack.yaml")
+        # terms all looks one control period ahead, as the bundled talos_robust_all and the sweep's
+        # robust-all do (its accel_step reserve grows with the horizon: docs/balance.md)
+        spec = with_horizon(load_spec(SPECS / "talos_robust.stack.yaml"), None)
         robot = resolve(spec)
         classic = dataclasses.replace(spec, levels=tuple(
             dataclasses.replace(lv, tasks=tuple(dataclasses.replace(t, robust=()) if t.KIND == "capture_point"
