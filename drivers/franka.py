@@ -288,7 +288,8 @@ class FrankaDriver:
                     # the robot differences every torque command against the last one it applied (tau_J_d,
                     # without gravity), which it reuses after a lost packet: the rate rows continue from
                     # that, with the gravity torques at this q that the command will leave out again
-                    applied_before, applied = applied, np.asarray(state.tau_J_d, dtype=float) + self._gravity(q)
+                    gravity = self._gravity(q)
+                    applied_before, applied = applied, np.asarray(state.tau_J_d, dtype=float) + gravity
                     ctl.follow_commands(applied, applied_before)
                 if out.ticks < ticks or (torque and not self._at_rest(v, stopping)):
                     if out.ticks == ticks:
@@ -309,7 +310,7 @@ class FrankaDriver:
                     statuses[step.status.value] = statuses.get(step.status.value, 0) + 1
                     command = np.asarray(step.command, dtype=float)
                     if torque:
-                        command = command - self._gravity(q)      # the robot adds its own gravity torques
+                        command = command - gravity      # the robot adds its own gravity torques (at this q)
                         # after missed or late cycles the robot may difference this command against any
                         # command sent since the last cycle that was in time, or the one it last took
                         if suspect:

@@ -16,6 +16,8 @@ import lexstack
 from lexstack.runtime.cli import main
 from lexstack.runtime.controller import RobotState
 
+from conftest import level_rows
+
 DT = 0.002
 SPEC = """robot: {{model: ur5}}
 control: {{mode: torque, dt: 2 ms}}
@@ -51,9 +53,7 @@ def controllers(tmp_path_factory):
 
 def limit_rows(c, q, v):
     """(lb, ub) of the joint_limits rows for state (q, v), without solving anything."""
-    p = c.tick_inputs.pack(q, v, {}, c.references.joint_refs(0.0), c.references.targets)
-    rows = c.compiled.evaluate_flat(p)[1]
-    names = c.levels[1].row_names
+    rows, names = level_rows(c, q, v, 1)
     keep = [i for i, n in enumerate(names) if n.startswith("joint_limits[")]
     return rows.lb[keep].copy(), rows.ub[keep].copy()
 

@@ -14,6 +14,8 @@ from hypothesis import given, settings, strategies as st
 import lexstack
 from lexstack.runtime.controller import RobotState
 
+from conftest import level_rows
+
 SPEC = """robot fr3
 control torque, dt 1 ms
 level hard dynamics {{ equations_of_motion() }}
@@ -42,11 +44,10 @@ def controllers(tmp_path_factory):
     return out
 
 
-def level_rows(c, q, v):
+def limits_level(c, q, v):
     """(A, lb, ub, names) of the 'limits' level at (q, v), without solving anything."""
-    p = c.tick_inputs.pack(q, v, {}, c.references.joint_refs(0.0), c.references.targets)
-    rows = c.compiled.evaluate_flat(p)[1]
-    return np.asarray(rows.A), np.asarray(rows.lb).ravel(), np.asarray(rows.ub).ravel(), c.levels[1].row_names
+    rows, names = level_rows(c, q, v, 1)
+    return np.asarray(rows.A), np.asarray(rows.lb).ravel(), np.asarray(rows.ub).ravel(), names
 
 
 def _state(data, model):
@@ -73,7 +74,7 @@ def test_the_torque_rows_bound_what_the_option_names(controllers, data, gravity,
             model.inertias[i].mass *= mass_scale
             model.inertias[i].inertia = model.inertias[i].inertia * mass_scale
         q, v, a = _state(data, model)
-        A, lb, ub, names = level_rows(c, q, v)
+        A, lb, ub, names = limits_level(c, q, v)
         oracle = model.createData()
         tau = pin.rnea(model, oracle, q, v, a).copy()
         g = pin.rnea(model, oracle, q, np.zeros(7), np.zeros(7)).copy()
@@ -101,7 +102,7 @@ def test_the_velocity_rows_close_the_gap_over_their_horizon(controllers, data, h
     c = controllers["included", horizon]
     model = c.model
     q, v, _ = _state(data, model)
-    A, lb, ub, names = level_rows(c, q, v)
+    A, lb, ub, names = limits_level(c, q, v)
     vmax = 0.9 * np.asarray(model.velocityLimit)
     T = horizon if horizon is not None else 1e-3
     for j, joint in enumerate(c.robot.joints):
