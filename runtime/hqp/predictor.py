@@ -38,7 +38,9 @@ class RelaxedPredictor:
         self.threshold: float | None = None     # in the unit of the watched level's rows; None: none yet
         self._previous: tuple | None = None     # (problem structure, the last answer x)
         self._level: tuple | None = None        # (problem structure, index of the watched level or None)
-        self.signal: float | None = None        # this tick's signal (None: no previous answer to read)
+        self._tick: TickProblem | None = None   # this tick's problem, from predicts() to learn()
+        self._signal_value: float | None = None  # this tick's signal once read (see signal)
+        self._signal_read = False
         self.predicted = False                  # this tick's order: the least violation first
         self.hits = 0
         self.false_alarms = 0
@@ -49,25 +51,48 @@ class RelaxedPredictor:
         self.threshold = None
         self._previous = None
         self._level = None
-        self.signal = None
+        self._tick = None
+        self._signal_value, self._signal_read = None, False
         self.predicted = False
 
     def predicts(self, problem: TickProblem) -> bool:
-        """Whether this tick's least violation comes first; reads and keeps this tick's signal."""
-        self.signal = self._signal(problem)
-        self.predicted = (self.threshold is not None and self.signal is not None
-                          and self.signal > self.threshold)
+        """Whether this tick's least violation comes first. The signal is read only when it is
+        needed: with a threshold, or at a miss (:meth:`learn`) — a stack that never relaxed reads
+        none (Talos balance: ~5 µs a tick)."""
+        self._tick = problem
+        self._signal_value, self._signal_read = None, False
+        self.predicted = False
+        if self.threshold is not None:
+            signal = self.signal
+            self.predicted = signal is not None and signal > self.threshold
         return self.predicted
+
+    @property
+    def signal(self) -> float | None:
+        """This tick's signal (module docstring): None with no previous answer of this structure or
+        no watched level. Read once a tick, from the problem :meth:`predicts` was given."""
+        if not self._signal_read:
+            self._signal_value = None if self._tick is None else self._signal(self._tick)
+            self._signal_read = True
+        return self._signal_value
 
     def learn(self, problem: TickProblem, x: np.ndarray | None, relaxed: bool, attempted_first: bool) -> None:
         """After the tick: its answer ``x`` (None when these QPs gave none: the cascade decides, and
         nothing is learned), whether it ``relaxed``, and whether the one QP was tried first (and failed,
         when it relaxed)."""
+        if self._tick is None:
+            # learning without predicts() this tick: the signal is this problem's (else it is the
+            # problem predicts() was given, as when it was read there)
+            self._tick = problem
+            self._signal_value, self._signal_read = None, False
         if x is None:
             self._previous = None
+            self._tick = None
             return
+        # a miss's signal is read before the answer becomes the previous one (the signal's reference)
+        signal = self.signal if not self.predicted and relaxed and attempted_first else None
         self._previous = (problem.structure, x.copy())
-        signal = self.signal
+        self._tick = None
         if self.predicted:
             if relaxed:
                 self.hits += 1
