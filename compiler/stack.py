@@ -5,7 +5,7 @@ The function exists in two forms built from the same expressions:
 
 * ``function`` — named inputs (one per parameter slot) and outputs ``A_<k>``, ``lb_<k>``,
   ``ub_<k>`` for each level k: for inspection, tests and ``lexstack compile``;
-* ``flat`` — the same inputs and one output vector (all levels' A column-major, then lb,
+* ``flat`` — the same inputs and one output vector (all levels' A row by row, then lb,
   ub, the torque map, and the last level's normal equations when it is a least-squares
   level), used on the hot path through a zero-copy CasADi buffer (:class:`RowsEvaluator`:
   each input read from its slice of one packed vector, or in place from an array bound to
@@ -37,7 +37,7 @@ from .stack_records import (ContactRecord, CycleRecord, PlannedRecord, PostureRe
                             TrajectoryRecord, WaypointRecord, contact_from_json, record_to_json, reference_from_json)
 from .tick_problem import OutputLayout, TickProblem
 
-FORMAT_VERSION = 18     # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
+FORMAT_VERSION = 19     # 5: M(q) is read from the upper triangle of its parameter; 6: normal equations;
 #                         7: a planned reference's ahead; 8: contacts held as one wrench; 9: an input per parameter;
 #                         10: the inverse Cholesky factor of the last level's objective, and a flat
 #                         function of the rows' non-constant entries only; 11: the least-distance
@@ -45,6 +45,7 @@ FORMAT_VERSION = 18     # 5: M(q) is read from the upper triangle of its paramet
 #                         16: references and contacts saved as typed records (compiler/stack_records.py)
 #                         17: a damper's obstacle-approach record holds its group's margin
 #                         18: the support polygon is computed in the compiled function (no B, b, z parameters)
+#                         19: the stacked A is written row by row (its levels' row blocks contiguous)
 
 
 class CompiledStackError(LexstackError, ValueError):
@@ -636,7 +637,10 @@ def _flat_function(syms: list[ca.SX], outs: list[ca.SX], layout: OutputLayout,
     n_levels = len(layout.row_starts) - 1
     level_outs, rest = outs[:3 * n_levels], outs[3 * n_levels:]
     A_all = ca.vertcat(*level_outs[0::3]) if n_levels else ca.SX.zeros(0, 1)
-    pieces = {"A": ca.vec(ca.densify(A_all)),
+    # A row by row (vec of Aᵀ): each level's rows, and the rows above the last, are then contiguous
+    # row blocks, which the solver's row selections and products read without a copy (a row block
+    # of a column-major A is strided: numpy copies it for A.dot(x), ~5x the product's time)
+    pieces = {"A": ca.vec(ca.densify(A_all.T)),
               "lb": ca.densify(ca.vertcat(*level_outs[1::3])) if n_levels else ca.SX(0, 1),
               "ub": ca.densify(ca.vertcat(*level_outs[2::3])) if n_levels else ca.SX(0, 1)}
     matrices, bounds = ["A"], ["lb", "ub"]      # blocks that must be finite; blocks with no NaN

@@ -48,8 +48,9 @@ def emits_factor(levels, n: int, damping: float) -> bool:
 @dataclass(frozen=True)
 class Block:
     """One block of the output vector: entries ``start:start + size`` hold an array of ``shape``,
-    written column-major (``order`` "F") or — for the symmetric LᵀL and the factor, which the
-    flat function writes transposed — read row by row (``order`` "C": what DAQP takes unchanged)."""
+    written column-major (``order`` "F") or — for the stacked A, the symmetric LᵀL and the factor,
+    which the flat function writes transposed — read row by row (``order`` "C": what DAQP takes
+    unchanged, and row blocks of it are contiguous)."""
 
     name: str
     start: int
@@ -67,7 +68,7 @@ class Block:
 
 #: the blocks a layout can hold, in their order in the output vector, and what each is
 BLOCK_DOCS = {
-    "A": "every level's A stacked (M×n), column-major",
+    "A": "every level's A stacked (M×n), row by row",
     "lb": "every level's lower bounds (M,)",
     "ub": "every level's upper bounds (M,)",
     "tau_A": "torque mode: A of τ = A x + b (n_act×n), column-major",
@@ -98,7 +99,7 @@ class OutputLayout:
         for lv in levels:
             starts.append(starts[-1] + len(lv.eq))
         M = starts[-1]
-        wanted: list[tuple[str, tuple[int, ...], str]] = [("A", (M, n), "F"), ("lb", (M,), "F"), ("ub", (M,), "F")]
+        wanted: list[tuple[str, tuple[int, ...], str]] = [("A", (M, n), "C"), ("lb", (M,), "F"), ("ub", (M,), "F")]
         if mode == "torque":
             wanted += [("tau_A", (n_act, n), "F"), ("tau_b", (n_act,), "F")]
         factor = emits_factor(levels, n, damping)

@@ -72,12 +72,12 @@ class ReadingHold:
         left the range it could have at any later time too (the rule only grows with the age), so the
         answer is the same, and a skin that sees nothing costs a few array operations a tick."""
         out = readings.copy()
-        seen = np.isfinite(readings)
-        remembered = np.isfinite(self.last_return)
-        remembered &= ~seen
-        if seen.any():
-            self.last_return[seen] = readings[seen]
-            self.last_time[seen] = t
+        seen = readings < np.inf            # validated readings: a return is finite
+        np.copyto(self.last_return, readings, where=seen)
+        np.copyto(self.last_time, t, where=seen)
+        # the cells that remember a return and see nothing now (the seen ones remember theirs)
+        remembered = self.last_return < np.inf
+        remembered ^= seen
         if not remembered.any():
             return out, _NONE, 0
         age = t - self.last_time

@@ -56,8 +56,8 @@ def test_codegen_builds_loads_and_caches_by_content(tmp_path, monkeypatch, capsy
     args = [p[a:b].reshape((slot.rows, slot.cols), order="F")
             for slot, (a, b) in ((slot, loaded.param_offsets[slot.name]) for slot in loaded.params)]
     ref = loaded.flat_vector(loaded.flat_source, args)
-    # then the two checks: the matrices' sum, the bounds' NaN count (none)
-    assert np.allclose(np.concatenate([A.ravel(order="F"), lb, ub, N.ravel(order="F"), g]), ref[:-2], equal_nan=True)
+    # the stacked A row by row, then the two checks: the matrices' sum, the bounds' NaN count (none)
+    assert np.allclose(np.concatenate([A.ravel(order="C"), lb, ub, N.ravel(order="F"), g]), ref[:-2], equal_nan=True)
     assert np.isclose(ref[-2], A.sum() + N.sum() + g.sum()) and ref[-1] == 0.0
     # the same content reuses the library; another spec gets another one
     assert main(["compile", UR5, "-o", str(tmp_path / "again"), "--codegen", "--json"]) == 0
