@@ -48,6 +48,13 @@ FORMAT_VERSION = 19     # 5: M(q) is read from the upper triangle of its paramet
 #                         19: the stacked A is written row by row (its levels' row blocks contiguous)
 
 
+#: the flat function returns its non-constant entries as runs; two runs this few constants apart
+#: are one (a cache line of doubles): with A written row by row, the structural zeros inside each
+#: row would otherwise split every row into its own outputs (a 128-cell UR5 skin: 644 outputs, and
+#: its C compiled in 61 s instead of 25 s)
+RUN_GAP = 8
+
+
 class CompiledStackError(LexstackError, ValueError):
     """A saved compiled stack cannot be loaded (missing files, another format version), or is
     asked for what its mode does not have (the torque map of a velocity-mode stack)."""
@@ -629,11 +636,12 @@ def _flat_function(syms: list[ca.SX], outs: list[ca.SX], layout: OutputLayout,
 
     Most of that vector is constant (on Talos 14,294 of 18,590 entries: the structural zeros of
     the rows, the selection rows of the posture): the function returns only the rest, as one
-    output per run of consecutive non-constant entries, which the evaluation buffer points into
-    the vector where they go. The constants are written there once. Returns (the function, each
+    output per run of consecutive non-constant entries (runs at most RUN_GAP constants apart
+    merged, those constants written with them), which the evaluation buffer points into the
+    vector where they go. The other constants are written there once. Returns (the function, each
     output's (start, stop) in the vector, the vector of constants with 0 elsewhere) — so a tick
-    never rewrites a constant, and the generated code holds no store of one (on Talos its
-    evaluation 28 -> 16 µs with the caches as a tick leaves them)."""
+    rewrites almost no constant (on Talos its evaluation 28 -> 16 µs with the caches as a tick
+    leaves them)."""
     n_levels = len(layout.row_starts) - 1
     level_outs, rest = outs[:3 * n_levels], outs[3 * n_levels:]
     A_all = ca.vertcat(*level_outs[0::3]) if n_levels else ca.SX.zeros(0, 1)
@@ -674,13 +682,25 @@ def _flat_function(syms: list[ca.SX], outs: list[ca.SX], layout: OutputLayout,
     constants = np.array([float(e) if e.is_constant() else 0.0 for e in entries])
     starts = np.flatnonzero(variable & ~np.r_[False, variable[:-1]])
     stops = np.flatnonzero(variable & ~np.r_[variable[1:], False]) + 1
-    runs = [(int(a), int(b)) for a, b in zip(starts, stops)]
+    runs = _merged_runs(starts, stops, RUN_GAP)
     # common subexpressions merged once over all outputs: SX graphs built link by link and edge by
     # edge repeat many (the chance rows over the whole capture point: 494k → 230k instructions)
     outputs = ca.cse([ca.vertcat(*entries[a:b]) for a, b in runs]) if runs else []
     function = ca.Function("rows_flat", list(syms), outputs, [f"p{i}" for i in range(len(syms))],
                            [f"r{k}" for k in range(len(runs))])
     return function, runs, constants
+
+
+def _merged_runs(starts: np.ndarray, stops: np.ndarray, gap: int) -> list[tuple[int, int]]:
+    """Runs [start, stop) of non-constant entries, two runs merged into one when at most ``gap``
+    constant entries lie between them (the function then writes those constants too)."""
+    runs: list[tuple[int, int]] = []
+    for a, b in zip(starts.tolist(), stops.tolist()):
+        if runs and a - runs[-1][1] <= gap:
+            runs[-1] = (runs[-1][0], b)
+        else:
+            runs.append((a, b))
+    return runs
 
 
 def _constants_from_json(entries: dict, size: int) -> np.ndarray:

@@ -6,6 +6,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from lexstack.compiler.stack import CompiledStack
 from lexstack.compiler.stack_records import (ContactRecord, CycleRecord, PlannedRecord, PostureRecord, TargetRecord,
@@ -50,6 +52,28 @@ def test_the_layout_is_the_vector_the_flat_function_fills():
     np.testing.assert_allclose(R_inv.T @ H @ R_inv, np.eye(compiled.n), atol=1e-6)
     assert layout.size == compiled.n_out == ev.out.size
     assert ev.problem.rows_finite() and ev.problem.factor_usable()
+    # the stacked A is written row by row: every level's rows, and the rows above the last, are
+    # contiguous row blocks of the buffer (what the solver's products and row selections read)
+    assert all(lv.A.flags.c_contiguous for lv in ev.levels) and ev.problem.above[0].flags.c_contiguous
+    assert np.shares_memory(ev.problem.above[0], ev.out)
+
+
+@settings(max_examples=200, deadline=None, derandomize=True)
+@given(st.lists(st.booleans(), min_size=0, max_size=60), st.integers(min_value=0, max_value=10))
+def test_merged_runs_cover_every_varying_entry_and_no_gap_wider_than_allowed(variable, gap):
+    """The flat function's runs: every non-constant entry in exactly one run, runs in order and apart
+    by more than ``gap`` constants, each run starting and ending on a non-constant entry."""
+    from lexstack.compiler.stack import _merged_runs
+    v = np.array(variable, dtype=bool)
+    starts = np.flatnonzero(v & ~np.r_[False, v[:-1]])
+    stops = np.flatnonzero(v & ~np.r_[v[1:], False]) + 1
+    runs = _merged_runs(starts, stops, gap)
+    covered = np.zeros(v.size, dtype=int)
+    for a, b in runs:
+        covered[a:b] += 1
+        assert v[a] and v[b - 1]
+    assert (covered[v] == 1).all() and (covered <= 1).all()
+    assert all(c - b > gap for (_, b), (c, _) in zip(runs, runs[1:]))
 
 
 def test_the_layout_refuses_blocks_it_does_not_hold():
