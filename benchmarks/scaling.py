@@ -17,7 +17,8 @@ and some ask to move away (d < d_min); Talos — ``half_sitting`` with ±0.05 ra
 velocities (±0.2 rad/s joints, ±0.05 base). Timed: ``Controller.step`` (everything but physics and
 sensing), with its ``Step.timings`` split (pack: inputs and dynamics terms, evaluate: the compiled rows,
 solve: the hierarchy), the QP backend's calls (problem preparation + solver) and the raw solver time
-(the ``daqp.solve`` calls alone), each summed per tick. The points are
+(the ``daqp.solve`` calls alone), each summed per tick, and the tick's CPU time (``tick_cpu``,
+the thread's own: what a busy machine's other processes do not add). The points are
 interleaved in batches (round robin, rotating start) so machine noise spreads over all of them.
 Prints median/p10/p90 per point, a least-squares line tick = intercept + slope · cells, and per-robot dof.
 
@@ -39,7 +40,7 @@ from _common import machine_info, stats  # noqa: E402 - this folder's shared hel
 
 ROOT = Path(__file__).resolve().parents[1]
 CELLS = (8, 32, 128, 320, 1000)
-SAMPLES = ("total", "pack", "evaluate", "solve", "qp_backend", "raw_qp")
+SAMPLES = ("total", "cpu", "pack", "evaluate", "solve", "qp_backend", "raw_qp")
 RING_SEE = math.radians(60)        # cells within this angle of the obstacle's direction see it
 OBSTACLE_D = (0.045, 0.058)        # distance of the obstacle from the ring's nearest cell [m]
 
@@ -149,11 +150,12 @@ class Point:
         for k in ks:
             q, v = self.states[k]
             calls.elapsed = raw.elapsed = 0.0
-            t0 = time.perf_counter()
+            c0, t0 = time.thread_time(), time.perf_counter()
             step = c.step(RobotState(q, v), self.sensors[k], self.references[k])
-            t1 = time.perf_counter()
+            t1, c1 = time.perf_counter(), time.thread_time()
             s = self.samples
             s["total"].append(t1 - t0)
+            s["cpu"].append(c1 - c0)
             tm = step.timings
             s["pack"].append(tm.pack)
             s["evaluate"].append(tm.evaluate)
@@ -172,7 +174,7 @@ class Point:
                "codegen": bool(comp.codegen_library),
                "cells": self.cells, "variables": comp.n, "levels": len(comp.levels),
                "rows_per_level": {lv.name: lv.n_rows for lv in comp.levels}, "compile_s": round(self.compile_s, 2),
-               "tick": stats(self.samples["total"]),
+               "tick": stats(self.samples["total"]), "tick_cpu": stats(self.samples["cpu"]),
                "pack": stats(self.samples["pack"]), "evaluate": stats(self.samples["evaluate"]),
                "solve": stats(self.samples["solve"]), "qp_backend": stats(self.samples["qp_backend"]),
                "raw_qp": stats(self.samples["raw_qp"]), "raw_qp_timed": self.raw_what,
@@ -374,9 +376,10 @@ def main(argv=None) -> int:
         print(json.dumps(report, indent=2))
     else:
         for r in cells_rep + report["robots"][1:]:
-            t = r["tick"]
+            t, cpu = r["tick"], r["tick_cpu"]
             print(f"{r['name']:16s} dof {r['dof']:2d} cells {r['cells']:4d}: tick median {t['median_us']:8.1f} us "
-                  f"[p10 {t['p10_us']:.1f}, p90 {t['p90_us']:.1f}], solve {r['solve']['median_us']:.1f}, "
+                  f"[p10 {t['p10_us']:.1f}, p90 {t['p90_us']:.1f}, p99 {t['p99_us']:.1f}; CPU median "
+                  f"{cpu['median_us']:.1f}, p99 {cpu['p99_us']:.1f}], solve {r['solve']['median_us']:.1f}, "
                   f"QP backend {r['qp_backend']['median_us']:.1f}, raw QP {r['raw_qp']['median_us']:.1f}, "
                   f"statuses {r['statuses']}")
         f = report["cells_fit"]["tick"]
