@@ -73,8 +73,8 @@ def states_of(stack: str):
     from lexstack.runtime.loading import prepare
     from lexstack.runtime.loop import RunOptions, Simulation
     spec_path, scenario_path = paths(stack)
-    _, scenario, robot, compiled = prepare(spec_path, scenario_path, (), True)
     if stack == "ur5":
+        _, scenario, robot, compiled = prepare(spec_path, scenario_path, (), True)
         from lexstack.runtime.sensing import SkinSensing
         sim = Simulation(compiled, robot, scenario, RunOptions(clearance=False))
         qs = sim.run().log["q"]
@@ -87,15 +87,8 @@ def states_of(stack: str):
             distances, _ = sensing.read(k * compiled.dt, k)
             out.append((read[k], v, k * compiled.dt, {g: np.array(d) for g, d in distances.items()}))
         return out
-    sim = Simulation(compiled, robot, scenario, RunOptions(clearance=False, detailed_log=False))
-    seen = []
-    inner = sim.controller.step
-
-    def recording(state, sensors=None, references=None, *, time_s=None):
-        seen.append((np.array(state.q), np.array(state.v), time_s))
-        return inner(state, sensors, references, time_s=time_s)
-    sim.controller.step = recording
-    sim.run()
+    from talos_vs_placo import record_states      # the peer benchmark's recording: the same states
+    _, robot, _, seen, _ = record_states(spec_path, scenario_path, True)
     return [(q, v, t, None) for q, v, t in noisy_states(robot, seen)]
 
 
