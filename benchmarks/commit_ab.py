@@ -1,14 +1,14 @@
 """The control tick of this working tree against lexstack at an earlier commit, in one process, on the
 same states, in alternating batches; and whether the two give the same decision vector x.
 
-    python benchmarks/commit_ab.py REV [--stack balance|robust|ur5] [--passes 3] [--batch 50] [--json]
+    python benchmarks/commit_ab.py REV [--stack balance|robust|robust_all|chance|ur5] [--passes 3] [--batch 50] [--json]
 
 The package as it was at ``REV`` is unpacked (``git archive``) into a temporary folder as a package of
 another name, ``lexstack_before`` (every ``lexstack.`` import renamed), so both versions load side by
 side; each compiles the bundled spec itself (``--codegen`` as the peer benchmarks: generated C, cached
 by content). The states:
 
-* ``balance`` / ``robust``: every tick of a closed-loop MuJoCo run of balance-test2 with
+* ``balance``, ``robust``, ``robust_all``, ``chance``: every tick of a closed-loop MuJoCo run of balance-test2 with
   ``talos_<stack>.stack.yaml`` (the working tree's), read through the good state estimator's noise
   (seeded, lexstack.runtime.noise) — the states ``benchmarks/talos_vs_placo.py`` replays;
 * ``ur5``: a run of ur5-test1 with ``ur5_skin.stack``, the joints read through the same noise and the
@@ -110,7 +110,7 @@ def controller(package: str, stack: str):
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("rev", help="the earlier commit")
-    p.add_argument("--stack", choices=("balance", "robust", "ur5"), default="balance")
+    p.add_argument("--stack", choices=("balance", "robust", "robust_all", "chance", "ur5"), default="balance")
     p.add_argument("--passes", type=int, default=3, help="timed passes over the states")
     p.add_argument("--batch", type=int, default=50)
     p.add_argument("--json", action="store_true")
