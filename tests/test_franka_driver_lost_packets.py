@@ -9,6 +9,7 @@ record it in the history it differences the next command against (what a starved
 franka-sim do): the driver keeps every command within the robot's rate of both."""
 from __future__ import annotations
 
+import time
 import types
 
 import numpy as np
@@ -23,6 +24,27 @@ from conftest import SPECS
 Q_START = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
 MAX_TORQUE_RATE = 1000.0      # N m / s, the robot's threshold
 PERIOD = 1e-3
+
+
+class _PromptClock:
+    """The client's own clock in these runs: every call moves it 50 µs, so no cycle is late by it
+    whatever the host's load. A cycle late by the client's clock makes the driver keep the next
+    command within the rate of every command the robot may difference it against, a smaller step:
+    on a loaded CI host the first step was 0.094 N m instead of the saturated 0.9 (what
+    ``test_a_lost_packet...`` checks it is testing), the first cycle's reset and tick having taken
+    over 1 ms. These tests are of the robot's lost and late packets; the starved-client test
+    (test_franka_driver.py) runs on the real clock."""
+
+    def __init__(self):
+        self.now = 0.0
+
+    def perf_counter(self) -> float:
+        self.now += 5e-5
+        return self.now
+
+    @staticmethod
+    def thread_time() -> float:
+        return time.thread_time()
 
 
 class _Reflex(RuntimeError):
@@ -98,6 +120,7 @@ def test_a_lost_packet_does_not_make_the_next_torque_command_a_reflex(monkeypatc
     on some joint, or the test would not be testing the saturated case)."""
     motion = _TorqueMotion(lost)
     monkeypatch.setattr(franka_driver, "_pylibfranka", lambda: _fake_pylibfranka(motion))
+    monkeypatch.setattr(franka_driver, "time", _PromptClock())
     with lexstack.load(str(SPECS / "fr3_torque.stack")) as controller:
         result = FrankaDriver(controller, "127.0.0.1").run(0.1)
     assert result.error is None, result.error
@@ -116,6 +139,8 @@ def test_a_reported_torque_the_robot_does_not_difference_against_is_no_reflex(mo
     ended the torque run on its third tick so, 1,800 Nm/s). Without the clamp the same run is a
     reflex, and so is the run whose late commands show in the success rate alone when the driver
     does not read it (the tests can fail for their reasons)."""
+    monkeypatch.setattr(franka_driver, "time", _PromptClock())
+
     def drive(motion):
         monkeypatch.setattr(franka_driver, "_pylibfranka", lambda: _fake_pylibfranka(motion))
         with lexstack.load(str(SPECS / "fr3_torque.stack")) as controller:
