@@ -30,6 +30,27 @@ def noisy_states(robot, states, noise=None):
     return [(*sample(q, v), t) for q, v, t in states]
 
 
+def record_states(spec_path: str, scenario_path: str, codegen: bool, seconds: float | None = None):
+    """A lexstack simulation of the scenario (its whole length, or its first ``seconds``):
+    (scenario, robot, compiled stack, every tick's (q, v, t) as the controller saw it, the run's
+    summary)."""
+    from lexstack.runtime.loading import prepare
+    from lexstack.runtime.loop import RunOptions, Simulation
+
+    spec, scenario, robot, compiled = prepare(spec_path, scenario_path, (), codegen)
+    sim = Simulation(compiled, robot, scenario, RunOptions(clearance=False, detailed_log=False))
+    states = []
+    inner = sim.controller.step
+
+    def recording(state, sensors=None, references=None, *, time_s=None):
+        states.append((np.array(state.q, dtype=float), np.array(state.v, dtype=float), time_s))
+        return inner(state, sensors, references, time_s=time_s)
+
+    sim.controller.step = recording
+    summary = sim.run(seconds).summary
+    return scenario, robot, compiled, states, summary
+
+
 def machine_info() -> dict:
     """CPU model, cores, Python, numpy, pinocchio, and the lexstack commit the run measured (with a
     digest of uncommitted changes to the package, so runs on different trees can be told apart)."""

@@ -87,7 +87,7 @@ def states_of(stack: str):
             distances, _ = sensing.read(k * compiled.dt, k)
             out.append((read[k], v, k * compiled.dt, {g: np.array(d) for g, d in distances.items()}))
         return out
-    from talos_vs_placo import record_states      # the peer benchmark's recording: the same states
+    from _common import record_states      # the peer benchmark's recording: the same states
     _, robot, _, seen, _ = record_states(spec_path, scenario_path, True)
     return [(q, v, t, None) for q, v, t in noisy_states(robot, seen)]
 

@@ -19,8 +19,9 @@ import numpy as np
 
 import lexstack
 from lexstack.runtime.controller import RobotState
-from lexstack.runtime.loading import find_file, prepare
-from lexstack.runtime.loop import RunOptions, Simulation
+from lexstack.runtime.loading import find_file
+
+from _common import record_states  # noqa: E402 - this folder's shared helpers
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = "specs/fr3_torque.stack"
@@ -38,20 +39,6 @@ def spec_at(commit: str, folder: Path) -> str:
     return str(path)
 
 
-def recorded_states(spec: str, seconds: float) -> list[tuple[np.ndarray, np.ndarray]]:
-    """(q, v) of every tick the controller of ``spec`` read in a closed-loop run of ``seconds``."""
-    _, scenario, robot, compiled = prepare(spec, str(find_file("fr3-start.yaml")), (), False)
-    sim = Simulation(compiled, robot, scenario, RunOptions(clearance=False, detailed_log=False))
-    states, inner = [], sim.controller.step
-
-    def recording(state, sensors=None, references=None, *, time_s=None):
-        states.append((np.array(state.q), np.array(state.v)))
-        return inner(state, sensors, references, time_s=time_s)
-    sim.controller.step = recording
-    sim.run(seconds)
-    return states
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--before", default="5105dbf", help="the commit to compare with (default: 5105dbf)")
@@ -59,7 +46,8 @@ def main() -> None:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as folder:
         before = spec_at(args.before, Path(folder))
-        states = recorded_states(before, args.seconds)
+        states = [(q, v) for q, v, _ in
+                  record_states(before, str(find_file("fr3-start.yaml")), False, args.seconds)[3]]
         controllers = {"before": lexstack.load(before), "after": lexstack.load(str(ROOT / SPEC))}
         times = {k: [] for k in controllers}
         statuses: dict[str, dict[str, int]] = {k: {} for k in controllers}

@@ -43,7 +43,7 @@ def compare(spec_name: str, scenario_path: str, every: int) -> dict:
     from lexstack.runtime.hqp.cascade import Cascade
     from lexstack.runtime.hqp.rows import prune
     from lexstack.runtime.loading import find_file
-    from talos_vs_placo import record_states
+    from _common import record_states
 
     spec_path = str(find_file(spec_name))
     _, robot, compiled, states, _ = record_states(spec_path, scenario_path, False)

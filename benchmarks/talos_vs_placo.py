@@ -62,7 +62,7 @@ from pathlib import Path
 import numpy as np
 from lexstack.runtime.noise import ESTIMATOR
 
-from _common import machine_info, noisy_states, stats, version  # noqa: E402 - this folder's shared helpers
+from _common import machine_info, noisy_states, record_states, stats, version  # noqa: E402 - this folder's shared helpers
 
 ROOT = Path(__file__).resolve().parents[1]
 #: PlaCo's "safe" joint deceleration [rad/s²]: lexstack's acceleration limit (PlaCo's default, 1, brakes far earlier)
@@ -87,25 +87,6 @@ PLACO_CANNOT_EXPRESS = [
 
 
 
-
-
-def record_states(spec_path: str, scenario_path: str, codegen: bool):
-    """A lexstack simulation of the scenario; every tick's (q, v, t) as the controller saw it."""
-    from lexstack.runtime.loading import prepare
-    from lexstack.runtime.loop import RunOptions, Simulation
-
-    spec, scenario, robot, compiled = prepare(spec_path, scenario_path, (), codegen)
-    sim = Simulation(compiled, robot, scenario, RunOptions(clearance=False, detailed_log=False))
-    states = []
-    inner = sim.controller.step
-
-    def recording(state, sensors=None, references=None, *, time_s=None):
-        states.append((np.array(state.q, dtype=float), np.array(state.v, dtype=float), time_s))
-        return inner(state, sensors, references, time_s=time_s)
-
-    sim.controller.step = recording
-    summary = sim.run().summary
-    return scenario, robot, compiled, states, summary
 
 
 def lexstack_sizes(compiled) -> dict:

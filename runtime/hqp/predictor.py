@@ -28,6 +28,7 @@ from lexstack.compiler.tick_problem import TickProblem
 
 #: the factor by which the threshold moves at a miss (down) or a false alarm (up)
 STEP = 1.25
+_UNREAD = object()      # this tick's signal is not read yet
 
 
 class RelaxedPredictor:
@@ -39,8 +40,7 @@ class RelaxedPredictor:
         self._previous: tuple | None = None     # (problem structure, the last answer x)
         self._level: tuple | None = None        # (problem structure, index of the watched level or None)
         self._tick: TickProblem | None = None   # this tick's problem, from predicts() to learn()
-        self._signal_value: float | None = None  # this tick's signal once read (see signal)
-        self._signal_read = False
+        self._signal_value = _UNREAD            # this tick's signal once read (see signal)
         self.predicted = False                  # this tick's order: the least violation first
         self.hits = 0
         self.false_alarms = 0
@@ -52,7 +52,7 @@ class RelaxedPredictor:
         self._previous = None
         self._level = None
         self._tick = None
-        self._signal_value, self._signal_read = None, False
+        self._signal_value = _UNREAD
         self.predicted = False
 
     def predicts(self, problem: TickProblem) -> bool:
@@ -60,7 +60,7 @@ class RelaxedPredictor:
         needed: with a threshold, or at a miss (:meth:`learn`) — a stack that never relaxed reads
         none (Talos balance: ~5 µs a tick)."""
         self._tick = problem
-        self._signal_value, self._signal_read = None, False
+        self._signal_value = _UNREAD
         self.predicted = False
         if self.threshold is not None:
             signal = self.signal
@@ -71,9 +71,8 @@ class RelaxedPredictor:
     def signal(self) -> float | None:
         """This tick's signal (module docstring): None with no previous answer of this structure or
         no watched level. Read once a tick, from the problem :meth:`predicts` was given."""
-        if not self._signal_read:
+        if self._signal_value is _UNREAD:
             self._signal_value = None if self._tick is None else self._signal(self._tick)
-            self._signal_read = True
         return self._signal_value
 
     def learn(self, problem: TickProblem, x: np.ndarray | None, relaxed: bool, attempted_first: bool) -> None:
@@ -84,7 +83,7 @@ class RelaxedPredictor:
             # learning without predicts() this tick: the signal is this problem's (else it is the
             # problem predicts() was given, as when it was read there)
             self._tick = problem
-            self._signal_value, self._signal_read = None, False
+            self._signal_value = _UNREAD
         if x is None:
             self._previous = None
             self._tick = None
