@@ -414,8 +414,8 @@ class Controller:
         if not sensors and not self._sensor_cells:          # a stack that reads no sensor, given none
             return {}, []
         sensors = sensors or {}
-        unknown = sensors.keys() - self._sensor_cells.keys()
-        if unknown:
+        if not sensors.keys() <= self._sensor_cells.keys():
+            unknown = sensors.keys() - self._sensor_cells.keys()
             raise InputError(f"unknown sensor(s) {', '.join(sorted(unknown))}; this stack reads "
                              f"{', '.join(self._sensor_cells) or 'no sensors'}")
         out, faults = {}, []
@@ -427,7 +427,8 @@ class Controller:
             if d.shape != (n,):
                 faults.append(SensorFault(name, -1, "shape"))
                 continue
-            if d.size and not d.min() >= 0:         # False for NaN (the minimum of NaN is NaN) and negatives
+            # the least reading (argmin: NaN when there is one) is not >= 0 for NaN and negatives
+            if d.size and not d[d.argmin()] >= 0:
                 for i in np.nonzero(~(d >= 0))[0]:
                     faults.append(SensorFault(name, int(i), "nan" if np.isnan(d[i]) else "negative"))
             out[name] = d

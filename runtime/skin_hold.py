@@ -58,6 +58,9 @@ class ReadingHold:
         self.last_return = np.full(cells, np.inf)
         self.last_time = np.full(cells, -np.inf)
         self.held = 0
+        # inf as an array of the readings' shape: numpy compares two arrays faster than an array and a scalar
+        self._nothing = np.full(cells, np.inf)
+        self._nothing.flags.writeable = False
 
     def reset(self) -> None:
         self.last_return[:] = np.inf
@@ -72,18 +75,18 @@ class ReadingHold:
         left the range it could have at any later time too (the rule only grows with the age), so the
         answer is the same, and a skin that sees nothing costs a few array operations a tick."""
         out = readings.copy()
-        seen = readings < np.inf            # validated readings: a return is finite
+        seen = readings < self._nothing     # validated readings: a return is finite
         np.copyto(self.last_return, readings, where=seen)
         np.copyto(self.last_time, t, where=seen)
         # the cells that remember a return and see nothing now (the seen ones remember theirs)
-        remembered = self.last_return < np.inf
+        remembered = self.last_return < self._nothing
         remembered ^= seen
-        if not remembered.any():
+        if not _any(remembered):
             return out, _NONE, 0
         age = t - self.last_time
         lost = remembered & (self.last_return + self._offset + self.approach * age < self.range_m)
         self.last_return[remembered & ~lost] = np.inf          # believed gone: forgotten
-        if not lost.any():
+        if not _any(lost):
             return out, _NONE, 0
         expired = lost & (age > self.hold_s)
         keep = lost & ~expired
@@ -91,6 +94,12 @@ class ReadingHold:
         held = int(keep.sum())
         self.held += held
         return out, np.nonzero(expired)[0], held
+
+
+def _any(mask: np.ndarray) -> bool:
+    """Whether any entry of the boolean array is set: its first largest entry (``mask.any()`` costs
+    a ufunc reduction's setup, ~1 µs, on a ring of a few cells)."""
+    return bool(mask.size) and bool(mask[mask.argmax()])
 
 
 _NONE = np.zeros(0, dtype=np.intp)      # no cell (the expired cells' indices when none expired)

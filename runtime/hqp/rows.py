@@ -24,6 +24,13 @@ def outside(y: np.ndarray, lb: np.ndarray, ub: np.ndarray, tol: float) -> np.nda
     return (y > ub + slack) | (y < lb - slack)
 
 
+def largest(a: np.ndarray) -> float:
+    """The largest entry of the non-empty array ``a``, NaN when it holds one: ``a[a.argmax()]``
+    (argmax returns the first NaN's index), which on the few dozen entries of a tick's vectors
+    takes a fifth of the time of ``a.max()`` — a ufunc reduction's setup is most of its cost."""
+    return a[a.argmax()]
+
+
 def finite(x: np.ndarray) -> bool:
     """Every entry of the vector x is finite (one dot product; entry by entry only when it overflows)."""
     return math.isfinite(x.dot(x)) or bool(np.isfinite(x).all())
@@ -39,7 +46,7 @@ def meets_rows(x: np.ndarray, A: np.ndarray, lb: np.ndarray, ub: np.ndarray, tol
     if A.shape[0] == 0:
         return True
     y = A.dot(x)
-    if np.maximum(y - ub, lb - y).max() <= tol:      # False for NaN; tol ≤ tol·(1 + |y|)
+    if largest(np.maximum(y - ub, lb - y)) <= tol:      # False for NaN; tol ≤ tol·(1 + |y|)
         return True
     return bool(np.isfinite(y).all()) and not outside(y, lb, ub, tol).any()
 

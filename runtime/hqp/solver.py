@@ -40,6 +40,7 @@ class _OneQPShape(NamedTuple):
     shape_ok: bool
     screen: bool
     damping: np.ndarray
+    relaxed_path: bool              # see HQPSolver._relaxed_path
 
 
 class HQPSolver:
@@ -175,7 +176,7 @@ class HQPSolver:
     def _relaxed_path(self, problem: TickProblem) -> bool:
         """Whether a relaxed tick of this problem takes the least-violation QP (:meth:`_relaxed_qp`):
         the one QP's shape, above the size the cascade's backend solves exactly."""
-        return self._shape(problem).shape_ok and not self.cascade.backend.exact_semidefinite(problem.n)
+        return self._shape(problem).relaxed_path
 
     def _relaxed_qp(self, problem: TickProblem, t0: float, proven: bool,
                     attempted: bool) -> tuple[HQPResult | None, int]:
@@ -244,7 +245,8 @@ class HQPSolver:
         r = problem.above[0].shape[0]
         memo = self._shape_memo = _OneQPShape(
             problem.structure, shape_ok, screen=self.screening and n >= SCREEN_MIN_VARIABLES and r >= SCREEN_MIN_ROWS,
-            damping=np.diag(np.full(n, self.damping)))
+            damping=np.diag(np.full(n, self.damping)),
+            relaxed_path=shape_ok and not self.cascade.backend.exact_semidefinite(n))
         return memo
 
     def _single_qp(self, problem: TickProblem, t0: float, bounds=None, once: bool = False,

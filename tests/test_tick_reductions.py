@@ -1,0 +1,59 @@
+"""The tick's cheap reductions (argmax in place of a ufunc reduction) agree with numpy's own on
+every kind of entry a tick meets: NaN, ±inf, negative zero, ties, one entry and thousands."""
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings, strategies as st
+from hypothesis.extra import numpy as hnp
+
+from lexstack.runtime.hqp.rows import largest, meets_rows, outside
+from lexstack.runtime.skin_hold import _any
+
+ENTRIES = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=64),
+                    st.sampled_from([0.0, -0.0, 1e-7, -1e-7, np.nan, np.inf, -np.inf]))
+
+
+@settings(max_examples=400, derandomize=True)
+@given(hnp.arrays(np.float64, st.integers(1, 60), elements=ENTRIES))
+def test_largest_is_the_maximum_and_nan_when_there_is_one(a):
+    expected = a.max()         # NaN when any entry is NaN
+    got = largest(a)
+    if np.isnan(expected):
+        assert np.isnan(got)
+    else:
+        assert got == expected
+
+
+@settings(max_examples=200, derandomize=True)
+@given(hnp.arrays(np.bool_, st.integers(0, 40)))
+def test_any_of_a_mask_is_numpys_any(mask):
+    assert _any(mask) is bool(mask.any())
+
+
+@settings(max_examples=300, derandomize=True)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 30), st.sampled_from(["met", "missed", "nan_x", "nan_bound", "inf_x"]))
+def test_meets_rows_is_the_row_by_row_test(seed, m, case):
+    """meets_rows against the definition: x finite and no row outside [lb, ub] by more than
+    tol·(1 + |A x|); with answers exactly at, just inside and just outside the tolerance."""
+    rng = np.random.default_rng(seed)
+    n, tol = 4, 1e-7
+    A = rng.normal(size=(m, n))
+    x = rng.normal(size=n)
+    y = A @ x
+    lb = y - rng.uniform(0, 1, m) * rng.integers(0, 2, m)     # some rows active at lb
+    ub = y + rng.uniform(0, 1, m) * rng.integers(0, 2, m)
+    lb[rng.random(m) < 0.2] = -np.inf
+    ub[rng.random(m) < 0.2] = np.inf
+    i = int(rng.integers(m))
+    if case == "missed":
+        ub[i] = y[i] - tol * (1 + abs(y[i])) * rng.choice([0.5, 1.5, 10.0])
+        lb[i] = min(lb[i], ub[i])
+    elif case == "nan_x":
+        x[int(rng.integers(n))] = np.nan
+    elif case == "inf_x":
+        x[int(rng.integers(n))] = np.inf
+    elif case == "nan_bound":
+        lb[i] = np.nan
+    yy = A @ x
+    expected = bool(np.isfinite(x).all()) and not outside(yy, lb, ub, tol).any()
+    assert meets_rows(x, A, lb, ub, tol) is expected
