@@ -1,7 +1,8 @@
 """The control tick of this working tree against lexstack at an earlier commit, in one process, on the
 same states, in alternating batches; and whether the two give the same decision vector x.
 
-    python benchmarks/commit_ab.py REV [--stack balance|robust|robust_all|chance|ur5] [--passes 3] [--batch 50] [--json]
+    python benchmarks/commit_ab.py REV [--stack balance|robust|robust_all|chance|ur5] [--passes 3] [--batch 50]
+                                       [--no-codegen] [--peer] [--json]
 
 The package as it was at ``REV`` is unpacked (``git archive``) into a temporary folder as a package of
 another name, ``lexstack_before`` (every ``lexstack.`` import renamed), so both versions load side by
@@ -68,13 +69,14 @@ def unpack_before(rev: str, folder: Path) -> None:
                 out.write_bytes(path.read_bytes())
 
 
-def states_of(stack: str):
-    """[(q, v, t, sensors)] to replay (module docstring), recorded with the working tree."""
+def states_of(stack: str, codegen: bool = True, peer: bool = False):
+    """([(q, v, t, sensors)] to replay (module docstring), recorded with the working tree; the UR5's
+    mink peer (ur5_vs_mink.MinkPeer) on the recording's world when ``peer``, else None)."""
     from lexstack.runtime.loading import prepare
     from lexstack.runtime.loop import RunOptions, Simulation
     spec_path, scenario_path = paths(stack)
     if stack == "ur5":
-        _, scenario, robot, compiled = prepare(spec_path, scenario_path, (), True)
+        spec, scenario, robot, compiled = prepare(spec_path, scenario_path, (), codegen)
         from lexstack.runtime.sensing import SkinSensing
         sim = Simulation(compiled, robot, scenario, RunOptions(clearance=False))
         qs = sim.run().log["q"]
@@ -86,10 +88,15 @@ def states_of(stack: str):
             sim.world.set_state(q)
             distances, _ = sensing.read(k * compiled.dt, k)
             out.append((read[k], v, k * compiled.dt, {g: np.array(d) for g, d in distances.items()}))
-        return out
+        if not peer:
+            return out, None
+        from ur5_vs_mink import MinkPeer
+        return out, (MinkPeer(sim.world, spec, compiled), sim.world)
+    if peer:
+        raise SystemExit("--peer: only the UR5 stack has its peer here (mink); PlaCo is benchmarks/talos_vs_placo.py")
     from _common import record_states      # the peer benchmark's recording: the same states
-    _, robot, _, seen, _ = record_states(spec_path, scenario_path, True)
-    return [(q, v, t, None) for q, v, t in noisy_states(robot, seen)]
+    _, robot, _, seen, _ = record_states(spec_path, scenario_path, codegen)
+    return [(q, v, t, None) for q, v, t in noisy_states(robot, seen)], None
 
 
 def paths(stack: str) -> tuple[str, str]:
@@ -99,11 +106,11 @@ def paths(stack: str) -> tuple[str, str]:
             str(ROOT / "specs" / "scenarios" / "balance-test2.yaml"))
 
 
-def controller(package: str, stack: str):
+def controller(package: str, stack: str, codegen: bool = True):
     importlib.import_module(f"{package}.runtime.threads").limit_blas_threads(1)
     loading = importlib.import_module(f"{package}.runtime.loading")
     ctl = importlib.import_module(f"{package}.runtime.controller")
-    _, scenario, robot, compiled = loading.prepare(*paths(stack), (), True)
+    _, scenario, robot, compiled = loading.prepare(*paths(stack), (), codegen)
     return ctl.Controller(compiled, robot, scenario=scenario), ctl.RobotState
 
 
@@ -114,14 +121,21 @@ def main(argv=None) -> int:
     p.add_argument("--passes", type=int, default=3, help="timed passes over the states")
     p.add_argument("--batch", type=int, default=50)
     p.add_argument("--json", action="store_true")
+    p.add_argument("--no-codegen", dest="codegen", action="store_false",
+                   help="evaluate the rows in CasADi's virtual machine (default: the generated C, as the "
+                        "peer benchmarks)")
+    p.add_argument("--peer", action="store_true",
+                   help="UR5: mink's tick on the same state before each of lexstack's, untimed, as in "
+                        "benchmarks/ur5_vs_mink.py (its caches and allocations between lexstack's ticks)")
     args = p.parse_args(argv)
     rev = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", args.rev], capture_output=True,
                          text=True, check=True).stdout.strip()
     with tempfile.TemporaryDirectory(prefix="lexstack-ab-") as tmp:
         unpack_before(rev, Path(tmp))
         sys.path.insert(0, tmp)
-        items = states_of(args.stack)
-        sides = {"before": controller(BEFORE, args.stack), "now": controller("lexstack", args.stack)}
+        items, peer = states_of(args.stack, args.codegen, args.peer)
+        sides = {"before": controller(BEFORE, args.stack, args.codegen),
+                 "now": controller("lexstack", args.stack, args.codegen)}
         wall = {k: [] for k in sides}
         cpu = {k: [] for k in sides}
         parts = {k: [] for k in sides}
@@ -134,6 +148,9 @@ def main(argv=None) -> int:
                 for who in order:
                     c, state = sides[who]
                     for q, v, t, sensors in items[start:start + args.batch]:
+                        if peer is not None:
+                            peer[1].set_state(q)
+                            peer[0].step(q, c.references.joint_refs(t)["trajectory"][0], c.dt)
                         c0, t0 = time.thread_time(), time.perf_counter()
                         step = c.step(state(q, v), sensors, time_s=t)
                         t1, c1 = time.perf_counter(), time.thread_time()
@@ -144,7 +161,8 @@ def main(argv=None) -> int:
                         if rep == 1:
                             xs[who].append(np.array(step.x))
     report = {"benchmark": "commit_ab", "stack": args.stack, "before_commit": rev, "states": len(items),
-              "passes": args.passes, "batch": args.batch, "machine": machine_info()}
+              "passes": args.passes, "batch": args.batch, "codegen": args.codegen, "peer_between_ticks": args.peer,
+              "machine": machine_info()}
     for who in sides:
         med = np.median(np.asarray(parts[who]), axis=0) * 1e6
         report[who] = {"tick": stats(wall[who]), "cpu": stats(cpu[who]),

@@ -35,6 +35,31 @@ from _common import machine_info, noisy_states, stats, version  # noqa: E402 - t
 ROOT = Path(__file__).resolve().parents[1]
 
 
+class MinkPeer:
+    """mink on the lexstack world's MuJoCo UR5: a posture task with the configuration limits and a
+    collision-avoidance limit between the robot's geoms and the obstacles, the damper's d_min and the
+    skin's range, solved with DAQP (module docstring). ``step(q, q_ref, dt)``: one tick's joint
+    velocities [rad/s], None when the solver fails; the world must be at ``q`` (mj_forward)."""
+
+    def __init__(self, world, spec, compiled):
+        import mink
+        model = world.model
+        self._mink = mink
+        self.configuration = mink.Configuration(model)
+        self.posture = mink.PostureTask(model, cost=1.0)
+        box = list(world.obstacle_geoms)
+        d_min = next(t.d_min for _, t in spec.tasks() if t.KIND == "velocity_damper")
+        rng = next(iter(compiled.cells.values()))[0].range
+        self.limits = [mink.ConfigurationLimit(model, gain=0.2 * compiled.dt),
+                       mink.CollisionAvoidanceLimit(model, geom_pairs=[(list(world.robot_geoms), box)], gain=0.1,
+                                                    minimum_distance_from_collisions=d_min,
+                                                    collision_detection_distance=rng)]
+
+    def step(self, q: np.ndarray, q_ref: np.ndarray, dt: float) -> np.ndarray | None:
+        self.configuration.update(q)
+        self.posture.set_target(q_ref)
+        return self._mink.solve_ik(self.configuration, [self.posture], dt, solver="daqp", damping=1e-6,
+                                   limits=self.limits)
 
 
 def main(argv=None) -> int:
@@ -52,7 +77,7 @@ def main(argv=None) -> int:
     limit_blas_threads(1)       # as the CLI does: a tick's matrices are small (docs/api.md, Threads)
 
     try:
-        import mink
+        import mink  # noqa: F401 - only whether it is there
     except ImportError:
         print("mink is not installed: pip install mink", file=sys.stderr)
         return 2
@@ -71,17 +96,7 @@ def main(argv=None) -> int:
     controller = Controller(compiled, robot, scenario=scenario)
     sensing = SkinSensing(world, {g: len(c) for g, c in compiled.cells.items()}, scenario)
 
-    # mink on the same MuJoCo model
-    model = world.model
-    configuration = mink.Configuration(model)
-    posture = mink.PostureTask(model, cost=1.0)
-    box = [g for g in world.obstacle_geoms]
-    d_min = next(t.d_min for _, t in spec.tasks() if t.KIND == "velocity_damper")
-    rng = next(iter(compiled.cells.values()))[0].range
-    limits = [mink.ConfigurationLimit(model, gain=0.2 * compiled.dt),
-              mink.CollisionAvoidanceLimit(model, geom_pairs=[(list(world.robot_geoms), box)], gain=0.1,
-                                           minimum_distance_from_collisions=d_min,
-                                           collision_detection_distance=rng)]
+    peer = MinkPeer(world, spec, compiled)      # mink on the same MuJoCo model
 
     ours, theirs, active = [], [], 0
     cpu = {"lexstack": [], "mink": []}
@@ -98,9 +113,7 @@ def main(argv=None) -> int:
             c0, t0 = time.thread_time(), time.perf_counter()
             step = controller.step(RobotState(read[k], v), distances, time_s=t)
             t1, c1 = time.perf_counter(), time.thread_time()
-            configuration.update(read[k])
-            posture.set_target(q_ref)
-            vel = mink.solve_ik(configuration, [posture], compiled.dt, solver="daqp", damping=1e-6, limits=limits)
+            vel = peer.step(read[k], q_ref, compiled.dt)
             t2, c2 = time.perf_counter(), time.thread_time()
             if not step.ok or vel is None:
                 raise RuntimeError("a solver failed during the benchmark")

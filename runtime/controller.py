@@ -179,6 +179,7 @@ class Controller:
         self._base_nv = robot.base_nv
         self._nq, self._nv = robot.nq, robot.nv
         self._last_level = max((i for i, lv in enumerate(compiled.levels) if not lv.hard), default=-1)
+        self._level_names = tuple(lv.name for lv in compiled.levels)
         self._damper_rows = damper_rows(compiled.levels)
         self._row_name_arrays: dict[int, np.ndarray] = {}     # per level index: its row names (_row_names)
         self.counters: dict[str, int] = dict.fromkeys(COUNTERS, 0)
@@ -307,7 +308,8 @@ class Controller:
         out = self._step(state, sensors, references, time_s)
         commands = self.tick_inputs.commands
         if commands is not None:
-            self.tick_inputs.commands = [np.array(out.command, dtype=float), commands[0]]
+            # the command is the controller's own float array, but the caller may change it: kept as a copy
+            self.tick_inputs.commands = [out.command.copy(), commands[0]]
         return out
 
     def _step(self, state: RobotState, sensors, references, time_s) -> Step:
@@ -384,7 +386,7 @@ class Controller:
             command = x[self._base_nv:].copy()
         tick1 = time.perf_counter()
         return Step(command, self.joints, c.mode, status, t, x=x,
-                    violations={lv.name: v for lv, v in zip(c.levels, result.violations)}, relaxed_rows=relaxed,
+                    violations=dict(zip(self._level_names, result.violations)), relaxed_rows=relaxed,
                     qp_solves=result.qp_solves, timings=Timings(t_pack - tick0, t_eval - t_pack, t_solve - t_eval,
                                                                 tick1 - tick0), levels=rows)
 

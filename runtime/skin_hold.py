@@ -30,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from lexstack.dsl.errors import LexstackError
+from lexstack.runtime.reductions import any_set
 
 #: a hold's rules for believing a lost return gone (module docstring)
 RELEASE_RULES = ("cautious", "plausible")
@@ -81,12 +82,12 @@ class ReadingHold:
         # the cells that remember a return and see nothing now (the seen ones remember theirs)
         remembered = self.last_return < self._nothing
         remembered ^= seen
-        if not _any(remembered):
+        if not any_set(remembered):
             return out, _NONE, 0
         age = t - self.last_time
         lost = remembered & (self.last_return + self._offset + self.approach * age < self.range_m)
         self.last_return[remembered & ~lost] = np.inf          # believed gone: forgotten
-        if not _any(lost):
+        if not any_set(lost):
             return out, _NONE, 0
         expired = lost & (age > self.hold_s)
         keep = lost & ~expired
@@ -94,12 +95,6 @@ class ReadingHold:
         held = int(keep.sum())
         self.held += held
         return out, np.nonzero(expired)[0], held
-
-
-def _any(mask: np.ndarray) -> bool:
-    """Whether any entry of the boolean array is set: its first largest entry (``mask.any()`` costs
-    a ufunc reduction's setup, ~1 µs, on a ring of a few cells)."""
-    return bool(mask.size) and bool(mask[mask.argmax()])
 
 
 _NONE = np.zeros(0, dtype=np.intp)      # no cell (the expired cells' indices when none expired)

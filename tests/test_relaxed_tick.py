@@ -169,9 +169,10 @@ def test_an_unrefined_violation_costs_one_bounded_attempt(name, monkeypatch):
     attempts = []
     single = solver_module.HQPSolver._single_qp
 
-    def recorded(self, problem, t0, bounds=None, once=False, least_distance=True, guess=None):
+    def recorded(self, problem, t0, bounds=None, once=False, least_distance=True, guess=None, memo=None):
         attempts.append((bounds is None, once))
-        return single(self, problem, t0, bounds=bounds, once=once, least_distance=least_distance, guess=guess)
+        return single(self, problem, t0, bounds=bounds, once=once, least_distance=least_distance, guess=guess,
+                      memo=memo)
     monkeypatch.setattr(solver_module.HQPSolver, "_single_qp", recorded)
     for n, levels, least, _cascade in _recorded(name):
         attempts.clear()

@@ -6,8 +6,8 @@ import numpy as np
 from hypothesis import given, settings, strategies as st
 from hypothesis.extra import numpy as hnp
 
-from lexstack.runtime.hqp.rows import largest, meets_rows, outside
-from lexstack.runtime.skin_hold import _any
+from lexstack.runtime.hqp.rows import meets_rows, outside
+from lexstack.runtime.reductions import any_set, largest
 
 ENTRIES = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=64),
                     st.sampled_from([0.0, -0.0, 1e-7, -1e-7, np.nan, np.inf, -np.inf]))
@@ -27,7 +27,7 @@ def test_largest_is_the_maximum_and_nan_when_there_is_one(a):
 @settings(max_examples=200, derandomize=True)
 @given(hnp.arrays(np.bool_, st.integers(0, 40)))
 def test_any_of_a_mask_is_numpys_any(mask):
-    assert _any(mask) is bool(mask.any())
+    assert any_set(mask) is bool(mask.any())
 
 
 @settings(max_examples=300, derandomize=True)

@@ -33,6 +33,7 @@ from lexstack.runtime.hqp.backends import QPBackend, WarmStart
 from lexstack.runtime.hqp.cascade import frozen_bounds
 from lexstack.runtime.hqp.rows import LevelProblem, violation
 from lexstack.runtime.hqp.screened import ACTIVE_TOL, SCREEN_HOLD, shortfall
+from lexstack.runtime.reductions import any_set
 
 #: the least-violation QP's weights: c on the slacks' squares and δ on x's, first at
 #: δ/c = 1e-10 (a few dozen active-set iterations; w* to ~3× its least squared norm on Talos), then
@@ -149,7 +150,7 @@ class LeastViolation:
                 duals[rows] = sub.duals
             _, over, short = shortfall(Az, z, lz, uz)
             missed = None if short is None else short & ~use
-            if missed is None or not missed.any():
+            if missed is None or not any_set(missed):
                 start.duals = duals
                 return z, use, over
             use = use | missed

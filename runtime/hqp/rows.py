@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from lexstack.compiler.stack import LevelRows
+from lexstack.runtime.reductions import largest
 
 INF = 1e30          # solvers' infinity
 # DAQP can report success (exit flag 1) from a point outside a row: 6.8e-5 after 241 active-set
@@ -22,13 +23,6 @@ def outside(y: np.ndarray, lb: np.ndarray, ub: np.ndarray, tol: float) -> np.nda
     """Per row, whether the value y misses [lb, ub] by more than tol·(1 + |y|)."""
     slack = tol * (1.0 + np.abs(y))
     return (y > ub + slack) | (y < lb - slack)
-
-
-def largest(a: np.ndarray) -> float:
-    """The largest entry of the non-empty array ``a``, NaN when it holds one: ``a[a.argmax()]``
-    (argmax returns the first NaN's index), which on the few dozen entries of a tick's vectors
-    takes a fifth of the time of ``a.max()`` — a ufunc reduction's setup is most of its cost."""
-    return a[a.argmax()]
 
 
 def finite(x: np.ndarray) -> bool:

@@ -23,6 +23,7 @@ import numpy as np
 
 from lexstack.runtime.hqp.backends import QPBackend, WarmStart, moved
 from lexstack.runtime.hqp.rows import ACCEPT_TOL, excess
+from lexstack.runtime.reductions import any_set, largest
 
 SCREEN_TOL = 1e-9   # a row left out of a screened QP counts as met within this (absolute + relative)
 ACTIVE_TOL = 1e-6   # ... and as active within this of a bound (absolute: which rows it holds next, not what it answers)
@@ -97,7 +98,7 @@ class ScreenedQP:
                     return None
                 y, over, short = shortfall(A, x, lb, ub)
             missed = None if short is None else short & ~use
-            if missed is None or not missed.any():
+            if missed is None or not any_set(missed):
                 break
             use = use | missed
         # rows within ACTIVE_TOL of a bound are active now (the equalities too, which are held
@@ -159,9 +160,9 @@ def shortfall(A, x, lb, ub):
     misses by SCREEN_TOL itself needs no row-by-row look)."""
     y = A.dot(x)
     over = excess(y, lb, ub)
-    if over.max() <= SCREEN_TOL:
+    if largest(over) <= SCREEN_TOL:
         return y, over, None
     scale = np.abs(y)
     scale += 1.0
     short = over > SCREEN_TOL * scale
-    return y, over, (short if short.any() else None)
+    return y, over, (short if any_set(short) else None)

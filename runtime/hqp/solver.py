@@ -109,7 +109,12 @@ class HQPSolver:
         levels, n = problem.levels, problem.n
         self._one_qp_infeasible = False
         if self.optimistic:
-            fast, solves = self._fast(problem, t0)
+            memo = self._shape(problem)
+            if memo.relaxed_path:
+                fast, solves = self._fast(problem, t0, memo)
+            else:
+                # the one QP alone: a relaxed tick of this problem is the cascade's (_relaxed_path)
+                fast, solves = self._single_qp(problem, t0, once=True, memo=memo)
             if fast is not None:
                 return fast
         pruned = [prune(lv) for lv in levels]
@@ -145,20 +150,19 @@ class HQPSolver:
         decision variables), through :meth:`TickProblem.of_levels`."""
         return self.solve(TickProblem.of_levels(levels, n))
 
-    def _fast(self, problem: TickProblem, t0: float) -> tuple[HQPResult | None, int]:
+    def _fast(self, problem: TickProblem, t0: float, memo: _OneQPShape) -> tuple[HQPResult | None, int]:
         """The one QP, or the relaxed tick's two (:mod:`.relaxed`) when it is infeasible; (None, the QPs
         tried) when the cascade must decide. The least violation comes first when the predictor
         (:mod:`.predictor`) expects the tick to relax: proving the one QP infeasible costs more than
         the least-violation QP, and when that finds every level met the one QP follows as on any
-        tick — the same QP either way."""
-        # the predictor orders the one QP and the relaxed tick's least violation; where the cascade
-        # takes a relaxed tick (small problems, where it is exact) there is nothing to order
-        predictor = self.predictor if self._relaxed_path(problem) else None
-        if predictor is not None and predictor.predicts(problem):
+        tick — the same QP either way. Only for problems whose relaxed tick takes that path
+        (``memo``: the problem's :meth:`_shape`)."""
+        predictor = self.predictor
+        if predictor.predicts(problem):
             fast, solves = self._relaxed_qp(problem, t0, proven=False, attempted=False)
             attempted = False
         else:
-            fast, solves = self._single_qp(problem, t0, once=True)
+            fast, solves = self._single_qp(problem, t0, once=True, memo=memo)
             attempted = solves > 0
             if fast is None and solves:
                 # the one QP was tried and is infeasible (or its warm start ended nowhere, which on
@@ -168,9 +172,8 @@ class HQPSolver:
                 solves += more
                 if fast is not None:
                     fast.qp_solves = solves         # the attempt's QPs too
-        if predictor is not None:
-            predictor.learn(problem, None if fast is None else fast.x,
-                            fast is not None and fast.status is HQPStatus.RELAXED, attempted)
+        predictor.learn(problem, None if fast is None else fast.x,
+                        fast is not None and fast.status is HQPStatus.RELAXED, attempted)
         return fast, solves
 
     def _relaxed_path(self, problem: TickProblem) -> bool:
@@ -250,14 +253,17 @@ class HQPSolver:
         return memo
 
     def _single_qp(self, problem: TickProblem, t0: float, bounds=None, once: bool = False,
-                   least_distance: bool = True, guess: np.ndarray | None = None) -> tuple[HQPResult | None, int]:
+                   least_distance: bool = True, guess: np.ndarray | None = None,
+                   memo: _OneQPShape | None = None) -> tuple[HQPResult | None, int]:
         """The common case in one QP (module docstring), and the QPs it took (0: the stack has another
         shape). The result is None when that QP is infeasible or not tried. ``bounds``: (lb, ub) of the
         rows above the last level in place of theirs (the relaxed tick's frozen levels). ``once``: a
         warm start that ends nowhere gives None at once (the least-violation QP then tells).
         ``least_distance`` False: the objective's H, not its factor. ``guess``: the multipliers (one
-        per row above the last level) to start from instead of the last solve's."""
-        memo = self._shape(problem)
+        per row above the last level) to start from instead of the last solve's. ``memo``: this
+        problem's :meth:`_shape`, when the caller has it."""
+        if memo is None:
+            memo = self._shape(problem)
         if not memo.shape_ok:
             return None, 0
         levels = problem.levels
@@ -281,7 +287,11 @@ class HQPSolver:
                 else:
                     kept, guessed = (A, lb, ub, eq), guess
                 start = None if guessed is None else WarmStart(None, guessed)
-                x = solve_one(self.backend, H, f, *kept, factor=factor, start=start)
+                if factor is None:
+                    x, ok = self.backend.solve(H, f, *kept, start=start)
+                    x = x if ok else None
+                else:
+                    x = solve_one(self.backend, H, f, *kept, factor=factor, start=start)
             # infeasible by the backend's verdict, not a warm start given up on
             self._proved_infeasible = x is None and not (screened and self.screened.gave_up)
             if bounds is None and self._proved_infeasible:
