@@ -554,8 +554,13 @@ class RowsEvaluator:
         #: least-distance form (u = R x: ½‖u‖² + that term · u)
         self.factor_linear = layout.view(out, "factor_linear")
         #: this tick's problem for the hierarchy solver: the same views, refreshed by every evaluation
+        normal_fixed = False
+        if self.normal is not None:
+            block = layout.block("normal_H")
+            normal_fixed = not any(a < block.stop and block.start < b for a, b in stack.flat_runs)
         self.problem = TickProblem(self.levels, stack.n, self.stacked, self.normal, self.factor, self.factor_linear,
-                                   stack.damping if self.factor is not None else None, layout.view(out, "checks"))
+                                   stack.damping if self.factor is not None else None, layout.view(out, "checks"),
+                                   normal_fixed=normal_fixed)
 
     def slot_view(self, index: int) -> np.ndarray:
         """Parameter ``index``'s own slice of :attr:`packed` (flat, column-major)."""

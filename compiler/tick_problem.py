@@ -167,14 +167,17 @@ class TickProblem:
     ``normal``: the last level's (LᵀL (n×n), Lᵀb (n,)) or None; ``factor``: R⁻¹ (n×n) for
     LᵀL + ε I = RᵀR with ε = ``factor_damping``, and ``factor_linear`` −R⁻ᵀLᵀb (n,), or None;
     ``checks``: the compiled function's checks (see :meth:`rows_finite`), None when the numbers
-    were not evaluated by a compiled function (:meth:`of_levels`)."""
+    were not evaluated by a compiled function (:meth:`of_levels`); ``normal_fixed``: LᵀL is a
+    constant of the compiled function (its entries written once, never by an evaluation: a posture
+    level's constant selection rows), so the same every tick."""
 
     __slots__ = ("levels", "n", "stacked", "above", "normal", "factor", "factor_linear", "factor_damping",
-                 "structure", "_checks", "_factor_ok")
+                 "structure", "normal_fixed", "_checks", "_factor_ok", "_damped")
 
     def __init__(self, levels: list, n: int, stacked: tuple, normal: tuple | None = None,
                  factor: np.ndarray | None = None, factor_linear: np.ndarray | None = None,
-                 factor_damping: float | None = None, checks: np.ndarray | None = None):
+                 factor_damping: float | None = None, checks: np.ndarray | None = None,
+                 normal_fixed: bool = False):
         self.levels = levels
         self.n = int(n)
         self.stacked = stacked
@@ -187,6 +190,8 @@ class TickProblem:
         self.factor_damping = factor_damping
         self._checks = checks
         self._factor_ok = factor is not None and checks is None and factor_usable(factor)
+        self.normal_fixed = bool(normal_fixed) and normal is not None
+        self._damped: tuple | None = None          # (ε, LᵀL + ε I) when normal_fixed, see damped_normal
         #: what a solver keys its memory on: n, per level its rows, hardness and equality marks,
         #: and which objective forms exist (the marks are fixed when the problem is made)
         self.structure = (self.n, tuple((lv.A.shape[0], bool(lv.hard), np.asarray(lv.eq, bool).tobytes())
@@ -222,6 +227,17 @@ class TickProblem:
         if self._checks is None:
             return self._factor_ok
         return self.factor is not None and self._checks[2] == 1.0
+
+    def damped_normal(self, damping: float, diagonal: np.ndarray) -> np.ndarray:
+        """H = LᵀL + ``diagonal`` (n×n: the solver's ε I, ε = ``damping``) of the last level's least
+        squares. A new array each call; when :attr:`normal_fixed`, the one array of the first call
+        with this ε at every call after (the same numbers: LᵀL never changes). Not to be written."""
+        if not self.normal_fixed:
+            return np.add(self.normal[0], diagonal)
+        kept = self._damped
+        if kept is None or kept[0] != damping:
+            kept = self._damped = (damping, np.add(self.normal[0], diagonal))
+        return kept[1]
 
     def factor_for(self, damping: float) -> np.ndarray | None:
         """The factor when it is of the objective a solver of this ``damping`` minimises and usable

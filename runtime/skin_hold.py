@@ -70,25 +70,26 @@ class ReadingHold:
     def apply(self, readings: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray, int]:
         """(the readings the rows get [m], the cells whose lost return is held past ``hold``, how many
         were held) at time ``t`` [s]; ``readings`` [m, inf: nothing seen] are validated (no NaN, none
-        negative).
+        negative). The readings the rows get are ``readings`` itself when no return is held, else a
+        new array.
 
         A return believed gone is forgotten (its cell remembers nothing): once its obstacle could have
         left the range it could have at any later time too (the rule only grows with the age), so the
         answer is the same, and a skin that sees nothing costs a few array operations a tick."""
-        out = readings.copy()
         seen = readings < self._nothing     # validated readings: a return is finite
         np.copyto(self.last_return, readings, where=seen)
         np.copyto(self.last_time, t, where=seen)
-        # the cells that remember a return and see nothing now (the seen ones remember theirs)
-        remembered = self.last_return < self._nothing
-        remembered ^= seen
+        # the cells that remember a return and see nothing now: after the copy, the only cells whose
+        # memory differs from their reading (a seen cell remembers it; one that sees nothing reads inf)
+        remembered = self.last_return != readings
         if not any_set(remembered):
-            return out, _NONE, 0
+            return readings, _NONE, 0
         age = t - self.last_time
         lost = remembered & (self.last_return + self._offset + self.approach * age < self.range_m)
         self.last_return[remembered & ~lost] = np.inf          # believed gone: forgotten
         if not any_set(lost):
-            return out, _NONE, 0
+            return readings, _NONE, 0
+        out = readings.copy()
         expired = lost & (age > self.hold_s)
         keep = lost & ~expired
         out[keep] = np.maximum(0.0, self.last_return[keep] - self.approach * age[keep])

@@ -16,6 +16,7 @@ from lexstack.compiler.tick_problem import OutputLayout, TickProblem
 from lexstack.runtime.controller import RobotState, load
 from lexstack.runtime.hqp import HQPSolver, LevelProblem
 
+from conftest import SPECS
 from test_balance_properties import random_state, stacks
 
 
@@ -158,3 +159,33 @@ def test_references_and_contacts_are_typed_records_saved_as_they_are(tmp_path):
     assert issubclass(PlannedRecord, CycleRecord) and issubclass(CycleRecord, TrajectoryRecord)
     point = [c for c in load("solo12_balance.stack.yaml").compiled.contacts.values() if c.point]
     assert point and all(c.normal is not None and len(c.corners) == 1 for c in point)
+
+
+def test_a_fixed_normal_equation_is_one_no_evaluation_changes_and_solves_as_a_fresh_one():
+    """``normal_fixed`` (LᵀL written once by the compiled function) holds exactly when LᵀL is the same
+    for any parameters: on the UR5's posture level (selection rows) it is, on Talos's (the hands'
+    and CoM rows) it is not — checked by evaluating random parameter vectors, not by the runs the
+    flag is read from. The solver's H made once from it gives the x of an H made every tick."""
+    rng = np.random.default_rng(7)
+    ur5 = load(SPECS / "ur5_skin.stack").compiled
+    talos = stacks()["robust"]
+    for compiled, fixed in ((ur5, True), (talos, False)):
+        ev = compiled.evaluator()
+        assert ev.problem.normal_fixed is fixed
+        seen = []
+        for _ in range(5):
+            ev.evaluate(rng.normal(size=compiled.n_params))
+            seen.append(ev.normal[0].copy())
+        assert all(np.array_equal(seen[0], H) for H in seen[1:]) is fixed
+    ctl = load(SPECS / "ur5_skin.stack")
+    q = ctl.robot.neutral()
+    ctl.reset(RobotState(q, np.zeros(ctl.robot.nv)))
+    problem = ctl.tick_inputs.rows.problem
+    for k in range(20):
+        ctl.tick_inputs.evaluate(q + rng.normal(scale=0.3, size=q.size), np.zeros(q.size),
+                                 {"skin": rng.uniform(0.0, 0.07, 8)}, ctl.references.joint_refs(0.1 * k), {})
+        fresh = TickProblem(problem.levels, problem.n, problem.stacked, problem.normal)
+        assert not fresh.normal_fixed
+        x_kept = HQPSolver("daqp").solve(problem).x
+        x_fresh = HQPSolver("daqp").solve(fresh).x
+        assert x_kept is not None and np.array_equal(x_kept, x_fresh)

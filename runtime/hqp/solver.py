@@ -275,7 +275,7 @@ class HQPSolver:
         # a backend's setup grows with its rows; below that, dropping costs more than it saves)
         L, b = levels[-1].A, levels[-1].lb
         factor = problem.factor_for(self.damping) if least_distance else None
-        H, f, factor = self._objective(L, b, memo.damping, problem.normal, factor, problem.factor_linear)
+        H, f, factor = self._objective(problem, L, b, memo.damping, factor)
         screened = memo.screen
         self._proved_infeasible = False
         try:
@@ -309,18 +309,20 @@ class HQPSolver:
         return HQPResult(x, HQPStatus.OK, [0.0] * (len(levels) - 1) + [float(w.dot(w))], solves,
                          time.perf_counter() - t0), solves
 
-    def _objective(self, L, b, damping, normal, factor, factor_linear):
-        """(H, f, factor) of the last level's least squares ½‖L x − b‖² + ½ε‖x‖²: in least-distance
-        form (H None, f = −R⁻ᵀLᵀb) when the factor is given and the backend gains from it, else
-        H = LᵀL + ε I from the normal equations when given, else from L."""
+    def _objective(self, problem: TickProblem, L, b, damping, factor):
+        """(H, f, factor) of the last level's least squares ½‖L x − b‖² + ½ε‖x‖² (``damping``: ε I):
+        in least-distance form (H None, f = −R⁻ᵀLᵀb) when the factor is given and the backend gains
+        from it, else H = LᵀL + ε I from the problem's normal equations when it has them
+        (:meth:`TickProblem.damped_normal`), else from L."""
+        normal = problem.normal
         if normal is not None and factor is not None and self.backend.least_distance:
-            if factor_linear is not None:
-                return None, factor_linear, factor
+            if problem.factor_linear is not None:
+                return None, problem.factor_linear, factor
             f = normal[1].dot(factor)
             np.negative(f, out=f)
             return None, f, factor
         if normal is not None:
-            return np.add(normal[0], damping), np.negative(normal[1]), None
+            return problem.damped_normal(self.damping, damping), np.negative(normal[1]), None
         # ndarray.dot rather than @: the same product, with less call overhead on small matrices
         H = L.T.dot(L)
         H += damping
