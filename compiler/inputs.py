@@ -54,14 +54,21 @@ class TickInputs:
         # the first tick after a reset (or a change of model), the others every tick
         self._slots, self._run_slots = [], []
         self._in_place: list[tuple] = []        # (parameter index, its (reader, target, flat)) of in-place records
+        # the per-tick slots no row depends on (CompiledStack.params_read): evaluate does not fill them
+        # (every record reads what it needs itself, so none relies on another's having run); pack does
+        self._unread: set[int] = set()
+        read = compiled.params_read
         for index, slot in enumerate(compiled.params):
             flat = self.rows.slot_view(index)
             target = flat if slot.rows == 1 or slot.cols == 1 else flat.reshape((slot.rows, slot.cols), order="F")
             entry = (slot.input.reader(self._frame_ids), target, flat)
             (self._run_slots if slot.input.fixed_in_run() else self._slots).append(entry)
+            if not read[index]:
+                self._unread.add(id(entry[0]))
             if self.torque and slot.input.in_place():
                 self._in_place.append((index, entry))
-        self._tick_slots = self._slots       # the per-tick slots :meth:`evaluate` copies (the others are bound)
+        #: the per-tick slots :meth:`evaluate` copies (not the bound ones, nor the unread)
+        self._tick_slots = [e for e in self._slots if id(e[0]) not in self._unread]
         self._run_filled = False
         self._memo: dict = {}
         #: the decision vector x of the last solved tick (the controller sets it; None after a reset
@@ -137,8 +144,9 @@ class TickInputs:
         :class:`~lexstack.compiler.stack.RowsEvaluator`): the same as evaluating :meth:`pack`'s
         vector, but the parameters that are pinocchio data members the tick updates in place (M,
         h, the CoM and its Jacobian, the joint Jacobians, frame positions and rotations in torque
-        mode: records whose ``in_place`` is true) are read where they lie instead of copied.
-        Returns the per-level rows (views, valid until the next evaluation)."""
+        mode: records whose ``in_place`` is true) are read where they lie instead of copied, and the
+        ones no row depends on are not filled. Returns the per-level rows (views, valid until the next
+        evaluation)."""
         t = self._state(q, v, sensors, refs, targets)
         if not self._run_filled:
             self._start_run(t)
@@ -157,7 +165,7 @@ class TickInputs:
             if self.rows.bindable(index, value):
                 self.rows.bind(index, value)
                 bound.add(id(read))
-        self._tick_slots = [e for e in self._slots if id(e[0]) not in bound]
+        self._tick_slots = [e for e in self._slots if id(e[0]) not in bound and id(e[0]) not in self._unread]
         self._run_filled = True
 
 

@@ -160,6 +160,7 @@ class CompiledStack:
         self.function = function
         self.flat = flat
         self.flat_source = flat       # the CasADi (SX) version, kept when ``flat`` is code-generated
+        self._params_read: tuple[bool, ...] | None = None
         #: where ``flat``'s outputs go in the output vector: output k is entries flat_runs[k] = (start, stop)
         self.flat_runs = [(int(a), int(b)) for a, b in flat_runs]
         #: the output vector's entries that are constants of the expressions (the others are 0 here)
@@ -208,6 +209,18 @@ class CompiledStack:
                 f"{self.model_hash[:12]}, the controller model is {got[:12]}: compile the stack for that model")
 
     # -- evaluation -------------------------------------------------------------------
+    @property
+    def params_read(self) -> tuple[bool, ...]:
+        """Per parameter, whether any output of the flat function depends on it (worked out once, from
+        the CasADi expressions: ~0.2 s on Talos). A parameter none depends on changes no row — the
+        joint velocities of a velocity-mode stack whose rows read only positions."""
+        if self._params_read is None:
+            f = self.flat_source
+            symbols = f.sx_in()
+            outputs = ca.vertcat(*f.call(symbols)) if f.n_out() else ca.SX(0, 1)
+            self._params_read = tuple(bool(ca.depends_on(outputs, s)) for s in symbols)
+        return self._params_read
+
     def evaluator(self) -> "RowsEvaluator":
         """A new evaluation buffer of this stack's rows (a controller keeps its own, see
         :class:`RowsEvaluator`)."""

@@ -189,3 +189,44 @@ def test_a_fixed_normal_equation_is_one_no_evaluation_changes_and_solves_as_a_fr
         x_kept = HQPSolver("daqp").solve(problem).x
         x_fresh = HQPSolver("daqp").solve(fresh).x
         assert x_kept is not None and np.array_equal(x_kept, x_fresh)
+
+
+def test_a_parameter_marked_unread_changes_no_row_and_a_read_one_does():
+    """CompiledStack.params_read against evaluations: random values in an unread parameter's slot
+    leave every output entry as it was, bit for bit; a read one's change some entry (UR5: the joint
+    velocities and the trajectory's velocity are unread; Talos: a target's rotation and a velocity)."""
+    rng = np.random.default_rng(11)
+    ur5 = load(SPECS / "ur5_skin.stack").compiled
+    for compiled, unread in ((ur5, {"v", "ref_trajectory_v"}), (stacks()["robust"], None)):
+        read = compiled.params_read
+        names = {p.name for p, r in zip(compiled.params, read) if not r}
+        assert names and (unread is None or names == unread)
+        ev = compiled.evaluator()
+        base = rng.uniform(-0.5, 0.5, size=compiled.n_params)
+        ev.evaluate(base)
+        before = ev.out.copy()
+        for index, param in enumerate(compiled.params):
+            a, b = compiled.param_offsets[param.name]
+            changed = False
+            for _ in range(3):
+                p = base.copy()
+                p[a:b] += rng.normal(scale=0.3, size=b - a)
+                ev.evaluate(p)
+                changed |= not np.array_equal(ev.out, before, equal_nan=True)
+            assert changed is read[index], param.name
+
+
+def test_evaluate_without_the_unread_parameters_gives_the_rows_pack_gives():
+    ctl = load(SPECS / "ur5_skin.stack")
+    rng = np.random.default_rng(3)
+    q = ctl.robot.neutral()
+    ctl.reset(RobotState(q, np.zeros(ctl.robot.nv)))
+    ti, compiled = ctl.tick_inputs, ctl.compiled
+    other = compiled.evaluator()
+    for k in range(10):
+        args = (q + rng.normal(scale=0.3, size=q.size), rng.normal(size=q.size), {"skin": rng.uniform(0.0, 0.07, 8)},
+                {"trajectory": (rng.normal(size=q.size), rng.normal(size=q.size))}, {})
+        other.evaluate(ti.pack(*args).copy())
+        ti.rows.packed[:] = np.nan           # what evaluate does not fill stays unknown
+        ti.evaluate(*args)
+        assert np.array_equal(ti.rows.out, other.out)

@@ -41,6 +41,7 @@ class _OneQPShape(NamedTuple):
     screen: bool
     damping: np.ndarray
     relaxed_path: bool              # see HQPSolver._relaxed_path
+    direct: bool                    # see HQPSolver._direct_qp
 
 
 class HQPSolver:
@@ -110,7 +111,9 @@ class HQPSolver:
         self._one_qp_infeasible = False
         if self.optimistic:
             memo = self._shape(problem)
-            if memo.relaxed_path:
+            if memo.direct:
+                fast, solves = self._direct_qp(problem, memo, t0), 1
+            elif memo.relaxed_path:
                 fast, solves = self._fast(problem, t0, memo)
             else:
                 # the one QP alone: a relaxed tick of this problem is the cascade's (_relaxed_path)
@@ -246,11 +249,34 @@ class HQPSolver:
         shape_ok = last is not None and not (last.hard or not last.eq.all()
                                              or any(not lv.hard and lv.eq.any() for lv in above))
         r = problem.above[0].shape[0]
+        screen = self.screening and n >= SCREEN_MIN_VARIABLES and r >= SCREEN_MIN_ROWS
+        relaxed_path = shape_ok and not self.cascade.backend.exact_semidefinite(n)
         memo = self._shape_memo = _OneQPShape(
-            problem.structure, shape_ok, screen=self.screening and n >= SCREEN_MIN_VARIABLES and r >= SCREEN_MIN_ROWS,
-            damping=np.diag(np.full(n, self.damping)),
-            relaxed_path=shape_ok and not self.cascade.backend.exact_semidefinite(n))
+            problem.structure, shape_ok, screen, damping=np.diag(np.full(n, self.damping)), relaxed_path=relaxed_path,
+            direct=(shape_ok and not screen and not relaxed_path and r <= BOUNDING_MIN_ROWS
+                    and problem.normal is not None and problem.factor is None))
         return memo
+
+    def _direct_qp(self, problem: TickProblem, memo: _OneQPShape, t0: float) -> HQPResult | None:
+        """:meth:`_single_qp` of a problem whose shape is ``direct`` (the UR5's): its one QP as it is
+        (no screening, no rows dropped, H = LᵀL + ε I from the normal equations), in one call — a small
+        problem's tick is mostly such calls. None when it is infeasible (then proved so) or the backend
+        failed: the cascade decides."""
+        A, lb, ub, eq = problem.above
+        self._proved_infeasible = False
+        H = problem.damped_normal(self.damping, memo.damping)
+        try:
+            x, ok = self.backend.solve(H, np.negative(problem.normal[1]), A, lb, ub, eq)
+        except QPError:
+            return None
+        if not ok:
+            self._proved_infeasible = self._one_qp_infeasible = True
+            return None
+        last = problem.levels[-1]
+        w = last.A.dot(x)
+        w -= last.lb
+        return HQPResult(x, HQPStatus.OK, [0.0] * (len(problem.levels) - 1) + [float(w.dot(w))], 1,
+                         time.perf_counter() - t0)
 
     def _single_qp(self, problem: TickProblem, t0: float, bounds=None, once: bool = False,
                    least_distance: bool = True, guess: np.ndarray | None = None,
