@@ -29,7 +29,8 @@ FREEZE_TOL = 1e-7   # widening of frozen inequality bounds (absolute, plus relat
 
 class Feasible:
     """The set every remaining level is solved in: x = x0 + Z y (equalities eliminated, Z orthonormal)
-    and inequalities lb ≤ A x ≤ ub."""
+    and inequalities lb ≤ A x ≤ ub. The stacked rows and their reduced form are made once while the
+    set stays the same (arrays to read, never to write: copies share them)."""
 
     def __init__(self, n: int):
         self.n = n
@@ -39,11 +40,14 @@ class Feasible:
         self._A: list = []
         self._lb: list = []
         self._ub: list = []
+        self._stacked: tuple | None = None      # (A, lb, ub) of the inequalities, see stacked
+        self._reduced: tuple | None = None      # see reduced
 
     def copy(self) -> "Feasible":
         c = Feasible.__new__(Feasible)
         c.n, c.x0, c.Z, c.identity = self.n, self.x0, self.Z, self.identity
         c._A, c._lb, c._ub = list(self._A), list(self._lb), list(self._ub)
+        c._stacked, c._reduced = self._stacked, self._reduced
         return c
 
     def add_inequalities(self, A, lb, ub) -> None:
@@ -51,18 +55,28 @@ class Feasible:
             self._A.append(A)
             self._lb.append(lb)
             self._ub.append(ub)
+            self._stacked = self._reduced = None
+
+    def stacked(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The inequalities as one (A, lb, ub)."""
+        if self._stacked is None:
+            if self._A:
+                self._stacked = (np.vstack(self._A), np.concatenate(self._lb), np.concatenate(self._ub))
+            else:
+                self._stacked = (np.zeros((0, self.n)), np.zeros(0), np.zeros(0))
+        return self._stacked
 
     @property
     def A(self):
-        return np.vstack(self._A) if self._A else np.zeros((0, self.n))
+        return self.stacked()[0]
 
     @property
     def lb(self):
-        return np.concatenate(self._lb) if self._lb else np.zeros(0)
+        return self.stacked()[1]
 
     @property
     def ub(self):
-        return np.concatenate(self._ub) if self._ub else np.zeros(0)
+        return self.stacked()[2]
 
     def add_equalities(self, A, b, tol: float = 1e-9) -> bool:
         """Restrict to A x = b; False if that is inconsistent with the current equalities."""
@@ -81,6 +95,7 @@ class Feasible:
                 self.x0 = self.x0 + self.Z @ y
                 self.Z = self.Z @ Q[:, k:]
                 self.identity = False
+                self._reduced = None
                 return True
         U, s, Vt = np.linalg.svd(AZ, full_matrices=True)
         rank = int(np.sum(s > tol * max(1.0, s[0] if s.size else 1.0)))
@@ -90,15 +105,19 @@ class Feasible:
         self.x0 = self.x0 + self.Z @ y
         self.Z = self.Z @ Vt[rank:].T
         self.identity = False
+        self._reduced = None
         return True
 
     def reduced(self):
         """Inequalities in y: lb − A x0 ≤ (A Z) y ≤ ub − A x0."""
-        A, lb, ub = self.A, self.lb, self.ub
-        if self.identity:
-            return A, lb, ub
-        off = A @ self.x0
-        return A @ self.Z, lb - off, ub - off
+        if self._reduced is None:
+            A, lb, ub = self.stacked()
+            if self.identity:
+                self._reduced = (A, lb, ub)
+            else:
+                off = A @ self.x0
+                self._reduced = (A @ self.Z, lb - off, ub - off)
+        return self._reduced
 
 
 

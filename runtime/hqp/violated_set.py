@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from lexstack.runtime.hqp.backends import QPBackend
+from lexstack.runtime.reductions import any_set
 
 #: rounds of the violated-set least squares before the slack form decides
 VIOLATED_SET_ROUNDS = 20
@@ -41,6 +42,7 @@ class ViolatedSet:
         row is violated. When that fails too, or after VIOLATED_SET_ROUNDS rounds, None: the slack
         form decides. Returns x or None."""
         Z, x0 = feas.Z, feas.x0
+        inside = _Inside(Ai, li, ui)
         upper = ub < 0.0                     # which bound a row of V is violated at (y = 0: x0)
         seen: list[bytes] = []
         sets: list[tuple[np.ndarray, np.ndarray]] = []
@@ -50,16 +52,16 @@ class ViolatedSet:
         for _ in range(VIOLATED_SET_ROUNDS):
             key = violated.tobytes() + upper.tobytes()
             if key in seen:
-                return self._union(Ai, li, ui, AZ, lb, ub, eq, sets[seen.index(key):], eps, feas, last)
+                return self._union(inside, AZ, lb, ub, eq, sets[seen.index(key):], eps, feas, last)
             seen.append(key)
             sets.append((violated, upper))
-            y = self._squares(Ai, li, ui, AZ, lb, ub, eq, violated, upper, eps, feas, last)
+            y = self._squares(inside, AZ, lb, ub, eq, violated, upper, eps, feas, last)
             if y is None:
                 return None
             v = AZ @ y
             above, below = _outside(v, lb, ub)
             now = eq | above | below
-            if np.array_equal(now, violated) and np.array_equal(above & ~eq, upper & now & ~eq):
+            if not any_set(now != violated) and not any_set((above & ~eq) != (upper & now & ~eq)):
                 return x0 + Z @ y
             # a full step can overshoot (the least squares of a few rows ignores the rest, which it
             # then violates: 2 rows, then 1,505 on a 1,000-cell ring): halve it until F decreases. The
@@ -84,7 +86,7 @@ class ViolatedSet:
         squares of :meth:`_squares` takes at y, over the rows y violates (equality rows from either
         side)."""
         over = np.maximum(np.maximum(v - ub, lb - v), 0.0)
-        if eq.any():
+        if any_set(eq):
             over[eq] = np.abs(v - lb)[eq]
         value = 0.5 * float(over @ over)
         if eps:
@@ -92,12 +94,13 @@ class ViolatedSet:
             value += 0.5 * eps * float(x @ x)
         return value
 
-    def _squares(self, Ai, li, ui, AZ, lb, ub, eq, violated, upper, eps, feas, last):
+    def _squares(self, inside: "_Inside", AZ, lb, ub, eq, violated, upper, eps, feas, last):
         """y minimising the least squares of the rows ``violated`` (each toward the bound ``upper``
-        names, equalities toward theirs; + ½ε‖x‖² on the last level) over the feasible set; None when
-        the backend finds none. The least squares' own least-norm minimiser first: when it lies in
-        the feasible set it is a minimiser there (the one a proximal solve from 0 converges to), and no
-        QP is needed (UR5: the joint limits rarely hold a round's answer)."""
+        names, equalities toward theirs; + ½ε‖x‖² on the last level) over the feasible set (its rows
+        in y: ``inside``); None when the backend finds none. The least squares' own least-norm
+        minimiser first: when it lies in the feasible set it is a minimiser there (the one a proximal
+        solve from 0 converges to), and no QP is needed (UR5: the joint limits rarely hold a round's
+        answer)."""
         Z, x0 = feas.Z, feas.x0
         r = Z.shape[1]
         rows = np.flatnonzero(violated)      # an index array: one selection of AZ, ~5x a boolean mask's speed
@@ -114,13 +117,14 @@ class ViolatedSet:
         definite = values.size == 0 or float(values[0]) > DEFINITE_RATIO * top
         kept = values > DEFINITE_RATIO * top
         y = vectors[:, kept] @ ((vectors[:, kept].T @ -f) / values[kept])
-        if Ai.shape[0] == 0 or (np.all(Ai @ y >= li - INSIDE_TOL) and np.all(Ai @ y <= ui + INSIDE_TOL)):
+        if inside(y):
             return y
         self.solves += 1
+        Ai, li, ui = inside.rows
         y, ok = self.backend.solve(H, f, Ai, li, ui, np.zeros(Ai.shape[0], bool), definite=last or definite)
         return y if ok else None
 
-    def _union(self, Ai, li, ui, AZ, lb, ub, eq, cycle, eps, feas, last):
+    def _union(self, inside, AZ, lb, ub, eq, cycle, eps, feas, last):
         """The least squares over the union of a cycle's violated sets (:meth:`solve`):
         x when its answer leaves every row of the union at or beyond the bound it was violated at and
         violates no other row, else None. A row violated at both bounds in the cycle also gives None."""
@@ -133,7 +137,7 @@ class ViolatedSet:
             at_lower |= violated & ~upper & ~eq
         if (at_upper & at_lower).any():
             return None
-        y = self._squares(Ai, li, ui, AZ, lb, ub, eq, union, at_upper, eps, feas, last)
+        y = self._squares(inside, AZ, lb, ub, eq, union, at_upper, eps, feas, last)
         if y is None:
             return None
         v = AZ @ y
@@ -144,6 +148,24 @@ class ViolatedSet:
         if (at_upper & (v < ub - tol)).any() or (at_lower & (v > lb + tol)).any():
             return None                      # a row of the union back inside the bound it violated
         return feas.x0 + feas.Z @ y
+
+
+class _Inside:
+    """Whether a point y lies in the feasible set's rows li − INSIDE_TOL ≤ Ai y ≤ ui + INSIDE_TOL, for
+    the rounds of one solve: the widened bounds made once, one product a point."""
+
+    def __init__(self, Ai: np.ndarray, li: np.ndarray, ui: np.ndarray):
+        self.rows = (Ai, li, ui)
+        self._lo, self._hi = li - INSIDE_TOL, ui + INSIDE_TOL
+
+    def __call__(self, y: np.ndarray) -> bool:
+        Ai = self.rows[0]
+        if Ai.shape[0] == 0:
+            return True
+        s = Ai @ y
+        ok = s >= self._lo
+        ok &= s <= self._hi
+        return bool(ok[ok.argmin()])          # every row: the first False, if there is one
 
 
 def _outside(v: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
