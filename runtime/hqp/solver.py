@@ -272,11 +272,7 @@ class HQPSolver:
         if not ok:
             self._proved_infeasible = self._one_qp_infeasible = True
             return None
-        last = problem.levels[-1]
-        w = last.A.dot(x)
-        w -= last.lb
-        return HQPResult(x, HQPStatus.OK, [0.0] * (len(problem.levels) - 1) + [float(w.dot(w))], 1,
-                         time.perf_counter() - t0)
+        return _met(problem, x, 1, t0)
 
     def _single_qp(self, problem: TickProblem, t0: float, bounds=None, once: bool = False,
                    least_distance: bool = True, guess: np.ndarray | None = None,
@@ -292,16 +288,14 @@ class HQPSolver:
             memo = self._shape(problem)
         if not memo.shape_ok:
             return None, 0
-        levels = problem.levels
         A, lb, ub, eq = problem.above
         if bounds is not None:
             lb, ub = bounds
         # rows that bound nothing (both bounds infinite): the screened QP leaves them out by their
         # age, the unscreened one drops them when it has more than BOUNDING_MIN_ROWS (rows.bounding:
         # a backend's setup grows with its rows; below that, dropping costs more than it saves)
-        L, b = levels[-1].A, levels[-1].lb
         factor = problem.factor_for(self.damping) if least_distance else None
-        H, f, factor = self._objective(problem, L, b, memo.damping, factor)
+        H, f, factor = self._objective(problem, memo.damping, factor)
         screened = memo.screen
         self._proved_infeasible = False
         try:
@@ -313,11 +307,7 @@ class HQPSolver:
                 else:
                     kept, guessed = (A, lb, ub, eq), guess
                 start = None if guessed is None else WarmStart(None, guessed)
-                if factor is None:
-                    x, ok = self.backend.solve(H, f, *kept, start=start)
-                    x = x if ok else None
-                else:
-                    x = solve_one(self.backend, H, f, *kept, factor=factor, start=start)
+                x = solve_one(self.backend, H, f, *kept, factor=factor, start=start)
             # infeasible by the backend's verdict, not a warm start given up on
             self._proved_infeasible = x is None and not (screened and self.screened.gave_up)
             if bounds is None and self._proved_infeasible:
@@ -330,12 +320,9 @@ class HQPSolver:
         solves = self.screened.solves if screened else 1
         if x is None:
             return None, solves
-        w = L.dot(x)
-        w -= b
-        return HQPResult(x, HQPStatus.OK, [0.0] * (len(levels) - 1) + [float(w.dot(w))], solves,
-                         time.perf_counter() - t0), solves
+        return _met(problem, x, solves, t0), solves
 
-    def _objective(self, problem: TickProblem, L, b, damping, factor):
+    def _objective(self, problem: TickProblem, damping, factor):
         """(H, f, factor) of the last level's least squares ½‖L x − b‖² + ½ε‖x‖² (``damping``: ε I):
         in least-distance form (H None, f = −R⁻ᵀLᵀb) when the factor is given and the backend gains
         from it, else H = LᵀL + ε I from the problem's normal equations when it has them
@@ -350,8 +337,18 @@ class HQPSolver:
         if normal is not None:
             return problem.damped_normal(self.damping, damping), np.negative(normal[1]), None
         # ndarray.dot rather than @: the same product, with less call overhead on small matrices
+        L, b = problem.levels[-1].A, problem.levels[-1].lb
         H = L.T.dot(L)
         H += damping
         f = b.dot(L)
         np.negative(f, out=f)
         return H, f, None
+
+
+def _met(problem: TickProblem, x: np.ndarray, solves: int, t0: float) -> HQPResult:
+    """The one QP's answer x as a result: every level above the last met, the last's ‖L x − b‖²."""
+    last = problem.levels[-1]
+    w = last.A.dot(x)
+    w -= last.lb
+    return HQPResult(x, HQPStatus.OK, [0.0] * (len(problem.levels) - 1) + [float(w.dot(w))], solves,
+                     time.perf_counter() - t0)
