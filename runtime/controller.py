@@ -168,6 +168,7 @@ class Controller:
         self.tick_inputs = TickInputs(compiled, robot, self.model)
         self.solver = HQPSolver(solver, damping=compiled.damping)
         self._sensor_cells = {g: len(cells) for g, cells in compiled.cells.items()}
+        self._sensor_shapes = {g: (n,) for g, n in self._sensor_cells.items()}    # each group's readings
         #: per sensor group with a ``hold``: its lost returns held (runtime/skin_hold.py)
         self._holds = {g: ReadingHold(len(cells), cells[0].range, cells[0].hold, cells[0].approach, cells[0].margin,
                                       cells[0].release)
@@ -393,7 +394,7 @@ class Controller:
     # -- helpers ------------------------------------------------------------------------------
     def _checked_vector(self, a, n: int, what: str) -> np.ndarray:
         arr = np.asarray(a, dtype=float)
-        if arr.shape != (n,):
+        if arr.ndim != 1 or arr.shape[0] != n:
             raise InputError(f"state.{what} must have shape ({n},) for robot '{self.robot.name}', got {arr.shape}")
         return arr
 
@@ -404,7 +405,8 @@ class Controller:
         faults = []
         for g, hold in self._holds.items():
             distances[g], expired, held = hold.apply(distances[g], t)
-            self.counters["held_returns"] += held
+            if held:
+                self.counters["held_returns"] += held
             if expired.size:
                 faults += [SensorFault(g, int(i), "lost return held too long") for i in expired]
         for g, margin in self._margins.items():
@@ -421,12 +423,13 @@ class Controller:
             raise InputError(f"unknown sensor(s) {', '.join(sorted(unknown))}; this stack reads "
                              f"{', '.join(self._sensor_cells) or 'no sensors'}")
         out, faults = {}, []
-        for name, n in self._sensor_cells.items():
-            if name not in sensors or sensors[name] is None:
+        for name, shape in self._sensor_shapes.items():
+            d = sensors.get(name)
+            if d is None:
                 faults.append(SensorFault(name, -1, "missing"))
                 continue
-            d = np.asarray(sensors[name], dtype=float)
-            if d.shape != (n,):
+            d = np.asarray(d, dtype=float)
+            if d.shape != shape:
                 faults.append(SensorFault(name, -1, "shape"))
                 continue
             # the least reading (argmin: NaN when there is one) is not >= 0 for NaN and negatives
