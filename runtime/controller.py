@@ -53,6 +53,7 @@ from lexstack.dsl.errors import LexstackError
 from .hqp import FailureReason, HQPSolver, HQPStatus
 from .planning import PlanningOptions, damper_active, damper_rows
 from .references import References
+from .reductions import smallest
 from .skin_hold import ReadingHold, nearer
 
 log = logging.getLogger("lexstack.runtime")
@@ -432,8 +433,8 @@ class Controller:
             if d.shape != shape:
                 faults.append(SensorFault(name, -1, "shape"))
                 continue
-            # the least reading (argmin: NaN when there is one) is not >= 0 for NaN and negatives
-            if d.size and not d[d.argmin()] >= 0:
+            # the least reading (NaN when there is one) is not >= 0 for NaN and negatives
+            if d.size and not smallest(d) >= 0:
                 for i in np.nonzero(~(d >= 0))[0]:
                     faults.append(SensorFault(name, int(i), "nan" if np.isnan(d[i]) else "negative"))
             out[name] = d

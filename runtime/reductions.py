@@ -15,6 +15,16 @@ def largest(a: np.ndarray) -> float:
     return a[a.argmax()]
 
 
+def smallest(a: np.ndarray) -> float:
+    """The smallest entry of the non-empty array ``a``, NaN when it holds one (``a.min()``)."""
+    return a[a.argmin()]
+
+
+def all_set(mask: np.ndarray) -> bool:
+    """Whether every entry of the boolean array ``mask`` is set (``mask.all()``; True when empty)."""
+    return not mask.size or bool(mask[mask.argmin()])
+
+
 def any_set(mask: np.ndarray) -> bool:
     """Whether any entry of the boolean array ``mask`` is set (``mask.any()``; False when empty)."""
     return bool(mask.size) and bool(mask[mask.argmax()])

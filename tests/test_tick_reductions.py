@@ -7,7 +7,7 @@ from hypothesis import given, settings, strategies as st
 from hypothesis.extra import numpy as hnp
 
 from lexstack.runtime.hqp.rows import meets_rows, outside
-from lexstack.runtime.reductions import any_set, largest
+from lexstack.runtime.reductions import all_set, any_set, largest, smallest
 
 ENTRIES = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=64),
                     st.sampled_from([0.0, -0.0, 1e-7, -1e-7, np.nan, np.inf, -np.inf]))
@@ -15,19 +15,19 @@ ENTRIES = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=64),
 
 @settings(max_examples=400, derandomize=True)
 @given(hnp.arrays(np.float64, st.integers(1, 60), elements=ENTRIES))
-def test_largest_is_the_maximum_and_nan_when_there_is_one(a):
-    expected = a.max()         # NaN when any entry is NaN
-    got = largest(a)
-    if np.isnan(expected):
-        assert np.isnan(got)
-    else:
-        assert got == expected
+def test_largest_and_smallest_are_numpys_and_nan_when_there_is_one(a):
+    for got, expected in ((largest(a), a.max()), (smallest(a), a.min())):      # NaN when any entry is NaN
+        if np.isnan(expected):
+            assert np.isnan(got)
+        else:
+            assert got == expected
 
 
 @settings(max_examples=200, derandomize=True)
 @given(hnp.arrays(np.bool_, st.integers(0, 40)))
-def test_any_of_a_mask_is_numpys_any(mask):
+def test_any_and_all_of_a_mask_are_numpys(mask):
     assert any_set(mask) is bool(mask.any())
+    assert all_set(mask) is bool(mask.all())
 
 
 @settings(max_examples=300, derandomize=True)

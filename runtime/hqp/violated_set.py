@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from lexstack.runtime.hqp.backends import QPBackend
-from lexstack.runtime.reductions import any_set
+from lexstack.runtime.reductions import all_set, any_set
 
 #: rounds of the violated-set least squares before the slack form decides
 VIOLATED_SET_ROUNDS = 20
@@ -165,7 +165,7 @@ class _Inside:
         s = Ai @ y
         ok = s >= self._lo
         ok &= s <= self._hi
-        return bool(ok[ok.argmin()])          # every row: the first False, if there is one
+        return all_set(ok)
 
 
 def _outside(v: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
