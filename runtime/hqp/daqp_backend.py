@@ -90,6 +90,17 @@ class DaqpBackend(QPBackend):
         return self._solve(self._eye, f, A, lb, ub, eq, True, check, True, start)
 
     def solve(self, H, f, A, lb, ub, eq, definite=True, check=True, start=None):
+        if definite and A.shape[0] and (start is None or start.duals is None):
+            # the common cold solve (a small problem's every tick) in one DAQP call and its check;
+            # anything else it ends in goes on as _solve's first attempt would
+            sense, settings = self._settings(eq, False)
+            x, _, flag, info = self._daqp.solve(np.ascontiguousarray(H), np.ascontiguousarray(f),
+                                                np.ascontiguousarray(A), ub, lb, sense, **settings)
+            if (flag == 1 or flag == 2) and (meets_rows(x, A, lb, ub, ACCEPT_TOL) if check else finite(x)):
+                if start is not None:
+                    start.duals = info["lam"]
+                return x, True
+            return self._solve(H, f, A, lb, ub, eq, definite, check, False, start, first=(x, flag, info["lam"]))
         return self._solve(H, f, A, lb, ub, eq, definite, check, False, start)
 
     def solve_bounded(self, H, f, A, lb, ub, eq, iterations, start=None):
@@ -104,7 +115,9 @@ class DaqpBackend(QPBackend):
         report(start, None)
         return None
 
-    def _solve(self, H, f, A, lb, ub, eq, definite, check, ldp, start=None):
+    def _solve(self, H, f, A, lb, ub, eq, definite, check, ldp, start=None, first=None):
+        """``first``: (x, exit flag, multipliers) of the cold definite solve :meth:`solve` made already
+        (the attempts that follow it start from its outcome)."""
         n = H.shape[0]
         if A.shape[0] == 0:
             A = np.zeros((0, n))
@@ -118,12 +131,15 @@ class DaqpBackend(QPBackend):
             # rows as the last call), else the rows a guess of the multipliers marks (DAQP's
             # dual_start). The other attempts start from nothing
             guess = start.duals if start is not None else None
-            if guess is not None:
+            if first is not None:
+                x, flag, lam = first
+            elif guess is not None:
                 x, _, flag, info = self._daqp.solve(np.ascontiguousarray(H), fc, Ac, ub, lb, sense,
                                                     dual_start=startable(guess, lb, ub), **settings)
+                lam = info["lam"]
             else:
                 x, _, flag, info = self._daqp.solve(np.ascontiguousarray(H), fc, Ac, ub, lb, sense, **settings)
-            lam = info["lam"]
+                lam = info["lam"]
             if guess is not None and not (flag in (1, 2) and finite(x)) and start.once:
                 start.gave_up = True
                 report(start, None)

@@ -34,11 +34,11 @@ def meets_rows(x: np.ndarray, A: np.ndarray, lb: np.ndarray, ub: np.ndarray, tol
     """x is finite and no row of A x misses [lb, ub] by more than tol·(1 + |A x|) (as :func:`outside`).
 
     Written for the tick: most answers miss no row by more than tol itself, which four array
-    operations tell; only the others are looked at row by row."""
-    if not finite(x):
-        return False
+    operations tell; only the others are looked at row by row. A non-finite x needs no test of its
+    own when A has rows: every entry of A x is then NaN or ±inf (a NaN entry of x makes every
+    product NaN, an infinite one makes each ±inf, or NaN where A has a zero), and no such row passes."""
     if A.shape[0] == 0:
-        return True
+        return finite(x)
     y = A.dot(x)
     if largest(np.maximum(y - ub, lb - y)) <= tol:      # False for NaN; tol ≤ tol·(1 + |y|)
         return True
