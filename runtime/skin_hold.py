@@ -57,7 +57,11 @@ class ReadingHold:
         self.release = release
         self._offset = -margin_m if release == "cautious" else margin_m
         self.last_return = np.full(cells, np.inf)
+        #: per cell, the time of its last return [s] — kept up to date for the cells that remember one
+        #: and see nothing (the only ones whose age is read), from the last call's returns
         self.last_time = np.full(cells, -np.inf)
+        self._seen_before = np.zeros(cells, dtype=bool)     # the last call's returns, and its time [s]
+        self._time_before = -np.inf
         self.held = 0
         # inf as an array of the readings' shape: numpy compares two arrays faster than an array and a scalar
         self._nothing = np.full(cells, np.inf)
@@ -66,6 +70,8 @@ class ReadingHold:
     def reset(self) -> None:
         self.last_return[:] = np.inf
         self.last_time[:] = -np.inf
+        self._seen_before = np.zeros(self.last_return.shape, dtype=bool)
+        self._time_before = -np.inf
 
     def apply(self, readings: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray, int]:
         """(the readings the rows get [m], the cells whose lost return is held past ``hold``, how many
@@ -78,12 +84,17 @@ class ReadingHold:
         answer is the same, and a skin that sees nothing costs a few array operations a tick."""
         seen = readings < self._nothing     # validated readings: a return is finite
         np.copyto(self.last_return, readings, where=seen)
-        np.copyto(self.last_time, t, where=seen)
         # the cells that remember a return and see nothing now: after the copy, the only cells whose
         # memory differs from their reading (a seen cell remembers it; one that sees nothing reads inf)
         remembered = self.last_return != readings
+        seen_before, time_before = self._seen_before, self._time_before
+        self._seen_before, self._time_before = seen, t
         if not any_set(remembered):
             return readings, _NONE, 0
+        # a remembered cell's last return came at the last call if it saw then, else it was
+        # remembered at that call too and its time is already kept: a seen cell's time needs
+        # writing only once it sees nothing (one array operation fewer on a tick that holds nothing)
+        np.copyto(self.last_time, time_before, where=remembered & seen_before)
         age = t - self.last_time
         lost = remembered & (self.last_return + self._offset + self.approach * age < self.range_m)
         self.last_return[remembered & ~lost] = np.inf          # believed gone: forgotten

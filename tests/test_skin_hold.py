@@ -43,6 +43,58 @@ def test_a_lost_return_is_held_nearer_by_the_speed_bound_until_it_could_have_lef
         assert out[0] == pytest.approx(max(0.0, d - speed * age)) and expired.size == 0
 
 
+def _held_cell_by_cell(calls, range_m, hold, speed, margin, release):
+    """The module's policy written out per cell (the oracle of the test below): per call the readings
+    the rows get, the cells held past ``hold``, and how many were held."""
+    offset = -margin if release == "cautious" else margin
+    memory = [None] * len(calls[0][0])          # per cell: (last return [m], its time [s]) or None
+    out = []
+    for readings, t in calls:
+        got, expired, held = [], [], 0
+        for i, r in enumerate(readings):
+            if math.isfinite(r):
+                memory[i] = (r, t)
+                got.append(r)
+                continue
+            if memory[i] is None:
+                got.append(math.inf)
+                continue
+            d, t_return = memory[i]
+            age = t - t_return
+            if d + offset + speed * age >= range_m:          # could have left: believed gone
+                memory[i] = None
+                got.append(math.inf)
+            elif age > hold:
+                expired.append(i)
+                got.append(math.inf)
+            else:
+                got.append(max(0.0, d - speed * age))
+                held += 1
+        out.append((got, expired, held))
+    return out
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 6), st.integers(1, 40), st.floats(0.0, 0.9),
+       st.floats(0.0, 0.01), st.sampled_from(["cautious", "plausible"]))
+def test_the_hold_is_the_policy_cell_by_cell_over_irregular_dropouts(seed, cells, calls, drop, margin, release):
+    """Several cells that drop their returns at random, read at irregular times (1-30 ms apart), some
+    returns beyond the range: every call's readings, expired cells and held count are the oracle's."""
+    rng = np.random.default_rng(seed)
+    t, sequence = 0.0, []
+    for _ in range(calls):
+        t += float(rng.uniform(0.001, 0.03))
+        readings = rng.uniform(0.0, RANGE * 1.2, cells)
+        readings[rng.random(cells) < drop] = math.inf
+        sequence.append((readings, t))
+    h = ReadingHold(cells, RANGE, HOLD, SPEED, margin, release)
+    for (readings, t), (got, expired, held) in zip(sequence, _held_cell_by_cell(sequence, RANGE, HOLD, SPEED, margin,
+                                                                              release)):
+        out, out_expired, out_held = h.apply(readings.copy(), t)
+        np.testing.assert_allclose(out, got, rtol=0, atol=1e-15)
+        assert out_expired.tolist() == expired and out_held == held
+
+
 def test_returns_pass_unchanged_and_a_cell_that_never_saw_anything_is_not_held():
     h = ReadingHold(3, RANGE, HOLD, SPEED)
     for k in range(5):
