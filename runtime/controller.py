@@ -385,12 +385,12 @@ class Controller:
             command = ev.torque(x)
             self._last_torque = command
         else:
-            command = x[self._base_nv:].copy()
+            command = x[self._base_nv:].copy() if self._base_nv else x.copy()
         tick1 = time.perf_counter()
-        return Step(command, self.joints, c.mode, status, t, x=x,
-                    violations=dict(zip(self._level_names, result.violations)), relaxed_rows=relaxed,
-                    qp_solves=result.qp_solves, timings=Timings(t_pack - tick0, t_eval - t_pack, t_solve - t_eval,
-                                                                tick1 - tick0), levels=rows)
+        # positional, in Step's field order (command ... levels): half the cost of keywords on a tick
+        return Step(command, self._joints, c.mode, status, t, x, dict(zip(self._level_names, result.violations)),
+                    relaxed, (), None, result.qp_solves,
+                    Timings(t_pack - tick0, t_eval - t_pack, t_solve - t_eval, tick1 - tick0), rows)
 
     # -- helpers ------------------------------------------------------------------------------
     def _checked_vector(self, a, n: int, what: str) -> np.ndarray:

@@ -43,6 +43,13 @@ def test_load_introspect_and_step():
     assert step.command.shape == (6,) and step.joints == c.joints
     assert set(step.violations) == {"joint_limits", "velocity_damper", "posture"}
     assert step.timings.total >= step.timings.solve > 0
+    # every field of a solved step (the controller builds it positionally)
+    assert step.mode == "velocity" and step.time == 0.0 and step.x is not None and step.qp_solves >= 1
+    np.testing.assert_array_equal(step.command, step.x)
+    assert step.command is not step.x
+    assert step.relaxed_rows == () and step.faults == () and step.reason is None and step.problem is None
+    assert isinstance(step.timings, lexstack.runtime.controller.Timings)
+    assert [lv.A.shape[0] for lv in step.levels] == [lv.n_rows for lv in c.levels]
 
 
 def test_an_obstacle_reading_bounds_the_approach_velocity():
