@@ -53,6 +53,10 @@ FORMAT_VERSION = 19     # 5: M(q) is read from the upper triangle of its paramet
 #: row would otherwise split every row into its own outputs (a 128-cell UR5 skin: 644 outputs, and
 #: its C compiled in 61 s instead of 25 s)
 RUN_GAP = 8
+#: runs are merged only when there are more than this many: below, the outputs cost the C compiler
+#: nothing that shows, and every merged constant is one more instruction a tick of CasADi's virtual
+#: machine runs (the 8-cell UR5: 44 runs, 1,409 instructions against 1,574 merged into 4)
+MERGE_MIN_RUNS = 64
 
 
 class CompiledStackError(LexstackError, ValueError):
@@ -654,8 +658,8 @@ def _flat_function(syms: list[ca.SX], outs: list[ca.SX], layout: OutputLayout,
 
     Most of that vector is constant (on Talos 14,294 of 18,590 entries: the structural zeros of
     the rows, the selection rows of the posture): the function returns only the rest, as one
-    output per run of consecutive non-constant entries (runs at most RUN_GAP constants apart
-    merged, those constants written with them), which the evaluation buffer points into the
+    output per run of consecutive non-constant entries (when there are more than MERGE_MIN_RUNS,
+    runs at most RUN_GAP constants apart merged, those constants written with them), which the evaluation buffer points into the
     vector where they go. The other constants are written there once. Returns (the function, each
     output's (start, stop) in the vector, the vector of constants with 0 elsewhere) — so a tick
     rewrites almost no constant (on Talos its evaluation 28 -> 16 µs with the caches as a tick
@@ -700,7 +704,7 @@ def _flat_function(syms: list[ca.SX], outs: list[ca.SX], layout: OutputLayout,
     constants = np.array([float(e) if e.is_constant() else 0.0 for e in entries])
     starts = np.flatnonzero(variable & ~np.r_[False, variable[:-1]])
     stops = np.flatnonzero(variable & ~np.r_[variable[1:], False]) + 1
-    runs = _merged_runs(starts, stops, RUN_GAP)
+    runs = _merged_runs(starts, stops, RUN_GAP if starts.size > MERGE_MIN_RUNS else 0)
     # common subexpressions merged once over all outputs: SX graphs built link by link and edge by
     # edge repeat many (the chance rows over the whole capture point: 494k → 230k instructions)
     outputs = ca.cse([ca.vertcat(*entries[a:b]) for a, b in runs]) if runs else []

@@ -77,6 +77,22 @@ def test_merged_runs_cover_every_varying_entry_and_no_gap_wider_than_allowed(var
     assert all(c - b > gap for (_, b), (c, _) in zip(runs, runs[1:]))
 
 
+def test_runs_are_merged_only_when_there_are_many():
+    """The 8-cell UR5's non-constant entries come in fewer than MERGE_MIN_RUNS runs: each its own
+    output, no constant written by the function (its rows' structural zeros between them); robust Talos's
+    come in more, merged to runs more than RUN_GAP constants apart. Either way the rows are the
+    evaluator's (the layout tests above)."""
+    from lexstack.compiler.stack import MERGE_MIN_RUNS, RUN_GAP
+    ur5 = load(SPECS / "ur5_skin.stack").compiled
+    assert 4 < len(ur5.flat_runs) <= MERGE_MIN_RUNS
+    talos = stacks()["robust"]
+    runs = talos.flat_runs
+    assert len(runs) > 4 and all(c - b > RUN_GAP for (_, b), (c, _) in zip(runs, runs[1:]))
+    # unmerged, the runs hold only the entries the parameters move (152), not the structural zeros
+    # between them (the four merged runs wrote 314 entries)
+    assert sum(b - a for a, b in ur5.flat_runs) < 200
+
+
 def test_the_layout_refuses_blocks_it_does_not_hold():
     """A block missing from the flat function's pieces, an extra one or one of another size is an
     error when the function is assembled, not a vector read at the wrong offsets."""
