@@ -457,3 +457,36 @@ def test_a_guess_that_names_infinite_bounds_is_not_started_there():
         x, ok = backend.solve(H, f, A, lb, ub, eq, start=WarmStart(None, rng.normal(size=m)))
         assert ok and ok0
         np.testing.assert_allclose(x, x0, atol=1e-8 * (1 + np.abs(x0).max()), err_msg=f"seed {seed}")
+
+
+@settings(max_examples=150, deadline=None, derandomize=True)
+@given(st.integers(0, 2**31 - 1), st.sampled_from(["daqp", "clarabel"]),
+       st.sampled_from(["feasible", "infeasible", "no_rows", "bound_nothing"]))
+def test_a_backends_definite_solver_is_its_solve(seed, name, case):
+    """QPBackend.definite_solver (the direct one-QP path's call, its equality marks fixed once) gives
+    what solve gives on the same positive definite QP: the same x and verdict — feasible ones,
+    infeasible ones (two rows that contradict), no rows, rows that bound nothing."""
+    from lexstack.runtime.hqp.available import make_backend
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 8))
+    m = 0 if case == "no_rows" else int(rng.integers(1, 12))
+    G = rng.normal(size=(n, n))
+    H = G @ G.T + 0.1 * np.eye(n)
+    f = rng.normal(size=n)
+    A = rng.normal(size=(m, n))
+    x0 = rng.normal(size=n)
+    eq = rng.random(m) < 0.2
+    lb = np.where(eq, A @ x0, A @ x0 - rng.uniform(0, 1, m))
+    ub = np.where(eq, A @ x0, A @ x0 + rng.uniform(0, 1, m) * (rng.random(m) < 0.7))
+    lb[~eq & (rng.random(m) < 0.3)] = -np.inf
+    if case == "infeasible":
+        A = np.vstack([A, A[:1]])
+        lb, ub, eq = np.r_[lb, ub[0] + 1.0], np.r_[ub, np.inf], np.r_[eq, False]
+    elif case == "bound_nothing":
+        lb[~eq], ub[~eq] = -np.inf, np.inf
+    backend = make_backend(name)
+    x, ok = backend.solve(H, f, A, lb, ub, eq)
+    y, ok_direct = make_backend(name).definite_solver(eq)(H, f, A, lb, ub)
+    assert ok_direct == ok == (case != "infeasible")
+    if ok:
+        np.testing.assert_array_equal(y, x)

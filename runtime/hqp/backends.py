@@ -70,6 +70,18 @@ class QPBackend(abc.ABC):
         working set of the last call on the same rows (DAQP's least-distance problems). The
         start changes how fast the answer comes, not the answer."""
 
+    def definite_solver(self, eq: np.ndarray):
+        """A function ``(H, f, A, lb, ub) -> (x, feasible)``: :meth:`solve` of a positive definite QP
+        with these equality marks ``eq`` (kept for the function's life), checked, from no start —
+        the one QP a small problem's every tick is, made once per problem structure so a tick
+        pays for nothing that structure already decided. H and f: C-contiguous float64. Raises
+        QPError as :meth:`solve` does. The base class's calls :meth:`solve`."""
+        marks = np.array(eq, dtype=bool)
+
+        def definite(H, f, A, lb, ub):
+            return self.solve(H, f, A, lb, ub, marks)
+        return definite
+
     def exact_semidefinite(self, n: int) -> bool:
         """Whether this backend solves a semidefinite QP in ``n`` variables (a cascade level's) to an
         exact minimiser rather than a regularised one. Where it does, a relaxed tick's cascade is the

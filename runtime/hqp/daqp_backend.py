@@ -91,8 +91,8 @@ class DaqpBackend(QPBackend):
 
     def solve(self, H, f, A, lb, ub, eq, definite=True, check=True, start=None):
         if definite and A.shape[0] and (start is None or start.duals is None):
-            # the common cold solve (a small problem's every tick) in one DAQP call and its check;
-            # anything else it ends in goes on as _solve's first attempt would
+            # the common cold solve in one DAQP call and its check; anything else it ends in goes on
+            # as _solve's first attempt would
             sense, settings = self._settings(eq, False)
             x, _, flag, info = self._daqp.solve(np.ascontiguousarray(H), np.ascontiguousarray(f),
                                                 np.ascontiguousarray(A), ub, lb, sense, **settings)
@@ -102,6 +102,22 @@ class DaqpBackend(QPBackend):
                 return x, True
             return self._solve(H, f, A, lb, ub, eq, definite, check, False, start, first=(x, flag, info["lam"]))
         return self._solve(H, f, A, lb, ub, eq, definite, check, False, start)
+
+    def definite_solver(self, eq):
+        # solve's cold definite path with the sense flags and settings of these marks decided once
+        marks = np.array(eq, dtype=bool)
+        sense, settings = self._settings(marks, False)
+        daqp_solve = self._daqp.solve
+
+        def definite(H, f, A, lb, ub):
+            if not A.shape[0]:
+                return self.solve(H, f, A, lb, ub, marks)
+            A = np.ascontiguousarray(A)
+            x, _, flag, info = daqp_solve(H, f, A, ub, lb, sense, **settings)
+            if (flag == 1 or flag == 2) and meets_rows(x, A, lb, ub, ACCEPT_TOL):
+                return x, True
+            return self._solve(H, f, A, lb, ub, marks, True, True, False, None, first=(x, flag, info["lam"]))
+        return definite
 
     def solve_bounded(self, H, f, A, lb, ub, eq, iterations, start=None):
         sense, settings = self._settings(eq, False)

@@ -42,6 +42,7 @@ class _OneQPShape(NamedTuple):
     damping: np.ndarray
     relaxed_path: bool              # see HQPSolver._relaxed_path
     direct: bool                    # see HQPSolver._direct_qp
+    definite: object                # the direct problem's QPBackend.definite_solver, else None
 
 
 class HQPSolver:
@@ -251,10 +252,11 @@ class HQPSolver:
         r = problem.above[0].shape[0]
         screen = self.screening and n >= SCREEN_MIN_VARIABLES and r >= SCREEN_MIN_ROWS
         relaxed_path = shape_ok and not self.cascade.backend.exact_semidefinite(n)
+        direct = (shape_ok and not screen and not relaxed_path and r <= BOUNDING_MIN_ROWS
+                  and problem.normal is not None and problem.factor is None)
         memo = self._shape_memo = _OneQPShape(
             problem.structure, shape_ok, screen, damping=np.diag(np.full(n, self.damping)), relaxed_path=relaxed_path,
-            direct=(shape_ok and not screen and not relaxed_path and r <= BOUNDING_MIN_ROWS
-                    and problem.normal is not None and problem.factor is None))
+            direct=direct, definite=self.cascade.backend.definite_solver(problem.above[3]) if direct else None)
         return memo
 
     def _direct_qp(self, problem: TickProblem, memo: _OneQPShape, t0: float) -> HQPResult | None:
@@ -262,11 +264,11 @@ class HQPSolver:
         (no screening, no rows dropped, H = LᵀL + ε I from the normal equations), in one call — a small
         problem's tick is mostly such calls. None when it is infeasible (then proved so) or the backend
         failed: the cascade decides."""
-        A, lb, ub, eq = problem.above
+        A, lb, ub, _ = problem.above
         self._proved_infeasible = False
         H = problem.damped_normal(self.damping, memo.damping)
         try:
-            x, ok = self.backend.solve(H, np.negative(problem.normal[1]), A, lb, ub, eq)
+            x, ok = memo.definite(H, np.negative(problem.normal[1]), A, lb, ub)
         except QPError:
             return None
         if not ok:
