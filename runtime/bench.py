@@ -98,6 +98,16 @@ def _qp_call_time(compiled, robot, scenario, backend: str, whole: bool = False) 
             calls.append(time.perf_counter() - t0)
             return out
 
+        def definite_solver(self, eq):      # a small problem's one QP a tick (HQPSolver._direct_qp)
+            definite = super().definite_solver(eq)
+
+            def timed(*a):
+                t0 = time.perf_counter()
+                out = definite(*a)
+                calls.append(time.perf_counter() - t0)
+                return out
+            return timed
+
     sim = Simulation(compiled, robot, scenario, RunOptions(backend=backend, clearance=False))
     timed = Timed()
     if whole:
