@@ -23,6 +23,7 @@ import numpy as np
 from lexstack.runtime.hqp.backends import QPBackend, WarmStart
 from lexstack.runtime.hqp.rows import INF, LevelProblem, is_definite, violation
 from lexstack.runtime.hqp.violated_set import ViolatedSet
+from lexstack.runtime.reductions import any_set
 
 FREEZE_TOL = 1e-7   # widening of frozen inequality bounds (absolute, plus relative to the slack)
 
@@ -333,9 +334,12 @@ class Cascade:
         if w is None:
             w = violation(level, x)
         eq = level.eq
-        if eq.any():
-            # equality rows (or the whole row space of an equality level): A x = A x*
-            feas.add_equalities(level.A[eq], level.A[eq] @ x)
+        if not any_set(eq):
+            # an inequality level (a skin's dampers: thousands of rows): its rows as they are, no selection
+            feas.add_inequalities(level.A, *frozen_bounds(level.lb, level.ub, w))
+            return
+        # equality rows (or the whole row space of an equality level): A x = A x*
+        feas.add_equalities(level.A[eq], level.A[eq] @ x)
         ineq = ~eq
         if ineq.any():
             feas.add_inequalities(level.A[ineq], *frozen_bounds(level.lb[ineq], level.ub[ineq], w[ineq]))

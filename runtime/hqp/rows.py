@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from lexstack.compiler.stack import LevelRows
-from lexstack.runtime.reductions import largest
+from lexstack.runtime.reductions import all_set, largest
 
 INF = 1e30          # solvers' infinity
 # DAQP can report success (exit flag 1) from a point outside a row: 6.8e-5 after 241 active-set
@@ -86,6 +86,8 @@ def bounding(A: np.ndarray, lb: np.ndarray, ub: np.ndarray, eq: np.ndarray,
 def prune(level: LevelProblem) -> LevelProblem:
     """Drop rows that constrain nothing (both bounds infinite)."""
     keep = (level.lb > -INF) | (level.ub < INF)
-    if keep.all():
+    if all_set(keep):
         return level
-    return LevelProblem(level.A[keep], level.lb[keep], level.ub[keep], level.eq[keep], level.hard, level.name)
+    rows = np.flatnonzero(keep)          # one index array for the selections (faster than the mask)
+    return LevelProblem(level.A.take(rows, axis=0), level.lb.take(rows), level.ub.take(rows), level.eq.take(rows),
+                        level.hard, level.name)

@@ -43,6 +43,7 @@ class ViolatedSet:
         form decides. Returns x or None."""
         Z, x0 = feas.Z, feas.x0
         inside = _Inside(Ai, li, ui)
+        inequality = ~eq
         upper = ub < 0.0                     # which bound a row of V is violated at (y = 0: x0)
         seen: list[bytes] = []
         sets: list[tuple[np.ndarray, np.ndarray]] = []
@@ -55,13 +56,13 @@ class ViolatedSet:
                 return self._union(inside, AZ, lb, ub, eq, sets[seen.index(key):], eps, feas, last)
             seen.append(key)
             sets.append((violated, upper))
-            y = self._squares(inside, AZ, lb, ub, eq, violated, upper, eps, feas, last)
+            y = self._squares(inside, AZ, lb, ub, eq, violated, upper & inequality, eps, feas, last)
             if y is None:
                 return None
             v = AZ @ y
             above, below = _outside(v, lb, ub)
             now = eq | above | below
-            if not any_set(now != violated) and not any_set((above & ~eq) != (upper & now & ~eq)):
+            if not any_set(now != violated) and not any_set((above & inequality) != (upper & now & inequality)):
                 return x0 + Z @ y
             # a full step can overshoot (the least squares of a few rows ignores the rest, which it
             # then violates: 2 rows, then 1,505 on a 1,000-cell ring): halve it until F decreases. The
@@ -85,7 +86,8 @@ class ViolatedSet:
         """F(y) = ½‖(AZ y − b)_V(y)‖² + ½ε‖x0 + Z y‖² from the rows v = AZ y: the objective the least
         squares of :meth:`_squares` takes at y, over the rows y violates (equality rows from either
         side)."""
-        over = np.maximum(np.maximum(v - ub, lb - v), 0.0)
+        over = np.maximum(v - ub, lb - v)
+        np.maximum(over, 0.0, out=over)
         if any_set(eq):
             over[eq] = np.abs(v - lb)[eq]
         value = 0.5 * float(over @ over)
@@ -94,17 +96,19 @@ class ViolatedSet:
             value += 0.5 * eps * float(x @ x)
         return value
 
-    def _squares(self, inside: "_Inside", AZ, lb, ub, eq, violated, upper, eps, feas, last):
-        """y minimising the least squares of the rows ``violated`` (each toward the bound ``upper``
-        names, equalities toward theirs; + ½ε‖x‖² on the last level) over the feasible set (its rows
-        in y: ``inside``); None when the backend finds none. The least squares' own least-norm
-        minimiser first: when it lies in the feasible set it is a minimiser there (the one a proximal
-        solve from 0 converges to), and no QP is needed (UR5: the joint limits rarely hold a round's
-        answer)."""
+    def _squares(self, inside: "_Inside", AZ, lb, ub, eq, violated, toward_upper, eps, feas, last):
+        """y minimising the least squares of the rows ``violated`` (each inequality toward its upper
+        bound where ``toward_upper``, else toward its lower; equalities, never marked there, toward
+        theirs; + ½ε‖x‖² on the last level) over the feasible set (its rows in y: ``inside``); None
+        when the backend finds none. The least squares' own least-norm minimiser first: when it lies
+        in the feasible set it is a minimiser there (the one a proximal solve from 0 converges to),
+        and no QP is needed (UR5: the joint limits rarely hold a round's answer)."""
         Z, x0 = feas.Z, feas.x0
         r = Z.shape[1]
         rows = np.flatnonzero(violated)      # an index array: one selection of AZ, ~5x a boolean mask's speed
-        b = np.where(upper.take(rows) & ~eq.take(rows), ub.take(rows), lb.take(rows))
+        # each row's target bound chosen over all rows, then the violated ones taken: three array
+        # operations, not seven on the violated rows
+        b = np.where(toward_upper, ub, lb).take(rows)
         AV = AZ.take(rows, axis=0)
         H = AV.T @ AV
         if eps:
@@ -170,5 +174,7 @@ class _Inside:
 
 def _outside(v: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per row, whether v lies above ub and whether below lb, by more than 1e-9 · (1 + |v|)."""
-    tol = 1e-9 * (1.0 + np.abs(v))
+    tol = np.abs(v)                      # 1e-9 (1 + |v|), in place: the same numbers, two arrays fewer
+    tol += 1.0
+    tol *= 1e-9
     return v > ub + tol, v < lb - tol
