@@ -659,11 +659,11 @@ def _flat_function(syms: list[ca.SX], outs: list[ca.SX], layout: OutputLayout,
     Most of that vector is constant (on Talos 14,294 of 18,590 entries: the structural zeros of
     the rows, the selection rows of the posture): the function returns only the rest, as one
     output per run of consecutive non-constant entries (when there are more than MERGE_MIN_RUNS,
-    runs at most RUN_GAP constants apart merged, those constants written with them), which the evaluation buffer points into the
-    vector where they go. The other constants are written there once. Returns (the function, each
-    output's (start, stop) in the vector, the vector of constants with 0 elsewhere) — so a tick
-    rewrites almost no constant (on Talos its evaluation 28 -> 16 µs with the caches as a tick
-    leaves them)."""
+    runs at most RUN_GAP constants apart merged, those constants written with them), which the
+    evaluation buffer points into the vector where they go. The other constants are written there
+    once. Returns (the function, each output's (start, stop) in the vector, the vector of constants
+    with 0 elsewhere) — so a tick rewrites almost no constant (on Talos its evaluation 28 -> 16 µs
+    with the caches as a tick leaves them)."""
     n_levels = len(layout.row_starts) - 1
     level_outs, rest = outs[:3 * n_levels], outs[3 * n_levels:]
     A_all = ca.vertcat(*level_outs[0::3]) if n_levels else ca.SX.zeros(0, 1)
