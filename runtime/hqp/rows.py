@@ -76,7 +76,7 @@ def bounding(A: np.ndarray, lb: np.ndarray, ub: np.ndarray, eq: np.ndarray,
     them finite."""
     keep = lb > -INF
     keep |= ub < INF
-    if keep.all():
+    if all_set(keep):
         return A, lb, ub, eq, per_row
     rows = np.flatnonzero(keep)          # one index array for the selections (faster than the mask)
     return (A.take(rows, axis=0), lb.take(rows), ub.take(rows), eq.take(rows),
@@ -84,10 +84,8 @@ def bounding(A: np.ndarray, lb: np.ndarray, ub: np.ndarray, eq: np.ndarray,
 
 
 def prune(level: LevelProblem) -> LevelProblem:
-    """Drop rows that constrain nothing (both bounds infinite)."""
-    keep = (level.lb > -INF) | (level.ub < INF)
-    if all_set(keep):
+    """Drop rows that constrain nothing (both bounds infinite): :func:`bounding` of the level's rows."""
+    A, lb, ub, eq, _ = bounding(level.A, level.lb, level.ub, level.eq)
+    if A is level.A:
         return level
-    rows = np.flatnonzero(keep)          # one index array for the selections (faster than the mask)
-    return LevelProblem(level.A.take(rows, axis=0), level.lb.take(rows), level.ub.take(rows), level.eq.take(rows),
-                        level.hard, level.name)
+    return LevelProblem(A, lb, ub, eq, level.hard, level.name)
