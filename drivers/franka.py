@@ -70,6 +70,21 @@ class DriverError(LexstackError):
 TORQUE_RATE_STEP = 0.99
 
 
+def _velocity_rates(commands: np.ndarray, applied: list[tuple[np.ndarray, np.ndarray]]) -> tuple[float, float]:
+    """(the largest command rate [rad/s²], the largest jerk [rad/s³]) of velocity commands (k×n), each
+    against what the robot differenced it with: the command it applied last and that one's rate (per
+    command (dq_d, ddq_d)). After a missed cycle that is the robot's own extrapolation, not the
+    command sent before, whose difference would span two cycles."""
+    k = min(len(commands), len(applied))    # a run cut off between a state and its command has one more state
+    if not k:
+        return 0.0, 0.0
+    dq_d = np.array([a for a, _ in applied[:k]])
+    ddq_d = np.array([r for _, r in applied[:k]])
+    rate = (commands[:k] - dq_d) / PERIOD
+    jerk = (rate - ddq_d) / PERIOD
+    return round(float(np.abs(rate).max()), 4), round(float(np.abs(jerk).max()), 2)
+
+
 def within_rate(command: np.ndarray, references: list[np.ndarray], step: float) -> tuple[np.ndarray, bool]:
     """``command`` [N m] (7,) clamped per joint to within ``step`` of every torque in ``references``
     (each (7,), every two within 2 ``step`` of each other, so the interval is never empty), and whether
@@ -120,10 +135,12 @@ class DriveResult:
     #: per tick the largest |q − q_ref(t)| over joints of the spec's joint reference (the first one
     #: other than the initial posture), p50 / p99 / max over the run [rad]; {} without one
     tracking_error_rad: dict = dataclasses.field(default_factory=dict)
-    #: the command's largest change per second over the run, from the commands' differences (what
-    #: libfranka checks): rad/s² in velocity mode (its acceleration), Nm/s in torque mode
+    #: the command's largest change per second over the run (what libfranka checks): velocity mode,
+    #: each command against the one the robot applied last (dq_d: its own extrapolation after a
+    #: missed cycle) [rad/s²]; torque mode, from the commands' differences [Nm/s]
     max_command_rate: float = 0.0
-    #: velocity mode: the command's largest jerk [rad/s³] (0 in torque mode)
+    #: velocity mode: the command's largest jerk, against the applied command's rate (ddq_d) [rad/s³]
+    #: (0 in torque mode)
     max_command_jerk: float = 0.0
     #: torque mode: cycles on which the command was clamped to within the robot's torque rate of the
     #: torques it may difference it against (:func:`within_rate`)
@@ -229,6 +246,8 @@ class FrankaDriver:
             raise DriverError(f"cannot connect to the Franka at {self.host}: {exc}") from None
         ticks = int(round(duration / PERIOD))
         step_s, cpu_s, cycle_s, commands, tracking = [], [], [], [], []
+        # velocity mode, per command: what the robot differences it against (dq_d) and that one's rate (ddq_d)
+        applied_log: list[tuple[np.ndarray, np.ndarray]] = []
         statuses: dict[str, int] = {}
         wall0 = time.perf_counter()
         robot_t = 0.0
@@ -282,7 +301,9 @@ class FrankaDriver:
                     # the robot differences every command against the one it applied last (dq_d, with
                     # its rate ddq_d), which is its own extrapolation after a missed cycle
                     applied = np.asarray(state.dq_d, dtype=float)
-                    last, before = applied, applied - np.asarray(state.ddq_d, dtype=float) * PERIOD
+                    applied_rate = np.asarray(state.ddq_d, dtype=float)
+                    last, before = applied, applied - applied_rate * PERIOD
+                    applied_log.append((applied, applied_rate))
                     ctl.follow_commands(last, before)
                 else:
                     # the robot differences every torque command against the last one it applied (tau_J_d,
@@ -363,10 +384,11 @@ class FrankaDriver:
         out.tick_us, out.tick_cpu_us, out.cycle_us = _stats(step_s), _stats(cpu_s), _stats(cycle_s)
         if len(commands) >= 3:
             c = np.asarray(commands)
-            rate = np.diff(c, axis=0) / PERIOD
-            out.max_command_rate = round(float(np.abs(rate).max()), 4)
-            if not torque:
-                out.max_command_jerk = round(float(np.abs(np.diff(rate, axis=0)).max() / PERIOD), 2)
+            if torque:
+                rate = np.diff(c, axis=0) / PERIOD
+                out.max_command_rate = round(float(np.abs(rate).max()), 4)
+            else:
+                out.max_command_rate, out.max_command_jerk = _velocity_rates(c[1:1 + len(applied_log)], applied_log)
         if tracking:
             e = np.asarray(tracking)
             out.tracking_error_rad = {"p50": round(float(np.median(e)), 5),
